@@ -1,0 +1,30 @@
+# VisRSSI: from a robot's walk to a labelled RSSI fingerprint dataset and trained models.
+# The DAG lives in workflow/rules/; dvc.yaml mirrors it (regenerate with `visrssi dvc-sync`).
+
+configfile: "config.yaml"
+
+
+include: "workflow/rules/common.smk"
+
+
+wildcard_constraints:
+    session=SESSION_ID,
+
+
+include: "workflow/rules/parse.smk"
+include: "workflow/rules/sfm.smk"
+include: "workflow/rules/dataset.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        final_targets(),
+
+
+onsuccess:
+    record_in_dvc_lock(log)
+
+
+onerror:
+    print("VisRSSI: a job failed; its log is under results/logs/<rule>/.", file=sys.stderr)

@@ -1,0 +1,77 @@
+# VisRSSI pipeline configuration. Validated against workflow/schemas/config.schema.yaml
+# (defaults are filled in from there). DVC reads its params from this same file.
+
+# Where the raw data comes from: `twin` generates it, `recorded` uses data/raw as provided.
+source: twin
+
+# Synthetic twin of the original site (only used when source: twin).
+twin:
+  seed: 7
+  sessions: 2
+  duration_s: 150
+  camera_hz: 1.0
+  world: office-160m2
+  render: true
+
+parse:
+  rssi_min_dbm: -110
+  rssi_max_dbm: 0
+  session_slack_s: 5
+
+keyframes:
+  select: time
+  interval_s: 1.0
+  others: interpolate
+
+sfm:
+  max_num_features: 2048
+  first_octave: 0
+  matcher: sequential
+  overlap: 10
+  mapper: auto
+  global_above: 300
+
+align:
+  min_common_images: 3
+  max_error_m: 0.25
+
+poses:
+  source: sfm
+  max_gap_s: 5
+
+window:
+  seconds: 1
+  agg: mean
+
+interpolate:
+  max_gap_s: 10
+
+split:
+  method: sequential
+  fractions: [0.7, 0.15, 0.15]
+  block_s: 30
+  seed: 0
+
+# Localisation models (docs/models.md lists every setting). Set `enabled: false` to skip one.
+models:
+  knn: {window_s: 1}
+  mlp: {window_s: 3, hidden: 128, fc_layers: 3}
+  rnn: {window_s: 20, hidden: 64, fc_layers: 2}
+  gru: {window_s: 15, hidden: 64, fc_layers: 2}
+  lstm: {window_s: 20, hidden: 64, fc_layers: 2}
+  bigru: {window_s: 20, hidden: 64, fc_layers: 2}
+  bilstm: {window_s: 20, hidden: 64, fc_layers: 2}
+  per_gateway_lstm: {window_s: 20, hidden: 128, fc_layers: 4, lr: 1.0e-4}
+  transformer: {window_s: 20, d_model: 64, layers: 2}
+  geometric: {method: least_squares, path_loss_exponent: 2.0}
+
+train:
+  seed: 0
+  max_epochs: 30
+  time_budget_s: 60
+  batch_size: 64
+  lr_halve_every: 100
+  patience: 10
+
+evaluate:
+  ablation_percents: [25, 50, 75, 100]

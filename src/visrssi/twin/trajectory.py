@@ -1,0 +1,182 @@
+"""The robot: an exploring walk around the obstacles at walking-robot speed with a limited turn rate.
+
+The robot repeatedly picks a floor cell it has visited least (preferring near ones), plans the
+shortest collision-free path on a grid (scipy Dijkstra), straightens it, and follows it with a
+pure-pursuit controller whose speed, turn rate and angular acceleration are limited. It never moves
+to a point closer to an obstacle than its radius.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from visrssi.twin.world import World
+
+CLEARANCE_RES_M = 0.05
+PLAN_RES_M = 0.2
+STEP_S = 0.1
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """The robot pose every STEP_S seconds from the session start; yaw is unwrapped (radians)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    speed: np.ndarray
+    yaw_rate: np.ndarray
+
+    def pose_at(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, y and yaw (wrapped to [-pi, pi)) at any times, held constant outside the walk."""
+        yaw = np.interp(times_s, self.t, self.yaw)
+        return (np.interp(times_s, self.t, self.x), np.interp(times_s, self.t, self.y),
+                (yaw + np.pi) % (2 * np.pi) - np.pi)
+
+    def motion_at(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.interp(times_s, self.t, self.speed), np.interp(times_s, self.t, self.yaw_rate)
+
+
+class FloorPlan:
+    """Clearance to the nearest obstacle over the floor, and the planning graph built from it."""
+
+    def __init__(self, world: World, inflate_m: float):
+        self.world = world
+        nx, ny = int(round(world.width / CLEARANCE_RES_M)), int(round(world.depth / CLEARANCE_RES_M))
+        gx, gy = np.meshgrid((np.arange(nx) + 0.5) * CLEARANCE_RES_M, (np.arange(ny) + 0.5) * CLEARANCE_RES_M,
+                             indexing="ij")
+        blocked = world.inside_any_box(np.column_stack([gx.ravel(), gy.ravel()])).reshape(nx, ny)
+        # Pad with obstacle so the room's outline counts as a wall.
+        free = np.pad(~blocked, 1, constant_values=False)
+        self.clearance_map = ndimage.distance_transform_edt(free)[1:-1, 1:-1] * CLEARANCE_RES_M
+        px, py = int(world.width / PLAN_RES_M), int(world.depth / PLAN_RES_M)
+        self.nodes = np.column_stack([a.ravel() for a in np.meshgrid(
+            (np.arange(px) + 0.5) * PLAN_RES_M, (np.arange(py) + 0.5) * PLAN_RES_M, indexing="ij")])
+        self.shape = (px, py)
+        self.node_free = self.clearance(self.nodes) >= inflate_m
+        self.inflate_m = inflate_m
+        self.graph = self._graph(px, py)
+
+    def clearance(self, points: np.ndarray) -> np.ndarray:
+        ij = np.floor(np.asarray(points) / CLEARANCE_RES_M).astype(int)
+        ij[:, 0] = np.clip(ij[:, 0], 0, self.clearance_map.shape[0] - 1)
+        ij[:, 1] = np.clip(ij[:, 1], 0, self.clearance_map.shape[1] - 1)
+        return self.clearance_map[ij[:, 0], ij[:, 1]]
+
+    def _graph(self, px, py):
+        idx = np.arange(px * py).reshape(px, py)
+        rows, cols, weights = [], [], []
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+            i0, i1 = max(0, -di), px - max(0, di)
+            j0, j1 = max(0, -dj), py - max(0, dj)
+            a = idx[i0:i1, j0:j1]
+            b = idx[i0 + di:i1 + di, j0 + dj:j1 + dj]
+            a, b = a.ravel(), b.ravel()
+            midpoint = 0.5 * (self.nodes[a] + self.nodes[b])
+            ok = self.node_free[a] & self.node_free[b] & (self.clearance(midpoint) >= self.inflate_m)
+            rows.append(a[ok]), cols.append(b[ok])
+            weights.append(np.full(ok.sum(), PLAN_RES_M * math.hypot(di, dj)))
+        r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+        n = px * py
+        return coo_matrix((np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))),
+                          shape=(n, n)).tocsr()
+
+    def nearest_node(self, point) -> int:
+        free = np.nonzero(self.node_free)[0]
+        return int(free[np.argmin(np.sum((self.nodes[free] - point) ** 2, axis=1))])
+
+    def line_is_clear(self, a, b) -> bool:
+        n = max(2, int(math.dist(a, b) / CLEARANCE_RES_M) + 1)
+        pts = np.linspace(a, b, n)
+        return bool(np.all(self.clearance(pts) >= self.inflate_m))
+
+    def straighten(self, points: list) -> list:
+        """Drop waypoints while the straight line to a later one keeps its clearance."""
+        out, i = [points[0]], 0
+        while i < len(points) - 1:
+            j = len(points) - 1
+            while j > i + 1 and not self.line_is_clear(points[i], points[j]):
+                j -= 1
+            out.append(points[j])
+            i = j
+        return out
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def explore(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.random.Generator,
+            plan: FloorPlan | None = None) -> Trajectory:
+    """Simulate the robot for `duration_s` seconds from a random free start pose."""
+    plan = plan or FloorPlan(world, robot["radius_m"] + robot["clearance_m"])
+    cells = world.free_cells(1.0)
+    cell_node = np.array([plan.nearest_node(c) for c in cells])
+    reachable_cell = np.abs(plan.nodes[cell_node] - cells).max(axis=1) < 0.5
+    cell_index = {tuple(np.floor(c).astype(int)): k for k, c in enumerate(cells)}
+    visits = np.zeros(len(cells))
+
+    free_nodes = np.nonzero(plan.node_free)[0]
+    x, y = plan.nodes[rng.choice(free_nodes)]
+    yaw = rng.uniform(-math.pi, math.pi)
+    omega = 0.0
+    max_turn = math.radians(robot["max_turn_rate_deg_s"])
+    max_accel = math.radians(robot["max_turn_accel_deg_s2"])
+    lookahead = robot["lookahead_m"]
+    steps = int(math.ceil(duration_s / STEP_S)) + 1
+    rec = np.zeros((steps, 5))
+    k = 0
+    while k < steps:
+        dist, pred = dijkstra(plan.graph, indices=plan.nearest_node((x, y)), return_predecessors=True)
+        d_cell = dist[cell_node]
+        weight = np.where(reachable_cell & np.isfinite(d_cell) & (d_cell > 1.0),
+                          np.exp(-d_cell / robot["explore_scale_m"]) / (1.0 + visits) ** 4, 0.0)
+        if weight.sum() == 0:
+            weight = np.where(np.isfinite(d_cell), 1.0, 0.0)
+        goal = cell_node[rng.choice(len(cells), p=weight / weight.sum())]
+        chain = [goal]
+        while pred[chain[-1]] >= 0:
+            chain.append(pred[chain[-1]])
+        waypoints = plan.straighten([(x, y)] + [tuple(plan.nodes[n]) for n in reversed(chain)])
+        cruise = rng.uniform(robot["speed_min_m_s"], robot["speed_max_m_s"])
+        target, stalled = 1, 0
+        while k < steps and stalled < 100:
+            tx, ty = waypoints[target]
+            if math.hypot(tx - x, ty - y) < lookahead and target < len(waypoints) - 1:
+                target += 1
+                continue
+            if target == len(waypoints) - 1 and math.hypot(tx - x, ty - y) < 0.25:
+                break
+            err = _wrap(math.atan2(ty - y, tx - x) - yaw)
+            wanted = max(-max_turn, min(max_turn, 1.5 * err))
+            omega += max(-max_accel * STEP_S, min(max_accel * STEP_S, wanted - omega))
+            # Slow down to turn: the turn-rate limit cannot follow sharp corners at full speed.
+            speed = cruise * max(0.0, 1.0 - abs(err) / math.radians(30))
+            nx = x + speed * STEP_S * math.cos(yaw)
+            ny = y + speed * STEP_S * math.sin(yaw)
+            if world.inside_any_box(np.array([[nx, ny]]), margin=robot["radius_m"])[0]:
+                nx, ny, speed = x, y, 0.0
+            stalled = stalled + 1 if speed == 0.0 else 0
+            rec[k] = (x, y, yaw, speed, omega)
+            x, y, yaw = nx, ny, yaw + omega * STEP_S
+            k += 1
+            cell = cell_index.get((int(x), int(y)))
+            if cell is not None:
+                visits[cell] += STEP_S
+    t = np.arange(steps) * STEP_S
+    return Trajectory(t, rec[:, 0], rec[:, 1], rec[:, 2], rec[:, 3], rec[:, 4])
+
+
+def coverage(world: World, trajectory: Trajectory, cell_m: float = 1.0) -> float:
+    """Fraction of the free floor cells (on a `cell_m` grid) that the robot's centre entered."""
+    cells = {tuple(c) for c in np.floor(world.free_cells(cell_m) / cell_m).astype(int)}
+    visited = {tuple(c) for c in np.floor(np.column_stack([trajectory.x, trajectory.y]) / cell_m).astype(int)}
+    return len(cells & visited) / len(cells)

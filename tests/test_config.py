@@ -1,0 +1,61 @@
+"""The config schema: defaults filled, and every kind of mistake stopped with one clear line."""
+
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from visrssi import config
+from visrssi.paths import DEFAULT_CONFIG, REPO_ROOT
+
+
+def test_shipped_config_is_valid_and_defaults_fill_in():
+    resolved = config.load(DEFAULT_CONFIG)
+    assert resolved["source"] == "twin"
+    minimal = config.validate({})
+    assert minimal["window"]["agg"] == "mean"
+    assert minimal["split"]["fractions"] == [0.7, 0.15, 0.15]
+    assert minimal["align"]["min_common_images"] == 3
+
+
+def test_validate_does_not_modify_its_input():
+    raw = {"twin": {"seed": 3}}
+    config.validate(raw)
+    assert raw == {"twin": {"seed": 3}}
+
+
+@pytest.mark.parametrize("override, message", [
+    ({"twin": {"sesions": 2}}, "config key 'twin.sesions' is not known"),
+    ({"colour": "blue"}, "config key 'colour' is not known"),
+    ({"twin": {"sessions": "two"}}, "config key 'twin.sessions': 'two' is not of type 'integer'"),
+    ({"twin": {"sessions": 0}}, "config key 'twin.sessions': 0 is less than the minimum of 1"),
+    ({"window": {"agg": "mode"}}, "config key 'window.agg': 'mode' is not one of"),
+    ({"split": {"fractions": [0.5, 0.5]}}, "config key 'split.fractions'"),
+    ({"source": "cloud"}, "config key 'source'"),
+])
+def test_mistakes_name_the_key(override, message):
+    with pytest.raises(config.ConfigError) as err:
+        config.validate(config.merge(config.load(DEFAULT_CONFIG), override))
+    text = str(err.value)
+    assert message in text
+    assert "\n" not in text
+
+
+def test_select_returns_dotted_keys():
+    resolved = config.load(DEFAULT_CONFIG)
+    picked = config.select(resolved, "twin.seed", "window")
+    assert picked == {"twin.seed": resolved["twin"]["seed"], "window": resolved["window"]}
+
+
+def test_snakemake_stops_before_any_job_on_a_bad_key(tmp_path):
+    bad = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    bad["window"]["seconds"] = -1
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(bad))
+    run = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--configfile", str(path)],
+                         cwd=REPO_ROOT, capture_output=True, text=True)
+    assert run.returncode != 0
+    output = run.stdout + run.stderr
+    assert "config key 'window.seconds'" in output
+    assert "Job stats" not in output

@@ -1,0 +1,52 @@
+# Helpers for the rule files (config validation, session listing, the final targets).
+
+import sys
+from functools import partial
+
+from snakemake.exceptions import WorkflowError
+from snakemake.utils import min_version
+
+from visrssi import config as visrssi_config
+from visrssi import dvc_sync
+from visrssi.sessions import SESSION_ID, session_ids
+
+min_version("9.27")
+
+try:
+    config.update(visrssi_config.validate(config))
+except visrssi_config.ConfigError as err:
+    raise WorkflowError(f"config.yaml: {err}") from None
+
+RAW = config["raw_dir"]
+SESSIONS = session_ids(config)
+
+if not SESSIONS:
+    raise WorkflowError(
+        f"no sessions found: with source: recorded, put each session in {RAW}/sessions/<id>/ "
+        "with a payloads.jsonl (see docs/data-format.md), or set source: twin"
+    )
+
+
+# `params: settings=settings("sfm", "twin.seed")` hands a rule exactly the config keys it reads;
+# Snakemake reruns on their change and the DVC generator lists them as the stage's params.
+settings = partial(visrssi_config.select, config)
+
+
+def per_session(pattern):
+    return expand(pattern, session=SESSIONS)
+
+
+def final_targets():
+    return per_session("results/parse/{session}.json") + sfm_targets() + DATASET_TARGETS
+
+
+def sfm_targets():
+    targets = per_session("results/poses/{session}.parquet")
+    if config["source"] == "twin" and config["poses"]["source"] == "sfm":
+        targets += per_session("results/sfm/{session}/audit.json")
+    return targets
+
+
+def record_in_dvc_lock(log_file):
+    """After a successful run, record what was built in dvc.lock so both tools agree."""
+    dvc_sync.commit_built(workflow.dag.jobs)

@@ -1,0 +1,152 @@
+# The dataset chain (docs/dataset.md): readings + poses -> windows -> filled -> split -> normalised
+# tables, the paper-format CSV, statistics and the report plots.
+
+DATASET = "results/dataset"
+SPLIT_NAMES = ["train", "val", "test"]
+# Unnormalised split tables (the split rule's output), then the normalised ones models read.
+SPLIT_TABLES = {name: f"{DATASET}/split/{name}.parquet" for name in SPLIT_NAMES}
+DATASET_TABLES = {name: f"{DATASET}/{name}.parquet" for name in SPLIT_NAMES}
+# What the chain ends in; common.smk's final_targets() asks for it.
+DATASET_TARGETS = (
+    list(DATASET_TABLES.values())
+    + expand(f"{DATASET}/csv/{{split}}.csv", split=SPLIT_NAMES)
+    + [
+        f"{DATASET}/{name}"
+        for name in ("norm.json", "stats.json", "split_histograms.png", "rssi_maps.png")
+    ]
+)
+
+
+rule window:
+    input:
+        readings="results/readings/{session}.parquet",
+        poses="results/poses/{session}.parquet",
+        site=f"{RAW}/site.json",
+    output:
+        windows="results/windows/{session}.parquet",
+    params:
+        settings=settings("window", "interpolate.max_gap_s"),
+    log:
+        "results/logs/window/{session}.log",
+    benchmark:
+        "results/benchmarks/window/{session}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    script:
+        "../scripts/dataset_window.py"
+
+
+rule interpolate:
+    input:
+        windows="results/windows/{session}.parquet",
+    output:
+        filled="results/filled/{session}.parquet",
+        report="results/interpolate/{session}.json",
+    params:
+        settings=settings("interpolate.max_gap_s"),
+    log:
+        "results/logs/interpolate/{session}.log",
+    benchmark:
+        "results/benchmarks/interpolate/{session}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    script:
+        "../scripts/dataset_interpolate.py"
+
+
+rule split:
+    input:
+        filled=per_session("results/filled/{session}.parquet"),
+    output:
+        **SPLIT_TABLES,
+        report=f"{DATASET}/split.json",
+    params:
+        settings=settings("split"),
+    log:
+        "results/logs/split/split.log",
+    benchmark:
+        "results/benchmarks/split/split.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=10,
+    script:
+        "../scripts/dataset_split.py"
+
+
+rule normalize:
+    input:
+        **SPLIT_TABLES,
+    output:
+        **DATASET_TABLES,
+        norm=f"{DATASET}/norm.json",
+    params:
+        settings=settings(),
+    log:
+        "results/logs/normalize/normalize.log",
+    benchmark:
+        "results/benchmarks/normalize/normalize.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=10,
+    script:
+        "../scripts/dataset_normalize.py"
+
+
+rule export:
+    input:
+        **SPLIT_TABLES,
+        poses=per_session("results/poses/{session}.parquet"),
+        fill_reports=per_session("results/interpolate/{session}.json"),
+    output:
+        train=f"{DATASET}/csv/train.csv",
+        val=f"{DATASET}/csv/val.csv",
+        test=f"{DATASET}/csv/test.csv",
+        stats=f"{DATASET}/stats.json",
+    params:
+        settings=settings("window.seconds"),
+    log:
+        "results/logs/export/export.log",
+    benchmark:
+        "results/benchmarks/export/export.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=10,
+    script:
+        "../scripts/dataset_export.py"
+
+
+rule dataset_plots:
+    input:
+        **SPLIT_TABLES,
+        report=f"{DATASET}/split.json",
+        site=f"{RAW}/site.json",
+    output:
+        histograms=report(
+            f"{DATASET}/split_histograms.png",
+            caption="../report/split_histograms.rst",
+            category="Dataset",
+        ),
+        rssi_maps=report(
+            f"{DATASET}/rssi_maps.png",
+            caption="../report/rssi_maps.rst",
+            category="Dataset",
+        ),
+    params:
+        settings=settings(),
+    log:
+        "results/logs/dataset_plots/dataset_plots.log",
+    benchmark:
+        "results/benchmarks/dataset_plots/dataset_plots.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=10,
+    script:
+        "../scripts/dataset_plots.py"

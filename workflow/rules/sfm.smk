@@ -1,0 +1,176 @@
+# SfM labels: keyframes -> features -> match -> map -> align -> poses, plus an audit against the
+# twin's truth. Each session is reconstructed together with the reference images, on its own, so
+# adding a session never recomputes another. See docs/sfm.md.
+
+SFM = "results/sfm/{session}"
+
+
+rule keyframes:
+    input:
+        images="results/images/{session}.parquet",
+        image_dir=f"{RAW}/sessions/{{session}}/images",
+        site=f"{RAW}/site.json",
+    output:
+        keyframes=f"{SFM}/keyframes.parquet",
+    params:
+        settings=settings(
+            "keyframes.select",
+            "keyframes.interval_s",
+            "keyframes.min_flow_px",
+            "keyframes.max_interval_s",
+        ),
+    log:
+        "results/logs/keyframes/{session}.log",
+    benchmark:
+        "results/benchmarks/keyframes/{session}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    script:
+        "../scripts/sfm_keyframes.py"
+
+
+rule features:
+    input:
+        keyframes=f"{SFM}/keyframes.parquet",
+        image_dir=f"{RAW}/sessions/{{session}}/images",
+        reference_dir=f"{RAW}/reference/images",
+        site=f"{RAW}/site.json",
+    output:
+        database=f"{SFM}/features.db",
+    params:
+        raw_dir=RAW,
+        settings=settings("sfm.max_num_features", "sfm.first_octave", "keyframes.others"),
+    log:
+        "results/logs/features/{session}.log",
+    benchmark:
+        "results/benchmarks/features/{session}.tsv"
+    threads: 2
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    script:
+        "../scripts/sfm_features.py"
+
+
+rule match:
+    input:
+        features=f"{SFM}/features.db",
+        keyframes=f"{SFM}/keyframes.parquet",
+    output:
+        database=f"{SFM}/database.db",
+        pairs=f"{SFM}/pairs.txt",
+    params:
+        settings=settings("sfm.matcher", "sfm.overlap", "keyframes.others"),
+    log:
+        "results/logs/match/{session}.log",
+    benchmark:
+        "results/benchmarks/match/{session}.tsv"
+    threads: 2
+    resources:
+        mem_mb=2000,
+        runtime=60,
+    script:
+        "../scripts/sfm_match.py"
+
+
+rule map:
+    input:
+        database=f"{SFM}/database.db",
+        keyframes=f"{SFM}/keyframes.parquet",
+    output:
+        sparse=directory(f"{SFM}/sparse"),
+        report=f"{SFM}/map.json",
+    params:
+        raw_dir=RAW,
+        settings=settings(
+            "sfm.mapper",
+            "sfm.global_above",
+            "sfm.min_registered_fraction",
+            "sfm.seed",
+            "keyframes.others",
+        ),
+    log:
+        "results/logs/map/{session}.log",
+    benchmark:
+        "results/benchmarks/map/{session}.tsv"
+    threads: 2
+    resources:
+        mem_mb=4000,
+        runtime=120,
+    script:
+        "../scripts/sfm_map.py"
+
+
+rule align:
+    input:
+        sparse=f"{SFM}/sparse",
+        locations=f"{RAW}/reference/locations.txt",
+    output:
+        aligned=directory(f"{SFM}/aligned"),
+        report="results/align/{session}.json",
+    params:
+        settings=settings("align.min_common_images", "align.max_error_m"),
+    log:
+        "results/logs/align/{session}.log",
+    benchmark:
+        "results/benchmarks/align/{session}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    script:
+        "../scripts/sfm_align.py"
+
+
+def poses_input(wildcards):
+    """SfM poses need the aligned model; `poses.source: truth` needs only the twin's truth."""
+    if config["poses"]["source"] == "truth":
+        return {
+            "truth": f"{RAW}/truth/{wildcards.session}.parquet",
+            "images": f"results/images/{wildcards.session}.parquet",
+        }
+    return {
+        "aligned": f"results/sfm/{wildcards.session}/aligned",
+        "keyframes": f"results/sfm/{wildcards.session}/keyframes.parquet",
+    }
+
+
+rule poses:
+    input:
+        unpack(poses_input),
+    output:
+        poses="results/poses/{session}.parquet",
+    params:
+        settings=settings("poses.source", "poses.max_gap_s"),
+    log:
+        "results/logs/poses/{session}.log",
+    benchmark:
+        "results/benchmarks/poses/{session}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    script:
+        "../scripts/sfm_poses.py"
+
+
+rule audit:
+    input:
+        poses="results/poses/{session}.parquet",
+        keyframes=f"{SFM}/keyframes.parquet",
+        truth=f"{RAW}/truth/{{session}}.parquet",
+    output:
+        summary=f"{SFM}/audit.json",
+        errors=f"{SFM}/audit.parquet",
+    log:
+        "results/logs/audit/{session}.log",
+    benchmark:
+        "results/benchmarks/audit/{session}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    script:
+        "../scripts/sfm_audit.py"

@@ -1,0 +1,246 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: VisRSSI pipeline configuration
+description: >
+  Every key the workflow reads. Unknown keys are rejected, and missing keys take the default
+  given here. Each section is owned by one stage group; see docs/config.md.
+type: object
+additionalProperties: false
+properties:
+  source:
+    description: Where the raw data comes from.
+    enum: [twin, recorded]
+    default: twin
+  raw_dir:
+    description: Folder holding the raw-data contract (docs/data-format.md).
+    type: string
+    default: data/raw
+
+  twin:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      seed: {type: integer, minimum: 0, default: 7}
+      sessions: {type: integer, minimum: 1, maximum: 99, default: 2}
+      duration_s: {type: number, exclusiveMinimum: 0, maximum: 86400, default: 150}
+      camera_hz: {type: number, exclusiveMinimum: 0, maximum: 30, default: 1.0}
+      world: {type: string, default: office-160m2}
+      render: {type: boolean, default: true, description: "false writes payloads only (use with poses.source: truth)"}
+
+  parse:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      rssi_min_dbm: {type: integer, minimum: -200, maximum: 0, default: -110, description: "Readings below are physically implausible and quarantined"}
+      rssi_max_dbm: {type: integer, minimum: -100, maximum: 20, default: 0}
+      session_slack_s: {type: number, minimum: 0, default: 5, description: "Readings this far outside the session's span are still accepted"}
+
+  keyframes:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: Which images SfM reconstructs, and how the other images get their pose (docs/sfm.md).
+    properties:
+      select: {enum: [time, motion, all], default: time, description: "time: the image nearest each multiple of interval_s; motion: a new keyframe once the optical flow from the last one reaches min_flow_px; all: every usable image"}
+      interval_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 1.0, description: "Keyframe spacing in seconds with select: time"}
+      min_flow_px: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 40, description: "Median optical flow in pixels since the last keyframe that makes a new one (select: motion)"}
+      max_interval_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 2.0, description: "Longest time between keyframes with select: motion, however little the view changes"}
+      others: {enum: [interpolate, register], default: interpolate, description: "Non-keyframes: interpolated in time between registered images, or registered into the model (slower)"}
+
+  sfm:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: pycolmap feature extraction, matching and mapping (docs/sfm.md).
+    properties:
+      max_num_features: {type: integer, minimum: 64, maximum: 65536, default: 2048, description: "SIFT features per image"}
+      first_octave: {type: integer, minimum: -1, maximum: 4, default: 0, description: "SIFT first octave; -1 upsamples the image first (slower, more small features)"}
+      matcher: {enum: [sequential, exhaustive], default: sequential, description: "sequential: each keyframe with the next `overlap` ones in time, plus every reference image with every keyframe; exhaustive: all pairs"}
+      overlap: {type: integer, minimum: 1, maximum: 1000, default: 10, description: "Keyframes ahead in time that each keyframe is matched with (matcher: sequential)"}
+      mapper: {enum: [auto, incremental, global], default: auto, description: "auto: incremental up to global_above keyframes, global (GLOMAP) above"}
+      global_above: {type: integer, minimum: 0, default: 300, description: "With mapper: auto, sessions with more keyframes use global mapping (measured in benchmarks/sfm.py)"}
+      min_registered_fraction: {type: number, minimum: 0, maximum: 1, default: 0.8, description: "The map step fails, naming the session, when its largest model holds fewer of the keyframes"}
+      seed: {type: integer, minimum: 0, default: 0, description: "Random seed of the mappers"}
+
+  align:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: Sim3 from the reference images' surveyed centres (docs/sfm.md).
+    properties:
+      min_common_images: {type: integer, minimum: 3, default: 3, description: "Registered reference images needed; fewer fails the session, naming them"}
+      max_error_m: {type: number, exclusiveMinimum: 0, default: 0.25, description: "RANSAC inlier threshold, and the largest RMSE of the reference images after alignment"}
+
+  poses:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      source: {enum: [sfm, truth], default: sfm, description: "truth uses the twin's true image poses without SfM: for ablations and paper-scale runs without rendering"}
+      max_gap_s: {type: number, minimum: 0, default: 5, description: "Images without an SfM pose are interpolated in time between registered images at most this far apart; others get no position"}
+
+  window:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      seconds: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 1, description: "Width of a window; one dataset row per target beacon and window"}
+      agg: {enum: [mean, median, max, last], default: mean, description: "How a gateway's readings of a beacon within one window become one RSSI value"}
+      clock: {enum: [collector, gateway], default: collector, description: "Time base: readings corrected per gateway to the collector's clock (estimated from received_at), or the gateways' own timestamps as sent"}
+
+  interpolate:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      max_gap_s: {type: number, minimum: 0, default: 10, description: "Longest time between the measured values around a gap that is still bridged linearly (also bounds the image spacing a window's label may be interpolated over); 0 fills nothing"}
+
+  split:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      method: {enum: [sequential, bhattacharyya], default: sequential, description: "sequential: three contiguous time ranges; bhattacharyya: time blocks dealt so the splits' label histograms match"}
+      fractions:
+        type: array
+        items: {type: number, minimum: 0, maximum: 1}
+        minItems: 3
+        maxItems: 3
+        default: [0.7, 0.15, 0.15]
+        description: "Fractions of rows for train, val and test; they must sum to 1"
+      block_s: {type: number, exclusiveMinimum: 0, default: 30, description: "Length of the contiguous time blocks the bhattacharyya method deals to the splits"}
+      seed: {type: integer, minimum: 0, default: 0, description: "Seeds the bhattacharyya method's starting deals"}
+      tolerance: {type: number, minimum: 0, maximum: 0.5, default: 0.02, description: "Largest allowed |achieved - requested| fraction per split for the bhattacharyya method"}
+      bin_m: {type: number, exclusiveMinimum: 0, default: 1.0, description: "Cell size of the 2-D label histograms behind the Bhattacharyya coefficient"}
+
+  models:
+    description: >
+      One entry per localisation model (docs/models.md). Defaults follow the original work
+      (Puglisi et al. 2022): window lengths, 1-4 FC layers, hidden 128 and lr 1e-4 for the
+      per-gateway LSTMs. The other networks default to a larger lr so that they converge within
+      the small default epoch budget.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      knn:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 1, description: "Seconds of RSSI history in one fingerprint"}
+          k_candidates: {type: array, items: {type: integer, minimum: 1}, minItems: 1, default: [1, 2, 3, 5, 7, 10, 15, 20, 30, 50], description: "k is the candidate with the lowest val error"}
+          weights: {enum: [uniform, distance], default: uniform}
+      mlp:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 3}
+          hidden: {type: integer, minimum: 1, default: 128}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 3, description: "Linear layers, the output layer included"}
+          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      rnn: &recurrent
+        description: Elman RNN over the window, then an FC head.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 20}
+          hidden: {type: integer, minimum: 1, default: 64}
+          layers: {type: integer, minimum: 1, maximum: 4, default: 1, description: "Stacked recurrent layers"}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 2, description: "Linear layers in the head, the output layer included"}
+          fc_hidden: {type: integer, minimum: 1, default: 64}
+          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      gru:
+        description: GRU over the window, then an FC head.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 15}
+          hidden: {type: integer, minimum: 1, default: 64}
+          layers: {type: integer, minimum: 1, maximum: 4, default: 1}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 2}
+          fc_hidden: {type: integer, minimum: 1, default: 64}
+          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      lstm:
+        <<: *recurrent
+        description: LSTM over the window, then an FC head.
+      bigru:
+        <<: *recurrent
+        description: Bidirectional GRU over the window, then an FC head.
+      bilstm:
+        <<: *recurrent
+        description: Bidirectional LSTM over the window, then an FC head.
+      per_gateway_lstm:
+        description: One LSTM per gateway over its own RSSI; the final states feed an MLP.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 20}
+          hidden: {type: integer, minimum: 1, default: 128}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 4}
+          fc_hidden: {type: integer, minimum: 1, default: 128}
+          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "Adam, halved every train.lr_halve_every epochs"}
+      transformer:
+        description: Transformer encoder (pre-norm, learned positions) over the window, read at the last step.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 20}
+          d_model: {type: integer, minimum: 1, default: 64}
+          heads: {type: integer, minimum: 1, default: 4, description: "Must divide d_model"}
+          layers: {type: integer, minimum: 1, maximum: 8, default: 2}
+          feedforward: {type: integer, minimum: 1, default: 128}
+          dropout: {type: number, minimum: 0, maximum: 0.9, default: 0.1}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 2}
+          fc_hidden: {type: integer, minimum: 1, default: 64}
+          lr: {type: number, exclusiveMinimum: 0, default: 5.0e-4}
+      geometric:
+        description: Log-distance ranging plus trilateration; needs gateway positions in site.json, no training.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true, description: "Also needs every gateway's position in site.json"}
+          method: {enum: [least_squares, weighted_centroid], default: least_squares}
+          rssi_at_1m_dbm: {type: number, minimum: -120, maximum: 0, default: -59}
+          path_loss_exponent: {type: number, minimum: 1, maximum: 6, default: 2.0}
+          beacon_height_m: {type: number, minimum: 0, maximum: 10, default: 1.0}
+
+  train:
+    description: Gradient training of the neural models (each model's lr is in its models entry).
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      seed: {type: integer, minimum: 0, default: 0}
+      max_epochs: {type: integer, minimum: 1, default: 30}
+      time_budget_s: {type: number, exclusiveMinimum: 0, default: 60, description: "Per model; stopping by it is not reproducible, so size max_epochs to stop first"}
+      batch_size: {type: integer, minimum: 1, default: 64}
+      lr_halve_every: {type: integer, minimum: 1, default: 100, description: "StepLR: epochs between halvings of the lr"}
+      patience: {type: integer, minimum: 1, default: 10, description: "Epochs without a better val error before stopping"}
+
+  evaluate:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      rec_step_m: {type: number, exclusiveMinimum: 0, default: 0.05, description: "Threshold step of the REC curves"}
+      ablation_model: {enum: [knn, mlp, rnn, gru, lstm, bigru, bilstm, per_gateway_lstm, transformer], default: per_gateway_lstm}
+      ablation_percents:
+        description: Shares of the training data (its first rows in time) for the training-size ablation
+        type: array
+        items: {type: integer, minimum: 1, maximum: 100}
+        minItems: 1
+        default: [25, 50, 75, 100]

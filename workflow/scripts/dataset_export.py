@@ -1,0 +1,13 @@
+from visrssi.dataset import export
+from visrssi.dataset.split import SPLITS
+from visrssi.logs import to_log_file
+
+with to_log_file(snakemake.log[0]):
+    export.main(
+        inputs={name: snakemake.input[name] for name in SPLITS},
+        poses=list(snakemake.input.poses),
+        fill_reports=list(snakemake.input.fill_reports),
+        csv={name: snakemake.output[name] for name in SPLITS},
+        stats=snakemake.output.stats,
+        window_s=snakemake.params.settings["window.seconds"],
+    )

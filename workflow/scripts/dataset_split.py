@@ -1,0 +1,10 @@
+from visrssi.dataset import split
+from visrssi.logs import to_log_file
+
+with to_log_file(snakemake.log[0]):
+    split.main(
+        filled=list(snakemake.input.filled),
+        outputs={name: snakemake.output[name] for name in split.SPLITS},
+        report=snakemake.output.report,
+        settings=snakemake.params.settings["split"],
+    )

@@ -1,0 +1,13 @@
+from visrssi.dataset import window
+from visrssi.logs import to_log_file
+
+with to_log_file(snakemake.log[0]):
+    window.main(
+        readings=snakemake.input.readings,
+        poses=snakemake.input.poses,
+        site=snakemake.input.site,
+        output=snakemake.output.windows,
+        session=snakemake.wildcards.session,
+        settings=snakemake.params.settings["window"],
+        max_gap_s=snakemake.params.settings["interpolate.max_gap_s"],
+    )
