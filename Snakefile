@@ -4,6 +4,9 @@
 configfile: "config.yaml"
 
 
+report: "workflow/report/workflow.rst"
+
+
 include: "workflow/rules/common.smk"
 
 
@@ -11,15 +14,22 @@ wildcard_constraints:
     session=SESSION_ID,
 
 
+include: "workflow/rules/twin.smk"
 include: "workflow/rules/parse.smk"
 include: "workflow/rules/sfm.smk"
 include: "workflow/rules/dataset.smk"
+include: "workflow/rules/models.smk"
+include: "workflow/rules/report.smk"
 
 
 rule all:
     default_target: True
     input:
         final_targets(),
+
+
+onstart:
+    keep_dvc_yaml_in_step(log)
 
 
 onsuccess:

@@ -63,7 +63,7 @@ models:
   bilstm: {window_s: 20, hidden: 64, fc_layers: 2}
   per_gateway_lstm: {window_s: 20, hidden: 128, fc_layers: 4, lr: 1.0e-4}
   transformer: {window_s: 20, d_model: 64, layers: 2}
-  geometric: {method: least_squares, path_loss_exponent: 2.0}
+  geometric: {method: weighted_centroid, path_loss_exponent: 2.5}
 
 train:
   seed: 0

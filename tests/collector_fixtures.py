@@ -1,12 +1,8 @@
-"""Shared helpers for the collector tests: settings, Minew bodies, a camera session, a live server."""
+"""Shared helpers for the collector tests: settings, Minew bodies, a session for the twin camera."""
 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-import threading
 from pathlib import Path
 
 import cv2
@@ -64,36 +60,3 @@ def collector_settings_for(tmp_path: Path, **overrides) -> dict:
 def write_settings(path: Path, settings: dict) -> Path:
     path.write_text(yaml.safe_dump(settings))
     return path
-
-
-class LiveCollector:
-    """`visrssi collect` as a real subprocess on loopback; `url` once it listens."""
-
-    def __init__(self, settings_file: Path, timeout_s: float = 20.0):
-        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-        self.log = settings_file.with_suffix(".log")
-        with open(self.log, "a") as log:
-            self.process = subprocess.Popen(
-                [sys.executable, "-m", "visrssi.cli", "collect", "--config", str(settings_file)],
-                stdout=subprocess.PIPE, stderr=log, text=True, env=env)
-        ready = threading.Event()
-        self.url = None
-
-        def watch():
-            for line in self.process.stdout:
-                if "listening on " in line:
-                    self.url = line.rsplit("listening on ", 1)[1].strip()
-                    ready.set()
-        threading.Thread(target=watch, daemon=True).start()
-        if not ready.wait(timeout_s):
-            self.process.kill()
-            raise RuntimeError(f"collector did not start: {self.log.read_text()}")
-
-    def stop(self, timeout_s: float = 10.0) -> int:
-        if self.process.poll() is None:
-            self.process.terminate()
-        return self.process.wait(timeout_s)
-
-    def kill(self) -> None:
-        self.process.kill()
-        self.process.wait(10)

@@ -6,7 +6,8 @@ import asyncio
 import json
 from collections import Counter
 
-from collector_fixtures import GATEWAYS, LiveCollector, collector_settings_for, write_settings
+from collector_fixtures import GATEWAYS, collector_settings_for, write_settings
+from visrssi.collector.process import ServiceProcess
 from visrssi.collector.replay import Post, replay
 
 TOKENS = {g["name"]: g["token"] for g in GATEWAYS}
@@ -18,7 +19,7 @@ def test_sigkill_mid_stream_keeps_every_acknowledged_post_once_and_seq_continues
     payloads = tmp_path / "raw/sessions/s01/payloads.jsonl"
     posts = [Post(i, GATEWAYS[i % 2]["name"], f'["post {i}"]'.encode(), 0.0) for i in range(300)]
 
-    first = LiveCollector(config)
+    first = ServiceProcess.collector(config)
 
     async def stream_then_kill():
         streaming = asyncio.create_task(replay(posts[:200], first.url, TOKENS, speed=0))
@@ -29,11 +30,16 @@ def test_sigkill_mid_stream_keeps_every_acknowledged_post_once_and_seq_continues
 
     before_kill = asyncio.run(stream_then_kill())
     whole_lines_at_kill = payloads.read_bytes().count(b"\n")
-    second = LiveCollector(config)
+    # SIGKILL cannot be timed to land inside write(); a power cut can. Leave the torn tail it would.
+    torn = b'{"seq": 999, "received_at": "2026-12-01T10:0'
+    with open(payloads, "ab") as f:
+        f.write(torn)
+    second = ServiceProcess.collector(config)
     after_restart = asyncio.run(replay(posts[200:], second.url, TOKENS, speed=0))
     assert second.stop() == 0
 
     assert any(o.status is None for o in before_kill.outcomes), "the kill should cut the stream short"
+    assert (tmp_path / "raw/sessions/s01/payloads.jsonl.torn").read_bytes() == torn + b"\n"
     assert len(after_restart.acknowledged) == 100
     data = payloads.read_bytes()
     assert data.endswith(b"\n")
@@ -53,7 +59,7 @@ def test_sigkill_mid_stream_keeps_every_acknowledged_post_once_and_seq_continues
 def test_sigterm_finishes_cleanly_and_stamps_end_time(tmp_path):
     settings = collector_settings_for(tmp_path)
     config = write_settings(tmp_path / "collector.yaml", settings)
-    collector = LiveCollector(config)
+    collector = ServiceProcess.collector(config)
     result = asyncio.run(replay([Post(1, "gw1", b"[]", 0.0)], collector.url, TOKENS))
     assert collector.stop() == 0
     meta = json.loads((tmp_path / "raw/sessions/s01/session.json").read_text())

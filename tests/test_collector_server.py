@@ -5,7 +5,6 @@ from __future__ import annotations
 import asyncio
 import base64
 import json
-import threading
 import time
 from pathlib import Path
 
@@ -13,7 +12,7 @@ import numpy as np
 import pytest
 from aiohttp.test_utils import TestClient, TestServer
 
-from collector_fixtures import GATEWAYS, STATIC, TARGET, collector_settings_for, minew_body
+from collector_fixtures import GATEWAYS, STATIC, collector_settings_for, minew_body
 from visrssi.collector.camera import Camera, CameraError
 from visrssi.collector.server import Collector
 from visrssi.parse import parse_session

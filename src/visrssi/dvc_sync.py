@@ -10,10 +10,12 @@ module that script imports, and its `params` are the dotted config keys the rule
 from __future__ import annotations
 
 import ast
+import hashlib
 import os
 import re
 import subprocess
 import sys
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,7 +25,10 @@ from visrssi.paths import REPO_ROOT
 
 CONFIG_FILE = "config.yaml"
 HEADER = ("# Generated from the Snakefile by `visrssi dvc-sync`; do not edit by hand.\n"
-          "# tests/test_dvc_sync.py fails whenever this file and the Snakefile drift apart.\n")
+          "# tests/test_dvc_sync.py fails whenever this file and the Snakefile drift apart.\n"
+          "# A cmd ends in `# deps <digest>` of its dep list: DVC reruns a stage for a changed cmd,\n"
+          "# but not for a dep that left dvc.yaml (a removed session). Outs `persist`, which turns\n"
+          "# off DVC's run-cache: a run-cache restore would leave Snakemake's metadata behind.\n")
 SNAKEMAKE_CMD = "snakemake --cores all --no-hooks --force --allowed-rules {rule} --"
 
 
@@ -46,11 +51,11 @@ class Stage:
     jobs: list[Job] = field(default_factory=list)
 
 
-def snakemake_jobs(workdir: Path = REPO_ROOT, configfiles: list[Path] | None = None,
-                   config: dict | None = None, targets: tuple[str, ...] = ("all",)) -> list[Job]:
-    """Every job in the DAG for `targets`, built without running anything."""
+@contextmanager
+def loaded_workflow(workdir: Path = REPO_ROOT, configfiles: list[Path] | None = None,
+                    config: dict | None = None, targets: tuple[str, ...] = ("all",)):
+    """The Snakemake workflow object with its DAG for `targets` built, without running anything."""
     from snakemake.api import SnakemakeApi
-    from snakemake.io import is_flagged
     from snakemake.settings.types import (ConfigSettings, DAGSettings, OutputSettings,
                                           ResourceSettings)
     from snakemake.settings.enums import Quietness
@@ -68,29 +73,39 @@ def snakemake_jobs(workdir: Path = REPO_ROOT, configfiles: list[Path] | None = N
             workflow = workflow_api._workflow
             workflow._prepare_dag(forceall=True, ignore_incomplete=True, lock_warn_only=True)
             workflow._build_dag()
-            jobs = []
-            for job in workflow.dag.jobs:
-                if job.rule.name in targets:
-                    continue
-                script = job.rule.script
-                if script is not None:
-                    script = os.path.relpath(Path(job.rule.basedir.get_path_or_uri(secret_free=True)) / script, workdir)
-                settings_param = dict(job.params.items()).get("settings", {})
-                jobs.append(Job(
-                    rule=job.rule.name,
-                    wildcards=dict(job.wildcards_dict),
-                    inputs=sorted(set(map(str, job.input))),
-                    outputs=[str(f) for f in job.output],
-                    directories={str(f) for f in job.output if is_flagged(f, "directory")},
-                    params=sorted(settings_param),
-                    script=script,
-                ))
+            yield workflow
     finally:
         os.chdir(cwd)
+
+
+def snakemake_jobs(workdir: Path = REPO_ROOT, configfiles: list[Path] | None = None,
+                   config: dict | None = None, targets: tuple[str, ...] = ("all",)) -> list[Job]:
+    """Every job in the DAG for `targets`, built without running anything."""
+    from snakemake.io import is_flagged
+
+    workdir = Path(workdir).resolve()
+    with loaded_workflow(workdir, configfiles, config, targets) as workflow:
+        jobs = []
+        for job in workflow.dag.jobs:
+            if job.rule.name in targets:
+                continue
+            script = job.rule.script
+            if script is not None:
+                script = os.path.relpath(Path(job.rule.basedir.get_path_or_uri(secret_free=True)) / script, workdir)
+            settings_param = dict(job.params.items()).get("settings", {})
+            jobs.append(Job(
+                rule=job.rule.name,
+                wildcards=dict(job.wildcards_dict),
+                inputs=sorted(set(map(str, job.input))),
+                outputs=[str(f) for f in job.output],
+                directories={str(f) for f in job.output if is_flagged(f, "directory")},
+                params=sorted(settings_param),
+                script=script,
+            ))
     return sorted(jobs, key=lambda j: (j.rule, sorted(j.wildcards.items())))
 
 
-def module_deps(script: Path, package_root: Path = REPO_ROOT / "src") -> list[str]:
+def module_deps(script: Path, package_root: Path, root: Path) -> list[str]:
     """The `visrssi` modules a script imports, followed transitively, as paths."""
     found: set[Path] = set()
     pending = [script]
@@ -112,7 +127,7 @@ def module_deps(script: Path, package_root: Path = REPO_ROOT / "src") -> list[st
                         pending.append(candidate)
     # importing a module runs its package's __init__ too
     inits = {p.parent / "__init__.py" for p in found if (p.parent / "__init__.py").is_file()}
-    return sorted({os.path.relpath(p, REPO_ROOT) for p in found | inits})
+    return sorted({os.path.relpath(p, root) for p in found | inits})
 
 
 def _template(text: str, wildcards: dict[str, str], single: bool) -> str:
@@ -122,46 +137,86 @@ def _template(text: str, wildcards: dict[str, str], single: bool) -> str:
     return text
 
 
-def _stage_body(job: Job, single: bool) -> dict:
+def _is_written(config: dict, parts: list[str]) -> bool:
+    node = config
+    for part in parts:
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def tracked_params(job: Job, written: dict, coarse: bool = False) -> list[str]:
+    """The config keys DVC tracks for a job: those it reads that config.yaml writes down.
+
+    DVC refuses a param missing from its file, and a key left to its schema default cannot change
+    without being written. Tracking an ancestor instead would be too coarse (all of `twin` holds
+    `twin.sessions`, and adding a session must not touch the others), so a newly written key reaches
+    DVC with the next `visrssi dvc-sync`, which every `snakemake` run does first. `coarse` cuts keys
+    at the first wildcard value, so that every job of a foreach stage tracks the same keys when
+    config.yaml writes only some of them.
+    """
+    tracked = set()
+    for key in job.params:
+        parts = key.split(".")
+        if coarse:
+            values = set(job.wildcards.values())
+            parts = parts[:next((i for i, p in enumerate(parts) if p in values), len(parts))]
+        if parts and _is_written(written, parts):
+            tracked.add(".".join(parts))
+    # a key inside another tracked key adds nothing
+    return sorted(k for k in tracked if not any(k.startswith(f"{o}.") for o in tracked))
+
+
+def _stage_body(job: Job, single: bool, root: Path, written: dict, coarse: bool = False) -> dict:
     t = lambda s: _template(s, job.wildcards, single) if job.wildcards else s  # noqa: E731
-    code = [job.script, *module_deps(REPO_ROOT / job.script)] if job.script else []
+    code = [job.script, *module_deps(root / job.script, root / "src", root)] if job.script else []
     targets = " ".join(t(o) for o in job.outputs)
-    body: dict = {"cmd": f"{SNAKEMAKE_CMD.format(rule=job.rule)} {targets}",
-                  "deps": [t(d) for d in job.inputs] + code}
-    if job.params:
-        body["params"] = [{CONFIG_FILE: [t(p) for p in job.params]}]
+    deps = [t(d) for d in job.inputs] + code
+    digest = hashlib.md5("\n".join(sorted(deps)).encode()).hexdigest()[:12]
+    body: dict = {"cmd": f"{SNAKEMAKE_CMD.format(rule=job.rule)} {targets}  # deps {digest}",
+                  "deps": deps}
+    params = tracked_params(job, written, coarse)
+    if params:
+        body["params"] = [{CONFIG_FILE: [t(p) for p in params]}]
     outs, metrics, plots = [], [], []
     for out in job.outputs:
         name = Path(out).name
         bucket = metrics if name.endswith("metrics.json") else plots if name == "rec.csv" else outs
-        bucket.append(t(out))
+        bucket.append({t(out): {"persist": True}})
     for key, paths in (("outs", outs), ("metrics", metrics), ("plots", plots)):
         if paths:
             body[key] = paths
     return body
 
 
-def build_dvc_yaml(jobs: list[Job]) -> dict:
+def build_dvc_yaml(jobs: list[Job], root: Path = REPO_ROOT) -> dict:
     """The dvc.yaml content for these jobs."""
     by_rule: dict[str, list[Job]] = {}
     for job in jobs:
         by_rule.setdefault(job.rule, []).append(job)
+    config_file = root / CONFIG_FILE
+    written = (yaml.safe_load(config_file.read_text()) if config_file.is_file() else None) or {}
     stages = {}
     for rule, rule_jobs in by_rule.items():
         names = sorted(rule_jobs[0].wildcards)
         if not names:
-            stages[rule] = _stage_body(rule_jobs[0], single=True)
+            stages[rule] = _stage_body(rule_jobs[0], True, root, written)
             continue
         single = len(names) == 1
-        bodies = [_stage_body(j, single) for j in rule_jobs]
+        bodies = [_stage_body(j, single, root, written) for j in rule_jobs]
+        if any(b != bodies[0] for b in bodies):
+            bodies = [_stage_body(j, single, root, written, coarse=True) for j in rule_jobs]
         if any(b != bodies[0] for b in bodies):
             raise ValueError(f"rule {rule}: its jobs differ beyond their wildcards, so it cannot be "
                              "one foreach stage; make its inputs depend only on the wildcards")
         keys = [stage_name(rule, j.wildcards).split("@", 1)[1] for j in rule_jobs]
         foreach = keys if single else {k: dict(j.wildcards) for k, j in zip(keys, rule_jobs)}
         stages[rule] = {"foreach": foreach, "do": bodies[0]}
-    plots = sorted({p for body in stages.values() for p in (body.get("do", body).get("plots") or [])})
     document: dict = {"stages": stages}
+    # top-level plots take no ${item}, so they name every expanded stage's plot file
+    plots = sorted({entry_path(p) for body in expand_stages(document).values()
+                    for p in body.get("plots", [])})
     if plots:
         document["plots"] = [{p: {"x": "error_m", "y": "fraction"}} for p in plots]
     return document
@@ -195,8 +250,17 @@ def expand_stages(document: dict) -> dict[str, dict]:
     return expanded
 
 
+def entry_path(entry: str | dict) -> str:
+    """The path of a dvc.yaml deps/outs entry, written as a plain path or as {path: options}."""
+    return entry if isinstance(entry, str) else next(iter(entry))
+
+
+def stage_outputs(body: dict) -> list[str]:
+    return [entry_path(e) for key in ("outs", "metrics", "plots") for e in body.get(key, [])]
+
+
 def stage_files(body: dict) -> list[str]:
-    return [p for key in ("deps", "outs", "metrics", "plots") for p in body.get(key, [])]
+    return body.get("deps", []) + stage_outputs(body)
 
 
 def commit_built(dag_jobs, root: Path = Path(".")) -> None:
@@ -215,8 +279,8 @@ def commit_built(dag_jobs, root: Path = Path(".")) -> None:
             names.append(name)
     if not names:
         return
-    result = subprocess.run(["dvc", "commit", "--force", "--quiet", *sorted(set(names))], cwd=root,
-                            capture_output=True, text=True)
+    command = [sys.executable, "-m", "dvc", "commit", "--force", "--quiet", *sorted(set(names))]
+    result = subprocess.run(command, cwd=root, capture_output=True, text=True)
     if result.returncode != 0:
         print(f"VisRSSI: `dvc commit` failed, so dvc.lock lags behind:\n{result.stderr}",
               file=sys.stderr)
@@ -224,13 +288,47 @@ def commit_built(dag_jobs, root: Path = Path(".")) -> None:
 
 def sync(check: bool = False, root: Path = REPO_ROOT) -> bool:
     """Regenerate dvc.yaml from the Snakefile; with check=True only report drift."""
-    text = render(build_dvc_yaml(snakemake_jobs(root)))
+    document = build_dvc_yaml(snakemake_jobs(root), root)
+    text = render(document)
     path = root / "dvc.yaml"
     current = path.read_text() if path.exists() else ""
     if check:
         return current == text
-    path.write_text(text)
+    if text != current:
+        path.write_text(text)
+    prune_lock(root, set(expand_stages(document)))
     return True
+
+
+def prune_lock(root: Path, stage_names: set[str]) -> None:
+    """Drop the dvc.lock entries of stages that dvc.yaml no longer has (e.g. a removed session).
+
+    DVC keeps such entries forever; without them dvc.lock describes exactly the current pipeline.
+    """
+    path = root / "dvc.lock"
+    if not path.is_file():
+        return
+    lock = yaml.safe_load(path.read_text()) or {}
+    stages = lock.get("stages", {})
+    kept = {name: entry for name, entry in stages.items() if name in stage_names}
+    if kept != stages:
+        path.write_text(yaml.safe_dump({**lock, "stages": kept}, sort_keys=False, width=100))
+
+
+def keep_in_step(root: Path = Path(".")) -> None:
+    """Regenerate dvc.yaml before Snakemake runs jobs, so that a session added or removed since
+    (a new `dvc add`-ed folder, a changed twin.sessions) reaches DVC without a manual step.
+
+    Called from the Snakefile's `onstart`. It runs `visrssi dvc-sync` in a subprocess because
+    building a second DAG inside the running workflow would disturb Snakemake's global state.
+    """
+    if not (root / ".dvc").is_dir():
+        return
+    command = [sys.executable, "-m", "visrssi.cli", "dvc-sync"]
+    result = subprocess.run(command, cwd=root, capture_output=True, text=True)
+    if result.returncode != 0:
+        print(f"VisRSSI: `visrssi dvc-sync` failed, so dvc.yaml may lag behind:\n{result.stderr}",
+              file=sys.stderr)
 
 
 def register(subparsers) -> None:
@@ -241,7 +339,8 @@ def register(subparsers) -> None:
 
 
 def _run(args) -> int:
-    in_step = sync(check=args.check)
+    # like git, dvc and snakemake, act on the project in the current directory
+    in_step = sync(check=args.check, root=Path.cwd())
     if args.check and not in_step:
         print("dvc.yaml is out of step with the Snakefile: run `visrssi dvc-sync`", file=sys.stderr)
         return 1

@@ -37,7 +37,9 @@ def per_session(pattern):
 
 
 def final_targets():
-    return per_session("results/parse/{session}.json") + sfm_targets() + DATASET_TARGETS
+    return (
+        per_session("results/parse/{session}.json") + sfm_targets() + DATASET_TARGETS + MODEL_TARGETS
+    )
 
 
 def sfm_targets():
@@ -45,6 +47,11 @@ def sfm_targets():
     if config["source"] == "twin" and config["poses"]["source"] == "sfm":
         targets += per_session("results/sfm/{session}/audit.json")
     return targets
+
+
+def keep_dvc_yaml_in_step(log_file):
+    """Before jobs run, regenerate dvc.yaml, so that sessions added or removed since reach DVC."""
+    dvc_sync.keep_in_step()
 
 
 def record_in_dvc_lock(log_file):

@@ -139,7 +139,7 @@ rule dataset_plots:
             category="Dataset",
         ),
     params:
-        settings=settings(),
+        settings=settings("source", "twin.world"),
     log:
         "results/logs/dataset_plots/dataset_plots.log",
     benchmark:

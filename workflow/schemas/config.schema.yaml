@@ -24,8 +24,100 @@ properties:
       sessions: {type: integer, minimum: 1, maximum: 99, default: 2}
       duration_s: {type: number, exclusiveMinimum: 0, maximum: 86400, default: 150}
       camera_hz: {type: number, exclusiveMinimum: 0, maximum: 30, default: 1.0}
-      world: {type: string, default: office-160m2}
-      render: {type: boolean, default: true, description: "false writes payloads only (use with poses.source: truth)"}
+      world: {type: string, default: office-160m2, description: "A bundled world (src/visrssi/twin/worlds/<name>.yaml) or a path to a world YAML file"}
+      world_overrides:
+        type: object
+        default: {}
+        description: "Deep-merged into the world description (dicts merge, lists and values replace); see docs/twin.md"
+      render: {type: boolean, default: true, description: "false writes payloads and truth only, images/ stays empty (use with poses.source: truth)"}
+      camera:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "The robot's level pinhole camera, also used for the reference images"
+        properties:
+          width: {type: integer, minimum: 64, maximum: 4096, default: 640}
+          height: {type: integer, minimum: 48, maximum: 4096, default: 480}
+          hfov_deg: {type: number, minimum: 20, maximum: 150, default: 65, description: "Horizontal field of view"}
+          texels_per_m: {type: number, minimum: 16, maximum: 512, default: 128, description: "Texture resolution of every surface (mip-mapped)"}
+      degrade:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "Camera degradations applied to every rendered frame"
+        properties:
+          enabled: {type: boolean, default: true}
+          exposure_time_s: {type: number, minimum: 0, maximum: 0.2, default: 0.03, description: "Sets the motion blur from turning and driving"}
+          vibration_px: {type: number, minimum: 0, maximum: 20, default: 1.5, description: "Largest vertical shake blur, pixels"}
+          defocus_px: {type: number, minimum: 0, maximum: 5, default: 0.6, description: "Gaussian blur sigma, pixels"}
+          read_noise: {type: number, minimum: 0, maximum: 0.2, default: 0.012, description: "Sensor read-noise sigma (fraction of full scale)"}
+          shot_noise: {type: number, minimum: 0, maximum: 0.3, default: 0.04, description: "Photon noise: sigma = shot_noise * sqrt(signal)"}
+          exposure_drift_ev: {type: number, minimum: 0, maximum: 2, default: 0.3, description: "Std of the slow exposure drift, EV"}
+          exposure_tau_s: {type: number, exclusiveMinimum: 0, default: 40, description: "Correlation time of exposure and white-balance drift"}
+          auto_exposure: {type: number, minimum: 0, maximum: 1, default: 0.6, description: "How strongly auto-exposure pulls mean brightness to mid-grey"}
+          white_balance_drift: {type: number, minimum: 0, maximum: 0.3, default: 0.04, description: "Std of each channel's white-balance gain drift"}
+          vignetting: {type: number, minimum: 0, maximum: 0.9, default: 0.3, description: "Brightness loss in the image corners"}
+          radial_k1: {type: number, minimum: -0.5, maximum: 0.5, default: 0.0, description: "Radial distortion (COLMAP SIMPLE_RADIAL k); 0 keeps a PINHOLE camera"}
+          jpeg_quality: {type: integer, minimum: 10, maximum: 100, default: 85}
+      robot:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          speed_min_m_s: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.3, description: "Cruise speed is drawn per leg between min and max"}
+          speed_max_m_s: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.5}
+          max_turn_rate_deg_s: {type: number, exclusiveMinimum: 0, maximum: 180, default: 20}
+          max_turn_accel_deg_s2: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 60}
+          radius_m: {type: number, minimum: 0.05, maximum: 1, default: 0.3, description: "The robot never comes closer than this to an obstacle"}
+          clearance_m: {type: number, minimum: 0, maximum: 1, default: 0.15, description: "Extra margin kept by the path planner"}
+          lookahead_m: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.15, description: "Waypoint switching distance of the path follower"}
+          explore_scale_m: {type: number, exclusiveMinimum: 0, default: 4.0, description: "Nearer unvisited cells are preferred with weight exp(-distance / scale)"}
+      radio:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "BLE propagation and gateway behaviour; defaults and their sources are in docs/twin.md"
+        properties:
+          rssi_1m_dbm: {type: number, minimum: -90, maximum: -30, default: -59}
+          rssi_1m_spread_db: {type: number, minimum: 0, maximum: 10, default: 2.0, description: "Std of each gateway's RSSI at 1 m"}
+          tx_power_spread_db: {type: number, minimum: 0, maximum: 10, default: 1.0, description: "Std of each beacon's transmit power"}
+          path_loss_exponent:
+            type: array
+            items: {type: number, minimum: 1, maximum: 6}
+            minItems: 2
+            maxItems: 2
+            default: [1.8, 3.0]
+            description: "[min, max]: each gateway's log-distance exponent is drawn uniformly in this range"
+          wall_loss_db:
+            type: object
+            default: {}
+            additionalProperties: false
+            description: "COST-231 multi-wall loss per wall crossed"
+            properties:
+              light: {type: number, minimum: 0, maximum: 30, default: 3.4}
+              heavy: {type: number, minimum: 0, maximum: 40, default: 6.9}
+          shadowing_sigma_db: {type: number, minimum: 0, maximum: 15, default: 5.0}
+          shadowing_decorrelation_m: {type: number, exclusiveMinimum: 0, maximum: 50, default: 3.0}
+          drift_sigma_db: {type: number, minimum: 0, maximum: 10, default: 2.0, description: "Std of each gateway's slow drift within a session"}
+          drift_tau_s: {type: number, exclusiveMinimum: 0, default: 600}
+          rician_k_db: {type: number, minimum: -30, maximum: 30, default: 0.0, description: "Rician K-factor of the fast fading; very low means Rayleigh"}
+          channel_offset_sigma_db: {type: number, minimum: 0, maximum: 10, default: 1.5, description: "Fixed gain difference between the 3 advertising channels, per gateway"}
+          heading_loss_db: {type: number, minimum: 0, maximum: 30, default: 8.0, description: "Robot beacons: loss when the gateway is straight behind the antenna lobe"}
+          sensitivity_dbm: {type: number, minimum: -130, maximum: -60, default: -100}
+          loss_base: {type: number, minimum: 0, maximum: 1, default: 0.05, description: "Packet loss close to a gateway"}
+          loss_d50_m: {type: number, exclusiveMinimum: 0, default: 14.0, description: "Distance at which half the remaining packets are lost"}
+          loss_width_m: {type: number, exclusiveMinimum: 0, default: 3.0}
+          interference_noise_db: {type: number, minimum: 0, maximum: 20, default: 4.0, description: "Extra RSSI noise std in the interference zone"}
+          interference_loss: {type: number, minimum: 0, maximum: 1, default: 0.3, description: "Extra packet loss in the interference zone"}
+          adv_delay_max_ms: {type: number, minimum: 0, maximum: 10, default: 10, description: "BLE advDelay added to every advertising interval"}
+          clock_offset_sigma_s: {type: number, minimum: 0, maximum: 60, default: 0.4, description: "Std of each gateway's clock offset"}
+          clock_drift_ppm: {type: number, minimum: 0, maximum: 1000, default: 20}
+          upload_interval_s: {type: number, minimum: 0.1, maximum: 60, default: 1.0}
+          upload_jitter_s: {type: number, minimum: 0, maximum: 1, default: 0.05}
+          latency_median_s: {type: number, minimum: 0, maximum: 5, default: 0.05, description: "Network latency, log-normal"}
+          missed_upload_prob: {type: number, minimum: 0, maximum: 1, default: 0.01}
+          dropout_rate_per_h: {type: number, minimum: 0, maximum: 100, default: 2.0, description: "Gateway drop-outs per hour"}
+          dropout_mean_s: {type: number, minimum: 0, maximum: 3600, default: 10.0}
 
   parse:
     type: object
@@ -213,9 +305,9 @@ properties:
         additionalProperties: false
         properties:
           enabled: {type: boolean, default: true, description: "Also needs every gateway's position in site.json"}
-          method: {enum: [least_squares, weighted_centroid], default: least_squares}
+          method: {enum: [weighted_centroid, least_squares], default: weighted_centroid, description: "weighted_centroid measured 2.6 m against 4.4 m for least_squares on the twin (docs/models.md)"}
           rssi_at_1m_dbm: {type: number, minimum: -120, maximum: 0, default: -59}
-          path_loss_exponent: {type: number, minimum: 1, maximum: 6, default: 2.0}
+          path_loss_exponent: {type: number, minimum: 1, maximum: 6, default: 2.5, description: "Mid-range of the indoor literature values (1.8-3)"}
           beacon_height_m: {type: number, minimum: 0, maximum: 10, default: 1.0}
 
   train:

@@ -42,8 +42,16 @@ class Counters:
     write_errors: int = 0
     not_utf8: int = 0
     images_saved: int = 0
+    image_errors: int = 0
     without_image: int = 0
     per_gateway: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SavedImage:
+    frame_index: int
+    name: str
+    saving: asyncio.Future  # resolves once the JPEG is on disk (or failed, and was logged)
 
 
 def default_session_id() -> str:
@@ -57,17 +65,18 @@ class Collector:
         self.settings = settings
         raw_dir = Path(settings["raw_dir"])
         ensure_site(raw_dir, settings)
+        cam = settings["camera"]
+        camera = camera or open_camera(cam)  # before the session folder: a bad camera leaves no trace
+        self.camera_description = camera.describe()
+        self.feed = FrameFeed(camera, cam["mode"], cam["first_frame_timeout_s"], cam["max_frame_age_s"])
         self.folder = SessionFolder(raw_dir, settings["session"] or default_session_id())
         limits = settings["limits"]
         self.access = GatewayAccess(settings["gateways"], limits["rate_per_s"], limits["burst"])
-        cam = settings["camera"]
-        self.feed = FrameFeed(camera or open_camera(cam), cam["mode"], cam["first_frame_timeout_s"],
-                              cam["max_frame_age_s"])
         self.counters = Counters(per_gateway={g["name"]: {"stored": 0, "last_seen": None}
                                               for g in settings["gateways"]})
         self._started = time.monotonic()
         self._order = asyncio.Lock()  # seq, received_at and image are taken in arrival order
-        self._saved_frame: tuple[int, str] | None = None  # (frame index, image name) last written
+        self._saved: SavedImage | None = None  # the newest frame given to a payload
         self._meta_task: asyncio.Task | None = None
 
     # --- HTTP ---------------------------------------------------------------------------------
@@ -113,7 +122,7 @@ class Collector:
 
     # --- storing ------------------------------------------------------------------------------
     async def store(self, gateway: str, sender: str, body: bytes) -> int:
-        """Append one payload line and wait until it is on disk; returns its seq."""
+        """Append one payload line; returns its seq once the line and its image are on disk."""
         try:
             text, original = body.decode("utf-8"), None
         except UnicodeDecodeError:
@@ -122,8 +131,9 @@ class Collector:
             self.counters.not_utf8 += 1
         async with self._order:
             seq = self.folder.payloads.take_seq()
+            image = await self._image_for(seq)
             record = {"seq": seq, "received_at": utc_timestamp(), "gateway_hint": sender,
-                      "image": await self._image_for(seq), "body": text}
+                      "image": image.name if image else None, "body": text}
             if original is not None:
                 record["body_base64"] = original
             written = self.folder.payloads.submit(record)
@@ -133,34 +143,45 @@ class Collector:
             self.counters.write_errors += 1
             log.error("cannot append to %s: %s", self.folder.payloads.path, err)
             raise web.HTTPServiceUnavailable(text="the collector cannot write; the payload was not stored\n")
+        if image is not None:
+            await image.saving
         self.counters.stored += 1
         per_gateway = self.counters.per_gateway[gateway]
         per_gateway["stored"] += 1
         per_gateway["last_seen"] = record["received_at"]
         return seq
 
-    async def _image_for(self, seq: int) -> str | None:
-        """Save the camera's frame as this payload's image, or name the already saved one it reuses."""
+    async def _image_for(self, seq: int) -> SavedImage | None:
+        """The camera's frame for this payload: saved under this seq's name if new, else the reused one.
+
+        Saving runs beside the ordered section, so a slow encode or disk holds up only the payloads
+        that name that image.
+        """
         frame = await self.feed.frame()
         if frame is None:
             self.counters.without_image += 1
             return None
-        if self._saved_frame is None or self._saved_frame[0] != frame.index:
+        if self._saved is None or self._saved.frame_index != frame.index:
             name = self.folder.image_name(seq)
-            quality = self.settings["camera"]["jpeg_quality"]
-            try:
-                await asyncio.to_thread(lambda: self.folder.save_image(name, encode_jpeg(frame.pixels, quality)))
-            except (OSError, CameraError) as err:
-                log.error("cannot save %s: %s", name, err)
-                self.counters.without_image += 1
-                return None
-            self._saved_frame = (frame.index, name)
-            self.counters.images_saved += 1
-        return self._saved_frame[1]
+            self._saved = SavedImage(frame.index, name, asyncio.ensure_future(self._save(name, frame.pixels)))
+        return self._saved
+
+    async def _save(self, name: str, pixels) -> None:
+        quality = self.settings["camera"]["jpeg_quality"]
+        try:
+            await asyncio.to_thread(lambda: self.folder.save_image(name, encode_jpeg(pixels, quality)))
+        except (OSError, CameraError) as err:
+            # Its payloads keep the name (the parser reports the image missing and keeps the readings).
+            log.error("cannot save %s: %s", name, err)
+            self.counters.image_errors += 1
+            if self._saved is not None and self._saved.name == name:
+                self._saved = None  # the next payload tries again with a newer frame
+            return
+        self.counters.images_saved += 1
 
     # --- lifetime -----------------------------------------------------------------------------
     def write_session_json(self) -> None:
-        self.folder.write_meta(self.feed.camera.describe(), self.settings["notes"])
+        self.folder.write_meta(self.camera_description, self.settings["notes"])
 
     async def _keep_session_json_current(self) -> None:
         while True:

@@ -110,7 +110,7 @@ class PayloadLog:
         # One writer thread keeps the groups in seq order.
         self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="payload-log")
         self._queue: list[tuple[bytes, asyncio.Future]] = []
-        self._flushing = False
+        self._flusher: asyncio.Task | None = None
 
     @property
     def last_seq(self) -> int:
@@ -137,28 +137,25 @@ class PayloadLog:
         """Queue one line; the future resolves once it is on disk. Call in seq order."""
         future = asyncio.get_running_loop().create_future()
         self._queue.append((encode_line(record), future))
-        if not self._flushing:
-            self._flushing = True
-            asyncio.get_running_loop().create_task(self._flush())
+        if self._flusher is None or self._flusher.done():
+            self._flusher = asyncio.get_running_loop().create_task(self._flush())
         return future
 
     async def _flush(self) -> None:
+        """Write what is queued as one group, then the next group, until the queue is empty."""
         loop = asyncio.get_running_loop()
-        try:
-            while self._queue:
-                group, self._queue = self._queue, []
-                try:
-                    await loop.run_in_executor(self._executor, self._append, b"".join(line for line, _ in group))
-                except OSError as err:
-                    for _, future in group:
-                        if not future.done():
-                            future.set_exception(err)
-                else:
-                    for _, future in group:
-                        if not future.done():  # a cancelled waiter: stored, never answered
-                            future.set_result(None)
-        finally:
-            self._flushing = False
+        while self._queue:
+            group, self._queue = self._queue, []
+            try:
+                await loop.run_in_executor(self._executor, self._append, b"".join(line for line, _ in group))
+            except OSError as err:
+                for _, future in group:
+                    if not future.done():
+                        future.set_exception(err)
+            else:
+                for _, future in group:
+                    if not future.done():  # a cancelled waiter: stored, never answered
+                        future.set_result(None)
 
     def _append(self, data: bytes) -> None:
         """Write whole lines and fsync; on failure cut back, so no partial line stays behind."""
@@ -173,8 +170,8 @@ class PayloadLog:
         self._size += len(data)
 
     async def close(self) -> None:
-        while self._flushing:
-            await asyncio.sleep(0.001)
+        if self._flusher is not None:
+            await self._flusher
         self._executor.shutdown()
         os.close(self._fd)
 

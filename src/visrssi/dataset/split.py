@@ -98,11 +98,13 @@ def label_histograms(x: np.ndarray, y: np.ndarray, group: np.ndarray, n_groups: 
     return np.bincount(group * n_cells + cell, minlength=n_groups * n_cells).reshape(n_groups, n_cells)
 
 
+def _root_density(counts: np.ndarray) -> np.ndarray:
+    return np.sqrt(counts / np.maximum(counts.sum(axis=-1, keepdims=True), 1))
+
+
 def bhattacharyya(p_counts: np.ndarray, q_counts: np.ndarray) -> np.ndarray:
-    """Bhattacharyya coefficient of histograms given as counts (last axis = cells)."""
-    p = p_counts / np.maximum(p_counts.sum(axis=-1, keepdims=True), 1)
-    q = q_counts / np.maximum(q_counts.sum(axis=-1, keepdims=True), 1)
-    return np.sqrt(p * q).sum(axis=-1)
+    """Bhattacharyya coefficient sum(sqrt(p * q)) of histograms given as counts (last axis = cells)."""
+    return (_root_density(p_counts) * _root_density(q_counts)).sum(axis=-1)
 
 
 class _BlockDeal:
@@ -125,7 +127,7 @@ class _BlockDeal:
 
     def score(self, split_hist: np.ndarray) -> np.ndarray:
         """split_hist: (..., 3, cells)."""
-        roots = np.sqrt(split_hist / np.maximum(split_hist.sum(axis=-1, keepdims=True), 1))
+        roots = _root_density(split_hist)
         coefficient = sum((roots[..., i, :] * roots[..., j, :]).sum(axis=-1) for i, j in PAIRS) / len(PAIRS)
         return coefficient - self.PENALTY * self.violation(split_hist.sum(axis=-1))
 
@@ -171,23 +173,22 @@ class _BlockDeal:
         rows = np.arange(len(blocks))
         trial[rows, assign[blocks]] -= self.hist[blocks]
         trial[rows, targets] += self.hist[blocks]
-        changes = np.stack([np.stack([blocks, targets], axis=1)], axis=1)  # (moves, 1, 2)
+        changes = np.stack([blocks, targets], axis=1)[:, None, :]  # (moves, 1 change, [block, split])
         return changes, self.score(trial)
 
     def _swaps(self, assign, current, moves, move_scores):
         """Swaps between the best-moving blocks of each pair of splits, and their scores."""
-        pairs = []
+        changes = []
         for i, j in PAIRS:
             best_of = []
             for src, dst in ((i, j), (j, i)):
                 mask = (assign[moves[:, 0, 0]] == src) & (moves[:, 0, 1] == dst)
                 order = np.argsort(-move_scores[mask], kind="stable")[:SWAP_CANDIDATES]
                 best_of.append(moves[mask][order, 0, 0])
-            for a, b in itertools.product(*best_of):
-                pairs.append(((a, j), (b, i)))
-        if not pairs:
-            return np.empty((0, 2, 2), dtype=np.int64), np.empty(0)
-        changes = np.asarray(pairs, dtype=np.int64)
+            a, b = (grid.ravel() for grid in np.meshgrid(*best_of, indexing="ij"))
+            changes.append(np.stack([np.stack([a, np.full_like(a, j)], axis=1),
+                                     np.stack([b, np.full_like(b, i)], axis=1)], axis=1))
+        changes = np.concatenate(changes)
         trial = np.broadcast_to(current, (len(changes),) + current.shape).copy()
         rows = np.arange(len(changes))
         for side in range(2):

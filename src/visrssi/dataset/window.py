@@ -105,13 +105,13 @@ def window_session(readings: pd.DataFrame, poses: pd.DataFrame, site: Site, sess
     if not targets:
         raise WindowError("site.json lists no beacon with role 'target'; mark the robot's beacons")
     t = readings["t"].to_numpy(dtype=np.int64)
-    gateway = pd.Categorical(readings["gateway"], categories=gateway_macs).codes.astype(np.int64)
+    gateway = pd.Index(gateway_macs).get_indexer(readings["gateway"]).astype(np.int64)
     if settings.clock == "collector":
         offsets = clock_offsets(readings, gateway_macs)
         log.info("%s: gateway clock offsets (ms): %s", session,
                  ", ".join(f"{g.name} {o / 1e6:+.0f}" for g, o in zip(site.gateways, offsets)))
         t = t - offsets[gateway]
-    beacon = pd.Categorical(readings["beacon"], categories=targets).codes.astype(np.int64)
+    beacon = pd.Index(targets).get_indexer(readings["beacon"]).astype(np.int64)  # -1: not a target
     heard = (beacon >= 0) & (gateway >= 0)
     if not heard.any():
         raise WindowError(f"session {session}: no readings from the target beacons "

@@ -37,7 +37,7 @@ def rec_curve(errors: np.ndarray, step_m: float) -> pd.DataFrame:
     thresholds[-1] = max(thresholds[-1], float(np.max(errors)))
     ordered = np.sort(errors)
     within = np.searchsorted(ordered, thresholds, side="right") / len(errors)
-    return pd.DataFrame({"threshold_m": thresholds, "fraction": np.round(within, 6)})
+    return pd.DataFrame({"error_m": thresholds, "fraction": np.round(within, 6)})
 
 
 def predictions_table(keys: pd.DataFrame, truth: np.ndarray, predicted: np.ndarray) -> pd.DataFrame:

@@ -20,8 +20,8 @@ import torch
 
 from visrssi.models import registry
 from visrssi.models.evaluate import error_metrics, euclidean_errors, predictions_table, rec_curve
-from visrssi.models.geometric import GeometricLocaliser
-from visrssi.models.knn import KNNRegressor
+from visrssi.models.neighbours import KNNRegressor
+from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.models.sequences import Windows, build_windows, gateway_columns, step_seconds, time_prefix
 from visrssi.models.train import Localiser, TrainSettings, fit, make_deterministic, predict
 from visrssi.site import load_site
@@ -60,8 +60,8 @@ def fit_knn(splits: Splits, settings: Mapping[str, Any]) -> Fitted:
     knn = KNNRegressor(train[0], train[1].labels, weights=settings["weights"])
     val_errors = knn.choose_k(val[0], val[1].labels, settings["k_candidates"])
     log.info("knn: validation mean error by k: %s; chose k=%d", val_errors, knn.k)
-    checkpoint = {"k": knn.k, "weights": knn.weights, "fingerprints": torch.from_numpy(train[0]),
-                  "positions": torch.from_numpy(train[1].labels)}
+    checkpoint = {"k": knn.k, "weights": knn.weights, "fingerprints": torch.tensor(train[0]),
+                  "positions": torch.tensor(train[1].labels)}
     details = {"k": knn.k, "val_mean_m": round(val_errors[knn.k], 4), "train_samples": len(train[1])}
     return Fitted(test[1], knn.predict(test[0]), details, checkpoint, {})
 
@@ -102,7 +102,7 @@ def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_set
     localiser = Localiser(net, train.labels.mean(axis=0), train.labels.std(axis=0) + 1e-6)
     result = fit(localiser, train, val, train_settings, desc=name)
     log.info("%s: %s", name, result.summary())
-    checkpoint = {"steps": steps, "gateways": gateways, "state_dict": localiser.state_dict(),
+    checkpoint = {"steps": steps, "state_dict": localiser.state_dict(),
                   "history": result.history}
     details = {"epochs": result.epochs, "best_epoch": result.best_epoch, "stopped_by": result.stopped_by,
                "val_mean_m": round(result.best_val_error_m, 4), "train_samples": len(train),
@@ -113,7 +113,7 @@ def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_set
 
 
 def train_and_evaluate(name: str, settings: Mapping[str, Any], train_config: Mapping[str, Any],
-                       evaluate_config: Mapping[str, Any], dataset: Mapping[str, Path | str],
+                       rec_step_m: float, dataset: Mapping[str, Path | str],
                        outputs: Mapping[str, Path | str], threads: int = 1, train_percent: float = 100) -> dict:
     """Fit model `name` and write outputs["model"], ["metrics"], ["timing"], ["predictions"], ["rec"]."""
     started = time.perf_counter()
@@ -135,6 +135,16 @@ def train_and_evaluate(name: str, settings: Mapping[str, Any], train_config: Map
     Path(outputs["timing"]).write_text(json.dumps(timing, indent=2, sort_keys=True) + "\n")
     predictions_table(fitted.test.keys, fitted.test.labels, fitted.predicted).to_parquet(
         outputs["predictions"], index=False)
-    rec_curve(errors, evaluate_config["rec_step_m"]).to_csv(outputs["rec"], index=False)
+    rec_curve(errors, rec_step_m).to_csv(outputs["rec"], index=False)
     log.info("%s: test %s", name, metrics["test"])
     return metrics
+
+
+def load_localiser(path: Path | str) -> Localiser:
+    """Rebuild a trained neural model from its model.pt, ready for `train.predict`."""
+    checkpoint = torch.load(path, weights_only=False)
+    name = checkpoint["model"]
+    net = registry.build_net(name, checkpoint["settings"], checkpoint["steps"], len(checkpoint["gateways"]))
+    localiser = Localiser(net, np.zeros(2), np.ones(2))
+    localiser.load_state_dict(checkpoint["state_dict"])
+    return localiser

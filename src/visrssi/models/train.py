@@ -95,7 +95,7 @@ def _train_epoch(localiser, optimiser, features, targets, batch_size, generator)
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()
-        total += float(loss) * len(batch)
+        total += loss.item() * len(batch)
     return total / len(order)
 
 
@@ -112,7 +112,7 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
                          "both must be non-empty (lengthen the sessions or change split.fractions)")
     generator = torch.Generator().manual_seed(settings.seed)
     features = torch.from_numpy(train.features)
-    targets = localiser.standardise(torch.from_numpy(train.labels))
+    targets = localiser.standardise(torch.tensor(train.labels))
     optimiser = torch.optim.Adam(localiser.net.parameters(), lr=settings.lr)
     schedule = torch.optim.lr_scheduler.StepLR(optimiser, step_size=settings.lr_halve_every, gamma=0.5)
     best_error, best_epoch, best_state = math.inf, 0, copy.deepcopy(localiser.state_dict())

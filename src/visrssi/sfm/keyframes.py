@@ -52,7 +52,8 @@ def nearest_to_grid(t: np.ndarray, interval_ns: int) -> np.ndarray:
     """Indices into sorted `t` of the image nearest to each multiple of the interval from t[0]."""
     if len(t) == 0:
         return np.zeros(0, dtype=int)
-    targets = t[0] + interval_ns * np.arange((t[-1] - t[0]) // interval_ns + 1)
+    # The grid runs half an interval past the last image, so jitter cannot drop it.
+    targets = t[0] + interval_ns * np.arange((t[-1] - t[0] + interval_ns // 2) // interval_ns + 1)
     right = np.searchsorted(t, targets).clip(0, len(t) - 1)
     left = (right - 1).clip(0)
     nearest = np.where(np.abs(t[left] - targets) <= np.abs(t[right] - targets), left, right)

@@ -14,6 +14,7 @@ from typing import Any, Mapping
 import cv2
 import numpy as np
 
+from visrssi.twin.processes import ornstein_uhlenbeck
 from visrssi.twin.render import Camera
 
 
@@ -25,21 +26,6 @@ class FrameMotion:
     yaw_rate_rad_s: float
     exposure_ev: float
     white_balance: tuple[float, float, float]
-
-
-def ornstein_uhlenbeck(rng: np.random.Generator, times_s: np.ndarray, sigma: float, tau_s: float,
-                       dims: int = 1) -> np.ndarray:
-    """A stationary OU process sampled at increasing `times_s`: [len(times), dims]."""
-    out = np.empty((len(times_s), dims))
-    if len(times_s) == 0:
-        return out
-    out[0] = rng.normal(0.0, sigma, dims)
-    steps = np.diff(times_s)
-    keep = np.exp(-steps / tau_s)
-    shocks = rng.standard_normal((len(steps), dims)) * (sigma * np.sqrt(1.0 - keep**2))[:, None]
-    for i in range(len(steps)):  # one step per frame, not per pixel: cheap
-        out[i + 1] = keep[i] * out[i] + shocks[i]
-    return out
 
 
 def session_exposure(rng: np.random.Generator, times_s: np.ndarray, degrade: Mapping[str, Any]):

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+import cv2
 import numpy as np
 
 from visrssi.twin.textures import ALONG_Y, HORIZONTAL, Atlas, build_atlas, world_surfaces
@@ -131,35 +132,28 @@ class Renderer:
         ray_xy = np.where(kind == ALONG_Y, np.abs(d[None, :, 0]), np.abs(d[None, :, 1]))
         cos_inc = np.where(horizontal, np.abs(self.slope), ray_xy) / self.stretch
         footprint = (dist * self.stretch) / (self.camera.fx * np.sqrt(np.maximum(cos_inc, 0.02)))
-        colour = self._sample(surface.ravel(), s.ravel(), t.ravel(), footprint.ravel())
+        colour = self._sample(surface, s, t, footprint)
         shade = sf.shade[surface]
         # Walls darken towards the floor, away from the ceiling lights.
         shade = np.where(horizontal, shade, shade * (0.8 + 0.2 * pz / self.world.height))
-        img = colour.reshape(*surface.shape, 3) * shade[..., None]
+        img = colour * shade[..., None]
         return np.clip(img, 0.0, 1.0)
 
     def _sample(self, surface, s, t, footprint_m):
-        """Trilinear lookup: bilinear in the two mip levels around the pixel's footprint."""
+        """Trilinear lookup: OpenCV bilinear remaps of the two mip levels around each footprint."""
         a = self.atlas
         lod = np.log2(np.maximum(footprint_m * a.scale_s[surface, 0], 1e-6))
         lod = np.clip(lod, 0.0, a.levels - 1.001)
         lo = lod.astype(np.int64)
-        frac = (lod - lo).astype(np.float32)[:, None]
+        frac = (lod - lo).astype(np.float32)[..., None]
         near = self._bilinear(surface, lo, s, t)
         far = self._bilinear(surface, lo + 1, s, t)
         return (near * (1.0 - frac) + far * frac) * np.float32(1.0 / 255.0)
 
     def _bilinear(self, surface, level, s, t):
         a = self.atlas
-        w, h = a.width[surface, level], a.height[surface, level]
-        u = s * a.scale_s[surface, level] - 0.5
-        v = t * a.scale_t[surface, level] - 0.5
-        u0 = np.clip(np.floor(u), 0, w - 2).astype(np.int64)
-        v0 = np.clip(np.floor(v), 0, h - 2).astype(np.int64)
-        fu = np.clip(u - u0, 0.0, 1.0).astype(np.float32)[:, None]
-        fv = np.clip(v - v0, 0.0, 1.0).astype(np.float32)[:, None]
-        i00 = a.offset[surface, level] + v0 * w + u0
-        tex = a.texels
-        top = tex[i00] * (1.0 - fu) + tex[i00 + 1] * fu
-        bottom = tex[i00 + w] * (1.0 - fu) + tex[i00 + w + 1] * fu
-        return top * (1.0 - fv) + bottom * fv
+        u = np.clip(s * a.scale_s[surface, level] - 0.5, 0.0, a.width[surface, level] - 1)
+        v = np.clip(t * a.scale_t[surface, level] - 0.5, 0.0, a.height[surface, level] - 1)
+        map_x = (u + a.x0[surface, level]).astype(np.float32)
+        map_y = (v + a.y0[surface, level]).astype(np.float32)
+        return cv2.remap(a.image, map_x, map_y, cv2.INTER_LINEAR).astype(np.float32)

@@ -102,7 +102,8 @@ def _draw_shapes(rng, img, count, px_per_m):
     for _ in range(count):
         colour = _random_colour(rng)
         cx, cy = int(rng.integers(0, w)), int(rng.integers(0, h))
-        size = max(2, int(rng.uniform(0.04, 0.5) * px_per_m))
+        # Log-uniform sizes: many small marks for close views, a few large ones for far views.
+        size = max(2, int(math.exp(rng.uniform(math.log(0.02), math.log(0.5))) * px_per_m))
         shape = rng.integers(0, 5)
         if shape == 0:
             aspect = rng.uniform(0.3, 3.0)
@@ -172,40 +173,64 @@ def surface_texture(rng, size_m, material, px_per_m) -> np.ndarray:
     return img
 
 
+ATLAS_WIDTH = 8192  # OpenCV's remap needs images under 32767 pixels a side
+
+
 @dataclass(frozen=True)
 class Atlas:
-    """All surfaces' mip pyramids in one flat texel array, indexed by [surface, level]."""
+    """Every surface's mip pyramid packed into one image, so OpenCV's remap can sample it.
 
-    texels: np.ndarray  # [N, 3] uint8 RGB
-    offset: np.ndarray  # [surfaces, levels] int64, first texel of that level
-    width: np.ndarray  # [surfaces, levels] int64
-    height: np.ndarray  # [surfaces, levels] int64
-    scale_s: np.ndarray  # [surfaces, levels] float32, texels per metre along s
-    scale_t: np.ndarray  # [surfaces, levels] float32, texels per metre along t
+    Each level sits in its own rectangle with a one-texel replicated border, so bilinear lookups
+    never bleed into a neighbour. Tables are indexed [surface, level].
+    """
+
+    image: np.ndarray  # [H, ATLAS_WIDTH, 3] uint8 RGB
+    x0: np.ndarray  # left texel of the level's interior
+    y0: np.ndarray
+    width: np.ndarray
+    height: np.ndarray
+    scale_s: np.ndarray  # texels per metre along s
+    scale_t: np.ndarray  # texels per metre along t
     levels: int
 
 
 def build_atlas(world: World, surfaces: Surfaces, seed: int, px_per_m: float, levels: int = 8) -> Atlas:
     n = len(surfaces.kind)
-    offset = np.zeros((n, levels), np.int64)
-    width = np.ones((n, levels), np.int64)
-    height = np.ones((n, levels), np.int64)
-    chunks, total = [], 0
+    pyramids = []
     for i in range(n):
         if surfaces.visible[i]:
             rng = np.random.default_rng(np.random.SeedSequence([seed, 0x7E, i]))
-            level = surface_texture(rng, surfaces.size[i], world.materials[surfaces.material[i]],
-                                    px_per_m)
+            level = surface_texture(rng, surfaces.size[i], world.materials[surfaces.material[i]], px_per_m)
         else:
             level = np.full((2, 2, 3), 128, np.uint8)
-        for lv in range(levels):
-            offset[i, lv], height[i, lv], width[i, lv] = total, level.shape[0], level.shape[1]
-            chunks.append(level.reshape(-1, 3))
-            total += level.shape[0] * level.shape[1]
+        pyramid = [level]
+        for _ in range(levels - 1):
             if min(level.shape[:2]) >= 4:
                 level = cv2.pyrDown(level)
-    texels = np.concatenate(chunks)
+            pyramid.append(level)
+        pyramids.append(pyramid)
+    # Shelf packing, tallest first.
+    items = sorted(((p.shape[0], i, lv) for i, pyr in enumerate(pyramids) for lv, p in enumerate(pyr)),
+                   reverse=True)
+    x0 = np.zeros((n, levels), np.int64)
+    y0 = np.zeros((n, levels), np.int64)
+    x = y = shelf = 0
+    for h, i, lv in items:
+        w = pyramids[i][lv].shape[1]
+        if x + w + 2 > ATLAS_WIDTH:
+            x, y, shelf = 0, y + shelf, 0
+        x0[i, lv], y0[i, lv] = x + 1, y + 1
+        x, shelf = x + w + 2, max(shelf, h + 2)
+    image = np.zeros((y + shelf, ATLAS_WIDTH, 3), np.uint8)
+    width = np.zeros((n, levels), np.int64)
+    height = np.zeros((n, levels), np.int64)
+    for i, pyr in enumerate(pyramids):
+        for lv, tex in enumerate(pyr):
+            h, w = tex.shape[:2]
+            height[i, lv], width[i, lv] = h, w
+            image[y0[i, lv] - 1:y0[i, lv] + h + 1, x0[i, lv] - 1:x0[i, lv] + w + 1] = cv2.copyMakeBorder(
+                tex, 1, 1, 1, 1, cv2.BORDER_REPLICATE)
     size = np.maximum(surfaces.size, 1e-6)
-    return Atlas(texels, offset, width, height,
+    return Atlas(image, x0.astype(np.float32), y0.astype(np.float32), width, height,
                  (width / size[:, :1]).astype(np.float32), (height / size[:, 1:2]).astype(np.float32),
                  levels)

@@ -110,6 +110,14 @@ class FloorPlan:
         return out
 
 
+def _free_run(plan: FloorPlan, start, heading: float, limit_m: float = 8.0) -> float:
+    """How far the floor stays clear of obstacles straight ahead (up to `limit_m`)."""
+    steps = np.arange(0.0, limit_m, CLEARANCE_RES_M)
+    pts = np.column_stack([start[0] + steps * math.cos(heading), start[1] + steps * math.sin(heading)])
+    blocked = np.nonzero(plan.clearance(pts) < CLEARANCE_RES_M)[0]
+    return float(steps[blocked[0]]) if len(blocked) else limit_m
+
+
 def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
@@ -119,14 +127,21 @@ def explore(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.r
     """Simulate the robot for `duration_s` seconds from a random free start pose."""
     plan = plan or FloorPlan(world, robot["radius_m"] + robot["clearance_m"])
     cells = world.free_cells(1.0)
-    cell_node = np.array([plan.nearest_node(c) for c in cells])
-    reachable_cell = np.abs(plan.nodes[cell_node] - cells).max(axis=1) < 0.5
+    # Each cell's goal is its most open node, so the robot rarely stops nose-to-wall.
+    node_cell = np.floor(plan.nodes).astype(int)
+    node_clearance = np.where(plan.node_free, plan.clearance(plan.nodes), -1.0)
+    cell_node = np.array([int(np.argmax(np.where(np.all(node_cell == np.floor(c), axis=1), node_clearance, -2.0)))
+                          for c in cells])
+    reachable_cell = plan.node_free[cell_node]
     cell_index = {tuple(np.floor(c).astype(int)): k for k, c in enumerate(cells)}
     visits = np.zeros(len(cells))
 
     free_nodes = np.nonzero(plan.node_free)[0]
     x, y = plan.nodes[rng.choice(free_nodes)]
-    yaw = rng.uniform(-math.pi, math.pi)
+    # Start facing the longest free view, as an operator would place the robot.
+    headings = np.linspace(-math.pi, math.pi, 72, endpoint=False)
+    reach = [_free_run(plan, (x, y), h) for h in headings]
+    yaw = float(headings[int(np.argmax(reach))])
     omega = 0.0
     max_turn = math.radians(robot["max_turn_rate_deg_s"])
     max_accel = math.radians(robot["max_turn_accel_deg_s2"])
@@ -162,7 +177,7 @@ def explore(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.r
             speed = cruise * max(0.0, 1.0 - abs(err) / math.radians(30))
             nx = x + speed * STEP_S * math.cos(yaw)
             ny = y + speed * STEP_S * math.sin(yaw)
-            if world.inside_any_box(np.array([[nx, ny]]), margin=robot["radius_m"])[0]:
+            if world.clearance(np.array([[nx, ny]]))[0] < robot["radius_m"]:
                 nx, ny, speed = x, y, 0.0
             stalled = stalled + 1 if speed == 0.0 else 0
             rec[k] = (x, y, yaw, speed, omega)

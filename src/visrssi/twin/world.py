@@ -149,13 +149,25 @@ class World:
                    | (points[:, 1] < margin) | (points[:, 1] > self.depth - margin))
         return inside | outside
 
-    def wall_crossings(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Which boxes the floor segments a[N,2] -> b[N,2] cross: bool [N, boxes] (2-D slab test)."""
+    def clearance(self, points: np.ndarray) -> np.ndarray:
+        """Euclidean distance from floor points [N, 2] to the nearest box or room wall (0 inside)."""
+        p = np.asarray(points, float)
+        gap = np.maximum(np.maximum(self.box_lo[None] - p[:, None], p[:, None] - self.box_hi[None]), 0.0)
+        to_box = np.sqrt((gap**2).sum(axis=2)).min(axis=1)
+        to_room = np.minimum.reduce([p[:, 0], self.width - p[:, 0], p[:, 1], self.depth - p[:, 1]])
+        return np.minimum(to_box, np.maximum(to_room, 0.0))
+
+    def wall_crossings(self, a: np.ndarray, b: np.ndarray, boxes: np.ndarray | None = None) -> np.ndarray:
+        """Which boxes (all, or the indices `boxes`) the floor segments a[N,2] -> b[N,2] cross.
+
+        Returns bool [N, boxes], from a 2-D slab test.
+        """
+        lo, hi = (self.box_lo, self.box_hi) if boxes is None else (self.box_lo[boxes], self.box_hi[boxes])
         d = b - a
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = 1.0 / np.where(np.abs(d) < 1e-12, 1e-12, d)
-            t1 = (self.box_lo[None] - a[:, None]) * inv[:, None]
-            t2 = (self.box_hi[None] - a[:, None]) * inv[:, None]
+            t1 = (lo[None] - a[:, None]) * inv[:, None]
+            t2 = (hi[None] - a[:, None]) * inv[:, None]
         t_near = np.minimum(t1, t2).max(axis=2)
         t_far = np.maximum(t1, t2).min(axis=2)
         return (t_near <= t_far) & (t_far > 0.0) & (t_near < 1.0)

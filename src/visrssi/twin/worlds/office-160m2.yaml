@@ -9,9 +9,9 @@ size: [16.0, 10.0, 3.0]            # width (x), depth (y), height (z)
 materials:
   # texture: base colour (RGB 0-255), smooth noise amplitude and scale, fine grain, decorations
   # per square metre (shapes, text), and an optional tile grid. `wall` is the radio class.
-  painted_concrete: {wall: heavy, base: [178, 172, 160], noise: 0.10, noise_scale_m: 0.6, grain: 0.05, shapes_per_m2: 2.5, text_per_m2: 0.6}
-  poster_wall:      {wall: heavy, base: [196, 190, 176], noise: 0.08, noise_scale_m: 0.4, grain: 0.05, shapes_per_m2: 7.0, text_per_m2: 2.0}
-  plaster:          {wall: light, base: [214, 210, 200], noise: 0.02, noise_scale_m: 1.0, grain: 0.01, shapes_per_m2: 0.0, text_per_m2: 0.0}
+  painted_concrete: {wall: heavy, base: [178, 172, 160], noise: 0.10, noise_scale_m: 0.6, grain: 0.10, shapes_per_m2: 8.0, text_per_m2: 3.0}
+  poster_wall:      {wall: heavy, base: [196, 190, 176], noise: 0.08, noise_scale_m: 0.4, grain: 0.10, shapes_per_m2: 16.0, text_per_m2: 6.0}
+  plaster:          {wall: light, base: [214, 210, 200], noise: 0.03, noise_scale_m: 1.0, grain: 0.03, shapes_per_m2: 2.0, text_per_m2: 1.0}
   pinboard:         {wall: light, base: [150, 120, 90],  noise: 0.12, noise_scale_m: 0.2, grain: 0.10, shapes_per_m2: 9.0, text_per_m2: 3.0}
   concrete:         {wall: heavy, base: [150, 150, 146], noise: 0.14, noise_scale_m: 0.3, grain: 0.12, shapes_per_m2: 1.0, text_per_m2: 0.3}
   wood:             {wall: none,  base: [150, 105, 66],  noise: 0.15, noise_scale_m: 0.15, grain: 0.08, shapes_per_m2: 3.0, text_per_m2: 1.0}

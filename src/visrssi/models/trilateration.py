@@ -18,7 +18,7 @@ class GeometricLocaliser:
     rssi_at_1m_dbm: float = -59.0
     path_loss_exponent: float = 2.0
     beacon_height_m: float = 1.0
-    method: str = "least_squares"  # or "weighted_centroid"
+    method: str = "weighted_centroid"  # or "least_squares"
 
     def floor_ranges(self, rssi_dbm: np.ndarray) -> np.ndarray:
         """(samples, gateways) dBm -> horizontal distance to each gateway in metres."""

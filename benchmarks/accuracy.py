@@ -1,0 +1,91 @@
+"""Accuracy benchmark: the model table at paper-like scale on the twin (radio only, truth poses).
+
+Runs the real workflow in its own work folder with 7 sessions of 10 min, `twin.render: false` and
+`poses.source: truth`, then prints the model table, the ablation and each goal as a ratio to the
+KNN baseline of the same run. Usage:
+
+    .venv/bin/python benchmarks/accuracy.py [--sessions 7] [--duration-s 600] [--cores 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from visrssi.paths import REPO_ROOT
+
+# The training sizing that fits the 30-minute budget on 2 cores (see docs/models.md).
+TRAIN = {"max_epochs": 40, "time_budget_s": 240, "batch_size": 64, "patience": 8}
+TARGETS = ["results/report/models.csv", "results/report/ablation.csv"]
+
+
+def bench_config(sessions: int, duration_s: float, max_epochs: int | None) -> dict:
+    return {"source": "twin", "raw_dir": "data/raw",
+            "twin": {"sessions": sessions, "duration_s": float(duration_s), "render": False},
+            "poses": {"source": "truth"},
+            "train": {**TRAIN, **({"max_epochs": max_epochs} if max_epochs else {})}}
+
+
+def goals(table: pd.DataFrame) -> list[tuple[str, bool, str]]:
+    mean = dict(zip(table["key"], table["mean_m"]))
+    knn = mean["knn"]
+    learned = {k: v for k, v in mean.items() if k not in ("knn", "geometric")}
+    best = min(learned, key=learned.get)
+    recurrent = ["rnn", "gru", "lstm", "bigru", "bilstm", "per_gateway_lstm"]
+    return [
+        ("per-gateway LSTM <= 0.55 x KNN", mean["per_gateway_lstm"] <= 0.55 * knn,
+         f"{mean['per_gateway_lstm'] / knn:.3f} x"),
+        ("best model <= 0.50 x KNN", learned[best] <= 0.50 * knn, f"{best}: {learned[best] / knn:.3f} x"),
+        ("every recurrent model beats the MLP", all(mean[k] < mean["mlp"] for k in recurrent),
+         ", ".join(f"{k} {mean[k]:.2f}" for k in recurrent) + f" vs MLP {mean['mlp']:.2f}"),
+        ("MLP beats KNN", mean["mlp"] < knn, f"{mean['mlp']:.2f} vs {knn:.2f} m"),
+    ]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sessions", type=int, default=7)
+    parser.add_argument("--duration-s", type=float, default=600)
+    parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--max-epochs", type=int, default=None, help="override the sizing (smoke runs)")
+    parser.add_argument("--workdir", type=Path, default=REPO_ROOT / "benchmarks" / "out" / "accuracy")
+    args = parser.parse_args(argv)
+    args.workdir.mkdir(parents=True, exist_ok=True)
+    config_path = args.workdir / "bench.yaml"
+    config_path.write_text(yaml.safe_dump(bench_config(args.sessions, args.duration_s, args.max_epochs)))
+    started = time.perf_counter()
+    command = [sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "-d", str(args.workdir),
+               "--configfile", str(REPO_ROOT / "config.yaml"), str(config_path), "--cores", str(args.cores),
+               "--quiet", "progress", "--", *TARGETS]
+    done = subprocess.run(command)
+    wall = time.perf_counter() - started
+    if done.returncode:
+        print(f"the workflow failed (exit {done.returncode}); logs under {args.workdir}/results/logs/")
+        return done.returncode
+    report = args.workdir / "results" / "report"
+    print((report / "models.md").read_text())
+    print((report / "ablation.md").read_text())
+    table = pd.read_csv(report / "models.csv")
+    print("| model | epochs | stopped by | s/epoch | train s |\n|---|---|---|---|---|")
+    for key in table["key"]:
+        metrics = json.loads((args.workdir / "results" / "models" / key / "metrics.json").read_text())
+        timing = json.loads((args.workdir / "results" / "models" / key / "timing.json").read_text())
+        print(f"| {key} | {metrics.get('epochs', '–')} | {metrics.get('stopped_by', '–')} | "
+              f"{timing.get('seconds_per_epoch', '–')} | {timing.get('train_seconds', timing['job_seconds'])} |")
+    print()
+    for goal, met, detail in goals(table):
+        print(f"{'PASS' if met else 'MISS'}  {goal}: {detail}")
+    print(f"\nwall time, twin to report: {wall:.0f} s on --cores {args.cores} "
+          f"({args.sessions} sessions x {args.duration_s:.0f} s; goal <= 1800 s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""Throughput benchmark: the fused per-gateway LSTMs against 5 separate nn.LSTMs, and the seconds
+per training epoch of every neural model at the accuracy benchmark's scale.
+
+    .venv/bin/python benchmarks/models_throughput.py [--threads 1] [--samples 8820] [--seconds 3]
+
+Both per-gateway variants run in the same process on the same inputs with the same weights; the
+figure that matters is their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pandas as pd
+import torch
+from torch import nn
+
+from visrssi import config
+from visrssi.models import nets, registry
+from visrssi.models.catalogue import NEURAL
+from visrssi.models.sequences import Windows
+from visrssi.models.train import Localiser, TrainSettings, _train_epoch, make_deterministic
+
+GATEWAYS = 5
+# 7 sessions x 600 s x 3 target beacons x 70 % train
+BENCH_TRAIN_SAMPLES = 8820
+
+
+def samples_per_second(step, batch: int, seconds: float) -> float:
+    step()  # warm-up
+    done, started = 0, time.perf_counter()
+    while time.perf_counter() - started < seconds:
+        step()
+        done += batch
+    return done / (time.perf_counter() - started)
+
+
+def fused_against_separate(settings: dict, batches: list[int], seconds: float) -> pd.DataFrame:
+    steps = int(settings["window_s"])
+    rows = []
+    for batch in batches:
+        window, target = torch.randn(batch, steps, GATEWAYS), torch.randn(batch, 2)
+        separate = nets.SeparatePerGatewayLSTM(GATEWAYS, settings["hidden"], settings["fc_layers"], settings["fc_hidden"])
+        fused = nets.PerGatewayLSTM(GATEWAYS, settings["hidden"], settings["fc_layers"], settings["fc_hidden"])
+        fused.lstms.load_separate(list(separate.lstms))
+        fused.head.load_state_dict(separate.head.state_dict())
+        for mode in ("train", "inference"):
+            rates = {}
+            for name, model in (("separate", separate), ("fused", fused)):
+                optimiser = torch.optim.Adam(model.parameters(), lr=1e-4)
+
+                def train_step(model=model, optimiser=optimiser):
+                    loss = nn.functional.smooth_l1_loss(model(window), target)
+                    optimiser.zero_grad()
+                    loss.backward()
+                    optimiser.step()
+
+                @torch.no_grad()
+                def infer_step(model=model):
+                    model(window)
+
+                rates[name] = samples_per_second(train_step if mode == "train" else infer_step, batch, seconds)
+            rows.append({"batch": batch, "mode": mode, "separate_samples_s": round(rates["separate"]),
+                         "fused_samples_s": round(rates["fused"]),
+                         "fused_x": round(rates["fused"] / rates["separate"], 2)})
+    return pd.DataFrame(rows)
+
+
+def seconds_per_epoch(models_config: dict, train_config: dict, samples: int) -> pd.DataFrame:
+    rng = np.random.default_rng(0)
+    rows = []
+    for name in NEURAL:
+        settings = models_config[name]
+        steps = int(settings["window_s"])
+        windows = Windows(rng.normal(size=(samples, steps, GATEWAYS)).astype(np.float32),
+                          rng.uniform(0, 10, size=(samples, 2)).astype(np.float32), pd.DataFrame())
+        localiser = Localiser(registry.build_net(name, settings, steps, GATEWAYS), np.full(2, 5.0), np.ones(2))
+        train = TrainSettings.from_config(train_config, settings)
+        optimiser = torch.optim.Adam(localiser.parameters(), lr=train.lr)
+        targets = localiser.standardise(torch.from_numpy(windows.labels))
+        started = time.perf_counter()
+        _train_epoch(localiser, optimiser, torch.from_numpy(windows.features), targets, train.batch_size,
+                     torch.Generator().manual_seed(0))
+        rows.append({"model": name, "window_s": settings["window_s"],
+                     "parameters": sum(p.numel() for p in localiser.parameters()),
+                     "s_per_epoch": round(time.perf_counter() - started, 2)})
+    return pd.DataFrame(rows)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (the train rule uses 1)")
+    parser.add_argument("--samples", type=int, default=BENCH_TRAIN_SAMPLES)
+    parser.add_argument("--seconds", type=float, default=3.0, help="measuring time per variant")
+    parser.add_argument("--batches", type=int, nargs="+", default=[1, 16, 64, 256])
+    args = parser.parse_args(argv)
+    make_deterministic(0, args.threads)
+    defaults = config.load()
+    print(f"torch {torch.__version__}, {args.threads} thread(s)\n")
+    print("Per-gateway LSTMs (hidden 128, 20 steps): fused against 5 separate nn.LSTM, samples/s")
+    print(fused_against_separate(defaults["models"]["per_gateway_lstm"], args.batches, args.seconds)
+          .to_string(index=False))
+    print(f"\nSeconds per training epoch at {args.samples} samples, batch {defaults['train']['batch_size']}")
+    print(seconds_per_epoch(defaults["models"], defaults["train"], args.samples).to_string(index=False))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,79 @@
+"""Twin benchmark: rendering cost per frame, payload generation at paper scale, the default twin.
+
+Prints each figure next to its goal (issue 3) and as a ratio to a baseline measured in the same
+run: one JPEG encode of a 640x480 frame (the least work any camera pipeline does per frame).
+Usage:
+
+    .venv/bin/python benchmarks/twin.py [--frames 20] [--skip-default]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+import cv2
+import numpy as np
+
+from visrssi import config
+from visrssi.twin import writer
+
+
+def timed(fn, *args, **kwargs) -> float:
+    start = time.perf_counter()
+    fn(*args, **kwargs)
+    return time.perf_counter() - start
+
+
+def jpeg_baseline_ms(frame: np.ndarray, repeats: int = 20) -> float:
+    bgr = np.ascontiguousarray(frame[..., ::-1])
+    return 1000 * timed(lambda: [cv2.imencode(".jpg", bgr) for _ in range(repeats)]) / repeats
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=20)
+    parser.add_argument("--skip-default", action="store_true", help="skip the default twin's wall time")
+    args = parser.parse_args()
+    cv2.setNumThreads(1)
+
+    twin = writer.Twin(config.load())
+    atlas_s = timed(lambda: twin.renderer)
+    plan = writer.plan_session(twin, "s01")
+    poses = plan.frame_poses(twin.world.camera_height)[: args.frames]
+    twin.frame_jpeg(tuple(poses[0]))  # warm caches
+    render_s = timed(lambda: [twin.renderer.render(*p) for p in poses]) / len(poses)
+    frame_s = timed(lambda: [twin.frame_jpeg(tuple(p), rng=np.random.default_rng(0)) for p in poses]) / len(poses)
+    baseline_ms = jpeg_baseline_ms(twin.degrader.apply(twin.renderer.render(*poses[0]), writer.STILL,
+                                                       np.random.default_rng(0)))
+    print(f"baseline: JPEG encode of one 640x480 frame       {baseline_ms:7.1f} ms")
+    print(f"texture atlas build (once per process)           {atlas_s:7.2f} s")
+    print(f"render only, per frame, 1 core                   {1000 * render_s:7.1f} ms "
+          f"({1000 * render_s / baseline_ms:.1f}x baseline)")
+    print(f"render + degrade + JPEG, per frame, 1 core       {1000 * frame_s:7.1f} ms "
+          f"({1000 * frame_s / baseline_ms:.1f}x baseline; goal <= 150 ms: "
+          f"{'met' if frame_s <= 0.150 else 'MISSED'})")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        paper = config.load(overrides={"raw_dir": tmp, "twin": {"duration_s": 1800.0, "render": False}})
+        payload_s = timed(writer.write_session, paper, "s01", tmp)
+        lines = sum(1 for _ in open(f"{tmp}/sessions/s01/payloads.jsonl"))
+        print(f"30-min session without rendering ({lines} POSTs)  {payload_s:7.2f} s "
+              f"({1000 * payload_s / baseline_ms:.0f}x baseline; goal <= 5 s: "
+              f"{'met' if payload_s <= 5 else 'MISSED'})")
+
+    if args.skip_default:
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        default = config.load(overrides={"raw_dir": tmp})
+        t = default["twin"]
+        wall_s = timed(writer.write_dataset, default, tmp, threads=2)
+        frames = int(t["sessions"] * t["duration_s"] * t["camera_hz"])
+        print(f"default twin ({t['sessions']} x {t['duration_s']:.0f} s at {t['camera_hz']} Hz = {frames} frames "
+              f"+ {len(twin.world.reference_poses)} references), 2 processes  {wall_s:7.1f} s "
+              f"({1000 * wall_s / baseline_ms:.0f}x baseline; goal <= 90 s: {'met' if wall_s <= 90 else 'MISSED'})")
+
+
+if __name__ == "__main__":
+    main()

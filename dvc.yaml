@@ -1,0 +1,646 @@
+# Generated from the Snakefile by `visrssi dvc-sync`; do not edit by hand.
+# tests/test_dvc_sync.py fails whenever this file and the Snakefile drift apart.
+# A cmd ends in `# deps <digest>` of its dep list: DVC reruns a stage for a changed cmd,
+# but not for a dep that left dvc.yaml (a removed session). Outs `persist`, which turns
+# off DVC's run-cache: a run-cache restore would leave Snakemake's metadata behind.
+stages:
+  ablation:
+    foreach:
+    - '25'
+    - '50'
+    - '75'
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
+        results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
+        results/ablation/train_${item}/rec.csv  # deps f36ba87f6ace'
+      deps:
+      - data/raw/site.json
+      - results/dataset/norm.json
+      - results/dataset/test.parquet
+      - results/dataset/train.parquet
+      - results/dataset/val.parquet
+      - workflow/scripts/models_train.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/models/__init__.py
+      - src/visrssi/models/catalogue.py
+      - src/visrssi/models/evaluate.py
+      - src/visrssi/models/neighbours.py
+      - src/visrssi/models/nets.py
+      - src/visrssi/models/registry.py
+      - src/visrssi/models/run.py
+      - src/visrssi/models/sequences.py
+      - src/visrssi/models/train.py
+      - src/visrssi/models/trilateration.py
+      - src/visrssi/site.py
+      params:
+      - config.yaml:
+        - models.per_gateway_lstm
+        - train
+      outs:
+      - results/ablation/train_${item}/model.pt:
+          persist: true
+      - results/ablation/train_${item}/timing.json:
+          persist: true
+      - results/ablation/train_${item}/predictions.parquet:
+          persist: true
+      metrics:
+      - results/ablation/train_${item}/metrics.json:
+          persist: true
+      plots:
+      - results/ablation/train_${item}/rec.csv:
+          persist: true
+  align:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules align -- results/sfm/${item}/aligned
+        results/align/${item}.json  # deps 6e9c3ead2171'
+      deps:
+      - data/raw/reference/locations.txt
+      - results/sfm/${item}/sparse
+      - workflow/scripts/sfm_align.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/align.py
+      - src/visrssi/sfm/names.py
+      params:
+      - config.yaml:
+        - align.max_error_m
+        - align.min_common_images
+      outs:
+      - results/sfm/${item}/aligned:
+          persist: true
+      - results/align/${item}.json:
+          persist: true
+  audit:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
+        results/sfm/${item}/audit.parquet  # deps 8725b983f804'
+      deps:
+      - data/raw/truth/${item}.parquet
+      - results/poses/${item}.parquet
+      - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_audit.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/audit.py
+      outs:
+      - results/sfm/${item}/audit.json:
+          persist: true
+      - results/sfm/${item}/audit.parquet:
+          persist: true
+  dataset_plots:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_plots -- results/dataset/split_histograms.png
+      results/dataset/rssi_maps.png  # deps bb3eb8232322'
+    deps:
+    - data/raw/site.json
+    - results/dataset/split.json
+    - results/dataset/split/test.parquet
+    - results/dataset/split/train.parquet
+    - results/dataset/split/val.parquet
+    - workflow/scripts/dataset_plots.py
+    - src/visrssi/__init__.py
+    - src/visrssi/config.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/columns.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/split.py
+    - src/visrssi/logs.py
+    - src/visrssi/paths.py
+    - src/visrssi/site.py
+    - src/visrssi/twin/__init__.py
+    - src/visrssi/twin/world.py
+    params:
+    - config.yaml:
+      - source
+      - twin.world
+    outs:
+    - results/dataset/split_histograms.png:
+        persist: true
+    - results/dataset/rssi_maps.png:
+        persist: true
+  export:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/csv/train.csv
+      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/stats.json  # deps 310d3e119ff5'
+    deps:
+    - results/dataset/split/test.parquet
+    - results/dataset/split/train.parquet
+    - results/dataset/split/val.parquet
+    - results/interpolate/s01.json
+    - results/interpolate/s02.json
+    - results/poses/s01.parquet
+    - results/poses/s02.parquet
+    - workflow/scripts/dataset_export.py
+    - src/visrssi/__init__.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/columns.py
+    - src/visrssi/dataset/export.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/split.py
+    - src/visrssi/logs.py
+    params:
+    - config.yaml:
+      - window.seconds
+    outs:
+    - results/dataset/csv/train.csv:
+        persist: true
+    - results/dataset/csv/val.csv:
+        persist: true
+    - results/dataset/csv/test.csv:
+        persist: true
+    - results/dataset/stats.json:
+        persist: true
+  features:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules features -- results/sfm/${item}/features.db  #
+        deps c3866f3c6166'
+      deps:
+      - data/raw/reference/images
+      - data/raw/sessions/${item}/images
+      - data/raw/site.json
+      - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_features.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/features.py
+      - src/visrssi/sfm/keyframes.py
+      - src/visrssi/sfm/names.py
+      - src/visrssi/site.py
+      params:
+      - config.yaml:
+        - keyframes.others
+        - sfm.first_octave
+        - sfm.max_num_features
+      outs:
+      - results/sfm/${item}/features.db:
+          persist: true
+  interpolate:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules interpolate -- results/filled/${item}.parquet
+        results/interpolate/${item}.json  # deps c6b6851fc906'
+      deps:
+      - results/windows/${item}.parquet
+      - workflow/scripts/dataset_interpolate.py
+      - src/visrssi/__init__.py
+      - src/visrssi/dataset/__init__.py
+      - src/visrssi/dataset/columns.py
+      - src/visrssi/dataset/interpolate.py
+      - src/visrssi/dataset/io.py
+      - src/visrssi/logs.py
+      params:
+      - config.yaml:
+        - interpolate.max_gap_s
+      outs:
+      - results/filled/${item}.parquet:
+          persist: true
+      - results/interpolate/${item}.json:
+          persist: true
+  keyframes:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules keyframes -- results/sfm/${item}/keyframes.parquet  #
+        deps 671ca485aff3'
+      deps:
+      - data/raw/sessions/${item}/images
+      - data/raw/site.json
+      - results/images/${item}.parquet
+      - workflow/scripts/sfm_keyframes.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/keyframes.py
+      - src/visrssi/site.py
+      params:
+      - config.yaml:
+        - keyframes.interval_s
+        - keyframes.select
+      outs:
+      - results/sfm/${item}/keyframes.parquet:
+          persist: true
+  map:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules map -- results/sfm/${item}/sparse
+        results/sfm/${item}/map.json  # deps 6b893afdb1a6'
+      deps:
+      - results/sfm/${item}/database.db
+      - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_map.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/mapping.py
+      - src/visrssi/sfm/names.py
+      params:
+      - config.yaml:
+        - keyframes.others
+        - sfm.global_above
+        - sfm.mapper
+      outs:
+      - results/sfm/${item}/sparse:
+          persist: true
+      - results/sfm/${item}/map.json:
+          persist: true
+  match:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules match -- results/sfm/${item}/database.db
+        results/sfm/${item}/pairs.txt  # deps 05585a3d7f64'
+      deps:
+      - results/sfm/${item}/features.db
+      - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_match.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/matching.py
+      - src/visrssi/sfm/names.py
+      params:
+      - config.yaml:
+        - keyframes.others
+        - sfm.matcher
+        - sfm.overlap
+      outs:
+      - results/sfm/${item}/database.db:
+          persist: true
+      - results/sfm/${item}/pairs.txt:
+          persist: true
+  normalize:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules normalize -- results/dataset/train.parquet
+      results/dataset/val.parquet results/dataset/test.parquet results/dataset/norm.json  # deps b6759964c056'
+    deps:
+    - results/dataset/split/test.parquet
+    - results/dataset/split/train.parquet
+    - results/dataset/split/val.parquet
+    - workflow/scripts/dataset_normalize.py
+    - src/visrssi/__init__.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/columns.py
+    - src/visrssi/dataset/export.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/split.py
+    - src/visrssi/logs.py
+    outs:
+    - results/dataset/train.parquet:
+        persist: true
+    - results/dataset/val.parquet:
+        persist: true
+    - results/dataset/test.parquet:
+        persist: true
+    - results/dataset/norm.json:
+        persist: true
+  parse:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
+        results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
+        deps 019c0b19d896'
+      deps:
+      - data/raw/sessions/${item}/payloads.jsonl
+      - data/raw/sessions/${item}/session.json
+      - data/raw/site.json
+      - workflow/scripts/parse.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/parse.py
+      - src/visrssi/site.py
+      params:
+      - config.yaml:
+        - parse
+      outs:
+      - results/readings/${item}.parquet:
+          persist: true
+      - results/quarantine/${item}.parquet:
+          persist: true
+      - results/images/${item}.parquet:
+          persist: true
+      - results/parse/${item}.json:
+          persist: true
+  poses:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
+        deps 0021a646cc43'
+      deps:
+      - results/sfm/${item}/aligned
+      - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_poses.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/poses.py
+      params:
+      - config.yaml:
+        - poses.max_gap_s
+        - poses.source
+      outs:
+      - results/poses/${item}.parquet:
+          persist: true
+  report_ablation:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_ablation -- results/report/ablation.csv
+      results/report/ablation.md results/report/ablation.png  # deps 4cddc115b053'
+    deps:
+    - results/ablation/train_25/metrics.json
+    - results/ablation/train_50/metrics.json
+    - results/ablation/train_75/metrics.json
+    - results/models/per_gateway_lstm/metrics.json
+    - workflow/scripts/report_ablation.py
+    - src/visrssi/__init__.py
+    - src/visrssi/logs.py
+    - src/visrssi/models/__init__.py
+    - src/visrssi/models/catalogue.py
+    - src/visrssi/report/__init__.py
+    - src/visrssi/report/plots.py
+    - src/visrssi/report/tables.py
+    outs:
+    - results/report/ablation.csv:
+        persist: true
+    - results/report/ablation.md:
+        persist: true
+    - results/report/ablation.png:
+        persist: true
+  report_models:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
+      results/report/models.md results/report/rec_curves.png  # deps cfdc4b303a03'
+    deps:
+    - results/models/bigru/metrics.json
+    - results/models/bigru/rec.csv
+    - results/models/bilstm/metrics.json
+    - results/models/bilstm/rec.csv
+    - results/models/geometric/metrics.json
+    - results/models/geometric/rec.csv
+    - results/models/gru/metrics.json
+    - results/models/gru/rec.csv
+    - results/models/knn/metrics.json
+    - results/models/knn/rec.csv
+    - results/models/lstm/metrics.json
+    - results/models/lstm/rec.csv
+    - results/models/mlp/metrics.json
+    - results/models/mlp/rec.csv
+    - results/models/per_gateway_lstm/metrics.json
+    - results/models/per_gateway_lstm/rec.csv
+    - results/models/rnn/metrics.json
+    - results/models/rnn/rec.csv
+    - results/models/transformer/metrics.json
+    - results/models/transformer/rec.csv
+    - workflow/scripts/report_models.py
+    - src/visrssi/__init__.py
+    - src/visrssi/logs.py
+    - src/visrssi/models/__init__.py
+    - src/visrssi/models/catalogue.py
+    - src/visrssi/report/__init__.py
+    - src/visrssi/report/plots.py
+    - src/visrssi/report/tables.py
+    params:
+    - config.yaml:
+      - models
+    outs:
+    - results/report/models.csv:
+        persist: true
+    - results/report/models.md:
+        persist: true
+    - results/report/rec_curves.png:
+        persist: true
+  split:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules split -- results/dataset/split/train.parquet
+      results/dataset/split/val.parquet results/dataset/split/test.parquet results/dataset/split.json  #
+      deps cf7676fc7a2b'
+    deps:
+    - results/filled/s01.parquet
+    - results/filled/s02.parquet
+    - workflow/scripts/dataset_split.py
+    - src/visrssi/__init__.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/split.py
+    - src/visrssi/logs.py
+    params:
+    - config.yaml:
+      - split
+    outs:
+    - results/dataset/split/train.parquet:
+        persist: true
+    - results/dataset/split/val.parquet:
+        persist: true
+    - results/dataset/split/test.parquet:
+        persist: true
+    - results/dataset/split.json:
+        persist: true
+  train:
+    foreach:
+    - bigru
+    - bilstm
+    - geometric
+    - gru
+    - knn
+    - lstm
+    - mlp
+    - per_gateway_lstm
+    - rnn
+    - transformer
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
+        results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
+        results/models/${item}/rec.csv  # deps f36ba87f6ace'
+      deps:
+      - data/raw/site.json
+      - results/dataset/norm.json
+      - results/dataset/test.parquet
+      - results/dataset/train.parquet
+      - results/dataset/val.parquet
+      - workflow/scripts/models_train.py
+      - src/visrssi/__init__.py
+      - src/visrssi/logs.py
+      - src/visrssi/models/__init__.py
+      - src/visrssi/models/catalogue.py
+      - src/visrssi/models/evaluate.py
+      - src/visrssi/models/neighbours.py
+      - src/visrssi/models/nets.py
+      - src/visrssi/models/registry.py
+      - src/visrssi/models/run.py
+      - src/visrssi/models/sequences.py
+      - src/visrssi/models/train.py
+      - src/visrssi/models/trilateration.py
+      - src/visrssi/site.py
+      params:
+      - config.yaml:
+        - models.${item}
+        - train
+      outs:
+      - results/models/${item}/model.pt:
+          persist: true
+      - results/models/${item}/timing.json:
+          persist: true
+      - results/models/${item}/predictions.parquet:
+          persist: true
+      metrics:
+      - results/models/${item}/metrics.json:
+          persist: true
+      plots:
+      - results/models/${item}/rec.csv:
+          persist: true
+  twin_session:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
+        data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet  #
+        deps ed644a26c0de'
+      deps:
+      - workflow/scripts/twin_session.py
+      - src/visrssi/__init__.py
+      - src/visrssi/config.py
+      - src/visrssi/logs.py
+      - src/visrssi/paths.py
+      - src/visrssi/sessions.py
+      - src/visrssi/twin/__init__.py
+      - src/visrssi/twin/degrade.py
+      - src/visrssi/twin/payloads.py
+      - src/visrssi/twin/processes.py
+      - src/visrssi/twin/radio.py
+      - src/visrssi/twin/render.py
+      - src/visrssi/twin/textures.py
+      - src/visrssi/twin/trajectory.py
+      - src/visrssi/twin/world.py
+      - src/visrssi/twin/writer.py
+      params:
+      - config.yaml:
+        - twin.camera_hz
+        - twin.duration_s
+        - twin.render
+        - twin.seed
+        - twin.world
+      outs:
+      - data/raw/sessions/${item}/session.json:
+          persist: true
+      - data/raw/sessions/${item}/payloads.jsonl:
+          persist: true
+      - data/raw/sessions/${item}/images:
+          persist: true
+      - data/raw/truth/${item}.parquet:
+          persist: true
+  twin_site:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
+      data/raw/reference/locations.txt  # deps 20523fe8962b'
+    deps:
+    - workflow/scripts/twin_site.py
+    - src/visrssi/__init__.py
+    - src/visrssi/config.py
+    - src/visrssi/logs.py
+    - src/visrssi/paths.py
+    - src/visrssi/sessions.py
+    - src/visrssi/twin/__init__.py
+    - src/visrssi/twin/degrade.py
+    - src/visrssi/twin/payloads.py
+    - src/visrssi/twin/processes.py
+    - src/visrssi/twin/radio.py
+    - src/visrssi/twin/render.py
+    - src/visrssi/twin/textures.py
+    - src/visrssi/twin/trajectory.py
+    - src/visrssi/twin/world.py
+    - src/visrssi/twin/writer.py
+    params:
+    - config.yaml:
+      - twin.seed
+      - twin.world
+    outs:
+    - data/raw/site.json:
+        persist: true
+    - data/raw/reference/images:
+        persist: true
+    - data/raw/reference/locations.txt:
+        persist: true
+  window:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules window -- results/windows/${item}.parquet  #
+        deps db42bd10b7cb'
+      deps:
+      - data/raw/site.json
+      - results/poses/${item}.parquet
+      - results/readings/${item}.parquet
+      - workflow/scripts/dataset_window.py
+      - src/visrssi/__init__.py
+      - src/visrssi/dataset/__init__.py
+      - src/visrssi/dataset/columns.py
+      - src/visrssi/dataset/io.py
+      - src/visrssi/dataset/window.py
+      - src/visrssi/logs.py
+      - src/visrssi/site.py
+      params:
+      - config.yaml:
+        - interpolate.max_gap_s
+        - window
+      outs:
+      - results/windows/${item}.parquet:
+          persist: true
+plots:
+- results/ablation/train_25/rec.csv:
+    x: error_m
+    y: fraction
+- results/ablation/train_50/rec.csv:
+    x: error_m
+    y: fraction
+- results/ablation/train_75/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/bigru/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/bilstm/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/geometric/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/gru/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/knn/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/lstm/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/mlp/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/per_gateway_lstm/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/rnn/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/transformer/rec.csv:
+    x: error_m
+    y: fraction

@@ -1,0 +1,73 @@
+"""Shared fixtures. The end-to-end fixtures build the real workflow once on a tiny twin."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from visrssi import dvc_sync
+from visrssi.paths import REPO_ROOT
+
+TINY_CONFIG = Path(__file__).parent / "configs" / "tiny.yaml"
+VENV_BIN = str(Path(sys.executable).parent)
+
+
+def tool_env() -> dict:
+    """The environment a user has after activating the venv: snakemake and dvc on PATH."""
+    return {**os.environ, "PATH": VENV_BIN + os.pathsep + os.environ["PATH"]}
+
+
+def run(command: list[str], cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
+    result = subprocess.run(command, cwd=cwd, env=tool_env(), capture_output=True, text=True)
+    if check and result.returncode != 0:
+        raise AssertionError(f"{' '.join(command)} failed ({result.returncode}):\n"
+                             f"{result.stdout[-4000:]}\n{result.stderr[-6000:]}")
+    return result
+
+
+def project_copy(dest: Path, config: Path = TINY_CONFIG) -> Path:
+    """A fresh git + DVC clone of the working tree with `config` as its config.yaml."""
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=REPO_ROOT,
+                            capture_output=True, text=True, check=True).stdout.split("\0")
+    for name in filter(None, listed):
+        source = REPO_ROOT / name
+        if source.is_file():
+            target = dest / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, target)
+    shutil.copy(config, dest / "config.yaml")
+    git = ["git", "-c", "user.name=test", "-c", "user.email=test@example.invalid"]
+    run(["git", "init", "-q"], dest)
+    dvc_sync.sync(root=dest)
+    run(["git", "add", "-A"], dest)
+    run([*git, "commit", "-qm", "tiny twin"], dest)
+    return dest
+
+
+@dataclass
+class WorkflowRun:
+    root: Path
+    result: subprocess.CompletedProcess
+
+    def path(self, relative: str) -> Path:
+        return self.root / relative
+
+
+def built_copy(built: WorkflowRun, dest: Path) -> Path:
+    """A copy of a built project (git, DVC cache, Snakemake metadata, mtimes kept) to change freely."""
+    shutil.copytree(built.root, dest, symlinks=True)
+    return dest
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory) -> WorkflowRun:
+    """`snakemake --cores 2 all` on the tiny twin, run once for the whole test session."""
+    root = project_copy(tmp_path_factory.mktemp("tiny"))
+    result = run(["snakemake", "--cores", "2", "all"], root)
+    return WorkflowRun(root=root, result=result)

@@ -1,0 +1,74 @@
+"""dvc.yaml mirrors the Snakefile, and dvc.lock follows what Snakemake built."""
+
+import shutil
+
+import pytest
+import yaml
+
+from visrssi import dvc_sync
+from visrssi.paths import REPO_ROOT
+
+from conftest import project_copy, run
+
+
+def test_dvc_yaml_is_in_step_with_the_snakefile():
+    assert dvc_sync.sync(check=True), "dvc.yaml drifted from the Snakefile: run `visrssi dvc-sync`"
+
+
+def test_every_rule_is_a_stage_with_the_rule_outputs_and_params():
+    document = yaml.safe_load((REPO_ROOT / "dvc.yaml").read_text())
+    jobs = dvc_sync.snakemake_jobs(REPO_ROOT)
+    assert {j.rule for j in jobs} == set(document["stages"])
+    stages = dvc_sync.expand_stages(document)
+    written = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
+    for job in jobs:
+        stage = stages[dvc_sync.stage_name(job.rule, job.wildcards)]
+        assert sorted(dvc_sync.stage_outputs(stage)) == sorted(job.outputs)
+        assert set(job.inputs) <= set(stage["deps"])
+        assert job.script in stage["deps"]
+        params = [p for entry in stage.get("params", []) for p in entry["config.yaml"]]
+        assert params in (dvc_sync.tracked_params(job, written),
+                          dvc_sync.tracked_params(job, written, coarse=True))
+        assert stage["cmd"].split(" -- ")[1].split("  # deps ")[0].split() == job.outputs
+
+
+def test_drift_is_detected(tmp_path):
+    root = project_copy(tmp_path)
+    assert dvc_sync.sync(check=True, root=root)
+    rules = root / "workflow" / "rules" / "parse.smk"
+    rules.write_text(rules.read_text().replace('settings=settings("parse")',
+                                               'settings=settings("parse", "train")'))
+    assert not dvc_sync.sync(check=True, root=root)
+    result = run([shutil.which("visrssi") or "visrssi", "dvc-sync", "--check"], root, check=False)
+    assert result.returncode == 1 and "out of step" in result.stderr
+
+
+def test_wildcard_values_are_templated_only_as_whole_names():
+    job = dvc_sync.Job(rule="train", wildcards={"model": "lstm"},
+                       inputs=["results/dataset/train.parquet", "results/models/bilstm/x"],
+                       outputs=["results/models/lstm/model.pt", "results/models/lstm/metrics.json"],
+                       directories=set(), params=["models.lstm", "train"], script=None)
+    body = dvc_sync.build_dvc_yaml([job])["stages"]["train"]
+    assert body["foreach"] == ["lstm"]
+    assert body["do"]["deps"] == ["results/dataset/train.parquet", "results/models/bilstm/x"]
+    assert dvc_sync.stage_outputs(body["do"]) == ["results/models/${item}/model.pt",
+                                                  "results/models/${item}/metrics.json"]
+    assert body["do"]["params"] == [{"config.yaml": ["models.${item}", "train"]}]
+
+
+def test_jobs_that_differ_beyond_their_wildcards_are_refused():
+    make = lambda s, extra: dvc_sync.Job(  # noqa: E731
+        rule="parse", wildcards={"session": s}, inputs=[f"raw/{s}.jsonl", *extra],
+        outputs=[f"out/{s}.parquet"], directories=set(), params=[], script=None)
+    with pytest.raises(ValueError, match="rule parse"):
+        dvc_sync.build_dvc_yaml([make("s01", []), make("s02", ["raw/extra"])])
+
+
+def test_only_params_written_in_config_yaml_are_tracked():
+    job = dvc_sync.Job(rule="train", wildcards={"model": "knn"}, inputs=[], outputs=["m/knn.pt"],
+                       directories=set(), script=None,
+                       params=["models.knn", "train", "twin.sessions", "twin.seed"])
+    written = {"models": {"knn": {"window_s": 1}}, "twin": {"seed": 7}}
+    # DVC refuses params missing from the file; `twin` as a whole would hold twin.sessions
+    assert dvc_sync.tracked_params(job, written) == ["models.knn", "twin.seed"]
+    assert dvc_sync.tracked_params(job, written, coarse=True) == ["models", "twin.seed"]

@@ -1,0 +1,75 @@
+"""A model job end to end on the toy dataset: every artifact, reproducibly, for every model."""
+
+import json
+
+import pandas as pd
+import pytest
+import torch
+
+from models_toy import write_toy_dataset
+from visrssi import config
+from visrssi.models.catalogue import MODEL_FILES, MODELS
+from visrssi.models.run import load_localiser, train_and_evaluate
+from visrssi.models.sequences import build_windows
+from visrssi.models.train import predict
+
+DEFAULTS = config.validate({"train": {"max_epochs": 2}})
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    return write_toy_dataset(tmp_path_factory.mktemp("toy"), segments=5, seconds=60)
+
+
+def run(name, dataset, folder, **kwargs):
+    outputs = {key: folder / file for key, file in MODEL_FILES.items()}
+    metrics = train_and_evaluate(name, DEFAULTS["models"][name], DEFAULTS["train"], 0.05, dataset, outputs,
+                                 **kwargs)
+    return metrics, outputs
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_every_model_writes_every_artifact(name, dataset, tmp_path):
+    metrics, outputs = run(name, dataset, tmp_path)
+    assert json.loads(outputs["metrics"].read_text()) == metrics
+    test = pd.read_parquet(dataset["test"])
+    predictions = pd.read_parquet(outputs["predictions"])
+    assert len(predictions) == len(test) == metrics["test"]["samples"]
+    assert predictions["error_m"].mean() == pytest.approx(metrics["test"]["mean_m"], abs=1e-3)
+    rec = pd.read_csv(outputs["rec"])
+    assert list(rec.columns) == ["error_m", "fraction"] and rec["fraction"].iloc[-1] == 1.0
+    assert torch.load(outputs["model"], weights_only=False)["model"] == name
+    assert "job_seconds" in json.loads(outputs["timing"].read_text())
+
+
+def test_a_saved_network_predicts_what_it_predicted(dataset, tmp_path):
+    _, outputs = run("gru", dataset, tmp_path)
+    localiser = load_localiser(outputs["model"])
+    windows = build_windows(pd.read_parquet(dataset["test"]), DEFAULTS["models"]["gru"]["window_s"])
+    predictions = pd.read_parquet(outputs["predictions"])
+    torch.testing.assert_close(torch.from_numpy(predict(localiser, windows)),
+                               torch.from_numpy(predictions[["x_pred", "y_pred"]].to_numpy()))
+
+
+def test_same_seed_gives_byte_identical_artifacts(dataset, tmp_path):
+    _, first = run("per_gateway_lstm", dataset, tmp_path / "a")
+    _, second = run("per_gateway_lstm", dataset, tmp_path / "b")
+    for key in ("model", "metrics", "predictions", "rec"):
+        assert first[key].read_bytes() == second[key].read_bytes(), key
+
+
+def test_ablation_trains_on_the_earliest_share(dataset, tmp_path):
+    full, _ = run("mlp", dataset, tmp_path / "full")
+    quarter, _ = run("mlp", dataset, tmp_path / "quarter", train_percent=25)
+    assert quarter["train_percent"] == 25
+    assert quarter["train_samples"] == round(full["train_samples"] * 0.25)
+    assert quarter["test"]["samples"] == full["test"]["samples"]
+
+
+def test_geometric_needs_gateway_positions(dataset, tmp_path):
+    site = json.loads(dataset["site"].read_text())
+    del site["gateways"][2]["position"]
+    no_positions = tmp_path / "site.json"
+    no_positions.write_text(json.dumps(site))
+    with pytest.raises(ValueError, match=r"gw3.*position"):
+        run("geometric", {**dataset, "site": no_positions}, tmp_path)

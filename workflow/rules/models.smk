@@ -1,0 +1,65 @@
+# Localisation models (docs/models.md): fit each on the dataset splits, score it on test, and
+# train the ablation model on growing shares of the training data.
+
+from visrssi.models.catalogue import MODEL_FILES, MODELS
+
+ABLATION_MODEL = config["evaluate"]["ablation_model"]
+ENABLED_MODELS = [name for name in MODELS if config["models"][name]["enabled"]]
+# The metrics of every ablation share: 100 % is the model's own run, the others train again.
+ABLATION_METRICS = [
+    f"results/models/{ABLATION_MODEL}/metrics.json"
+    if p == 100
+    else f"results/ablation/train_{p}/metrics.json"
+    for p in sorted(set(config["evaluate"]["ablation_percents"]))
+]
+
+
+wildcard_constraints:
+    model="|".join(MODELS),
+    percent=r"\d+",
+
+
+rule train:
+    input:
+        **DATASET_TABLES,
+        norm=f"{DATASET}/norm.json",
+        site=f"{RAW}/site.json",
+    output:
+        **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
+    params:
+        settings=lambda wildcards: settings(
+            f"models.{wildcards.model}", "train", "evaluate.rec_step_m"
+        ),
+    log:
+        "results/logs/train/{model}.log",
+    benchmark:
+        "results/benchmarks/train/{model}.tsv"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    script:
+        "../scripts/models_train.py"
+
+
+rule ablation:
+    input:
+        **DATASET_TABLES,
+        norm=f"{DATASET}/norm.json",
+        site=f"{RAW}/site.json",
+    output:
+        **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},
+    params:
+        settings=settings(
+            f"models.{ABLATION_MODEL}", "train", "evaluate.rec_step_m", "evaluate.ablation_model"
+        ),
+    log:
+        "results/logs/ablation/train_{percent}.log",
+    benchmark:
+        "results/benchmarks/ablation/train_{percent}.tsv"
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    script:
+        "../scripts/models_train.py"

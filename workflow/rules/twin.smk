@@ -1,0 +1,53 @@
+# The synthetic twin (docs/twin.md): with `source: twin` it writes the raw contract under RAW, the
+# same files a collector records. With `source: recorded` these rules do not exist and RAW is
+# used as the user provides it.
+
+# Every twin key a session reads, except `twin.sessions`: adding sessions never changes old ones.
+TWIN_SESSION_KEYS = (
+    "twin.seed", "twin.duration_s", "twin.camera_hz", "twin.world", "twin.world_overrides",
+    "twin.render", "twin.camera", "twin.degrade", "twin.robot", "twin.radio",
+)
+
+if config["source"] == "twin":
+
+    rule twin_site:
+        output:
+            site=f"{RAW}/site.json",
+            reference_images=directory(f"{RAW}/reference/images"),
+            locations=f"{RAW}/reference/locations.txt",
+        params:
+            settings=settings("twin.seed", "twin.world", "twin.world_overrides", "twin.camera",
+                              "twin.degrade"),
+        log:
+            "results/logs/twin_site/twin_site.log",
+        benchmark:
+            "results/benchmarks/twin_site/twin_site.tsv"
+        threads: 2
+        resources:
+            mem_mb=2000,
+            runtime=10,
+        conda:
+            "../envs/visrssi.yaml"
+        script:
+            "../scripts/twin_site.py"
+
+    rule twin_session:
+        output:
+            session=f"{RAW}/sessions/{{session}}/session.json",
+            payloads=f"{RAW}/sessions/{{session}}/payloads.jsonl",
+            images=directory(f"{RAW}/sessions/{{session}}/images"),
+            truth=f"{RAW}/truth/{{session}}.parquet",
+        params:
+            settings=settings(*TWIN_SESSION_KEYS),
+        log:
+            "results/logs/twin_session/{session}.log",
+        benchmark:
+            "results/benchmarks/twin_session/{session}.tsv"
+        threads: 2
+        resources:
+            mem_mb=3000,
+            runtime=30,
+        conda:
+            "../envs/visrssi.yaml"
+        script:
+            "../scripts/twin_session.py"

@@ -1,0 +1,17 @@
+from visrssi.logs import to_log_file
+from visrssi.models.catalogue import MODEL_FILES
+from visrssi.models.run import train_and_evaluate
+
+with to_log_file(snakemake.log[0]):
+    settings = snakemake.params.settings
+    name = snakemake.wildcards.get("model") or settings["evaluate.ablation_model"]
+    train_and_evaluate(
+        name=name,
+        settings=settings[f"models.{name}"],
+        train_config=settings["train"],
+        rec_step_m=settings["evaluate.rec_step_m"],
+        dataset={key: snakemake.input[key] for key in ("train", "val", "test", "norm", "site")},
+        outputs={key: snakemake.output[key] for key in MODEL_FILES},
+        threads=snakemake.threads,
+        train_percent=int(snakemake.wildcards.get("percent", 100)),
+    )
