@@ -29,11 +29,12 @@ sfm:
   matcher: sequential
   overlap: 10
   mapper: auto
-  global_above: 300
+  global_above: 1000
 
 align:
   min_common_images: 3
   max_error_m: 0.25
+  max_outlier_fraction: 0.2
 
 poses:
   source: sfm
@@ -67,11 +68,11 @@ models:
 
 train:
   seed: 0
-  max_epochs: 30
+  max_epochs: 20
   time_budget_s: 60
   batch_size: 64
   lr_halve_every: 100
-  patience: 10
+  patience: 5
 
 evaluate:
   ablation_percents: [25, 50, 75, 100]

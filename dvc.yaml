@@ -69,6 +69,7 @@ stages:
       params:
       - config.yaml:
         - align.max_error_m
+        - align.max_outlier_fraction
         - align.min_common_images
       outs:
       - results/sfm/${item}/aligned:
@@ -240,8 +241,9 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules map -- results/sfm/${item}/sparse
-        results/sfm/${item}/map.json  # deps 6b893afdb1a6'
+        results/sfm/${item}/map.json  # deps 4a50e1fc1901'
       deps:
+      - data/raw/site.json
       - results/sfm/${item}/database.db
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_map.py

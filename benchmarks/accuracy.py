@@ -21,8 +21,11 @@ import yaml
 
 from visrssi.paths import REPO_ROOT
 
-# The training sizing that fits the 30-minute budget on 2 cores (see docs/models.md).
-TRAIN = {"max_epochs": 40, "time_budget_s": 240, "batch_size": 64, "patience": 8}
+# The training sizing that fits the 30-minute budget on 2 cores (see docs/models.md). The
+# per-gateway LSTMs get lr 1e-3 instead of their 1e-4 default: at 1e-4 they need hundreds of epochs,
+# which a CPU cannot give them here (val error 1.62 m after 7 epochs at 1e-4, 1.42 m after 4 at 1e-3).
+TRAIN = {"max_epochs": 30, "time_budget_s": 240, "batch_size": 64, "patience": 8}
+MODELS = {"per_gateway_lstm": {"lr": 1.0e-3}}
 TARGETS = ["results/report/models.csv", "results/report/ablation.csv"]
 
 
@@ -30,7 +33,7 @@ def bench_config(sessions: int, duration_s: float, max_epochs: int | None) -> di
     return {"source": "twin", "raw_dir": "data/raw",
             "twin": {"sessions": sessions, "duration_s": float(duration_s), "render": False},
             "poses": {"source": "truth"},
-            "train": {**TRAIN, **({"max_epochs": max_epochs} if max_epochs else {})}}
+            "train": {**TRAIN, **({"max_epochs": max_epochs} if max_epochs else {})}, "models": MODELS}
 
 
 def goals(table: pd.DataFrame) -> list[tuple[str, bool, str]]:

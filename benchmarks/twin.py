@@ -2,7 +2,8 @@
 
 Prints each figure next to its goal (issue 3) and as a ratio to a baseline measured in the same
 run: one JPEG encode of a 640x480 frame (the least work any camera pipeline does per frame).
-Usage:
+It also prints how hard the radio is: a 5-NN fingerprint on 1-s mean RSSI, trained on one 30-min
+session and tested on another, against predicting the mean position. Usage:
 
     .venv/bin/python benchmarks/twin.py [--frames 20] [--skip-default]
 """
@@ -15,6 +16,8 @@ import time
 
 import cv2
 import numpy as np
+import pandas as pd
+from scipy.spatial import cKDTree
 
 from visrssi import config
 from visrssi.twin import writer
@@ -29,6 +32,29 @@ def timed(fn, *args, **kwargs) -> float:
 def jpeg_baseline_ms(frame: np.ndarray, repeats: int = 20) -> float:
     bgr = np.ascontiguousarray(frame[..., ::-1])
     return 1000 * timed(lambda: [cv2.imencode(".jpg", bgr) for _ in range(repeats)]) / repeats
+
+
+def fingerprints(twin: writer.Twin, session: str, unheard_dbm: float = -105.0):
+    """1-s mean RSSI per (target beacon, second) and gateway, with the true position mid-second."""
+    plan = writer.plan_session(twin, session)
+    rec = plan.receptions
+    target = np.array([e.target for e in twin.radio.emitters])[rec.emitter]
+    keep = target >= 0
+    table = pd.DataFrame({"beacon": target[keep], "second": np.floor(rec.t_true[keep]).astype(int),
+                          "gateway": rec.gateway[keep], "rssi": rec.rssi[keep]})
+    wide = table.groupby(["beacon", "second", "gateway"]).rssi.mean().unstack("gateway")
+    x, y, _ = plan.trajectory.camera_at(wide.index.get_level_values("second").to_numpy() + 0.5)
+    return wide.fillna(unheard_dbm).to_numpy(), np.column_stack([x, y])
+
+
+def knn_difficulty(k: int = 5) -> tuple[float, float]:
+    twin = writer.Twin(config.load(overrides={"twin": {"duration_s": 1800.0, "render": False}}))
+    train_x, train_y = fingerprints(twin, "s01")
+    test_x, test_y = fingerprints(twin, "s02")
+    _, idx = cKDTree(train_x).query(test_x, k=k)
+    knn = np.linalg.norm(train_y[idx].mean(axis=1) - test_y, axis=1).mean()
+    centre = np.linalg.norm(train_y.mean(axis=0) - test_y, axis=1).mean()
+    return float(knn), float(centre)
 
 
 def main() -> None:
@@ -62,6 +88,10 @@ def main() -> None:
         print(f"30-min session without rendering ({lines} POSTs)  {payload_s:7.2f} s "
               f"({1000 * payload_s / baseline_ms:.0f}x baseline; goal <= 5 s: "
               f"{'met' if payload_s <= 5 else 'MISSED'})")
+
+    knn, centre = knn_difficulty()
+    print(f"radio difficulty: 5-NN mean error, 30-min s01 -> s02  {knn:7.2f} m "
+          f"({knn / centre:.2f}x the mean-position baseline of {centre:.2f} m; original work ~2 m)")
 
     if args.skip_default:
         return

@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from visrssi.dataset import export, normalize
-from visrssi.dataset.io import write_json
+from visrssi.dataset import export, normalize, split
+from visrssi.dataset.io import write_table
 from visrssi.dataset.interpolate import fill_session
 from visrssi.dataset.split import SPLITS, SplitError, SplitSettings, assign_splits
 from visrssi.dataset.window import WindowSettings, window_session
@@ -234,28 +234,35 @@ def test_balanced_split_beats_the_sequential_one_on_a_drifting_walk():
 
 def test_val_and_test_data_leave_norm_json_unchanged(tmp_path):
     table = walk_dataset()
+    settings = {"method": "sequential", "fractions": [0.7, 0.15, 0.15], "block_s": 30, "seed": 0,
+                "tolerance": 0.02, "bin_m": 1.0}
 
-    def norm_bytes(frame, name):
-        result = assign_splits(frame, SplitSettings())
-        norm = normalize.fit(result.tables["train"])
-        for split_name, part in result.tables.items():
-            z = normalize.apply(part, norm, split_name)
-            assert np.isfinite(z[norm["columns"]].to_numpy()).all()
-        path = tmp_path / f"{name}.json"
-        write_json(norm, path)
-        return path.read_bytes(), result
+    def norm_json(frame, name):
+        """split -> normalize through the rules' entry points; returns norm.json's bytes."""
+        work = tmp_path / name
+        filled = []
+        for session, part in frame.groupby("session"):
+            filled.append(work / f"filled_{session}.parquet")
+            write_table(part, filled[-1])
+        raw = {s: work / "split" / f"{s}.parquet" for s in SPLITS}
+        split.main(filled, raw, work / "split.json", settings)
+        final = {s: work / f"{s}.parquet" for s in SPLITS}
+        normalize.main(raw, final, work / "norm.json")
+        for path in final.values():
+            z = pd.read_parquet(path)
+            assert np.isfinite(z[["rssi_gw1", "rssi_gw2"]].to_numpy()).all()
+        return (work / "norm.json").read_bytes(), pd.read_parquet(raw["train"])
 
-    baseline, result = norm_bytes(table, "baseline")
-    train_t = set(result.tables["train"]["t"])
-    in_train = table["t"].isin(train_t).to_numpy()
+    baseline, train = norm_json(table, "baseline")
+    in_train = table["t"].isin(set(train["t"])).to_numpy()
     changed = table.copy()
-    changed.loc[~in_train, "rssi_gw1"] = changed.loc[~in_train, "rssi_gw1"] - 25  # val and test only
-    assert norm_bytes(changed, "val_test_changed")[0] == baseline
+    changed.loc[~in_train, "rssi_gw1"] -= 25  # val and test only
+    assert norm_json(changed, "val_test_changed")[0] == baseline
     changed = table.copy()
-    changed.loc[in_train, "rssi_gw1"] = changed.loc[in_train, "rssi_gw1"] - 25  # the check can fail
-    assert norm_bytes(changed, "train_changed")[0] != baseline
-    stats = json.loads(baseline)
-    assert stats["columns"] == ["rssi_gw1", "rssi_gw2"] and stats["source"] == "train"
+    changed.loc[in_train, "rssi_gw1"] -= 25  # the check can fail
+    assert norm_json(changed, "train_changed")[0] != baseline
+    norm = json.loads(baseline)
+    assert norm["columns"] == ["rssi_gw1", "rssi_gw2"] and norm["rows"] == len(train)
 
 
 def test_csv_keeps_the_original_layout(tmp_path):

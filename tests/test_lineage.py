@@ -95,8 +95,8 @@ def test_metrics_of_a_model_trace_back_to_the_payloads(tiny_run):
     params = {p["key"]: p["value"] for p in train["params"]}
     assert params["train"] == lock_entry(root, f"train@{model}")["params"]["config.yaml"]["train"]
     assert params["train"]["max_epochs"] == 2  # tests/configs/tiny.yaml
-    assert train["cmd"].endswith(" ".join(
-        [o["path"] for o in train["outs"]]))  # the cmd asks Snakemake for exactly these outs
+    targets = train["cmd"].split(" -- ")[1].split("  # deps ")[0].split()
+    assert sorted(targets) == sorted(o["path"] for o in train["outs"])  # Snakemake makes these
     assert report["git_revision"] == run(["git", "rev-parse", "HEAD"], root).stdout.strip()
 
     text = run([VISRSSI, "lineage", artifact], root).stdout

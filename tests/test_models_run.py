@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 import torch
@@ -47,8 +48,8 @@ def test_a_saved_network_predicts_what_it_predicted(dataset, tmp_path):
     localiser = load_localiser(outputs["model"])
     windows = build_windows(pd.read_parquet(dataset["test"]), DEFAULTS["models"]["gru"]["window_s"])
     predictions = pd.read_parquet(outputs["predictions"])
-    torch.testing.assert_close(torch.from_numpy(predict(localiser, windows)),
-                               torch.from_numpy(predictions[["x_pred", "y_pred"]].to_numpy()))
+    np.testing.assert_allclose(predict(localiser, windows), predictions[["x_pred", "y_pred"]].to_numpy(),
+                               rtol=1e-6)
 
 
 def test_same_seed_gives_byte_identical_artifacts(dataset, tmp_path):

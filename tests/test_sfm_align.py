@@ -8,9 +8,11 @@ import pytest
 
 from visrssi.sfm.align import AlignmentError, align, read_locations
 
-SETTINGS = {"align.min_common_images": 3, "align.max_error_m": 0.25}
+SETTINGS = {"align.min_common_images": 3, "align.max_error_m": 0.25, "align.max_outlier_fraction": 0.2}
 # World positions of four reference cameras, and a world-from-model Sim3 (scale 2, 90 deg about z).
-SURVEY = {"r1.jpg": [1.0, 1.0, 1.2], "r2.jpg": [9.0, 1.0, 1.2], "r3.jpg": [9.0, 7.0, 1.2], "r4.jpg": [2.0, 6.0, 1.5]}
+SURVEY = {"r1.jpg": [1.0, 1.0, 1.2], "r2.jpg": [9.0, 1.0, 1.2], "r3.jpg": [9.0, 7.0, 1.2], "r4.jpg": [2.0, 6.0, 1.5],
+          "r5.jpg": [14.0, 2.0, 1.2], "r6.jpg": [12.0, 9.0, 1.3]}
+FOUR = ["r1.jpg", "r2.jpg", "r3.jpg", "r4.jpg"]
 WORLD_FROM_MODEL = pycolmap.Sim3d(2.0, pycolmap.Rotation3d(np.array([0, 0, np.sqrt(0.5), np.sqrt(0.5)])),
                                   np.array([3.0, -1.0, 0.5]))
 
@@ -63,8 +65,23 @@ def test_alignment_fails_naming_the_references_when_too_few_are_registered(tmp_p
 
 def test_alignment_fails_when_a_surveyed_reference_is_off_by_more_than_max_error(tmp_path):
     wrong = dict(SURVEY, **{"r4.jpg": [2.0, 7.5, 1.5]})  # r4 surveyed 1.5 m off
-    with pytest.raises(AlignmentError, match=r"RMSE.*above align.max_error_m=0.25.*r4\.jpg 1\.5"):
-        run_align(tmp_path, ["r1.jpg", "r2.jpg", "r3.jpg", "r4.jpg"], wrong)
+    with pytest.raises(AlignmentError, match=r"RMSE.*above align.max_error_m=0.25.*leaving out 0.*r4\.jpg 1\.5"):
+        run_align(tmp_path, FOUR, wrong)
+
+
+def test_one_reference_of_six_far_off_is_left_out_and_named(tmp_path):
+    wrong = dict(SURVEY, **{"r4.jpg": [2.0, 9.0, 1.5]})  # as if r4 matched the wrong wall
+    report = run_align(tmp_path, sorted(SURVEY), wrong)
+    assert report["left_out_references"] == ["reference/images/r4.jpg"]
+    assert report["rmse_m"] < 1e-6
+    assert report["rmse_all_m"] > 1.0
+    assert report["scale"] == pytest.approx(2.0, rel=1e-6)
+
+
+def test_two_references_of_six_far_off_still_fail(tmp_path):
+    wrong = dict(SURVEY, **{"r4.jpg": [2.0, 9.0, 1.5], "r5.jpg": [14.0, 5.0, 1.2]})
+    with pytest.raises(AlignmentError, match=r"leaving out 1 "):
+        run_align(tmp_path, sorted(SURVEY), wrong)
 
 
 def test_locations_file_with_a_bad_line_names_the_line(tmp_path):

@@ -62,7 +62,7 @@ def test_interpolation_with_nothing_registered_fills_nothing():
 
 
 @pytest.mark.parametrize("mapper, keyframes, expected", [
-    ("auto", 300, "incremental"), ("auto", 301, "global"), ("incremental", 5000, "incremental"),
+    ("auto", 1000, "incremental"), ("auto", 1001, "global"), ("incremental", 5000, "incremental"),
     ("global", 10, "global")])
 def test_auto_mapper_switches_to_global_above_the_threshold(mapper, keyframes, expected):
-    assert choose_mapper({"sfm.mapper": mapper, "sfm.global_above": 300}, keyframes) == expected
+    assert choose_mapper({"sfm.mapper": mapper, "sfm.global_above": 1000}, keyframes) == expected

@@ -16,7 +16,8 @@ def run(radio=None, duration=300.0, session="s01", seed=7):
     cfg = config.load(overrides={"twin": {"seed": seed, "duration_s": duration, "render": False,
                                           "radio": radio or {}}})
     twin = writer.Twin(cfg)
-    plan, rec, _ = writer.simulate_session(twin, session)
+    plan = writer.plan_session(twin, session)
+    rec = plan.receptions
     return twin, plan, rec
 
 
@@ -25,7 +26,7 @@ def target_geometry(twin, plan, rec):
     world = twin.world
     target = np.array([e.target for e in twin.radio.emitters])[rec.emitter]
     keep = target >= 0
-    x, y, _ = plan.trajectory.pose_at(rec.t_true[keep])
+    x, y, _ = plan.trajectory.camera_at(rec.t_true[keep])
     gw = np.array([g.position for g in world.gateways])[rec.gateway[keep]]
     floor = np.column_stack([x, y])
     d = np.sqrt(((floor - gw[:, :2]) ** 2).sum(axis=1) + (0.9 - gw[:, 2]) ** 2)

@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
+from visrssi import config
+
 from visrssi.twin.trajectory import FloorPlan, coverage, explore
 from visrssi.twin.world import WorldError, load_world
 
-ROBOT = dict(speed_min_m_s=0.3, speed_max_m_s=0.5, max_turn_rate_deg_s=20, max_turn_accel_deg_s2=60,
-             radius_m=0.3, clearance_m=0.15, lookahead_m=0.15, explore_scale_m=4.0)
+ROBOT = config.load()["twin"]["robot"]
 
 
 @pytest.fixture(scope="module")

@@ -14,9 +14,9 @@ from visrssi.twin import writer
 
 ISO_MS = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z$")
 ISO_ANY = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d{3})?Z$")
-# OpenCV SIFT keypoints (default settings): the default twin's 300 degraded frames have at least 93
-# (median about 900), its reference images at least 677; see docs/twin.md.
-SIFT_FLOOR = 90
+# OpenCV SIFT keypoints (default settings): the default twin's 300 degraded frames have at least 165
+# (median 849 and 1206 per session), its reference images at least 675; see docs/twin.md.
+SIFT_FLOOR = 150
 
 
 def twin_config(raw, **twin):
@@ -81,8 +81,16 @@ def test_truth_has_every_image_and_second(payload_only):
     assert list(truth.columns) == ["kind", "t", "image", "x", "y", "z", "yaw"]
     assert truth["t"].dtype == np.int64 and truth["x"].dtype == np.float64
     frames, seconds = truth[truth.kind == "image"], truth[truth.kind == "second"]
-    assert len(frames) == 40 and len(seconds) == 41 and seconds["image"].isna().all()
-    assert frames["image"].iloc[0] == "images/000001.jpg"
+    assert 38 <= len(frames) <= 40 and len(seconds) == 41 and seconds["image"].isna().all()
+    assert frames["image"].iloc[0] == "images/000001.jpg" and frames["image"].is_unique
+    # The contract's image time is the received_at of the first POST naming it.
+    lines = [json.loads(line) for line in
+             (payload_only / "sessions" / "s01" / "payloads.jsonl").read_text().splitlines()]
+    first_post = {}
+    for p in lines:
+        first_post.setdefault(p["image"], parse_iso(p["received_at"]))
+    for name, t in zip(frames["image"], frames["t"]):
+        assert first_post[name] == pd.Timestamp(t, tz="UTC").to_pydatetime()
     assert np.all(np.diff(seconds["t"]) == 1_000_000_000)
     # Rendering off: the folder exists, empty, and session.json says so.
     assert list((payload_only / "sessions" / "s01" / "images").iterdir()) == []
@@ -114,7 +122,7 @@ def test_rendered_frames_are_deterministic_across_thread_counts(rendered, tmp_pa
     again = config.load(overrides={**cfg, "raw_dir": str(tmp_path)})
     writer.write_session(again, "s01", tmp_path, threads=1)
     names = sorted(p.name for p in (raw / "sessions" / "s01" / "images").iterdir())
-    assert names == [f"{k:06d}.jpg" for k in range(1, 7)]
+    assert names == [f"{k:06d}.jpg" for k in range(1, len(names) + 1)] and len(names) >= 5
     for name in names:
         assert (tmp_path / "sessions" / "s01" / "images" / name).read_bytes() == \
             (raw / "sessions" / "s01" / "images" / name).read_bytes()

@@ -279,7 +279,10 @@ def commit_built(dag_jobs, root: Path = Path(".")) -> None:
             names.append(name)
     if not names:
         return
-    command = [sys.executable, "-m", "dvc", "commit", "--force", "--quiet", *sorted(set(names))]
+    # --no-relink leaves the workspace files alone: relinking rewrites them in DVC's order, and a
+    # dep rewritten after its consumer's outputs looks newer to Snakemake, which would rerun it
+    command = [sys.executable, "-m", "dvc", "commit", "--force", "--quiet", "--no-relink",
+               *sorted(set(names))]
     result = subprocess.run(command, cwd=root, capture_output=True, text=True)
     if result.returncode != 0:
         print(f"VisRSSI: `dvc commit` failed, so dvc.lock lags behind:\n{result.stderr}",

@@ -191,11 +191,18 @@ def _dirty(repo, paths: set[str]) -> list[str]:
 
 def trace(artifact: str | Path, cwd: Path | None = None) -> Lineage:
     """The lineage of one artifact, from the DVC project that holds `cwd`."""
+    from dvc.exceptions import NotDvcRepoError
     from dvc.repo import Repo
+    from dvc.scm import NoSCM
 
     cwd = Path(cwd or Path.cwd()).resolve()
     path = (cwd / artifact).resolve()
-    with Repo(str(cwd)) as repo:
+    try:
+        repo = Repo(str(cwd))
+    except NotDvcRepoError:
+        raise NotAnArtifact(f"{artifact}: {cwd} is not inside a DVC project; run this in the "
+                            "VisRSSI checkout") from None
+    with repo:
         root = Path(repo.root_dir).resolve()
         if not path.is_relative_to(root):
             raise NotAnArtifact(f"{artifact}: lies outside the project at {root}")
@@ -218,9 +225,10 @@ def trace(artifact: str | Path, cwd: Path | None = None) -> Lineage:
                 if not dep.produced_by:
                     raw.setdefault(dep.path, dep)
         code = {f.path for s in stages for f in s.code}
-        revision = None if repo.scm.no_commits else repo.scm.get_rev()
-        return Lineage(artifact=str(path.relative_to(root)), git_revision=revision,
-                       dirty_code=_dirty(repo, code), stages=stages,
+        in_git = not isinstance(repo.scm, NoSCM) and not repo.scm.no_commits
+        return Lineage(artifact=str(path.relative_to(root)),
+                       git_revision=repo.scm.get_rev() if in_git else None,
+                       dirty_code=_dirty(repo, code) if in_git else [], stages=stages,
                        raw_inputs=sorted(raw.values(), key=lambda r: r.path))
 
 

@@ -29,6 +29,10 @@ def to_log_file(path: str | os.PathLike | None):
         root.setLevel(logging.INFO)
         try:
             yield
+        except BaseException:
+            # the traceback belongs in the rule's log, which is where the error message points
+            logging.getLogger("visrssi").exception("the job failed")
+            raise
         finally:
             sys.stdout.flush()
             sys.stderr.flush()

@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
-from visrssi.site import MAC, Site, load_site, normalise_mac
+from visrssi.site import MAC, Site, load_site, normalise_mac, read_metadata
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +50,9 @@ READING_REASONS = (READING_NOT_OBJECT, MISSING_FIELD, MISTYPED_FIELD, BAD_MAC, R
 
 READING_FIELDS = ("timestamp", "type", "mac", "rssi")
 
+# One encoder for every quarantined element (json.dumps with options builds a new one per call).
+_compact_json = json.JSONEncoder(separators=(",", ":")).encode
+
 READINGS_SCHEMA = {"session": "string", "seq": "int64", "gateway": "string", "beacon": "string",
                    "t": "int64", "rssi": "int16", "image": "string", "received_at": "int64"}
 QUARANTINE_SCHEMA = {"session": "string", "line": "int64", "seq": "Int64", "element": "int64",
@@ -75,6 +79,7 @@ class ParseResult:
     report: dict
 
 
+NAT = np.iinfo(np.int64).min
 _INFERRED = {str: "string", int: "integer"}
 
 
@@ -96,23 +101,18 @@ def valid_macs(values: pd.Series) -> pd.Series:
 def to_utc_ns(values: pd.Series) -> np.ndarray:
     """ISO-8601 strings (with or without milliseconds) to UTC ns; anything else becomes NaT (min int)."""
     text = values.where(is_type(values, str))
-    parsed = pd.to_datetime(text, format="ISO8601", utc=True, errors="coerce")
-    return parsed.dt.as_unit("ns").to_numpy(dtype="datetime64[ns]").view("int64")
-
-
-NAT = np.iinfo(np.int64).min
+    try:  # Arrow's C++ parser, when every time carries its zone ("Z" or "+00:00"), as gateways send
+        stamps = pa.array(text, type=pa.string(), from_pandas=True).cast(pa.timestamp("ns", tz="UTC"))
+        return stamps.fill_null(pa.scalar(NAT, pa.timestamp("ns", tz="UTC"))).to_numpy().view("int64")
+    except pa.ArrowInvalid:  # some time is naive or malformed: pandas reads naive as UTC, coerces the rest
+        parsed = pd.to_datetime(text, format="ISO8601", utc=True, errors="coerce")
+        return parsed.dt.as_unit("ns").to_numpy(dtype="datetime64[ns]").view("int64")
 
 
 def load_session_span(path: Path | str) -> tuple[int, int | None]:
     """(start, end) of a session in UTC ns from session.json; end is None while still recording."""
     path = Path(path)
-    try:
-        meta = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise SessionError(f"{path}: session.json not found; each session folder needs one "
-                           "(see docs/data-format.md)") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise SessionError(f"{path}: not valid JSON ({err})") from None
+    meta = read_metadata(path, SessionError, "session.json not found; each session folder needs one")
     if not isinstance(meta, dict) or not isinstance(meta.get("start_time"), str):
         raise SessionError(f"{path}: needs an ISO-8601 'start_time' (see docs/data-format.md)")
     start, end = to_utc_ns(pd.Series([meta["start_time"], meta.get("end_time")], dtype=object))
@@ -341,7 +341,7 @@ def _parse_lines(lines, session, site, session_span, settings, session_dir) -> P
             "line": posts["line"].to_numpy()[idx], "seq": posts["seq"].to_numpy()[idx],
             "element": element_index[rejected], "reason": reason[rejected].to_numpy(),
             "detail": detail[rejected].to_numpy(),
-            "raw": [json.dumps(elements[i], separators=(",", ":")) for i in np.flatnonzero(rejected)],
+            "raw": [_compact_json(elements[i]) for i in np.flatnonzero(rejected)],
         }))
     idx = post_index[accepted]
     readings = pd.DataFrame({

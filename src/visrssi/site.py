@@ -53,15 +53,19 @@ def _require(condition: bool, path: Path, message: str) -> None:
         raise SiteError(f"{path}: {message}; see docs/data-format.md for the site.json format")
 
 
+def read_metadata(path: Path, error: type[ValueError], missing: str):
+    """A raw-data JSON file, or `error` naming the file and what to do about it."""
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise error(f"{path}: {missing} (see docs/data-format.md)") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise error(f"{path}: not valid JSON ({err}); fix or regenerate the file") from None
+
+
 def load_site(path: Path | str) -> Site:
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise SiteError(f"{path}: site.json not found; every raw data folder needs one "
-                        "(see docs/data-format.md)") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise SiteError(f"{path}: not valid JSON ({err}); fix or regenerate the file") from None
+    data = read_metadata(path, SiteError, "site.json not found; every raw data folder needs one")
     _require(isinstance(data, dict), path, "the top level must be an object")
     gateways_raw = data.get("gateways")
     _require(isinstance(gateways_raw, list) and gateways_raw, path, "'gateways' must be a non-empty list")

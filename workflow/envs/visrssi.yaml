@@ -11,4 +11,4 @@ dependencies:
       - pycolmap==4.2.1
       - dvc==3.67.1
       - torch==2.13.0
-      - -e ../..
+      - -e ../..  # the visrssi package itself, relative to this file

@@ -34,6 +34,8 @@ rule window:
     resources:
         mem_mb=2000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/dataset_window.py"
 
@@ -54,6 +56,8 @@ rule interpolate:
     resources:
         mem_mb=2000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/dataset_interpolate.py"
 
@@ -74,6 +78,8 @@ rule split:
     resources:
         mem_mb=4000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/dataset_split.py"
 
@@ -94,6 +100,8 @@ rule normalize:
     resources:
         mem_mb=4000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/dataset_normalize.py"
 
@@ -118,6 +126,8 @@ rule export:
     resources:
         mem_mb=4000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/dataset_export.py"
 
@@ -148,5 +158,7 @@ rule dataset_plots:
     resources:
         mem_mb=4000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/dataset_plots.py"

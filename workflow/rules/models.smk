@@ -38,6 +38,8 @@ rule train:
     resources:
         mem_mb=3000,
         runtime=30,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/models_train.py"
 
@@ -61,5 +63,7 @@ rule ablation:
     resources:
         mem_mb=3000,
         runtime=30,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/models_train.py"

@@ -36,6 +36,8 @@ rule report_models:
     resources:
         mem_mb=1000,
         runtime=5,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/report_models.py"
 
@@ -67,5 +69,7 @@ rule report_ablation:
     resources:
         mem_mb=1000,
         runtime=5,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/report_ablation.py"

@@ -27,6 +27,8 @@ rule keyframes:
     resources:
         mem_mb=1000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/sfm_keyframes.py"
 
@@ -40,7 +42,6 @@ rule features:
     output:
         database=f"{SFM}/features.db",
     params:
-        raw_dir=RAW,
         settings=settings("sfm.max_num_features", "sfm.first_octave", "keyframes.others"),
     log:
         "results/logs/features/{session}.log",
@@ -50,6 +51,8 @@ rule features:
     resources:
         mem_mb=2000,
         runtime=30,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/sfm_features.py"
 
@@ -71,6 +74,8 @@ rule match:
     resources:
         mem_mb=2000,
         runtime=60,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/sfm_match.py"
 
@@ -79,11 +84,11 @@ rule map:
     input:
         database=f"{SFM}/database.db",
         keyframes=f"{SFM}/keyframes.parquet",
+        site=f"{RAW}/site.json",
     output:
         sparse=directory(f"{SFM}/sparse"),
         report=f"{SFM}/map.json",
     params:
-        raw_dir=RAW,
         settings=settings(
             "sfm.mapper",
             "sfm.global_above",
@@ -99,6 +104,8 @@ rule map:
     resources:
         mem_mb=4000,
         runtime=120,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/sfm_map.py"
 
@@ -111,7 +118,9 @@ rule align:
         aligned=directory(f"{SFM}/aligned"),
         report="results/align/{session}.json",
     params:
-        settings=settings("align.min_common_images", "align.max_error_m"),
+        settings=settings(
+            "align.min_common_images", "align.max_error_m", "align.max_outlier_fraction"
+        ),
     log:
         "results/logs/align/{session}.log",
     benchmark:
@@ -120,26 +129,24 @@ rule align:
     resources:
         mem_mb=2000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/sfm_align.py"
 
 
-def poses_input(wildcards):
-    """SfM poses need the aligned model; `poses.source: truth` needs only the twin's truth."""
-    if config["poses"]["source"] == "truth":
-        return {
-            "truth": f"{RAW}/truth/{wildcards.session}.parquet",
-            "images": f"results/images/{wildcards.session}.parquet",
-        }
-    return {
-        "aligned": f"results/sfm/{wildcards.session}/aligned",
-        "keyframes": f"results/sfm/{wildcards.session}/keyframes.parquet",
-    }
+# SfM poses need the aligned model; `poses.source: truth` needs only the twin's truth, so the SfM
+# rules then drop out of the DAG.
+POSES_INPUT = (
+    {"truth": f"{RAW}/truth/{{session}}.parquet", "images": "results/images/{session}.parquet"}
+    if config["poses"]["source"] == "truth"
+    else {"aligned": f"{SFM}/aligned", "keyframes": f"{SFM}/keyframes.parquet"}
+)
 
 
 rule poses:
     input:
-        unpack(poses_input),
+        **POSES_INPUT,
     output:
         poses="results/poses/{session}.parquet",
     params:
@@ -152,6 +159,8 @@ rule poses:
     resources:
         mem_mb=1000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/sfm_poses.py"
 
@@ -172,5 +181,7 @@ rule audit:
     resources:
         mem_mb=1000,
         runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
     script:
         "../scripts/sfm_audit.py"

@@ -66,12 +66,14 @@ properties:
         properties:
           speed_min_m_s: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.3, description: "Cruise speed is drawn per leg between min and max"}
           speed_max_m_s: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.5}
-          max_turn_rate_deg_s: {type: number, exclusiveMinimum: 0, maximum: 180, default: 20}
+          max_turn_rate_deg_s: {type: number, exclusiveMinimum: 0, maximum: 180, default: 15, description: "With frames up to ~1.4 s apart this keeps consecutive frames within ~20 deg of yaw"}
           max_turn_accel_deg_s2: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 60}
           radius_m: {type: number, minimum: 0.05, maximum: 1, default: 0.3, description: "The robot never comes closer than this to an obstacle"}
           clearance_m: {type: number, minimum: 0, maximum: 1, default: 0.15, description: "Extra margin kept by the path planner"}
           lookahead_m: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.15, description: "Waypoint switching distance of the path follower"}
           explore_scale_m: {type: number, exclusiveMinimum: 0, default: 4.0, description: "Nearer unvisited cells are preferred with weight exp(-distance / scale)"}
+          turn_speed_m_s: {type: number, minimum: 0, maximum: 1, default: 0.1, description: "Forward speed kept while turning (on an arc, not on the spot)"}
+          camera_forward_m: {type: number, minimum: 0, maximum: 1, default: 0.2, description: "Camera ahead of the rotation centre; truth and labels are the camera centre"}
       radio:
         type: object
         default: {}
@@ -151,8 +153,8 @@ properties:
       matcher: {enum: [sequential, exhaustive], default: sequential, description: "sequential: each keyframe with the next `overlap` ones in time, plus every reference image with every keyframe; exhaustive: all pairs"}
       overlap: {type: integer, minimum: 1, maximum: 1000, default: 10, description: "Keyframes ahead in time that each keyframe is matched with (matcher: sequential)"}
       mapper: {enum: [auto, incremental, global], default: auto, description: "auto: incremental up to global_above keyframes, global (GLOMAP) above"}
-      global_above: {type: integer, minimum: 0, default: 300, description: "With mapper: auto, sessions with more keyframes use global mapping (measured in benchmarks/sfm.py)"}
-      min_registered_fraction: {type: number, minimum: 0, maximum: 1, default: 0.8, description: "The map step fails, naming the session, when its largest model holds fewer of the keyframes"}
+      global_above: {type: integer, minimum: 0, default: 1000, description: "With mapper: auto, sessions with more keyframes use global mapping (incremental is faster and more accurate up to 600 measured keyframes; benchmarks/sfm.py, docs/sfm.md)"}
+      min_registered_fraction: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "The map step fails, naming the session, when its largest model holds fewer of the keyframes (the others are interpolated or left unlabelled; the audit reports the fraction)"}
       seed: {type: integer, minimum: 0, default: 0, description: "Random seed of the mappers"}
 
   align:
@@ -162,7 +164,8 @@ properties:
     description: Sim3 from the reference images' surveyed centres (docs/sfm.md).
     properties:
       min_common_images: {type: integer, minimum: 3, default: 3, description: "Registered reference images needed; fewer fails the session, naming them"}
-      max_error_m: {type: number, exclusiveMinimum: 0, default: 0.25, description: "RANSAC inlier threshold, and the largest RMSE of the reference images after alignment"}
+      max_error_m: {type: number, exclusiveMinimum: 0, default: 0.25, description: "RANSAC inlier threshold, and the largest RMSE of the kept reference images after alignment"}
+      max_outlier_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.2, description: "Share of the registered reference images (rounded down) whose worst residuals may be left out of the RMSE as registered in the wrong place; each one is listed in align/<s>.json"}
 
   poses:
     type: object
@@ -317,11 +320,11 @@ properties:
     additionalProperties: false
     properties:
       seed: {type: integer, minimum: 0, default: 0}
-      max_epochs: {type: integer, minimum: 1, default: 30}
+      max_epochs: {type: integer, minimum: 1, default: 20, description: "Sized so the default run trains all models in about a minute on 2 cores"}
       time_budget_s: {type: number, exclusiveMinimum: 0, default: 60, description: "Per model; stopping by it is not reproducible, so size max_epochs to stop first"}
       batch_size: {type: integer, minimum: 1, default: 64}
       lr_halve_every: {type: integer, minimum: 1, default: 100, description: "StepLR: epochs between halvings of the lr"}
-      patience: {type: integer, minimum: 1, default: 10, description: "Epochs without a better val error before stopping"}
+      patience: {type: integer, minimum: 1, default: 5, description: "Epochs without a better val error before stopping"}
 
   evaluate:
     type: object

@@ -114,8 +114,9 @@ class _BlockDeal:
     PENALTY = 100.0
 
     def __init__(self, hist: np.ndarray, fractions, tolerance: float):
-        self.hist = hist.astype(np.float64)
-        self.sizes = self.hist.sum(axis=1)
+        # Counts are exact in float32 (< 2**24), and the candidate arrays are 3x faster to score.
+        self.hist = hist.astype(np.float32)
+        self.sizes = hist.sum(axis=1).astype(np.float64)
         self.total = self.sizes.sum()
         self.fractions = np.asarray(fractions)
         self.tolerance = tolerance
@@ -150,10 +151,9 @@ class _BlockDeal:
         current = self.split_hist(assign)
         best = float(self.score(current))
         for _ in range(20 * len(self.hist)):
-            moves, move_scores = self._moves(assign, current)
-            swaps, swap_scores = self._swaps(assign, current, moves, move_scores)
-            candidates = [(move_scores, moves), (swap_scores, swaps)]
-            score, change = max(((s.max(), c[int(np.argmax(s))]) for s, c in candidates if len(s)),
+            moves = self._moves(assign, current)
+            candidates = list(moves.values()) + self._swaps(current, moves)
+            score, change = max(((float(s.max()), c[int(np.argmax(s))]) for c, s in candidates if len(s)),
                                 key=lambda pair: pair[0])
             if score <= best + 1e-12:
                 break
@@ -161,41 +161,39 @@ class _BlockDeal:
                 current[assign[block]] -= self.hist[block]
                 current[k] += self.hist[block]
                 assign[block] = k
-            best = float(score)
+            best = score
         return assign, best
 
-    def _moves(self, assign, current):
-        """Every (block, other split) move and its score."""
-        blocks = np.repeat(np.arange(len(assign)), len(SPLITS) - 1)
-        offsets = np.tile(np.arange(1, len(SPLITS)), len(assign))
-        targets = (assign[blocks] + offsets) % len(SPLITS)
-        trial = np.broadcast_to(current, (len(blocks),) + current.shape).copy()
-        rows = np.arange(len(blocks))
-        trial[rows, assign[blocks]] -= self.hist[blocks]
-        trial[rows, targets] += self.hist[blocks]
-        changes = np.stack([blocks, targets], axis=1)[:, None, :]  # (moves, 1 change, [block, split])
-        return changes, self.score(trial)
+    def _trial(self, current: np.ndarray, source: int, target: int, delta: np.ndarray) -> np.ndarray:
+        """Split histograms after moving `delta` (candidates x cells) from `source` to `target`."""
+        trial = np.empty((len(delta),) + current.shape, dtype=current.dtype)
+        trial[:] = current
+        trial[:, source] -= delta
+        trial[:, target] += delta
+        return trial
 
-    def _swaps(self, assign, current, moves, move_scores):
+    def _moves(self, assign, current) -> dict:
+        """(source, target) -> every such block move as [[block, target]] changes, and their scores."""
+        out = {}
+        for source, target in itertools.permutations(range(len(SPLITS)), 2):
+            blocks = np.flatnonzero(assign == source)
+            changes = np.stack([blocks, np.full_like(blocks, target)], axis=1)[:, None, :]
+            out[source, target] = (changes, self.score(self._trial(current, source, target, self.hist[blocks])))
+        return out
+
+    def _swaps(self, current, moves) -> list:
         """Swaps between the best-moving blocks of each pair of splits, and their scores."""
-        changes = []
+        def best_blocks(source, target):
+            changes, scores = moves[source, target]
+            return changes[np.argsort(-scores, kind="stable")[:SWAP_CANDIDATES], 0, 0]
+
+        out = []
         for i, j in PAIRS:
-            best_of = []
-            for src, dst in ((i, j), (j, i)):
-                mask = (assign[moves[:, 0, 0]] == src) & (moves[:, 0, 1] == dst)
-                order = np.argsort(-move_scores[mask], kind="stable")[:SWAP_CANDIDATES]
-                best_of.append(moves[mask][order, 0, 0])
-            a, b = (grid.ravel() for grid in np.meshgrid(*best_of, indexing="ij"))
-            changes.append(np.stack([np.stack([a, np.full_like(a, j)], axis=1),
-                                     np.stack([b, np.full_like(b, i)], axis=1)], axis=1))
-        changes = np.concatenate(changes)
-        trial = np.broadcast_to(current, (len(changes),) + current.shape).copy()
-        rows = np.arange(len(changes))
-        for side in range(2):
-            block, target = changes[:, side, 0], changes[:, side, 1]
-            trial[rows, assign[block]] -= self.hist[block]
-            trial[rows, target] += self.hist[block]
-        return changes, self.score(trial)
+            a, b = (grid.ravel() for grid in np.meshgrid(best_blocks(i, j), best_blocks(j, i), indexing="ij"))
+            changes = np.stack([np.stack([a, np.full_like(a, j)], axis=1),
+                                np.stack([b, np.full_like(b, i)], axis=1)], axis=1)
+            out.append((changes, self.score(self._trial(current, i, j, self.hist[a] - self.hist[b]))))
+        return out
 
 
 def balanced_assignment(hist: np.ndarray, settings: SplitSettings) -> np.ndarray:

@@ -56,7 +56,8 @@ class FusedLSTMs(nn.Module):
 
     Group g reads inputs[..., g, :] with its own weights; the result equals `groups` separate
     `nn.LSTM(input_size, hidden)` modules (same gate order i, f, g, o and the same initialisation),
-    but each time step is one `baddbmm` instead of `groups` small matrix products.
+    but each time step is two `baddbmm` calls (input and recurrent projection of every group at
+    once) instead of a loop over the groups.
     """
 
     def __init__(self, groups: int, input_size: int, hidden: int):
@@ -81,14 +82,14 @@ class FusedLSTMs(nn.Module):
         batch, steps, groups, _ = inputs.shape
         per_step = inputs.permute(1, 2, 0, 3)  # (steps, groups, batch, input_size)
         bias = (self.bias_ih + self.bias_hh).unsqueeze(1)
+        projection = self.weight_ih.transpose(1, 2)
         recurrent = self.weight_hh.transpose(1, 2)
         h = inputs.new_zeros(groups, batch, self.hidden)
         c = inputs.new_zeros(groups, batch, self.hidden)
         for step in range(steps):
             # Projecting one step at a time keeps the working set small (the whole sequence's
             # projection is tens of MB, and page faults on it cost more than the products).
-            gates = torch.baddbmm(torch.baddbmm(bias, per_step[step], self.weight_ih.transpose(1, 2)),
-                                  h, recurrent)
+            gates = torch.baddbmm(torch.baddbmm(bias, per_step[step], projection), h, recurrent)
             i, f, g, o = gates.chunk(4, dim=2)
             c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
             h = torch.sigmoid(o) * torch.tanh(c)

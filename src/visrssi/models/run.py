@@ -54,16 +54,25 @@ class Fitted:
     timing: dict  # machine-dependent: goes in timing.json
 
 
+def _windows(splits: Splits, window_s: float) -> tuple[Windows, Windows, Windows]:
+    """The three splits' windows, all with the training table's time step."""
+    step_s = step_seconds(splits.train)
+    return tuple(build_windows(t, window_s, step_s) for t in (splits.train, splits.val, splits.test))
+
+
+def _flat(windows: Windows) -> np.ndarray:
+    return windows.features.reshape(len(windows), -1)
+
+
 def fit_knn(splits: Splits, settings: Mapping[str, Any]) -> Fitted:
-    windows = [build_windows(t, settings["window_s"]) for t in (splits.train, splits.val, splits.test)]
-    train, val, test = ((w.features.reshape(len(w), -1), w) for w in windows)
-    knn = KNNRegressor(train[0], train[1].labels, weights=settings["weights"])
-    val_errors = knn.choose_k(val[0], val[1].labels, settings["k_candidates"])
+    train, val, test = _windows(splits, settings["window_s"])
+    knn = KNNRegressor(_flat(train), train.labels, weights=settings["weights"])
+    val_errors = knn.choose_k(_flat(val), val.labels, settings["k_candidates"])
     log.info("knn: validation mean error by k: %s; chose k=%d", val_errors, knn.k)
-    checkpoint = {"k": knn.k, "weights": knn.weights, "fingerprints": torch.tensor(train[0]),
-                  "positions": torch.tensor(train[1].labels)}
-    details = {"k": knn.k, "val_mean_m": round(val_errors[knn.k], 4), "train_samples": len(train[1])}
-    return Fitted(test[1], knn.predict(test[0]), details, checkpoint, {})
+    checkpoint = {"k": knn.k, "weights": knn.weights, "fingerprints": torch.tensor(_flat(train)),
+                  "positions": torch.tensor(train.labels)}
+    details = {"k": knn.k, "val_mean_m": round(val_errors[knn.k], 4), "train_samples": len(train)}
+    return Fitted(test, knn.predict(_flat(test)), details, checkpoint, {})
 
 
 def _rssi_dbm(zscores: np.ndarray, columns: list[str], norm: Mapping[str, Any]) -> np.ndarray:
@@ -85,6 +94,7 @@ def fit_geometric(splits: Splits, settings: Mapping[str, Any], site_path: Path |
         np.array([g.position for g in site.gateways]), settings["rssi_at_1m_dbm"],
         settings["path_loss_exponent"], settings["beacon_height_m"], settings["method"])
     columns = gateway_columns(splits.train)
+    # One row per sample (window of one step), in the same sample order as every other model.
     val, test = (build_windows(t, window_s=1, step_s=1) for t in (splits.val, splits.test))
     predicted_val, predicted_test = (localiser.predict(_rssi_dbm(w.features[:, -1], columns, norm))
                                      for w in (val, test))
@@ -94,8 +104,7 @@ def fit_geometric(splits: Splits, settings: Mapping[str, Any], site_path: Path |
 
 def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_settings: TrainSettings,
                threads: int) -> Fitted:
-    step_s = step_seconds(splits.train)
-    train, val, test = (build_windows(t, settings["window_s"], step_s) for t in (splits.train, splits.val, splits.test))
+    train, val, test = _windows(splits, settings["window_s"])
     make_deterministic(train_settings.seed, threads)
     steps, gateways = train.features.shape[1:]
     net = registry.build_net(name, settings, steps, gateways)

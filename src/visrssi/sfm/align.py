@@ -3,7 +3,10 @@
 The Sim3 comes from RANSAC over the registered reference images (inlier threshold
 `align.max_error_m`), then the model is transformed (pycolmap's alignment leaves it in place).
 Two gates fail loudly: fewer than `align.min_common_images` registered references, and an RMSE
-over all registered references above `align.max_error_m`.
+above `align.max_error_m`. A reference image that matched the wrong part of the site registers far
+from its survey while the session's own images are right, so the RMSE leaves out the worst
+`align.max_outlier_fraction` of the registered references (rounded down, so with 4 references
+none); each one left out is named in the report and the log.
 """
 
 from __future__ import annotations
@@ -91,25 +94,35 @@ def align(sparse_dir: Path | str, locations_path: Path | str, session: str, alig
     sim3 = sim3_to_locations(rec, locations, settings, session)
     rec.transform(sim3)
     errors = residuals(rec, locations)
-    rmse = float(np.sqrt(np.mean(np.square(list(errors.values())))))
+    by_error = sorted(errors, key=errors.get)
+    may_leave_out = int(settings["align.max_outlier_fraction"] * len(errors))
+    left_out = [n for n in by_error[len(by_error) - may_leave_out:] if errors[n] > settings["align.max_error_m"]]
+    kept = [n for n in by_error if n not in left_out]
+    rmse = float(np.sqrt(np.mean(np.square([errors[n] for n in kept]))))
     report = {
         "session": session,
         "scale": float(sim3.scale),
         "rotation_xyzw": sim3.rotation.quat.tolist(),
         "translation": sim3.translation.tolist(),
         "rmse_m": rmse,
+        "rmse_all_m": float(np.sqrt(np.mean(np.square(list(errors.values()))))),
+        "left_out_references": left_out,
         "residual_m": errors,
         "inliers": sorted(n for n, e in errors.items() if e <= settings["align.max_error_m"]),
         "registered_references": sorted(errors),
         "unregistered_references": sorted(set(locations) - set(errors)),
     }
     log.info("alignment: %s", report)
+    for name in left_out:
+        log.warning("session %s: reference %s is %.2f m from its survey and left out of the RMSE "
+                    "(registered in the wrong place, or mis-surveyed)", session, name, errors[name])
     if rmse > settings["align.max_error_m"]:
-        worst = ", ".join(f"{n} {e:.3f} m" for n, e in sorted(errors.items(), key=lambda kv: -kv[1]))
+        worst = ", ".join(f"{n} {errors[n]:.3f} m" for n in reversed(by_error))
         raise AlignmentError(
             f"session {session}: the reference images' RMSE after alignment is {rmse:.3f} m, above "
-            f"align.max_error_m={settings['align.max_error_m']} m (residuals: {worst}); check the worst "
-            "reference's survey in locations.txt, or whether it registered in the wrong place")
+            f"align.max_error_m={settings['align.max_error_m']} m, leaving out {len(left_out)} "
+            f"(align.max_outlier_fraction={settings['align.max_outlier_fraction']}) (residuals: {worst}); "
+            "check the worst reference's survey in locations.txt, or whether it registered in the wrong place")
     aligned_dir = Path(aligned_dir)
     if aligned_dir.exists():
         shutil.rmtree(aligned_dir)

@@ -20,13 +20,18 @@ import pandas as pd
 import pycolmap
 from tqdm import tqdm
 
-from visrssi.sfm.names import SfmError, in_database, is_reference
+from visrssi.sfm.names import SfmError, database_images, in_database, is_reference
 
 log = logging.getLogger(__name__)
 
-# Global bundle adjustment once the model has grown by this ratio (COLMAP: 1.1). 1.3 halves the
-# mapping time at the same accuracy on the twin (docs/sfm.md).
+# Global bundle adjustment once the model has grown by this ratio (COLMAP: 1.1): faster at the
+# same accuracy (docs/sfm.md, DESIGN.md section 6).
 INCREMENTAL = {"ba_global_frames_ratio": 1.3, "ba_global_points_ratio": 1.3, "extract_colors": False}
+# A robot turning in place sees new walls from one spot, with no parallax to triangulate them. So
+# register images from fewer 2D-3D inliers (COLMAP: 30) and keep points from smaller triangulation
+# angles (COLMAP: 1.5 deg): the default twin's sessions then form one model instead of 2-3 (docs/sfm.md).
+INCREMENTAL_MAPPER = {"abs_pose_min_num_inliers": 15, "filter_min_tri_angle": 1.0}
+INCREMENTAL_TRIANGULATION = {"min_angle": 1.0}
 
 SETTINGS_TO_TRY = ("sfm.matcher: exhaustive", "a larger sfm.overlap", "a smaller keyframes.interval_s "
                    "(or keyframes.select: all)", "a larger sfm.max_num_features",
@@ -53,6 +58,10 @@ def incremental_options(settings: Mapping[str, Any], num_threads: int, fixed_cam
                         image_names: list[str]) -> pycolmap.IncrementalPipelineOptions:
     options = pycolmap.IncrementalPipelineOptions(num_threads=num_threads, random_seed=settings["sfm.seed"],
                                                   image_names=image_names, **INCREMENTAL)
+    for key, value in INCREMENTAL_MAPPER.items():
+        setattr(options.mapper, key, value)
+    for key, value in INCREMENTAL_TRIANGULATION.items():
+        setattr(options.triangulation, key, value)
     if fixed_camera:
         options.ba_refine_focal_length = options.ba_refine_extra_params = False
         options.mapper.abs_pose_refine_focal_length = options.mapper.abs_pose_refine_extra_params = False
@@ -109,11 +118,13 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
     keyframes = pd.read_parquet(keyframes_path)
     keyframe_names = [in_database(session, i) for i in keyframes.loc[keyframes["keyframe"], "image"]]
     other_names = [in_database(session, i) for i in keyframes.loc[keyframes["usable"] & ~keyframes["keyframe"], "image"]]
-    references = [name for name in _database_names(database) if is_reference(name)]
+    references = [name for name in database_images(database) if is_reference(name)]
     mapper = choose_mapper(settings, len(keyframe_names))
     sparse_dir.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=sparse_dir.parent, prefix="mapping-") as work:
         work = Path(work)
+        (work / "models").mkdir()
+        (work / "registered").mkdir()
         models = run_mapper(mapper, database, image_root, work / "models", settings, num_threads,
                             keyframe_names + references)
         report = {"session": session, "mapper": mapper, "keyframes": len(keyframe_names),
@@ -143,14 +154,6 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
     Path(report_path).write_text(json.dumps(report, indent=2) + "\n")
     log.info("mapping: %s", report)
     return report
-
-
-def _database_names(database: Path) -> list[str]:
-    db = pycolmap.Database.open(database)
-    try:
-        return [image.name for image in db.read_all_images()]
-    finally:
-        db.close()
 
 
 def _failure(session: str, report: dict, kept: dict | None, min_fraction: float | None = None) -> str:

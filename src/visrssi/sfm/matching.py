@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
-from visrssi.sfm.names import in_database, is_reference
+from visrssi.sfm.names import database_images, in_database, is_reference
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +58,7 @@ def match(features_db: Path | str, keyframes_path: Path | str, session: str, dat
           pairs_path: Path | str, settings: Mapping[str, Any], num_threads: int) -> dict:
     """Copy the features database to `database` and add the verified matches to it."""
     shutil.copyfile(features_db, database)
-    references = _reference_names(database)
+    references = [name for name in database_images(database) if is_reference(name)]
     pairs = image_pairs(pd.read_parquet(keyframes_path), session, references, settings)
     write_pairs(pairs, pairs_path)
     if settings["sfm.matcher"] == "exhaustive":
@@ -71,14 +71,6 @@ def match(features_db: Path | str, keyframes_path: Path | str, session: str, dat
                                    pairing_options=pycolmap.ImportedPairingOptions(match_list_path=pairs_path),
                                    device=pycolmap.Device.cpu)
     return _summary(database, references)
-
-
-def _reference_names(database: Path | str) -> list[str]:
-    db = pycolmap.Database.open(database)
-    try:
-        return [image.name for image in db.read_all_images() if is_reference(image.name)]
-    finally:
-        db.close()
 
 
 def _summary(database: Path | str, references: list[str]) -> dict:

@@ -6,7 +6,9 @@ reference images without copying either: `sessions/<s>/images/000017.jpg`, `refe
 
 from __future__ import annotations
 
-from pathlib import PurePosixPath
+from pathlib import Path, PurePosixPath
+
+import pycolmap
 
 REFERENCE_DIR = PurePosixPath("reference/images")
 
@@ -37,3 +39,12 @@ def reference_name(file_name: str) -> str:
 
 def is_reference(name: str) -> bool:
     return PurePosixPath(name).parent == REFERENCE_DIR
+
+
+def database_images(database: Path | str) -> list[str]:
+    """The names of all images in a COLMAP database, in image-id order."""
+    db = pycolmap.Database.open(database)
+    try:
+        return [image.name for image in sorted(db.read_all_images(), key=lambda image: image.image_id)]
+    finally:
+        db.close()

@@ -83,11 +83,15 @@ class Degrader:
             img = cv2.GaussianBlur(img, (0, 0), p["defocus_px"])
         img = img * self.vignette
         gain = 2.0 ** motion.exposure_ev
-        mean = float(img.mean())
-        gain *= (0.45 / max(mean, 1e-3)) ** p["auto_exposure"]
-        img = img * (gain * np.asarray(motion.white_balance, np.float32))
-        sigma = np.sqrt(p["shot_noise"] ** 2 * np.clip(img, 0.0, 1.0) + p["read_noise"] ** 2)
-        img = img + sigma * rng.standard_normal(img.shape, dtype=np.float32)
+        gain *= (0.45 / max(float(img.mean()), 1e-3)) ** p["auto_exposure"]
+        img *= (gain * np.asarray(motion.white_balance)).astype(np.float32)
+        # Photon noise grows with the signal, read noise does not.
+        sigma = np.maximum(img, 0.0)
+        sigma *= np.float32(p["shot_noise"] ** 2)
+        sigma += np.float32(p["read_noise"] ** 2)
+        np.sqrt(sigma, out=sigma)
+        sigma *= rng.standard_normal(img.shape, dtype=np.float32)
+        img += sigma
         if self.distortion_maps is not None:
             img = cv2.remap(img, *self.distortion_maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
         return (np.clip(img, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)

@@ -163,7 +163,7 @@ def _emitter_positions(world, trajectory, emitter, times):
     if emitter.target < 0:
         return np.broadcast_to(emitter.position, (len(times), 3)), None
     beacon = world.targets[emitter.target]
-    x, y, yaw = trajectory.pose_at(times)
+    x, y, yaw = trajectory.camera_at(times)
     fwd, left, up = beacon.offset
     c, s = np.cos(yaw), np.sin(yaw)
     pos = np.column_stack([x + fwd * c - left * s, y + fwd * s + left * c, np.full(len(times), up)])
@@ -251,7 +251,7 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
         upload[mine] = starts[g] + np.searchsorted(up_true[starts[g]:ends[g]], t_true[mine])
     valid = upload < ends[gateway]
     latency = radio["latency_median_s"] * np.exp(rng.normal(0.0, 0.5, len(up_true)))
-    received = up_true + latency
+    received = np.round(up_true + latency, 3)  # the collector stamps arrivals in milliseconds
     delivered = ((rng.random(len(up_true)) >= radio["missed_upload_prob"])
                  & (received >= 0.0) & (received < duration_s))
     for g in range(n_gw):

@@ -60,6 +60,15 @@ class Renderer:
         self.xn = xn
         self.slope = (-yn[:, None] / self.col_norm[None, :]).astype(np.float32)  # [H, W]
         self.stretch = np.sqrt(1.0 + self.slope**2)  # 3-D length per metre of floor distance
+        # Lookup tables, so each pixel needs one row gather per table instead of one per property.
+        sf, a = self.surfaces, self.atlas
+        # Stored property-major: np.take along axis 1 then yields contiguous per-property planes.
+        self.surface_table = np.stack([
+            sf.kind, sf.origin[:, 0], sf.origin[:, 1], sf.origin[:, 2], sf.origin[:, 2] + sf.size[:, 1],
+            sf.shade, a.scale_s[:, 0],
+        ]).astype(np.float32)
+        self.level_table = np.stack([a.scale_s, a.scale_t, a.width - 1, a.height - 1, a.x0, a.y0]
+                                    ).reshape(6, -1).astype(np.float32)
 
     def _column_rays(self, x, y, yaw):
         forward = np.array([math.cos(yaw), math.sin(yaw)])
@@ -117,43 +126,42 @@ class Renderer:
 
     def render(self, x: float, y: float, z: float, yaw: float) -> np.ndarray:
         surface, dist, d = self.geometry(x, y, z, yaw)
-        sf = self.surfaces
-        kind = sf.kind[surface]
-        origin = sf.origin[surface]
+        kind, ox, oy, oz, top_edge, shade, scale0 = np.take(self.surface_table, surface, axis=1)
         px = (x + dist * d[None, :, 0]).astype(np.float32)
         py = (y + dist * d[None, :, 1]).astype(np.float32)
         pz = (z + dist * self.slope).astype(np.float32)
         horizontal = kind == HORIZONTAL
-        s = np.where(kind == ALONG_Y, py - origin[..., 1], px - origin[..., 0])
+        along_y = kind == ALONG_Y
+        s = np.where(along_y, py - oy, px - ox)
         # Texture rows run downwards, so a wall's t counts from its top edge.
-        top_edge = origin[..., 2] + sf.size[surface, 1]
-        t = np.where(horizontal, py - origin[..., 1], top_edge - pz)
+        t = np.where(horizontal, py - oy, top_edge - pz)
         # Incidence cosine, for the mip level of surfaces seen at a grazing angle.
-        ray_xy = np.where(kind == ALONG_Y, np.abs(d[None, :, 0]), np.abs(d[None, :, 1]))
+        ray_xy = np.where(along_y, np.abs(d[None, :, 0]), np.abs(d[None, :, 1])).astype(np.float32)
         cos_inc = np.where(horizontal, np.abs(self.slope), ray_xy) / self.stretch
         footprint = (dist * self.stretch) / (self.camera.fx * np.sqrt(np.maximum(cos_inc, 0.02)))
-        colour = self._sample(surface, s, t, footprint)
-        shade = sf.shade[surface]
+        colour = self._sample(surface, s, t, footprint * scale0)
         # Walls darken towards the floor, away from the ceiling lights.
         shade = np.where(horizontal, shade, shade * (0.8 + 0.2 * pz / self.world.height))
-        img = colour * shade[..., None]
-        return np.clip(img, 0.0, 1.0)
+        img = colour * (shade * np.float32(1.0 / 255.0))[..., None]
+        return np.minimum(img, 1.0, out=img)
 
-    def _sample(self, surface, s, t, footprint_m):
+    def _sample(self, surface, s, t, footprint_texels):
         """Trilinear lookup: OpenCV bilinear remaps of the two mip levels around each footprint."""
-        a = self.atlas
-        lod = np.log2(np.maximum(footprint_m * a.scale_s[surface, 0], 1e-6))
-        lod = np.clip(lod, 0.0, a.levels - 1.001)
-        lo = lod.astype(np.int64)
+        levels = self.atlas.levels
+        lod = np.log2(np.maximum(footprint_texels, 1e-6))
+        lod = np.minimum(np.maximum(lod, 0.0), levels - 1.001)
+        lo = lod.astype(np.int32)
         frac = (lod - lo).astype(np.float32)[..., None]
-        near = self._bilinear(surface, lo, s, t)
-        far = self._bilinear(surface, lo + 1, s, t)
-        return (near * (1.0 - frac) + far * frac) * np.float32(1.0 / 255.0)
+        key = surface.astype(np.int32) * levels + lo
+        near = self._bilinear(key, s, t)
+        far = self._bilinear(key + 1, s, t)
+        return near + (far - near) * frac
 
-    def _bilinear(self, surface, level, s, t):
-        a = self.atlas
-        u = np.clip(s * a.scale_s[surface, level] - 0.5, 0.0, a.width[surface, level] - 1)
-        v = np.clip(t * a.scale_t[surface, level] - 0.5, 0.0, a.height[surface, level] - 1)
-        map_x = (u + a.x0[surface, level]).astype(np.float32)
-        map_y = (v + a.y0[surface, level]).astype(np.float32)
-        return cv2.remap(a.image, map_x, map_y, cv2.INTER_LINEAR).astype(np.float32)
+    def _bilinear(self, key, s, t):
+        """Bilinear texels of (surface, level) `key` = surface * levels + level, as float RGB 0-255."""
+        scale_s, scale_t, u_max, v_max, x0, y0 = np.take(self.level_table, key, axis=1)
+        map_x = np.minimum(np.maximum(s * scale_s - 0.5, 0.0), u_max) + x0
+        map_y = np.minimum(np.maximum(t * scale_t - 0.5, 0.0), v_max) + y0
+        sampled = cv2.remap(self.atlas.image, map_x.astype(np.float32), map_y.astype(np.float32),
+                            cv2.INTER_LINEAR)
+        return sampled.astype(np.float32)

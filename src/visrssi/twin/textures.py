@@ -137,6 +137,11 @@ def _draw_text(rng, img, count, px_per_m):
 def _draw_tiles(rng, img, tile_m, lights_per_m2, px_per_m, size_m):
     h, w = img.shape[:2]
     step = tile_m * px_per_m
+    # Each tile a little lighter or darker than its neighbours, so the grid does not repeat exactly.
+    tiles = rng.normal(1.0, 0.04, (int(h / step) + 1, int(w / step) + 1, 1)).astype(np.float32)
+    shade = cv2.resize(tiles, (int(tiles.shape[1] * step), int(tiles.shape[0] * step)),
+                       interpolation=cv2.INTER_NEAREST)[:h, :w, None]
+    img[:] = np.clip(img * shade, 0, 255).astype(np.uint8)
     line = (150, 150, 146)
     for x in np.arange(step, w, step):
         cv2.line(img, (int(x), 0), (int(x), h - 1), line, 1, cv2.LINE_AA)

@@ -26,7 +26,11 @@ STEP_S = 0.1
 
 @dataclass(frozen=True)
 class Trajectory:
-    """The robot pose every STEP_S seconds from the session start; yaw is unwrapped (radians)."""
+    """The robot's rotation centre every STEP_S seconds from the session start (yaw unwrapped, rad).
+
+    The camera sits `camera_forward_m` ahead of the rotation centre, as on real robots, so even a
+    turn on the spot moves it and gives SfM some parallax.
+    """
 
     t: np.ndarray
     x: np.ndarray
@@ -34,12 +38,18 @@ class Trajectory:
     yaw: np.ndarray
     speed: np.ndarray
     yaw_rate: np.ndarray
+    camera_forward_m: float
 
     def pose_at(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """x, y and yaw (wrapped to [-pi, pi)) at any times, held constant outside the walk."""
+        """Rotation centre x, y and yaw (wrapped to [-pi, pi)), held constant outside the walk."""
         yaw = np.interp(times_s, self.t, self.yaw)
         return (np.interp(times_s, self.t, self.x), np.interp(times_s, self.t, self.y),
                 (yaw + np.pi) % (2 * np.pi) - np.pi)
+
+    def camera_at(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Camera centre x, y and heading: the point the pipeline's labels describe."""
+        x, y, yaw = self.pose_at(times_s)
+        return x + self.camera_forward_m * np.cos(yaw), y + self.camera_forward_m * np.sin(yaw), yaw
 
     def motion_at(self, times_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.interp(times_s, self.t, self.speed), np.interp(times_s, self.t, self.yaw_rate)
@@ -93,10 +103,11 @@ class FloorPlan:
         free = np.nonzero(self.node_free)[0]
         return int(free[np.argmin(np.sum((self.nodes[free] - point) ** 2, axis=1))])
 
-    def line_is_clear(self, a, b) -> bool:
+    def line_is_clear(self, a, b, margin_m: float | None = None) -> bool:
+        """Whether the straight segment a -> b keeps `margin_m` (default: the planner's) clearance."""
         n = max(2, int(math.dist(a, b) / CLEARANCE_RES_M) + 1)
         pts = np.linspace(a, b, n)
-        return bool(np.all(self.clearance(pts) >= self.inflate_m))
+        return bool(np.all(self.clearance(pts) >= (self.inflate_m if margin_m is None else margin_m)))
 
     def straighten(self, points: list) -> list:
         """Drop waypoints while the straight line to a later one keeps its clearance."""
@@ -116,6 +127,19 @@ def _free_run(plan: FloorPlan, start, heading: float, limit_m: float = 8.0) -> f
     pts = np.column_stack([start[0] + steps * math.cos(heading), start[1] + steps * math.sin(heading)])
     blocked = np.nonzero(plan.clearance(pts) < CLEARANCE_RES_M)[0]
     return float(steps[blocked[0]]) if len(blocked) else limit_m
+
+
+def _back_off(world: World, x: float, y: float, step_m: float, radius_m: float) -> tuple[float, float]:
+    """One small step straight away from the nearest obstacle, if that keeps the robot clear."""
+    eps = 0.01
+    probe = np.array([[x + eps, y], [x - eps, y], [x, y + eps], [x, y - eps]])
+    c = world.clearance(probe)
+    gx, gy = c[0] - c[1], c[2] - c[3]
+    norm = math.hypot(gx, gy)
+    if norm == 0.0:
+        return x, y
+    nx, ny = x + step_m * gx / norm, y + step_m * gy / norm
+    return (nx, ny) if world.clearance(np.array([[nx, ny]]))[0] >= radius_m else (x, y)
 
 
 def _wrap(angle: float) -> float:
@@ -143,6 +167,7 @@ def explore(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.r
     reach = [_free_run(plan, (x, y), h) for h in headings]
     yaw = float(headings[int(np.argmax(reach))])
     omega = 0.0
+    here_clear = world.clearance(np.array([[x, y]]))[0]
     max_turn = math.radians(robot["max_turn_rate_deg_s"])
     max_accel = math.radians(robot["max_turn_accel_deg_s2"])
     lookahead = robot["lookahead_m"]
@@ -162,32 +187,42 @@ def explore(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.r
             chain.append(pred[chain[-1]])
         waypoints = plan.straighten([(x, y)] + [tuple(plan.nodes[n]) for n in reversed(chain)])
         cruise = rng.uniform(robot["speed_min_m_s"], robot["speed_max_m_s"])
-        target, stalled = 1, 0
+        # Replan when the robot has not got closer to its waypoint for 10 s (blocked, say).
+        target, stalled, best_gap = 1, 0, math.inf
         while k < steps and stalled < 100:
             tx, ty = waypoints[target]
-            if math.hypot(tx - x, ty - y) < lookahead and target < len(waypoints) - 1:
-                target += 1
+            # Move on to the next waypoint early only when the way there is clear; after a detour
+            # the robot first returns to the planned line.
+            if (math.hypot(tx - x, ty - y) < lookahead and target < len(waypoints) - 1
+                    and plan.line_is_clear((x, y), waypoints[target + 1], robot["radius_m"] + 0.05)):
+                target, best_gap = target + 1, math.inf
                 continue
             if target == len(waypoints) - 1 and math.hypot(tx - x, ty - y) < 0.25:
                 break
             err = _wrap(math.atan2(ty - y, tx - x) - yaw)
             wanted = max(-max_turn, min(max_turn, 1.5 * err))
             omega += max(-max_accel * STEP_S, min(max_accel * STEP_S, wanted - omega))
-            # Slow down to turn: the turn-rate limit cannot follow sharp corners at full speed.
+            # Slow down to turn; while clear of the planner's margin keep rolling on an arc (radius
+            # small enough to reach the waypoint) rather than pivoting, so frames keep a baseline.
             speed = cruise * max(0.0, 1.0 - abs(err) / math.radians(30))
+            if here_clear >= plan.inflate_m:
+                speed = max(speed, min(robot["turn_speed_m_s"], 0.5 * math.hypot(tx - x, ty - y) * max_turn))
             nx = x + speed * STEP_S * math.cos(yaw)
             ny = y + speed * STEP_S * math.sin(yaw)
-            if world.clearance(np.array([[nx, ny]]))[0] < robot["radius_m"]:
-                nx, ny, speed = x, y, 0.0
-            stalled = stalled + 1 if speed == 0.0 else 0
+            next_clear = world.clearance(np.array([[nx, ny]]))[0]
+            if next_clear < robot["radius_m"]:
+                nx, ny = _back_off(world, x, y, robot["turn_speed_m_s"] * STEP_S, robot["radius_m"])
+                speed, next_clear = 0.0, world.clearance(np.array([[nx, ny]]))[0]
+            gap = math.hypot(tx - nx, ty - ny)
+            stalled, best_gap = (0, gap) if gap < best_gap - 0.01 else (stalled + 1, best_gap)
             rec[k] = (x, y, yaw, speed, omega)
-            x, y, yaw = nx, ny, yaw + omega * STEP_S
+            x, y, yaw, here_clear = nx, ny, yaw + omega * STEP_S, next_clear
             k += 1
             cell = cell_index.get((int(x), int(y)))
             if cell is not None:
                 visits[cell] += STEP_S
     t = np.arange(steps) * STEP_S
-    return Trajectory(t, rec[:, 0], rec[:, 1], rec[:, 2], rec[:, 3], rec[:, 4])
+    return Trajectory(t, rec[:, 0], rec[:, 1], rec[:, 2], rec[:, 3], rec[:, 4], robot["camera_forward_m"])
 
 
 def coverage(world: World, trajectory: Trajectory, cell_m: float = 1.0) -> float:

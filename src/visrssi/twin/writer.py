@@ -91,17 +91,19 @@ class Twin:
 
 @dataclass(frozen=True)
 class SessionPlan:
-    """What happens in a session, before any file is written."""
+    """What happens in a session, before any file is written; times in seconds from its start."""
 
     session: str
     start_ns: int
     duration_s: float
     trajectory: Trajectory
+    receptions: Receptions
+    uploads: Uploads
     frame_times_s: np.ndarray
     image_names: list[str]
 
     def frame_poses(self, camera_height: float) -> np.ndarray:
-        x, y, yaw = self.trajectory.pose_at(self.frame_times_s)
+        x, y, yaw = self.trajectory.camera_at(self.frame_times_s)
         return np.column_stack([x, y, np.full(len(x), camera_height), yaw])
 
 
@@ -111,18 +113,30 @@ def _session_streams(seed: int, session: str) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in root.spawn(4)]
 
 
+def capture_times(received_at: np.ndarray, duration_s: float, camera_hz: float) -> np.ndarray:
+    """When the collector takes pictures: at the first POST after each camera tick, as the
+    original Raspberry Pi did, so an image's time is the `received_at` of the first POST naming it.
+    A tick with no POST before the next one takes no picture."""
+    ticks = np.arange(int(np.floor(duration_s * camera_hz + 1e-9))) / camera_hz
+    first = np.searchsorted(received_at, ticks)
+    taken = first < len(received_at)
+    taken[taken] &= received_at[first[taken]] < ticks[taken] + 1.0 / camera_hz
+    return received_at[first[taken]]
+
+
 def plan_session(twin: Twin, session: str) -> SessionPlan:
+    """A session's walk, everything its gateways upload and when the camera fires; no files."""
     if not re.fullmatch(r"s\d+", session):
         raise ValueError(f"twin session ids look like s01, s02, ...; got {session!r}")
-    robot_rng, _, start_rng, _ = _session_streams(twin.seed, session)
+    robot_rng, radio_rng, start_rng, _ = _session_streams(twin.seed, session)
     duration = float(twin.cfg["duration_s"])
     start = (FIRST_SESSION_START + np.timedelta64(int(session[1:]) - 1, "D")
              + np.timedelta64(int(start_rng.integers(0, 120)), "m"))
     trajectory = explore(twin.world, duration, twin.cfg["robot"], robot_rng)
-    count = int(np.floor(duration * twin.cfg["camera_hz"] + 1e-9))
-    frame_times = np.arange(count) / twin.cfg["camera_hz"]
-    return SessionPlan(session, int(start.astype(np.int64)), duration, trajectory, frame_times,
-                       [f"images/{k + 1:06d}.jpg" for k in range(count)])
+    receptions, uploads = simulate(twin.world, twin.radio, twin.cfg["radio"], trajectory, duration, radio_rng)
+    frames = capture_times(uploads.received_at, duration, twin.cfg["camera_hz"])
+    return SessionPlan(session, int(start.astype(np.int64)), duration, trajectory, receptions, uploads,
+                       frames, [f"images/{k + 1:06d}.jpg" for k in range(len(frames))])
 
 
 def _iso(ns: int) -> str:
@@ -143,7 +157,7 @@ def render_frames(twin: Twin, tasks: list, threads: int, desc: str) -> None:
     """Render (path, pose, motion, seed words) tasks, in `threads` processes, with progress."""
     global _WORKER_TWIN
     _WORKER_TWIN = twin
-    twin.renderer  # build the atlas once, before forking
+    _ = twin.renderer  # build the atlas once, before forking
     cv2.setNumThreads(1)
     progress = dict(total=len(tasks), desc=desc, unit="frame", mininterval=2.0)
     if threads <= 1 or len(tasks) < 2:
@@ -173,8 +187,8 @@ def write_site(config: Mapping[str, Any], raw_dir: str | Path, threads: int = 1)
 
 def truth_table(plan: SessionPlan, camera_height: float) -> pd.DataFrame:
     seconds = np.arange(0, int(np.floor(plan.duration_s)) + 1, dtype=float)
-    fx, fy, fyaw = plan.trajectory.pose_at(plan.frame_times_s)
-    sx, sy, syaw = plan.trajectory.pose_at(seconds)
+    fx, fy, fyaw = plan.trajectory.camera_at(plan.frame_times_s)
+    sx, sy, syaw = plan.trajectory.camera_at(seconds)
     times = np.concatenate([plan.frame_times_s, seconds])
     n_img = len(plan.frame_times_s)
     return pd.DataFrame({
@@ -186,28 +200,22 @@ def truth_table(plan: SessionPlan, camera_height: float) -> pd.DataFrame:
     })
 
 
-def simulate_session(twin: Twin, session: str) -> tuple[SessionPlan, Receptions, Uploads]:
-    """A session's walk and everything its gateways upload, without writing or rendering."""
-    plan = plan_session(twin, session)
-    _, radio_rng, _, _ = _session_streams(twin.seed, session)
-    receptions, uploads = simulate(twin.world, twin.radio, twin.cfg["radio"], plan.trajectory,
-                                   plan.duration_s, radio_rng)
-    return plan, receptions, uploads
-
-
 def write_session(config: Mapping[str, Any], session: str, raw_dir: str | Path, threads: int = 1) -> None:
     twin = Twin(config)
     raw = Path(raw_dir)
-    plan, receptions, uploads = simulate_session(twin, session)
+    plan = plan_session(twin, session)
     camera_rng = _session_streams(twin.seed, session)[3]
     folder = raw / "sessions" / session
     images = folder / "images"
     images.mkdir(parents=True, exist_ok=True)
+    for stale in images.glob("*.jpg"):  # frames of an earlier, longer run would contradict the payloads
+        stale.unlink()
 
-    lines = payload_lines(twin.world, twin.radio, receptions, uploads, plan.start_ns,
+    lines = payload_lines(twin.world, twin.radio, plan.receptions, plan.uploads, plan.start_ns,
                           plan.image_names, plan.frame_times_s)
     (folder / "payloads.jsonl").write_text("".join(line + "\n" for line in lines))
-    log.info("%s: %d uploads, %d readings", session, len(lines), len(receptions.rssi))
+    log.info("%s: %d uploads, %d readings, %d frames", session, len(lines), len(plan.receptions.rssi),
+             len(plan.image_names))
 
     truth = raw / "truth"
     truth.mkdir(parents=True, exist_ok=True)

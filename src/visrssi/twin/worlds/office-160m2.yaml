@@ -12,7 +12,7 @@ materials:
   painted_concrete: {wall: heavy, base: [178, 172, 160], noise: 0.10, noise_scale_m: 0.6, grain: 0.10, shapes_per_m2: 8.0, text_per_m2: 3.0}
   poster_wall:      {wall: heavy, base: [196, 190, 176], noise: 0.08, noise_scale_m: 0.4, grain: 0.10, shapes_per_m2: 16.0, text_per_m2: 6.0}
   plaster:          {wall: light, base: [214, 210, 200], noise: 0.03, noise_scale_m: 1.0, grain: 0.03, shapes_per_m2: 2.0, text_per_m2: 1.0}
-  pinboard:         {wall: light, base: [150, 120, 90],  noise: 0.12, noise_scale_m: 0.2, grain: 0.10, shapes_per_m2: 9.0, text_per_m2: 3.0}
+  pinboard:         {wall: light, base: [150, 120, 90],  noise: 0.12, noise_scale_m: 0.2, grain: 0.12, shapes_per_m2: 14.0, text_per_m2: 8.0}
   concrete:         {wall: heavy, base: [150, 150, 146], noise: 0.14, noise_scale_m: 0.3, grain: 0.12, shapes_per_m2: 1.0, text_per_m2: 0.3}
   wood:             {wall: none,  base: [150, 105, 66],  noise: 0.15, noise_scale_m: 0.15, grain: 0.08, shapes_per_m2: 3.0, text_per_m2: 1.0}
   metal:            {wall: none,  base: [120, 128, 136], noise: 0.03, noise_scale_m: 0.8, grain: 0.02, shapes_per_m2: 1.5, text_per_m2: 0.5}
@@ -37,7 +37,7 @@ boxes:
   - {name: west-b,  min: [-0.2, 5.0],  max: [0.0, 10.2],  z: [0, 3], material: painted_concrete}
   # interior partitions: a meeting room (north-west) and an office room (south-east)
   - {name: meeting-south, min: [0.0, 6.45],  max: [3.4, 6.55],  z: [0, 3], material: pinboard}
-  - {name: meeting-east,  min: [4.95, 6.5],  max: [5.05, 10.0], z: [0, 3], material: plaster}
+  - {name: meeting-east,  min: [4.95, 6.5],  max: [5.05, 10.0], z: [0, 3], material: pinboard}
   - {name: office-west,   min: [10.95, 0.0], max: [11.05, 2.4], z: [0, 3], material: plaster}
   - {name: office-north,  min: [11.0, 3.95], max: [16.0, 4.05], z: [0, 3], material: pinboard}
   # a concrete service core and three pillars

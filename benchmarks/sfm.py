@@ -1,0 +1,229 @@
+"""SfM benchmark: per-stage times, workflow overhead against bare pycolmap, incremental vs global.
+
+1. On one default twin session: the time of each SfM step as the workflow runs it (the same
+   package functions the rules call), and the same pycolmap work as bare calls with the same
+   settings (same images, same pairs, same options); the ratio is the workflow's overhead
+   (goal <= 1.05). Snakemake's own job start-up is not included; see docs/sfm.md.
+2. Incremental against global mapping over the first 150, 300 and 600 keyframes of one long twin
+   session (features and matches computed once; each mapper run picks its images), with the
+   registered count and the alignment RMSE. Incremental runs stop at --time-limit seconds.
+
+    .venv/bin/python benchmarks/sfm.py [--sizes 150 300 600] [--time-limit 600] [--skip-mappers]
+
+Twin data is generated under benchmarks/out/sfm/ on the first run and reused after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pycolmap
+
+from visrssi import config
+from visrssi.parse import parse_session
+from visrssi.sfm import align, features, keyframes, mapping, matching, poses
+from visrssi.sfm.names import database_images, in_database, is_reference
+from visrssi.twin import writer
+
+OUT = Path(__file__).parent / "out" / "sfm"
+THREADS = 2
+
+
+class Stopwatch(dict):
+    """Wall and CPU seconds (all threads of this process) per stage. The 2 cores are often shared
+    with other jobs, so the ratios use CPU time, which another job's load does not inflate."""
+
+    def run(self, name, fn, *args, **kwargs):
+        wall, cpu = time.perf_counter(), time.process_time()
+        result = fn(*args, **kwargs)
+        self[name] = (time.perf_counter() - wall, time.process_time() - cpu)
+        return result
+
+
+def twin_data(name: str, overrides: dict) -> tuple[dict, Path, Path]:
+    """A twin raw folder with session s01 and its parse image table, generated once."""
+    raw = OUT / name / "raw"
+    cfg = config.load(overrides={"raw_dir": str(raw), **overrides})
+    images = OUT / name / "images_s01.parquet"
+    if not images.exists():
+        shutil.rmtree(raw, ignore_errors=True)
+        print(f"generating twin data in {raw} ...", flush=True)
+        writer.write_site(cfg, raw, threads=THREADS)
+        writer.write_session(cfg, "s01", raw, threads=THREADS)
+        session = raw / "sessions" / "s01"
+        result = parse_session(session / "payloads.jsonl", session / "session.json", raw / "site.json")
+        result.images.to_parquet(images, index=False)
+    return cfg, raw, images
+
+
+def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path) -> Stopwatch:
+    """The SfM steps exactly as the rules call them."""
+    sel = lambda *keys: config.select(cfg, *keys)  # noqa: E731
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir(parents=True)
+    kf = work / "keyframes.parquet"
+    watch = Stopwatch()
+    watch.run("keyframes", keyframes.write_keyframes, images, raw / "sessions/s01", raw / "site.json", kf,
+              sel("keyframes.select", "keyframes.interval_s", "keyframes.min_flow_px", "keyframes.max_interval_s"))
+    watch.run("features", features.extract, raw, "s01", kf, work / "features.db",
+              sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), THREADS)
+    watch.run("match", matching.match, work / "features.db", kf, "s01", work / "database.db", work / "pairs.txt",
+              sel("sfm.matcher", "sfm.overlap", "keyframes.others"), THREADS)
+    watch.run("map", mapping.reconstruct, work / "database.db", raw, kf, "s01", work / "sparse", work / "map.json",
+              sel("sfm.mapper", "sfm.global_above", "sfm.min_registered_fraction", "sfm.seed", "keyframes.others"),
+              THREADS)
+    watch.run("align", align.align, work / "sparse", raw / "reference/locations.txt", "s01", work / "aligned",
+              work / "align.json", sel("align.min_common_images", "align.max_error_m"))
+    watch.run("poses", lambda: poses.write_poses(
+        poses.sfm_poses(work / "aligned", kf, "s01", sel("poses.max_gap_s")), work / "poses.parquet"))
+    return watch
+
+
+def bare_pycolmap(cfg: dict, raw: Path, names: list[str], pairs: Path, work: Path) -> Stopwatch:
+    """The same pycolmap work with the same settings, and nothing else."""
+    sel = lambda *keys: config.select(cfg, *keys)  # noqa: E731
+    shutil.rmtree(work, ignore_errors=True)
+    (work / "models").mkdir(parents=True)
+    database = work / "database.db"
+    camera = json.loads((raw / "site.json").read_text()).get("camera")
+    watch = Stopwatch()
+
+    def extract():
+        pycolmap.Database.open(database).close()
+        pycolmap.import_images(database, raw, camera_mode=pycolmap.CameraMode.SINGLE, image_names=names,
+                               options=features.reader_options(camera))
+        pycolmap.extract_features(database, raw, image_names=names, camera_mode=pycolmap.CameraMode.SINGLE,
+                                  reader_options=features.reader_options(camera),
+                                  extraction_options=features.extraction_options(
+                                      sel("sfm.max_num_features", "sfm.first_octave"), THREADS),
+                                  device=pycolmap.Device.cpu)
+
+    watch.run("features", extract)
+    watch.run("match", pycolmap.match_image_pairs, database, matching_options=matching.matching_options(THREADS),
+              pairing_options=pycolmap.ImportedPairingOptions(match_list_path=pairs), device=pycolmap.Device.cpu)
+    options = mapping.incremental_options(sel("sfm.seed"), THREADS, camera is not None, names)
+    models = watch.run("map", pycolmap.incremental_mapping, database, raw, work / "models", options)
+    rec = max(models.values(), key=lambda r: r.num_reg_images())
+    locations = align.read_locations(raw / "reference/locations.txt")
+
+    def align_and_write():
+        registered = [n for n in locations if rec.find_image_with_name(n) is not None]
+        sim3 = pycolmap.align_reconstruction_to_locations(
+            rec, registered, np.array([locations[n] for n in registered]), cfg["align"]["min_common_images"],
+            align.ransac_options(sel("align.max_error_m")))
+        rec.transform(sim3)
+        (work / "aligned").mkdir()
+        rec.write(work / "aligned")
+
+    watch.run("align", align_and_write)
+    return watch
+
+
+def stage_table(ours: Stopwatch, bare: Stopwatch) -> None:
+    print(f"\n{'stage':<10} {'workflow wall/cpu s':>20} {'bare wall/cpu s':>16} {'cpu ratio':>9}")
+    for stage, (wall, cpu) in ours.items():
+        if stage in bare:
+            print(f"{stage:<10} {wall:>10.2f}/{cpu:<9.2f} {bare[stage][0]:>8.2f}/{bare[stage][1]:<7.2f} "
+                  f"{cpu / bare[stage][1]:>9.3f}")
+        else:
+            print(f"{stage:<10} {wall:>10.2f}/{cpu:<9.2f} {'-':>16} {'-':>9}")
+    wall, cpu = (sum(v[i] for v in ours.values()) for i in (0, 1))
+    bare_wall, bare_cpu = (sum(v[i] for v in bare.values()) for i in (0, 1))
+    print(f"{'total':<10} {wall:>10.2f}/{cpu:<9.2f} {bare_wall:>8.2f}/{bare_cpu:<7.2f} {cpu / bare_cpu:>9.3f}"
+          "  (goal <= 1.05)")
+
+
+def default_session() -> None:
+    cfg, raw, images = twin_data("default", {})
+    ours = workflow_steps(cfg, raw, images, OUT / "default" / "workflow")
+    work = OUT / "default" / "workflow"
+    kf = pd.read_parquet(work / "keyframes.parquet")
+    names = features.session_images(kf, "s01", config.select(cfg, "keyframes.others"))
+    names += features.reference_images(raw, (cfg["twin"]["camera"]["width"], cfg["twin"]["camera"]["height"]))
+    bare = bare_pycolmap(cfg, raw, names, work / "pairs.txt", OUT / "default" / "bare")
+    report = json.loads((work / "map.json").read_text())
+    print(f"default twin session s01: {report['keyframes']} keyframes, {report['kept']['keyframes']} registered, "
+          f"{report['references']} references ({report['kept']['references']} registered), mapper {report['mapper']}")
+    stage_table(ours, bare)
+
+
+def mapper_comparison(sizes: list[int], time_limit: float) -> None:
+    longest = max(sizes)
+    name = f"long{longest}"
+    cfg, raw, images = twin_data(name, {"twin": {"duration_s": float(longest + 5)}})
+    work = OUT / name / "workflow"
+    sel = lambda *keys: config.select(cfg, *keys)  # noqa: E731
+    kf_path = work / "keyframes.parquet"
+    if not (work / "database.db").exists():
+        work.mkdir(parents=True, exist_ok=True)
+        watch = Stopwatch()
+        watch.run("keyframes", keyframes.write_keyframes, images, raw / "sessions/s01", raw / "site.json", kf_path,
+                  sel("keyframes.select", "keyframes.interval_s", "keyframes.min_flow_px", "keyframes.max_interval_s"))
+        watch.run("features", features.extract, raw, "s01", kf_path, work / "features.db",
+                  sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), THREADS)
+        watch.run("match", matching.match, work / "features.db", kf_path, "s01", work / "database.db",
+                  work / "pairs.txt", sel("sfm.matcher", "sfm.overlap", "keyframes.others"), THREADS)
+        print("long session, features and matching once (wall/cpu s): "
+              + ", ".join(f"{k} {wall:.1f}/{cpu:.1f}" for k, (wall, cpu) in watch.items()))
+    kf = pd.read_parquet(kf_path)
+    key_names = [in_database("s01", i) for i in kf.loc[kf["keyframe"]].sort_values("t")["image"]]
+    references = [n for n in database_images(work / "database.db") if is_reference(n)]
+    locations = align.read_locations(raw / "reference/locations.txt")
+    settings = sel("sfm.seed")
+    print(f"\n{'keyframes':>9} {'mapper':<12} {'wall s':>8} {'cpu s':>8} {'registered':>10} {'ref RMSE m':>10}")
+    for size in sizes:
+        names = key_names[:size] + references
+        for mapper in ("incremental", "global"):
+            out = OUT / name / f"{mapper}-{size}"
+            shutil.rmtree(out, ignore_errors=True)
+            out.mkdir(parents=True)
+            if mapper == "incremental":
+                options = mapping.incremental_options(settings, THREADS, True, names)
+                options.max_runtime_seconds = int(time_limit)
+                run = lambda: pycolmap.incremental_mapping(work / "database.db", raw, out, options)  # noqa: E731
+            else:
+                run = lambda: pycolmap.global_mapping(  # noqa: E731
+                    work / "database.db", raw, out, mapping.global_options(settings, THREADS, True, names))
+            start, cpu = time.perf_counter(), time.process_time()
+            models = run()
+            seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+            rec = max(models.values(), key=lambda r: r.num_reg_images()) if models else None
+            registered = sum(rec.find_image_with_name(n) is not None for n in key_names[:size]) if rec else 0
+            rmse = "-"
+            if rec is not None:
+                try:
+                    rec.transform(align.sim3_to_locations(rec, locations, sel("align.min_common_images",
+                                                                              "align.max_error_m"), "s01"))
+                    errors = list(align.residuals(rec, locations).values())
+                    rmse = f"{(sum(e * e for e in errors) / len(errors)) ** 0.5:.3f}"
+                except align.AlignmentError:
+                    rmse = "failed"
+            stopped = " (stopped)" if mapper == "incremental" and seconds >= time_limit else ""
+            print(f"{size:>9} {mapper:<12} {seconds:>8.1f} {cpu:>8.1f} {registered:>6}/{size:<3} {rmse:>10}{stopped}",
+                  flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[150, 300, 600])
+    parser.add_argument("--time-limit", type=int, default=600, help="incremental mapping stops after this")
+    parser.add_argument("--skip-default", action="store_true")
+    parser.add_argument("--skip-mappers", action="store_true")
+    args = parser.parse_args()
+    logging.basicConfig(level=logging.WARNING)
+    pycolmap.logging.minloglevel = 2  # glog: warnings and errors only
+    if not args.skip_default:
+        default_session()
+    if not args.skip_mappers:
+        mapper_comparison(sorted(args.sizes), args.time_limit)
+
+
+if __name__ == "__main__":
+    main()

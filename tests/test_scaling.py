@@ -1,0 +1,35 @@
+"""Scale-out readiness: every rule sizes its jobs, and the profiles hold only real Snakemake options."""
+
+import pytest
+import yaml
+from snakemake.cli import get_argument_parser
+
+from visrssi import dvc_sync
+from visrssi.paths import REPO_ROOT
+
+PROFILES = sorted((REPO_ROOT / "profiles").glob("*/config.yaml"))
+
+
+def test_every_rule_declares_threads_memory_and_runtime():
+    with dvc_sync.loaded_workflow(REPO_ROOT) as workflow:
+        rules = [rule for rule in workflow.rules if rule.output]
+        lacking = []
+        for rule in rules:
+            declared = rule.ruleinfo.resources[1] if rule.ruleinfo.resources else {}
+            missing = [name for name in ("mem_mb", "runtime") if name not in declared]
+            missing += ["threads"] if rule.ruleinfo.threads is None else []
+            if missing:
+                lacking.append(f"{rule.name} lacks {', '.join(missing)}")
+    assert len(rules) > 1
+    assert not lacking, "; ".join(lacking)
+
+
+def test_there_is_a_local_and_a_slurm_profile():
+    assert {p.parent.name for p in PROFILES} >= {"local", "slurm"}
+
+
+@pytest.mark.parametrize("profile", PROFILES, ids=lambda p: p.parent.name)
+def test_profile_keys_are_snakemake_options(profile):
+    options = get_argument_parser()._option_string_actions
+    keys = yaml.safe_load(profile.read_text())
+    assert keys and not [k for k in keys if f"--{k}" not in options]

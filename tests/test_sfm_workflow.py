@@ -1,0 +1,64 @@
+"""The SfM chain through real Snakemake: labels of the tiny twin against its truth, and the DAG."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pycolmap
+import pytest
+import yaml
+
+from visrssi.paths import DEFAULT_CONFIG, REPO_ROOT
+
+SFM_RULES = {"keyframes", "features", "match", "map", "align"}
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("session", ["s01", "s02"])
+def test_tiny_twin_sessions_register_align_and_label_within_centimetres(tiny_run, session):
+    # A minute-long session sees only 3-5 reference images and has one or two hard turns, so the
+    # bounds are looser than the default twin's targets (docs/sfm.md), but far below a failure.
+    alignment = json.loads(tiny_run.path(f"results/align/{session}.json").read_text())
+    kept = set(alignment["registered_references"]) - set(alignment["left_out_references"])
+    assert len(kept) >= 3
+    assert len(alignment["left_out_references"]) <= 0.2 * len(alignment["registered_references"])
+    assert max(alignment["residual_m"][name] for name in kept) < 0.2
+    audit = json.loads(tiny_run.path(f"results/sfm/{session}/audit.json").read_text())
+    assert audit["registered_keyframe_fraction"] >= 0.75
+    assert audit["error_2d"]["median_m"] <= 0.15
+    assert audit["error_2d"]["p95_m"] <= 0.25
+    # The aligned model is a standard COLMAP folder, and the poses are its camera centres.
+    model = pycolmap.Reconstruction(tiny_run.path(f"results/sfm/{session}/aligned"))
+    table = pd.read_parquet(tiny_run.path(f"results/poses/{session}.parquet"))
+    images = pd.read_parquet(tiny_run.path(f"results/images/{session}.parquet"))
+    assert sorted(table["image"]) == sorted(images["image"])
+    assert set(table["source"]) <= {"sfm", "interpolated", "none"}
+    row = table.loc[table["source"] == "sfm"].iloc[0]
+    centre = model.find_image_with_name(f"sessions/{session}/{row['image']}").projection_center()
+    np.testing.assert_allclose(row[["x", "y", "z"]].to_numpy(float), centre)
+
+
+def dry_run_rules(tmp_path, overrides: dict, *targets: str) -> set[str]:
+    """The rules Snakemake would run for `targets` (dry run, nothing is built)."""
+    config = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    for section, values in overrides.items():
+        config.setdefault(section, {}).update(values)
+    config["raw_dir"] = str(tmp_path / "raw")
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(config))
+    done = subprocess.run([sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "-d",
+                           str(tmp_path), "-n", "--quiet", "rules", "--", *targets],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return {line.split()[0] for line in done.stdout.splitlines() if line.strip()}
+
+
+def test_truth_poses_need_no_sfm_rule(tmp_path):
+    rules = dry_run_rules(tmp_path, {"poses": {"source": "truth"}}, "results/poses/s01.parquet")
+    assert "poses" in rules and not rules & SFM_RULES
+
+
+def test_sfm_poses_need_every_sfm_rule(tmp_path):
+    rules = dry_run_rules(tmp_path, {}, "results/poses/s01.parquet")
+    assert SFM_RULES | {"poses"} <= rules
