@@ -168,17 +168,18 @@ def _gateway_of(body: list) -> str | None:
 
 
 def _reading_reasons(elements: dict[str, pd.Series], is_object: np.ndarray, settings: ParseSettings,
-                     site: Site, span: tuple[int, int]) -> tuple[pd.Series, pd.Series, np.ndarray, pd.Series]:
-    """Reason and detail per reading (empty reason = accepted), plus parsed t and beacon MAC."""
+                     site: Site, span: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, pd.Series]:
+    """Per reading: the index of its reason in READING_REASONS plus one (0 = accepted), a detail,
+    the parsed t and the normalised beacon MAC. The first reason that applies wins."""
     n = len(is_object)
-    reason = np.full(n, "", dtype=object)
-    detail = np.full(n, "", dtype=object)
+    reason = np.zeros(n, dtype=np.int8)
+    detail = np.full(n, None, dtype=object)
 
     def flag(mask, why, what):
         if not mask.any():
             return
-        new = mask & (reason == "")
-        reason[new] = why
+        new = mask & (reason == 0)
+        reason[new] = READING_REASONS.index(why) + 1
         detail[new] = what if isinstance(what, str) else np.asarray(what, dtype=object)[new]
 
     flag(~is_object, READING_NOT_OBJECT, "the element is not a JSON object")
@@ -208,7 +209,7 @@ def _reading_reasons(elements: dict[str, pd.Series], is_object: np.ndarray, sett
 
     known = {b.mac for b in site.beacons}
     flag(~beacon.isin(known).to_numpy(), UNKNOWN_BEACON, "beacon MAC not listed in site.json")
-    return pd.Series(reason), pd.Series(detail), t, beacon
+    return reason, detail, t, beacon
 
 
 def _image_checks(images: pd.DataFrame, session_dir: Path) -> pd.DataFrame:
@@ -333,14 +334,15 @@ def _parse_lines(lines, session, site, session_span, settings, session_dir) -> P
     element_index = np.arange(len(elements)) - np.repeat(np.cumsum(counts) - counts, counts) + 1
     reason, detail, t, beacon = _reading_reasons(frame, is_object, settings, site, span)
 
-    accepted = (reason == "").to_numpy()
+    accepted = reason == 0
     rejected = ~accepted
     if rejected.any():
         idx = post_index[rejected]
         quarantine.add_readings(pd.DataFrame({
             "line": posts["line"].to_numpy()[idx], "seq": posts["seq"].to_numpy()[idx],
-            "element": element_index[rejected], "reason": reason[rejected].to_numpy(),
-            "detail": detail[rejected].to_numpy(),
+            "element": element_index[rejected],
+            "reason": np.asarray(READING_REASONS, dtype=object)[reason[rejected] - 1],
+            "detail": detail[rejected],
             "raw": [_compact_json(elements[i]) for i in np.flatnonzero(rejected)],
         }))
     idx = post_index[accepted]
@@ -368,7 +370,7 @@ def _parse_lines(lines, session, site, session_span, settings, session_dir) -> P
         images = images.assign(exists=True, readable=True)
     images = images.astype(IMAGES_SCHEMA)
 
-    reading_reasons = reason[rejected].value_counts().reindex(READING_REASONS, fill_value=0)
+    reading_reasons = dict(zip(READING_REASONS, np.bincount(reason, minlength=len(READING_REASONS) + 1)[1:]))
     quarantined_lines = sum(line_reasons.values())
     report = {
         "session": session,
