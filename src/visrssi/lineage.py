@@ -22,28 +22,30 @@ class NotAnArtifact(ValueError):
     """The path is neither an output of a dvc.yaml stage nor tracked by a .dvc file."""
 
 
+class _Checked:
+    """A record whose `state` is "ok", or how it differs from dvc.lock."""
+
+    state: str
+
+    @property
+    def stale(self) -> bool:
+        return self.state != "ok"
+
+
 @dataclass
-class FileRecord:
+class FileRecord(_Checked):
     path: str
     md5: str | None
     # "ok", or how the file on disk differs from dvc.lock: "modified", "deleted", "not recorded"
     state: str
     produced_by: list[str] = field(default_factory=list)
 
-    @property
-    def stale(self) -> bool:
-        return self.state != "ok"
-
 
 @dataclass
-class ParamRecord:
+class ParamRecord(_Checked):
     key: str
     value: object
     state: str
-
-    @property
-    def stale(self) -> bool:
-        return self.state != "ok"
 
 
 @dataclass
