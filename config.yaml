@@ -30,6 +30,7 @@ sfm:
   overlap: 10
   mapper: auto
   global_above: 1000
+  deterministic: true
 
 align:
   min_common_images: 3

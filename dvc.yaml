@@ -182,6 +182,7 @@ stages:
       params:
       - config.yaml:
         - keyframes.others
+        - sfm.deterministic
         - sfm.first_octave
         - sfm.max_num_features
       outs:
@@ -255,6 +256,7 @@ stages:
       params:
       - config.yaml:
         - keyframes.others
+        - sfm.deterministic
         - sfm.global_above
         - sfm.mapper
       outs:
@@ -281,6 +283,7 @@ stages:
       params:
       - config.yaml:
         - keyframes.others
+        - sfm.deterministic
         - sfm.matcher
         - sfm.overlap
       outs:

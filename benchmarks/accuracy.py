@@ -1,16 +1,18 @@
 """Accuracy benchmark: the model table at paper-like scale on the twin (radio only, truth poses).
 
-Runs the real workflow in its own work folder with 7 sessions of 10 min, `twin.render: false` and
+Runs the real workflow in its own work folder with 14 sessions of 10 min (the issue asks for at
+least 7; the networks are data-limited and 14 still fit the 30-min budget), `twin.render: false` and
 `poses.source: truth`, then prints the model table, the ablation and each goal as a ratio to the
 KNN baseline of the same run. Usage:
 
-    .venv/bin/python benchmarks/accuracy.py [--sessions 7] [--duration-s 600] [--cores 2]
+    .venv/bin/python benchmarks/accuracy.py [--sessions 14] [--duration-s 600] [--cores 2]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -54,7 +56,7 @@ def goals(table: pd.DataFrame) -> list[tuple[str, bool, str]]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sessions", type=int, default=7)
+    parser.add_argument("--sessions", type=int, default=14)
     parser.add_argument("--duration-s", type=float, default=600)
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--max-epochs", type=int, default=None, help="override the sizing (smoke runs)")
@@ -86,7 +88,8 @@ def main(argv=None) -> int:
     for goal, met, detail in goals(table):
         print(f"{'PASS' if met else 'MISS'}  {goal}: {detail}")
     print(f"\nwall time, twin to report: {wall:.0f} s on --cores {args.cores} "
-          f"({args.sessions} sessions x {args.duration_s:.0f} s; goal <= 1800 s)")
+          f"({args.sessions} sessions x {args.duration_s:.0f} s; goal <= 1800 s); "
+          f"load average at the end (1/5/15 min): {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
     return 0
 
 

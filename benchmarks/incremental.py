@@ -6,8 +6,10 @@
    most (1/N + 0.1) of it, and rerun no job of the first N sessions.
 2. Grown to --noop-sessions sessions, a no-op `snakemake -n all` (goal <= 2 s) and a no-op
    `dvc status` are timed (median of 3).
-The twin uses tests/configs/tiny.yaml unless --config names another file; the times include
-the `dvc commit` that records each build in dvc.lock.
+The twin is the built-in default (config.yaml: rendered images, SfM, every model) unless --config
+names another file (tests/configs/tiny.yaml for a quick look: its 60-s sessions are so short that
+the cross-session jobs dominate). The times include the `dvc commit` that records each build in
+dvc.lock.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from visrssi.config import merge
 from visrssi.paths import REPO_ROOT
 
 sys.path.insert(0, str(REPO_ROOT / "tests"))
-from conftest import TINY_CONFIG, project_copy, run  # noqa: E402  (the tests' project copy)
+from conftest import project_copy, run  # noqa: E402  (the tests' project copy)
 
 
 def timed(command: list[str], root: Path) -> float:
@@ -54,7 +56,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sessions", type=int, default=4)
     parser.add_argument("--noop-sessions", type=int, default=7)
-    parser.add_argument("--config", type=Path, default=TINY_CONFIG)
+    parser.add_argument("--config", type=Path, default=REPO_ROOT / "config.yaml")
     parser.add_argument("--workdir", type=Path, help="keep the project here (default: a temp dir)")
     args = parser.parse_args()
     workdir = args.workdir or Path(tempfile.mkdtemp(prefix="visrssi-incremental-"))

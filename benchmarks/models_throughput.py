@@ -4,7 +4,11 @@ per training epoch of every neural model at the accuracy benchmark's scale.
     .venv/bin/python benchmarks/models_throughput.py [--threads 1] [--samples 8820] [--seconds 3]
 
 Both per-gateway variants run in the same process on the same inputs with the same weights; the
-figure that matters is their ratio.
+figure that matters is their ratio. They alternate in short rounds and each keeps its best round,
+so a burst of load from other jobs does not land on one variant only. `products_gflop_s` is the
+fused variant's rate on its recurrent products alone (3 a step in training: the forward's, the
+state gradient's and weight_hh's gradient's), next to what one bare batched product of that
+shape reaches: their ratio is how close the fused loop runs to the products' bound.
 """
 
 from __future__ import annotations
@@ -28,26 +32,45 @@ GATEWAYS = 5
 BENCH_TRAIN_SAMPLES = 8820
 
 
-def samples_per_second(step, batch: int, seconds: float) -> float:
-    step()  # warm-up
-    done, started = 0, time.perf_counter()
-    while time.perf_counter() - started < seconds:
-        step()
-        done += batch
-    return done / (time.perf_counter() - started)
+def best_seconds_per_call(steps: dict, seconds: float, rounds: int = 5) -> dict[str, float]:
+    """The fastest round's seconds per call of each step function, the functions alternating."""
+    for step in steps.values():
+        step()  # warm-up
+    best = dict.fromkeys(steps, float("inf"))
+    for _ in range(rounds):
+        for name, step in steps.items():
+            calls, started = 0, time.perf_counter()
+            while (elapsed := time.perf_counter() - started) < seconds / rounds:
+                step()
+                calls += 1
+            best[name] = min(best[name], elapsed / calls)
+    return best
+
+
+def product_flops(batch: int, hidden: int) -> int:
+    """FLOPs of one step's recurrent product for all gateways: (batch, H) x (H, 4H) each."""
+    return 2 * GATEWAYS * batch * hidden * 4 * hidden
+
+
+def bare_product_gflop_s(batch: int, hidden: int, seconds: float) -> float:
+    """GFLOP/s of one batched (gateways, batch, H) x (gateways, H, 4H) product, repeated."""
+    states, weights = torch.randn(GATEWAYS, batch, hidden), torch.randn(GATEWAYS, hidden, 4 * hidden)
+    out = torch.empty(GATEWAYS, batch, 4 * hidden)
+    per_call = best_seconds_per_call({"bmm": lambda: torch.bmm(states, weights, out=out)}, seconds)["bmm"]
+    return product_flops(batch, hidden) / per_call / 1e9
 
 
 def fused_against_separate(settings: dict, batches: list[int], seconds: float) -> pd.DataFrame:
-    steps = int(settings["window_s"])
+    steps, hidden = int(settings["window_s"]), settings["hidden"]
     rows = []
     for batch in batches:
         window, target = torch.randn(batch, steps, GATEWAYS), torch.randn(batch, 2)
-        separate = nets.SeparatePerGatewayLSTM(GATEWAYS, settings["hidden"], settings["fc_layers"], settings["fc_hidden"])
-        fused = nets.PerGatewayLSTM(GATEWAYS, settings["hidden"], settings["fc_layers"], settings["fc_hidden"])
+        separate = nets.SeparatePerGatewayLSTM(GATEWAYS, hidden, settings["fc_layers"], settings["fc_hidden"])
+        fused = nets.PerGatewayLSTM(GATEWAYS, hidden, settings["fc_layers"], settings["fc_hidden"])
         fused.lstms.load_separate(list(separate.lstms))
         fused.head.load_state_dict(separate.head.state_dict())
         for mode in ("train", "inference"):
-            rates = {}
+            step_functions = {}
             for name, model in (("separate", separate), ("fused", fused)):
                 optimiser = torch.optim.Adam(model.parameters(), lr=1e-4)
 
@@ -61,10 +84,15 @@ def fused_against_separate(settings: dict, batches: list[int], seconds: float) -
                 def infer_step(model=model):
                     model(window)
 
-                rates[name] = samples_per_second(train_step if mode == "train" else infer_step, batch, seconds)
-            rows.append({"batch": batch, "mode": mode, "separate_samples_s": round(rates["separate"]),
-                         "fused_samples_s": round(rates["fused"]),
-                         "fused_x": round(rates["fused"] / rates["separate"], 2)})
+                step_functions[name] = train_step if mode == "train" else infer_step
+            per_call = best_seconds_per_call(step_functions, seconds)
+            # No product at the first step (h = 0); training adds two per step to the forward's.
+            products = (steps - 1) * product_flops(batch, hidden) * (3 if mode == "train" else 1)
+            rows.append({"batch": batch, "mode": mode, "separate_samples_s": round(batch / per_call["separate"]),
+                         "fused_samples_s": round(batch / per_call["fused"]),
+                         "fused_x": round(per_call["separate"] / per_call["fused"], 2),
+                         "products_gflop_s": round(products / per_call["fused"] / 1e9, 1),
+                         "bare_product_gflop_s": round(bare_product_gflop_s(batch, hidden, seconds / 4), 1)})
     return pd.DataFrame(rows)
 
 
@@ -93,7 +121,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, default=1, help="torch threads (the train rule uses 1)")
     parser.add_argument("--samples", type=int, default=BENCH_TRAIN_SAMPLES)
-    parser.add_argument("--seconds", type=float, default=3.0, help="measuring time per variant")
+    parser.add_argument("--seconds", type=float, default=3.0, help="measuring time per variant and mode")
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 16, 64, 256])
     args = parser.parse_args(argv)
     make_deterministic(0, args.threads)

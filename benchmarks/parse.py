@@ -1,11 +1,12 @@
 """Parse throughput at paper scale, as a ratio to bare JSON decoding of the same lines.
 
 7 sessions x 30 min, 5 gateways posting at 1 Hz, about 20 readings per body (~63,000 POSTs).
-The decode limit is json.loads of every line and of its body: the least any parser must do. It is
-measured twice: plain, as any loop over the lines runs, and with the garbage collector paused (as
-parse pauses it), which is the stricter baseline.
+The decode limit is json.loads of every line and of its body: the least a Python parser must do. It
+is measured twice: plain, as any loop over the lines runs, and with the garbage collector paused (as
+parse pauses it), which is the stricter baseline. Parse decodes with Arrow's C++ reader on one
+thread (the parse rule declares one), so both sides use one core.
 
-    .venv/bin/python benchmarks/parse.py [--sessions 7] [--minutes 30]
+    .venv/bin/python benchmarks/parse.py [--sessions 7] [--minutes 30] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -70,14 +71,18 @@ def decode_gc_paused(lines: list[str]) -> int:
         gc.enable()
 
 
-def best_of(repeats: int, work):
-    """(result, fastest wall time): the minimum is the least disturbed by other processes."""
-    times = []
+def fastest(repeats: int, **works) -> dict[str, tuple[object, float]]:
+    """Per work: (result, fastest wall time) over `repeats` rounds. The works take turns within each
+    round, so a burst of load from other processes hits them alike; the minimum is the least disturbed."""
+    best: dict[str, tuple[object, float]] = {}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = work()
-        times.append(time.perf_counter() - t0)
-    return result, min(times)
+        for name, work in works.items():
+            t0 = time.perf_counter()
+            result = work()
+            elapsed = time.perf_counter() - t0
+            if name not in best or elapsed < best[name][1]:
+                best[name] = (result, elapsed)
+    return best
 
 
 def main() -> None:
@@ -93,11 +98,13 @@ def main() -> None:
     span = (START.value, (START + pd.Timedelta(seconds=seconds)).value)
     posts = sum(map(len, sessions))
 
-    readings, decode_s = best_of(args.repeats, lambda: sum(decode_only(lines) for lines in sessions))
-    _, paused_s = best_of(args.repeats, lambda: sum(decode_gc_paused(lines) for lines in sessions))
-    parsed, parse_s = best_of(args.repeats, lambda: sum(
-        len(parse_lines(lines, f"s{i:02d}", site, span, ParseSettings()).readings)
-        for i, lines in enumerate(sessions)))
+    timings = fastest(
+        args.repeats,
+        decode=lambda: sum(decode_only(lines) for lines in sessions),
+        paused=lambda: sum(decode_gc_paused(lines) for lines in sessions),
+        parse=lambda: sum(len(parse_lines(lines, f"s{i:02d}", site, span, ParseSettings()).readings)
+                          for i, lines in enumerate(sessions)))
+    (readings, decode_s), (_, paused_s), (parsed, parse_s) = (timings[k] for k in ("decode", "paused", "parse"))
     assert parsed == readings, (parsed, readings)
 
     print(f"POSTs                 {posts:>12,d}")

@@ -7,8 +7,12 @@
 2. Incremental against global mapping over the first 150, 300 and 600 keyframes of one long twin
    session (features and matches computed once; each mapper run picks its images), with the
    registered count and the alignment RMSE. Incremental runs stop at --time-limit seconds.
+3. With --determinism only: features, match and map of the default session on 1 thread (what
+   sfm.deterministic does) against 2 threads, and whether two 1-thread runs repeat to the byte.
 
-    .venv/bin/python benchmarks/sfm.py [--sizes 150 300 600] [--time-limit 600] [--skip-mappers]
+    .venv/bin/python benchmarks/sfm.py [--sizes 150 300 600] [--time-limit 600] [--skip-default]
+                                       [--skip-mappers | --mappers incremental global]
+    .venv/bin/python benchmarks/sfm.py --determinism
 
 Twin data is generated under benchmarks/out/sfm/ on the first run and reused after.
 """
@@ -16,6 +20,7 @@ Twin data is generated under benchmarks/out/sfm/ on the first run and reused aft
 from __future__ import annotations
 
 import argparse
+import filecmp
 import json
 import logging
 import shutil
@@ -63,7 +68,7 @@ def twin_data(name: str, overrides: dict) -> tuple[dict, Path, Path]:
     return cfg, raw, images
 
 
-def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path) -> Stopwatch:
+def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path, threads: int = THREADS) -> Stopwatch:
     """The SfM steps exactly as the rules call them."""
     sel = lambda *keys: config.select(cfg, *keys)  # noqa: E731
     shutil.rmtree(work, ignore_errors=True)
@@ -73,14 +78,14 @@ def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path) -> Stopwatch:
     watch.run("keyframes", keyframes.write_keyframes, images, raw / "sessions/s01", raw / "site.json", kf,
               sel("keyframes.select", "keyframes.interval_s", "keyframes.min_flow_px", "keyframes.max_interval_s"))
     watch.run("features", features.extract, raw, "s01", kf, work / "features.db",
-              sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), THREADS)
+              sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), threads)
     watch.run("match", matching.match, work / "features.db", kf, "s01", work / "database.db", work / "pairs.txt",
-              sel("sfm.matcher", "sfm.overlap", "keyframes.others"), THREADS)
+              sel("sfm.matcher", "sfm.overlap", "sfm.seed", "keyframes.others"), threads)
     watch.run("map", mapping.reconstruct, work / "database.db", raw, kf, "s01", work / "sparse", work / "map.json",
               sel("sfm.mapper", "sfm.global_above", "sfm.min_registered_fraction", "sfm.seed", "keyframes.others"),
-              THREADS)
+              threads)
     watch.run("align", align.align, work / "sparse", raw / "reference/locations.txt", "s01", work / "aligned",
-              work / "align.json", sel("align.min_common_images", "align.max_error_m"))
+              work / "align.json", sel("align.min_common_images", "align.max_error_m", "align.max_outlier_fraction"))
     watch.run("poses", lambda: poses.write_poses(
         poses.sfm_poses(work / "aligned", kf, "s01", sel("poses.max_gap_s")), work / "poses.parquet"))
     return watch
@@ -107,7 +112,8 @@ def bare_pycolmap(cfg: dict, raw: Path, names: list[str], pairs: Path, work: Pat
 
     watch.run("features", extract)
     watch.run("match", pycolmap.match_image_pairs, database, matching_options=matching.matching_options(THREADS),
-              pairing_options=pycolmap.ImportedPairingOptions(match_list_path=pairs), device=pycolmap.Device.cpu)
+              pairing_options=pycolmap.ImportedPairingOptions(match_list_path=pairs),
+              verification_options=matching.verification_options(cfg["sfm"]["seed"]), device=pycolmap.Device.cpu)
     options = mapping.incremental_options(sel("sfm.seed"), THREADS, camera is not None, names)
     models = watch.run("map", pycolmap.incremental_mapping, database, raw, work / "models", options)
     rec = max(models.values(), key=lambda r: r.num_reg_images())
@@ -154,7 +160,29 @@ def default_session() -> None:
     stage_table(ours, bare)
 
 
-def mapper_comparison(sizes: list[int], time_limit: float) -> None:
+def determinism_cost() -> None:
+    """sfm.deterministic runs features, match and map on one thread: its cost against two threads on
+    one default session, and whether the poses (and the databases) repeat."""
+    cfg, raw, images = twin_data("default", {})
+    runs = {threads: workflow_steps(cfg, raw, images, OUT / "default" / f"threads{threads}", threads)
+            for threads in (THREADS, 1)}
+    print(f"\n{'stage':<10} {THREADS} threads wall/cpu s {'1 thread wall/cpu s':>20} {'wall ratio':>10} {'cpu ratio':>9}")
+    for stage in ("features", "match", "map"):
+        (wall2, cpu2), (wall1, cpu1) = runs[THREADS][stage], runs[1][stage]
+        print(f"{stage:<10} {wall2:>11.2f}/{cpu2:<9.2f} {wall1:>10.2f}/{cpu1:<9.2f} {wall1 / wall2:>10.3f} {cpu1 / cpu2:>9.3f}")
+    totals = {t: [sum(runs[t][s][i] for s in ("features", "match", "map")) for i in (0, 1)] for t in runs}
+    print(f"{'total':<10} {totals[THREADS][0]:>11.2f}/{totals[THREADS][1]:<9.2f} {totals[1][0]:>10.2f}/"
+          f"{totals[1][1]:<9.2f} {totals[1][0] / totals[THREADS][0]:>10.3f} {totals[1][1] / totals[THREADS][1]:>9.3f}")
+    again = OUT / "default" / "threads1-again"
+    workflow_steps(cfg, raw, images, again, 1)
+    first = pd.read_parquet(OUT / "default" / "threads1" / "poses.parquet")
+    same = first.equals(pd.read_parquet(again / "poses.parquet")) and all(
+        filecmp.cmp(OUT / "default" / "threads1" / name, again / name, shallow=False)
+        for name in ("features.db", "database.db"))
+    print(f"1 thread, run twice: poses and databases {'identical' if same else 'DIFFER'}")
+
+
+def mapper_comparison(sizes: list[int], time_limit: float, mappers: list[str]) -> None:
     longest = max(sizes)
     name = f"long{longest}"
     cfg, raw, images = twin_data(name, {"twin": {"duration_s": float(longest + 5)}})
@@ -169,7 +197,7 @@ def mapper_comparison(sizes: list[int], time_limit: float) -> None:
         watch.run("features", features.extract, raw, "s01", kf_path, work / "features.db",
                   sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), THREADS)
         watch.run("match", matching.match, work / "features.db", kf_path, "s01", work / "database.db",
-                  work / "pairs.txt", sel("sfm.matcher", "sfm.overlap", "keyframes.others"), THREADS)
+                  work / "pairs.txt", sel("sfm.matcher", "sfm.overlap", "sfm.seed", "keyframes.others"), THREADS)
         print("long session, features and matching once (wall/cpu s): "
               + ", ".join(f"{k} {wall:.1f}/{cpu:.1f}" for k, (wall, cpu) in watch.items()))
     kf = pd.read_parquet(kf_path)
@@ -180,7 +208,7 @@ def mapper_comparison(sizes: list[int], time_limit: float) -> None:
     print(f"\n{'keyframes':>9} {'mapper':<12} {'wall s':>8} {'cpu s':>8} {'registered':>10} {'ref RMSE m':>10}")
     for size in sizes:
         names = key_names[:size] + references
-        for mapper in ("incremental", "global"):
+        for mapper in mappers:
             out = OUT / name / f"{mapper}-{size}"
             shutil.rmtree(out, ignore_errors=True)
             out.mkdir(parents=True)
@@ -216,13 +244,19 @@ def main() -> None:
     parser.add_argument("--time-limit", type=int, default=600, help="incremental mapping stops after this")
     parser.add_argument("--skip-default", action="store_true")
     parser.add_argument("--skip-mappers", action="store_true")
+    parser.add_argument("--determinism", action="store_true",
+                        help="only the cost of sfm.deterministic (1 thread against 2) on the default session")
+    parser.add_argument("--mappers", nargs="+", choices=["incremental", "global"], default=["incremental", "global"])
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
     pycolmap.logging.minloglevel = 2  # glog: warnings and errors only
+    if args.determinism:
+        determinism_cost()
+        return
     if not args.skip_default:
         default_session()
     if not args.skip_mappers:
-        mapper_comparison(sorted(args.sizes), args.time_limit)
+        mapper_comparison(sorted(args.sizes), args.time_limit, args.mappers)
 
 
 if __name__ == "__main__":

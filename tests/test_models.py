@@ -83,24 +83,36 @@ def test_each_network_overfits_a_tiny_batch(name):
 def test_fused_lstms_equal_separate_nn_lstms():
     torch.manual_seed(0)
     separate = [nn.LSTM(1, 16, batch_first=True) for _ in range(5)]
-    fused = nets.FusedLSTMs(5, 1, 16)
+    fused = nets.FusedLSTMs(5, 16)
     fused.load_separate(separate)
     window = torch.randn(3, 9, 5, requires_grad=True)
     expected = torch.stack([lstm(window[:, :, g : g + 1])[1][0][-1] for g, lstm in enumerate(separate)])
-    got = fused(window.unsqueeze(-1))
+    got = fused(window)
     torch.testing.assert_close(got, expected, rtol=1e-5, atol=1e-6)
-    # Gradients agree too, for the input and for every weight.
-    (grad_expected,) = torch.autograd.grad(expected.square().sum(), window)
-    (grad_got,) = torch.autograd.grad(got.square().sum(), window)
-    torch.testing.assert_close(grad_got, grad_expected, rtol=1e-5, atol=1e-6)
-    fused.zero_grad()
-    fused(window.unsqueeze(-1)).square().sum().backward()
-    for lstm in separate:
-        lstm.zero_grad()
-    expected = torch.stack([lstm(window[:, :, g : g + 1])[1][0][-1] for g, lstm in enumerate(separate)])
-    expected.square().sum().backward()
-    torch.testing.assert_close(fused.weight_hh.grad, torch.stack([m.weight_hh_l0.grad for m in separate]),
-                               rtol=1e-4, atol=1e-6)
+    with torch.no_grad():  # the inference path keeps one step only
+        torch.testing.assert_close(fused(window), expected, rtol=1e-5, atol=1e-6)
+    # Gradients agree too, for the input and for every weight of every group.
+    weight = torch.randn_like(expected)
+    separate_params = [getattr(lstm, f"{name}_l0") for name in ("weight_ih", "weight_hh", "bias_ih", "bias_hh")
+                       for lstm in separate]
+    expected_grads = torch.autograd.grad((expected * weight).sum(), [window, *separate_params])
+    got_grads = torch.autograd.grad((got * weight).sum(), [window, fused.weight_ih, fused.weight_hh,
+                                                           fused.bias_ih, fused.bias_hh])
+    torch.testing.assert_close(got_grads[0], expected_grads[0], rtol=1e-5, atol=1e-6)
+    for got_grad, group_grads in zip(got_grads[1:], (expected_grads[1 + 5 * k : 6 + 5 * k] for k in range(4))):
+        torch.testing.assert_close(got_grad, torch.stack(group_grads), rtol=1e-5, atol=1e-6)
+
+
+def test_fused_lstms_backward_passes_gradcheck():
+    torch.manual_seed(0)
+    fused = nets.FusedLSTMs(3, 4).double()
+    names, params = zip(*fused.named_parameters())
+
+    def final_states(window, *weights):
+        return torch.func.functional_call(fused, dict(zip(names, weights)), (window,))
+
+    window = torch.randn(2, 5, 3, dtype=torch.float64, requires_grad=True)
+    assert torch.autograd.gradcheck(final_states, (window, *params))
 
 
 def test_per_gateway_model_equals_its_unfused_reference():
@@ -109,8 +121,17 @@ def test_per_gateway_model_equals_its_unfused_reference():
     fused = nets.PerGatewayLSTM(5, 8, fc_layers=4, fc_hidden=12)
     fused.lstms.load_separate(list(reference.lstms))
     fused.head.load_state_dict(reference.head.state_dict())
-    window = torch.randn(6, 20, 5)
-    torch.testing.assert_close(fused(window), reference(window), rtol=1e-5, atol=1e-6)
+    window, targets = torch.randn(6, 20, 5), torch.randn(6, 2)
+    for model in (reference, fused):
+        prediction = model(window)
+        nn.functional.smooth_l1_loss(prediction, targets).backward()
+    torch.testing.assert_close(prediction, reference(window), rtol=1e-5, atol=1e-6)
+    # The training step sees the same gradients: the head's, and the LSTMs' stacked per gateway.
+    for name, param in fused.head.named_parameters():
+        torch.testing.assert_close(param.grad, reference.head.get_parameter(name).grad, rtol=1e-5, atol=1e-6)
+    for name, param in fused.lstms.named_parameters():
+        expected = torch.stack([getattr(lstm, f"{name}_l0").grad for lstm in reference.lstms])
+        torch.testing.assert_close(param.grad, expected, rtol=1e-5, atol=1e-6)
 
 
 def brute_force_knn(train_x, train_y, queries, k):

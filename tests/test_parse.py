@@ -100,7 +100,7 @@ READING_CASES = {
     parse.MISSING_FIELD: [{k: v for k, v in ibeacon().items() if k != "rssi"}],
     parse.MISTYPED_FIELD: [ibeacon(rssi="-60"), ibeacon(rssi=-60.5), ibeacon(rssi=True), ibeacon(mac=17)],
     parse.BAD_MAC: [ibeacon(mac="AC233FA0320")],
-    parse.RSSI_OUT_OF_RANGE: [ibeacon(rssi=-140), ibeacon(rssi=12)],
+    parse.RSSI_OUT_OF_RANGE: [ibeacon(rssi=-140), ibeacon(rssi=12), ibeacon(rssi=10**30)],
     parse.BAD_TIMESTAMP: [ibeacon(ts="2026-13-45T99:00:00Z")],
     parse.OUTSIDE_SESSION: [ibeacon(ts="2026-12-01T11:00:00Z")],
     parse.UNKNOWN_BEACON: [ibeacon(mac="112233445566")],
@@ -119,6 +119,73 @@ def test_every_reading_reason_is_quarantined_and_good_neighbours_kept(site, reas
     assert result.readings["rssi"].tolist() == [-55, -75]
     assert result.report["readings"]["by_reason"][reason] == len(bad)
     assert result.report["reconciles"]
+
+
+# Text Arrow's JSON reader would take although json.loads does not, or that could shift its rows:
+# each must land in quarantine exactly as the Python path words it.
+GOOD_BODY = json.dumps([gateway(), ibeacon()], separators=(",", ":"))
+ARROW_TRAPS = {
+    "Inf in a vendor field": ([line(1, GOOD_BODY.replace('"battery":100', '"battery":Inf'))], parse.BODY_NOT_JSON),
+    "-NaN in a vendor field": ([line(1, GOOD_BODY.replace('"battery":100', '"battery":-NaN'))], parse.BODY_NOT_JSON),
+    "body goes on after its array": ([line(1, GOOD_BODY + ',"k":[1]')], parse.BODY_NOT_JSON),
+    "body goes on after a line break": ([line(1, GOOD_BODY + '\n,"k":1')], parse.BODY_NOT_JSON),
+    "body is JSON null": ([line(1, "null")], parse.BODY_NOT_ARRAY),
+    "line goes on after its object": ([line(1, GOOD_BODY)[:-1] + '}\r, "k": 1'], parse.LINE_NOT_JSON),
+    "two lines glued": ([line(1, GOOD_BODY) + line(2, GOOD_BODY)], parse.LINE_NOT_JSON),
+    "a line torn in two": ([line(1, GOOD_BODY)[:30], line(1, GOOD_BODY)[30:]], parse.LINE_NOT_JSON),
+    "a blank line": (["  "], parse.LINE_NOT_JSON),
+    "line is JSON null": (["null"], parse.LINE_BAD_FIELDS),
+    "seq twice, the last a string": ([line(1, GOOD_BODY)[:-1] + ', "seq": "5"}'], parse.LINE_BAD_FIELDS),
+}
+
+
+@pytest.mark.parametrize("case", sorted(ARROW_TRAPS))
+def test_text_only_arrow_would_read_is_quarantined_as_json_sees_it(site, case):
+    bad, reason = ARROW_TRAPS[case]
+    good = [line(100 + i, [gateway(ts=f"2026-12-01T10:00:{i:02d}Z"), ibeacon(rssi=-50 - i)]) for i in range(3)]
+    lines = good[:1] + bad + good[1:]
+    result = run(lines, site)
+    assert result.quarantine["reason"].tolist() == [reason] * len(bad)
+    assert result.quarantine["line"].tolist() == list(range(2, 2 + len(bad)))
+    assert result.readings["rssi"].tolist() == [-50, -51, -52]
+    assert result.report["reconciles"]
+
+
+def test_nan_and_infinity_which_json_reads_are_kept(site):
+    body = GOOD_BODY.replace('"battery":100', '"battery":NaN,"txPower":-Infinity')
+    result = run([line(1, body)], site)
+    assert result.quarantine.empty and len(result.readings) == 1
+
+
+def test_large_seq_is_kept_exactly_beside_a_line_without_seq(site):
+    big = 2**53 + 1  # not a float64: a column with a null must not pass through floats
+    lines = [line(big, [gateway(), ibeacon()]), json.dumps({"received_at": "x", "body": "[]"})]
+    assert run(lines, site).readings["seq"].tolist() == [big]
+
+
+def test_arrow_and_python_paths_give_identical_tables(site, monkeypatch):
+    rng = np.random.default_rng(5)
+    odd = [42, None, {}, ibeacon(rssi="-60"), ibeacon(rssi=-60.0), ibeacon(rssi=-140),
+           ibeacon(mac="ac:23:3f:a0:32:08"), ibeacon(mac="112233445566"), ibeacon(ts="2026-12-01T10:00:05.100"), ibeacon(bleName="caf\u00e9")]
+    lines = []
+    for seq in range(1, 120):
+        body = [gateway(ts=f"2026-12-01T10:00:{seq % 60:02d}Z")]
+        body += [ibeacon(rssi=int(rng.integers(-100, -40))) for _ in range(rng.integers(0, 4))]
+        if rng.random() < 0.3:
+            body.insert(1, odd[rng.integers(len(odd))])
+        lines.append(line(seq, body, image=None if seq % 7 == 0 else f"images/{seq // 3:06d}.jpg"))
+    lines[10:10] = [case_lines[0] for case_lines, _ in ARROW_TRAPS.values()] + [lines[3]]
+    lines[20:20] = LINE_CASES[parse.LINE_BAD_FIELDS] + LINE_CASES[parse.UNKNOWN_GATEWAY]
+    fast_lines = set(parse._decode_with_arrow(lines)[0]["line"])
+    assert 0.5 * len(lines) < len(fast_lines) < len(lines)  # both paths are exercised below
+    both = run(lines, site)
+    arrow = parse._decode_with_arrow
+    monkeypatch.setattr(parse, "_decode_with_arrow", lambda lines: arrow([]))  # Arrow takes no line
+    python_only = run(lines, site)
+    for part in ("readings", "quarantine", "images"):
+        pd.testing.assert_frame_equal(getattr(both, part), getattr(python_only, part))
+    assert both.report == python_only.report
+    assert set(both.quarantine["line"]) & fast_lines  # Arrow-decoded lines do get quarantined too
 
 
 def test_rssi_range_follows_settings(site):

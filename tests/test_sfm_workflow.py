@@ -1,5 +1,6 @@
 """The SfM chain through real Snakemake: labels of the tiny twin against its truth, and the DAG."""
 
+import filecmp
 import json
 import subprocess
 import sys
@@ -10,7 +11,9 @@ import pycolmap
 import pytest
 import yaml
 
+from visrssi import config
 from visrssi.paths import DEFAULT_CONFIG, REPO_ROOT
+from visrssi.sfm import features, mapping, matching
 
 SFM_RULES = {"keyframes", "features", "match", "map", "align"}
 
@@ -38,6 +41,33 @@ def test_tiny_twin_sessions_register_align_and_label_within_centimetres(tiny_run
     row = table.loc[table["source"] == "sfm"].iloc[0]
     centre = model.find_image_with_name(f"sessions/{session}/{row['image']}").projection_center()
     np.testing.assert_allclose(row[["x", "y", "z"]].to_numpy(float), centre)
+
+
+@pytest.mark.e2e
+def test_deterministic_sfm_repeats_the_workflow_to_the_byte(tiny_run, tmp_path):
+    # The tiny run used sfm.deterministic (the default, one thread per step): the same steps again
+    # on one thread must give the same database bytes and the same model, pose for pose.
+    cfg = config.load(tiny_run.path("config.yaml"))
+    assert cfg["sfm"]["deterministic"]
+    sel = lambda *keys: config.select(cfg, *keys)  # noqa: E731
+    raw, built = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01")
+    features.extract(raw, "s01", built / "keyframes.parquet", tmp_path / "features.db",
+                     sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), 1)
+    assert filecmp.cmp(tmp_path / "features.db", built / "features.db", shallow=False)
+    matching.match(tmp_path / "features.db", built / "keyframes.parquet", "s01", tmp_path / "database.db",
+                   tmp_path / "pairs.txt", sel("sfm.matcher", "sfm.overlap", "sfm.seed", "keyframes.others"), 1)
+    assert filecmp.cmp(tmp_path / "database.db", built / "database.db", shallow=False)
+    mapping.reconstruct(tmp_path / "database.db", raw, built / "keyframes.parquet", "s01", tmp_path / "sparse",
+                        tmp_path / "map.json", sel("sfm.mapper", "sfm.global_above", "sfm.min_registered_fraction",
+                                                   "sfm.seed", "keyframes.others"), 1)
+    again, before = pycolmap.Reconstruction(tmp_path / "sparse"), pycolmap.Reconstruction(built / "sparse")
+    centres = lambda rec: {image.name: image.projection_center() for image in rec.images.values()  # noqa: E731
+                           if image.has_pose}
+    assert centres(again).keys() == centres(before).keys()
+    for name, centre in centres(before).items():
+        np.testing.assert_array_equal(centres(again)[name], centre)
+    for part in ("cameras.bin", "images.bin", "points3D.bin"):
+        assert filecmp.cmp(tmp_path / "sparse" / part, built / "sparse" / part, shallow=False), part
 
 
 def dry_run_rules(tmp_path, overrides: dict, *targets: str) -> set[str]:

@@ -7,9 +7,10 @@ from scipy import stats
 from visrssi import config
 from visrssi.twin import writer
 
-# Switch off everything but the part under test, so a check measures that part alone.
+# Switch off everything but the part under test, so a check measures that part alone. The
+# gateways' duplicate filter is off too: these checks look at every advertisement heard.
 QUIET = {"shadowing_sigma_db": 0.0, "heading_loss_db": 0.0, "rician_k_db": 20.0, "drift_sigma_db": 0.0,
-         "channel_offset_sigma_db": 0.0, "interference_noise_db": 0.0}
+         "channel_offset_sigma_db": 0.0, "interference_noise_db": 0.0, "duplicate_filter": False}
 
 
 def run(radio=None, duration=300.0, session="s01", seed=7):
@@ -104,7 +105,8 @@ def test_shadowing_is_fixed_per_site_with_the_configured_spread():
 
 
 def test_packet_delivery_falls_with_distance():
-    twin, plan, rec = run(duration=600.0)
+    # Every advertisement heard, not the one per upload that the duplicate filter reports.
+    twin, plan, rec = run({"duplicate_filter": False}, duration=600.0)
     gateway, d, _, _, _ = target_geometry(twin, plan, rec)
     target = np.array([e.target for e in twin.radio.emitters])[rec.emitter]
     fast = target[target >= 0] == 0  # the 100 ms beacon: 10 adverts a second
@@ -118,3 +120,20 @@ def test_packet_delivery_falls_with_distance():
     near, far = counts[dists < 4].mean(), counts[dists > 9].mean()
     assert near > 1.3 * far
     assert stats.spearmanr(dists, counts).statistic < -0.2
+
+
+def test_duplicate_filter_reports_each_beacon_once_per_upload_with_its_latest_advert():
+    _, _, everything = run({"duplicate_filter": False}, duration=120.0)
+    _, _, filtered = run({"duplicate_filter": True}, duration=120.0)
+    pairs = filtered.upload * 1000 + filtered.emitter
+    assert len(np.unique(pairs)) == len(pairs)  # at most one reading per beacon and upload
+    # The filter consumes no randomness, so it only drops readings: each kept one is the latest
+    # reading of its beacon in the same upload of the unfiltered run.
+    latest = {}
+    for u, e, t, r in zip(everything.upload, everything.emitter, everything.t_true, everything.rssi):
+        if t >= latest.get((u, e), (-np.inf,))[0]:
+            latest[(u, e)] = (t, r)
+    assert {(u, e): (t, r) for u, e, t, r in zip(filtered.upload, filtered.emitter, filtered.t_true,
+                                                  filtered.rssi)} == latest
+    # The 100 ms target beacon is heard several times per upload without the filter.
+    assert len(everything.rssi) > 1.5 * len(filtered.rssi)

@@ -3,6 +3,9 @@
 # adding a session never recomputes another. See docs/sfm.md.
 
 SFM = "results/sfm/{session}"
+# pycolmap threads of features, match and map. One thread makes them reproducible to the byte
+# (sfm.deterministic); Snakemake then runs two sessions side by side instead.
+SFM_THREADS = 1 if config["sfm"]["deterministic"] else 2
 
 
 rule keyframes:
@@ -42,12 +45,14 @@ rule features:
     output:
         database=f"{SFM}/features.db",
     params:
-        settings=settings("sfm.max_num_features", "sfm.first_octave", "keyframes.others"),
+        settings=settings(
+            "sfm.max_num_features", "sfm.first_octave", "sfm.deterministic", "keyframes.others"
+        ),
     log:
         "results/logs/features/{session}.log",
     benchmark:
         "results/benchmarks/features/{session}.tsv"
-    threads: 2
+    threads: SFM_THREADS
     resources:
         mem_mb=2000,
         runtime=30,
@@ -65,12 +70,14 @@ rule match:
         database=f"{SFM}/database.db",
         pairs=f"{SFM}/pairs.txt",
     params:
-        settings=settings("sfm.matcher", "sfm.overlap", "keyframes.others"),
+        settings=settings(
+            "sfm.matcher", "sfm.overlap", "sfm.seed", "sfm.deterministic", "keyframes.others"
+        ),
     log:
         "results/logs/match/{session}.log",
     benchmark:
         "results/benchmarks/match/{session}.tsv"
-    threads: 2
+    threads: SFM_THREADS
     resources:
         mem_mb=2000,
         runtime=60,
@@ -94,13 +101,14 @@ rule map:
             "sfm.global_above",
             "sfm.min_registered_fraction",
             "sfm.seed",
+            "sfm.deterministic",
             "keyframes.others",
         ),
     log:
         "results/logs/map/{session}.log",
     benchmark:
         "results/benchmarks/map/{session}.tsv"
-    threads: 2
+    threads: SFM_THREADS
     resources:
         mem_mb=4000,
         runtime=120,

@@ -116,6 +116,7 @@ properties:
           clock_drift_ppm: {type: number, minimum: 0, maximum: 1000, default: 20}
           upload_interval_s: {type: number, minimum: 0.1, maximum: 60, default: 1.0}
           upload_jitter_s: {type: number, minimum: 0, maximum: 1, default: 0.05}
+          duplicate_filter: {type: boolean, default: true, description: "Each upload reports every beacon at most once (its latest advert), as a Minew G1 with duplicate filtering does; false reports every advert heard"}
           latency_median_s: {type: number, minimum: 0, maximum: 5, default: 0.05, description: "Network latency, log-normal"}
           missed_upload_prob: {type: number, minimum: 0, maximum: 1, default: 0.01}
           dropout_rate_per_h: {type: number, minimum: 0, maximum: 100, default: 2.0, description: "Gateway drop-outs per hour"}
@@ -140,7 +141,7 @@ properties:
       interval_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 1.0, description: "Keyframe spacing in seconds with select: time"}
       min_flow_px: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 40, description: "Median optical flow in pixels since the last keyframe that makes a new one (select: motion)"}
       max_interval_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 2.0, description: "Longest time between keyframes with select: motion, however little the view changes"}
-      others: {enum: [interpolate, register], default: interpolate, description: "Non-keyframes: interpolated in time between registered images, or registered into the model (slower)"}
+      others: {enum: [interpolate, register], default: interpolate, description: "Non-keyframes: interpolated in time between registered images, or registered into the model (on a 5 Hz twin session: p95 label error 8.8 instead of 22.6 mm, for 4.1x the SfM CPU time; docs/sfm.md)"}
 
   sfm:
     type: object
@@ -153,9 +154,10 @@ properties:
       matcher: {enum: [sequential, exhaustive], default: sequential, description: "sequential: each keyframe with the next `overlap` ones in time, plus every reference image with every keyframe; exhaustive: all pairs"}
       overlap: {type: integer, minimum: 1, maximum: 1000, default: 10, description: "Keyframes ahead in time that each keyframe is matched with (matcher: sequential)"}
       mapper: {enum: [auto, incremental, global], default: auto, description: "auto: incremental up to global_above keyframes, global (GLOMAP) above"}
-      global_above: {type: integer, minimum: 0, default: 1000, description: "With mapper: auto, sessions with more keyframes use global mapping (incremental is faster and more accurate up to 600 measured keyframes; benchmarks/sfm.py, docs/sfm.md)"}
+      global_above: {type: integer, minimum: 0, default: 1000, description: "With mapper: auto, sessions with more keyframes use global mapping. Measured (benchmarks/sfm.py, docs/sfm.md): incremental takes less CPU time up to 1000 keyframes (341 s against 514 s), global at 1400 (756 s against 2072 s); between 1000 and 1400 is not measured"}
       min_registered_fraction: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "The map step fails, naming the session, when its largest model holds fewer of the keyframes (the others are interpolated or left unlabelled; the audit reports the fraction)"}
-      seed: {type: integer, minimum: 0, default: 0, description: "Random seed of the mappers"}
+      seed: {type: integer, minimum: 0, default: 0, description: "Random seed of the two-view RANSAC in matching and of the mappers"}
+      deterministic: {type: boolean, default: true, description: "Run features, match and map on one thread each: the databases, models and poses are then byte-identical from run to run (the threaded mapper is not). One session alone takes 1.27x the wall time and 0.90x the CPU time of 2 threads; with 2 sessions or more, Snakemake runs two such jobs side by side on 2 cores (docs/sfm.md)"}
 
   align:
     type: object

@@ -20,7 +20,6 @@ import torch
 
 from visrssi.models import registry
 from visrssi.models.evaluate import error_metrics, euclidean_errors, predictions_table, rec_curve
-from visrssi.models.neighbours import KNNRegressor
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.models.sequences import Windows, build_windows, gateway_columns, step_seconds, time_prefix
 from visrssi.models.train import Localiser, TrainSettings, fit, make_deterministic, predict
@@ -65,6 +64,9 @@ def _flat(windows: Windows) -> np.ndarray:
 
 
 def fit_knn(splits: Splits, settings: Mapping[str, Any]) -> Fitted:
+    # scipy.spatial takes most of a second to import, and the other model jobs never need it
+    from visrssi.models.neighbours import KNNRegressor
+
     train, val, test = _windows(splits, settings["window_s"])
     knn = KNNRegressor(_flat(train), train.labels, weights=settings["weights"])
     val_errors = knn.choose_k(_flat(val), val.labels, settings["k_candidates"])

@@ -118,13 +118,16 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
     keyframes = pd.read_parquet(keyframes_path)
     keyframe_names = [in_database(session, i) for i in keyframes.loc[keyframes["keyframe"], "image"]]
     other_names = [in_database(session, i) for i in keyframes.loc[keyframes["usable"] & ~keyframes["keyframe"], "image"]]
-    references = [name for name in database_images(database) if is_reference(name)]
     mapper = choose_mapper(settings, len(keyframe_names))
     sparse_dir.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=sparse_dir.parent, prefix="mapping-") as work:
         work = Path(work)
         (work / "models").mkdir()
         (work / "registered").mkdir()
+        # Opening a COLMAP database writes to it (SQLite's change counter), and this one is the
+        # match step's output: map reads a copy, so that output keeps the bytes match wrote.
+        database = Path(shutil.copyfile(database, work / "database.db"))
+        references = [name for name in database_images(database) if is_reference(name)]
         models = run_mapper(mapper, database, image_root, work / "models", settings, num_threads,
                             keyframe_names + references)
         report = {"session": session, "mapper": mapper, "keyframes": len(keyframe_names),

@@ -54,6 +54,14 @@ def matching_options(num_threads: int) -> pycolmap.FeatureMatchingOptions:
     return pycolmap.FeatureMatchingOptions(num_threads=num_threads)
 
 
+def verification_options(seed: int) -> pycolmap.TwoViewGeometryOptions:
+    """Two-view RANSAC seeded per pair. COLMAP's default (-1) draws from per-thread generators, so
+    with 2 threads about a quarter of the verified pairs changed from run to run (docs/sfm.md)."""
+    options = pycolmap.TwoViewGeometryOptions()
+    options.ransac.random_seed = seed
+    return options
+
+
 def match(features_db: Path | str, keyframes_path: Path | str, session: str, database: Path | str,
           pairs_path: Path | str, settings: Mapping[str, Any], num_threads: int) -> dict:
     """Copy the features database to `database` and add the verified matches to it."""
@@ -64,11 +72,13 @@ def match(features_db: Path | str, keyframes_path: Path | str, session: str, dat
     if settings["sfm.matcher"] == "exhaustive":
         log.info("matching all image pairs (%d threads)", num_threads)
         pycolmap.match_exhaustive(database, matching_options=matching_options(num_threads),
+                                  verification_options=verification_options(settings["sfm.seed"]),
                                   device=pycolmap.Device.cpu)
     else:
         log.info("matching %d image pairs from %s (%d threads)", len(pairs), pairs_path, num_threads)
         pycolmap.match_image_pairs(database, matching_options=matching_options(num_threads),
                                    pairing_options=pycolmap.ImportedPairingOptions(match_list_path=pairs_path),
+                                   verification_options=verification_options(settings["sfm.seed"]),
                                    device=pycolmap.Device.cpu)
     return _summary(database, references)
 

@@ -9,7 +9,8 @@ quantised to integers and cut off below the scanner's sensitivity; packets are a
 probability that grows with distance and interference. S_g is a spatially correlated shadowing
 field fixed per site (Gudmundson), so fingerprints are learnable. Each gateway batches what it
 heard into one upload per second, stamped with its own clock, and sometimes misses an upload or
-drops out for a while. Everything is vectorised over advertisements.
+drops out for a while; with its duplicate filter on (the default) an upload carries at most one
+reading per beacon, the latest heard. Everything is vectorised over advertisements.
 """
 
 from __future__ import annotations
@@ -250,6 +251,8 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
         mine = gateway == g
         upload[mine] = starts[g] + np.searchsorted(up_true[starts[g]:ends[g]], t_true[mine])
     valid = upload < ends[gateway]
+    if radio["duplicate_filter"]:
+        valid &= _latest_per_upload(gateway, upload, emitter_idx, t_true, valid)
     latency = radio["latency_median_s"] * np.exp(rng.normal(0.0, 0.5, len(up_true)))
     received = np.round(up_true + latency, 3)  # the collector stamps arrivals in milliseconds
     delivered = ((rng.random(len(up_true)) >= radio["missed_upload_prob"])
@@ -279,6 +282,22 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
         upload=new_index[upload[sel]],
     )
     return receptions, uploads
+
+
+def _latest_per_upload(gateway, upload, emitter, t_true, valid):
+    """The gateway's duplicate filter: of each beacon's readings in one upload, only the latest.
+
+    Minew G1 firmware with duplicate filtering on reports every MAC at most once per upload
+    interval, so the body carries one advertisement's RSSI, not an average of several (which one
+    the firmware keeps is not documented; the latest is assumed).
+    """
+    rows = np.nonzero(valid)[0]
+    rows = rows[np.lexsort((t_true[rows], emitter[rows], upload[rows], gateway[rows]))]
+    group = np.column_stack([gateway[rows], upload[rows], emitter[rows]])
+    last = np.r_[np.any(group[1:] != group[:-1], axis=1), True] if len(rows) else np.zeros(0, bool)
+    latest = np.zeros(len(valid), bool)
+    latest[rows[last]] = True
+    return latest
 
 
 def _shadow_at(field: np.ndarray, points: np.ndarray) -> np.ndarray:
