@@ -35,7 +35,7 @@ sfm:
 align:
   min_common_images: 3
   max_error_m: 0.25
-  max_outlier_fraction: 0.3
+  max_outlier_fraction: 0.2
 
 poses:
   source: sfm

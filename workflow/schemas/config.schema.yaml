@@ -167,7 +167,7 @@ properties:
     properties:
       min_common_images: {type: integer, minimum: 3, default: 3, description: "Registered reference images needed; fewer fails the session, naming them"}
       max_error_m: {type: number, exclusiveMinimum: 0, default: 0.25, description: "RANSAC inlier threshold, and the largest RMSE of the kept reference images after alignment"}
-      max_outlier_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.3, description: "Share of the registered reference images (rounded down: 1 of 4-6, 2 of 7-9) whose worst residuals may be left out of the RMSE as registered in the wrong place; each one is listed in align/<s>.json. At 0.2, session s04 of the default twin failed with 2 of its 7 references metres off and the other 5 within 6 cm"}
+      max_outlier_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.2, description: "Share of the registered reference images (rounded down) whose worst residuals may be left out of the RMSE as registered in the wrong place; each one is listed in align/<s>.json"}
 
   poses:
     type: object

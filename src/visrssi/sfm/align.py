@@ -5,8 +5,8 @@ The Sim3 comes from RANSAC over the registered reference images (inlier threshol
 Two gates fail loudly: fewer than `align.min_common_images` registered references, and an RMSE
 above `align.max_error_m`. A reference image that matched the wrong part of the site registers far
 from its survey while the session's own images are right, so the RMSE leaves out the worst
-`align.max_outlier_fraction` of the registered references (rounded down: with the default 0.3,
-one of 4 to 6 and two of 7 to 9); each one left out is named in the report and the log.
+`align.max_outlier_fraction` of the registered references (rounded down, so with 4 references
+none); each one left out is named in the report and the log.
 """
 
 from __future__ import annotations
