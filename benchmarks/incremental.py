@@ -6,9 +6,10 @@
    most (1/N + 0.1) of it, and rerun no job of the first N sessions.
 2. Grown to --noop-sessions sessions, a no-op `snakemake -n all` (goal <= 2 s) and a no-op
    `dvc status` are timed (median of 3).
-The twin is the built-in default (config.yaml: rendered images, SfM, every model) unless --config
-names another file (tests/configs/tiny.yaml for a quick look: its 60-s sessions are so short that
-the cross-session jobs dominate). The times include the `dvc commit` that records each build in
+The twin is the end-to-end tests' tiny one (tests/configs/tiny.yaml: rendered images, SfM, every
+model, 60-s sessions) unless --config names another file. With the built-in default
+(`--config config.yaml`, 150-s sessions) the twin's session s04 stops at the alignment gate
+(docs/sfm.md), so that run needs --sessions 2 --noop-sessions 3. The times include recording each build in
 dvc.lock.
 """
 
@@ -27,7 +28,7 @@ from visrssi.config import merge
 from visrssi.paths import REPO_ROOT
 
 sys.path.insert(0, str(REPO_ROOT / "tests"))
-from conftest import project_copy, run  # noqa: E402  (the tests' project copy)
+from conftest import TINY_CONFIG, project_copy, run  # noqa: E402  (the tests' project copy)
 
 
 def timed(command: list[str], root: Path) -> float:
@@ -56,7 +57,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sessions", type=int, default=4)
     parser.add_argument("--noop-sessions", type=int, default=7)
-    parser.add_argument("--config", type=Path, default=REPO_ROOT / "config.yaml")
+    parser.add_argument("--config", type=Path, default=TINY_CONFIG)
     parser.add_argument("--workdir", type=Path, help="keep the project here (default: a temp dir)")
     args = parser.parse_args()
     workdir = args.workdir or Path(tempfile.mkdtemp(prefix="visrssi-incremental-"))
