@@ -21,6 +21,7 @@ import pandas as pd
 import torch
 from torch import nn
 
+from interleaved import fastest_per_call  # benchmarks/interleaved.py, beside this script
 from visrssi import config
 from visrssi.models import nets, registry
 from visrssi.models.catalogue import NEURAL
@@ -32,21 +33,6 @@ GATEWAYS = 5
 BENCH_TRAIN_SAMPLES = 8820
 
 
-def best_seconds_per_call(steps: dict, seconds: float, rounds: int = 5) -> dict[str, float]:
-    """The fastest round's seconds per call of each step function, the functions alternating."""
-    for step in steps.values():
-        step()  # warm-up
-    best = dict.fromkeys(steps, float("inf"))
-    for _ in range(rounds):
-        for name, step in steps.items():
-            calls, started = 0, time.perf_counter()
-            while (elapsed := time.perf_counter() - started) < seconds / rounds:
-                step()
-                calls += 1
-            best[name] = min(best[name], elapsed / calls)
-    return best
-
-
 def product_flops(batch: int, hidden: int) -> int:
     """FLOPs of one step's recurrent product for all gateways: (batch, H) x (H, 4H) each."""
     return 2 * GATEWAYS * batch * hidden * 4 * hidden
@@ -56,7 +42,7 @@ def bare_product_gflop_s(batch: int, hidden: int, seconds: float) -> float:
     """GFLOP/s of one batched (gateways, batch, H) x (gateways, H, 4H) product, repeated."""
     states, weights = torch.randn(GATEWAYS, batch, hidden), torch.randn(GATEWAYS, hidden, 4 * hidden)
     out = torch.empty(GATEWAYS, batch, 4 * hidden)
-    per_call = best_seconds_per_call({"bmm": lambda: torch.bmm(states, weights, out=out)}, seconds)["bmm"]
+    per_call = fastest_per_call(seconds, bmm=lambda: torch.bmm(states, weights, out=out))["bmm"]
     return product_flops(batch, hidden) / per_call / 1e9
 
 
@@ -85,7 +71,7 @@ def fused_against_separate(settings: dict, batches: list[int], seconds: float) -
                     model(window)
 
                 step_functions[name] = train_step if mode == "train" else infer_step
-            per_call = best_seconds_per_call(step_functions, seconds)
+            per_call = fastest_per_call(seconds, **step_functions)
             # No product at the first step (h = 0); training adds two per step to the forward's.
             products = (steps - 1) * product_flops(batch, hidden) * (3 if mode == "train" else 1)
             rows.append({"batch": batch, "mode": mode, "separate_samples_s": round(batch / per_call["separate"]),

@@ -14,11 +14,11 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import time
 
 import numpy as np
 import pandas as pd
 
+from interleaved import fastest  # benchmarks/interleaved.py, beside this script
 from visrssi.parse import ParseSettings, parse_lines
 from visrssi.site import Beacon, Gateway, Site
 
@@ -69,20 +69,6 @@ def decode_gc_paused(lines: list[str]) -> int:
         return decode_only(lines)
     finally:
         gc.enable()
-
-
-def fastest(repeats: int, **works) -> dict[str, tuple[object, float]]:
-    """Per work: (result, fastest wall time) over `repeats` rounds. The works take turns within each
-    round, so a burst of load from other processes hits them alike; the minimum is the least disturbed."""
-    best: dict[str, tuple[object, float]] = {}
-    for _ in range(repeats):
-        for name, work in works.items():
-            t0 = time.perf_counter()
-            result = work()
-            elapsed = time.perf_counter() - t0
-            if name not in best or elapsed < best[name][1]:
-                best[name] = (result, elapsed)
-    return best
 
 
 def main() -> None:
