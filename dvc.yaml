@@ -102,7 +102,7 @@ stages:
           persist: true
   dataset_plots:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_plots -- results/dataset/split_histograms.png
-      results/dataset/rssi_maps.png  # deps bb3eb8232322'
+      results/dataset/rssi_maps.png  # deps 47b66b199938'
     deps:
     - data/raw/site.json
     - results/dataset/split.json
@@ -111,21 +111,13 @@ stages:
     - results/dataset/split/val.parquet
     - workflow/scripts/dataset_plots.py
     - src/visrssi/__init__.py
-    - src/visrssi/config.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/columns.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
     - src/visrssi/dataset/split.py
     - src/visrssi/logs.py
-    - src/visrssi/paths.py
     - src/visrssi/site.py
-    - src/visrssi/twin/__init__.py
-    - src/visrssi/twin/world.py
-    params:
-    - config.yaml:
-      - source
-      - twin.world
     outs:
     - results/dataset/split_histograms.png:
         persist: true
@@ -528,7 +520,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
         data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet  #
-        deps ed644a26c0de'
+        deps 9c7abfe5146f'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/__init__.py
@@ -536,6 +528,7 @@ stages:
       - src/visrssi/logs.py
       - src/visrssi/paths.py
       - src/visrssi/sessions.py
+      - src/visrssi/site.py
       - src/visrssi/twin/__init__.py
       - src/visrssi/twin/degrade.py
       - src/visrssi/twin/payloads.py
@@ -564,7 +557,7 @@ stages:
           persist: true
   twin_site:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
-      data/raw/reference/locations.txt  # deps 20523fe8962b'
+      data/raw/reference/locations.txt  # deps 3a0f3181803f'
     deps:
     - workflow/scripts/twin_site.py
     - src/visrssi/__init__.py
@@ -572,6 +565,7 @@ stages:
     - src/visrssi/logs.py
     - src/visrssi/paths.py
     - src/visrssi/sessions.py
+    - src/visrssi/site.py
     - src/visrssi/twin/__init__.py
     - src/visrssi/twin/degrade.py
     - src/visrssi/twin/payloads.py

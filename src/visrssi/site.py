@@ -32,11 +32,24 @@ class Beacon:
 
 
 @dataclass(frozen=True)
+class FloorPlan:
+    """What plots draw under positions: wall polylines and obstacle boxes, in site metres."""
+
+    walls: tuple[tuple[tuple[float, float], ...], ...] = ()
+    obstacles: tuple[tuple[float, float, float, float], ...] = ()  # (x_min, y_min, x_max, y_max)
+
+    def as_json(self) -> dict:
+        return {"walls": [[list(p) for p in wall] for wall in self.walls],
+                "obstacles": [list(box) for box in self.obstacles]}
+
+
+@dataclass(frozen=True)
 class Site:
     name: str
     gateways: tuple[Gateway, ...]
     beacons: tuple[Beacon, ...]
     camera: dict | None = field(default=None)
+    floor_plan: FloorPlan | None = field(default=None)
 
     @property
     def gateway_names(self) -> list[str]:
@@ -61,6 +74,30 @@ def read_metadata(path: Path, error: type[ValueError], missing: str):
         raise error(f"{path}: {missing} (see docs/data-format.md)") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise error(f"{path}: not valid JSON ({err}); fix or regenerate the file") from None
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _floor_plan(raw, path: Path) -> FloorPlan | None:
+    if raw is None:
+        return None
+    _require(isinstance(raw, dict), path, "'floor_plan' must be an object with 'walls' and 'obstacles'")
+    walls = raw.get("walls", [])
+    _require(isinstance(walls, list), path, "floor_plan.walls must be a list of polylines")
+    for i, wall in enumerate(walls):
+        _require(isinstance(wall, list) and len(wall) >= 2
+                 and all(isinstance(p, list) and len(p) == 2 and all(map(_is_number, p)) for p in wall),
+                 path, f"floor_plan.walls[{i}] must be a list of at least two [x, y] points")
+    obstacles = raw.get("obstacles", [])
+    _require(isinstance(obstacles, list), path, "floor_plan.obstacles must be a list of boxes")
+    for i, box in enumerate(obstacles):
+        _require(isinstance(box, list) and len(box) == 4 and all(map(_is_number, box))
+                 and box[0] <= box[2] and box[1] <= box[3],
+                 path, f"floor_plan.obstacles[{i}] must be [x_min, y_min, x_max, y_max]")
+    return FloorPlan(walls=tuple(tuple((float(x), float(y)) for x, y in wall) for wall in walls),
+                     obstacles=tuple(tuple(float(v) for v in box) for box in obstacles))
 
 
 def load_site(path: Path | str) -> Site:
@@ -96,4 +133,4 @@ def load_site(path: Path | str) -> Site:
     camera = data.get("camera")
     _require(camera is None or isinstance(camera, dict), path, "'camera' must be an object when given")
     return Site(name=str(data.get("site", path.parent.name)), gateways=tuple(gateways),
-                beacons=tuple(beacons), camera=camera)
+                beacons=tuple(beacons), camera=camera, floor_plan=_floor_plan(data.get("floor_plan"), path))

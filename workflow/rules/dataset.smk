@@ -148,8 +148,6 @@ rule dataset_plots:
             caption="../report/rssi_maps.rst",
             category="Dataset",
         ),
-    params:
-        settings=settings("source", "twin.world"),
     log:
         "results/logs/dataset_plots/dataset_plots.log",
     benchmark:

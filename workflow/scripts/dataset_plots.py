@@ -2,8 +2,6 @@ from visrssi.dataset import plots
 from visrssi.dataset.split import SPLITS
 from visrssi.logs import to_log_file
 
-settings = snakemake.params.settings
-
 with to_log_file(snakemake.log[0]):
     plots.main(
         inputs={name: snakemake.input[name] for name in SPLITS},
@@ -11,5 +9,4 @@ with to_log_file(snakemake.log[0]):
         site=snakemake.input.site,
         histograms=snakemake.output.histograms,
         rssi_maps_png=snakemake.output.rssi_maps,
-        world=settings["twin.world"] if settings["source"] == "twin" else None,
     )

@@ -15,8 +15,7 @@ import pandas as pd  # noqa: E402
 
 from visrssi.dataset.columns import flag_columns, gateway_names, rssi_columns  # noqa: E402
 from visrssi.dataset.io import read_json  # noqa: E402
-from visrssi.site import Site, load_site  # noqa: E402
-from visrssi.twin.world import World, load_world  # noqa: E402
+from visrssi.site import FloorPlan, Site, load_site  # noqa: E402
 
 MAP_CELL_M = 0.5  # fine enough to show walls' shadows, coarse enough to fill from a short walk
 
@@ -52,13 +51,26 @@ def split_histograms(tables: Mapping[str, pd.DataFrame], report: dict, path: Pat
     _save(fig, path)
 
 
-def floor_plan(world: World) -> list[tuple[float, float, float, float]]:
-    """The room outline and every wall, pillar and furniture box as (x0, y0, x1, y1) rectangles."""
-    return [(0.0, 0.0, world.width, world.depth)] + [(*box.lo, *box.hi) for box in world.boxes]
+def draw_floor_plan(ax, plan: FloorPlan | None) -> None:
+    """Walls as lines and obstacles as outlines, in grey under whatever the axes show."""
+    if plan is None:
+        return
+    for wall in plan.walls:
+        xs, ys = zip(*wall)
+        ax.plot(xs, ys, color="0.5", linewidth=0.8)
+    for x0, y0, x1, y1 in plan.obstacles:
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="0.5", linewidth=0.8))
 
 
-def rssi_maps(tables: Mapping[str, pd.DataFrame], site: Site, path: Path | str,
-              plan: list[tuple[float, float, float, float]] = ()) -> None:
+def plan_points(plan: FloorPlan | None) -> list[tuple[float, float]]:
+    """Every corner of the floor plan, to frame the axes around it."""
+    if plan is None:
+        return []
+    return [p for wall in plan.walls for p in wall] + [c for x0, y0, x1, y1 in plan.obstacles
+                                                       for c in ((x0, y0), (x1, y1))]
+
+
+def rssi_maps(tables: Mapping[str, pd.DataFrame], site: Site, path: Path | str) -> None:
     """Per gateway, the mean measured RSSI (filled cells left out) on a grid over the floor plan."""
     everything = pd.concat(tables.values(), ignore_index=True)
     gateways = gateway_names(everything)
@@ -83,12 +95,11 @@ def rssi_maps(tables: Mapping[str, pd.DataFrame], site: Site, path: Path | str,
     # One frame for every panel: the floor plan, the visited cells and the gateways.
     corners = [(x_edges[0], y_edges[0]), (x_edges[-1], y_edges[-1])]
     corners += [p[:2] for p in positions.values() if p is not None]
-    corners += [c for x0, y0, x1, y1 in plan for c in ((x0, y0), (x1, y1))]
+    corners += plan_points(site.floor_plan)
     (x_lo, y_lo), (x_hi, y_hi) = np.min(corners, axis=0) - 0.3, np.max(corners, axis=0) + 0.3
     for ax, name, mean in zip(axes.ravel(), gateways, means):
         mesh = ax.pcolormesh(x_edges, y_edges, mean.T, cmap="magma", vmin=low, vmax=high)
-        for x0, y0, x1, y1 in plan:
-            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="0.5", linewidth=0.8))
+        draw_floor_plan(ax, site.floor_plan)
         if positions.get(name) is not None:
             gx, gy, _ = positions[name]
             ax.plot(gx, gy, marker="^", markersize=10, color="cyan", markeredgecolor="black")
@@ -104,9 +115,7 @@ def rssi_maps(tables: Mapping[str, pd.DataFrame], site: Site, path: Path | str,
     _save(fig, path)
 
 
-def main(inputs: Mapping[str, str], report: str, site: str, histograms: str, rssi_maps_png: str,
-         world: str | None = None) -> None:
-    """`world` names the twin's world, whose floor plan is drawn under the maps; None for recorded data."""
+def main(inputs: Mapping[str, str], report: str, site: str, histograms: str, rssi_maps_png: str) -> None:
     tables = {name: pd.read_parquet(path) for name, path in inputs.items()}
     split_histograms(tables, read_json(report), histograms)
-    rssi_maps(tables, load_site(site), rssi_maps_png, floor_plan(load_world(world)) if world else [])
+    rssi_maps(tables, load_site(site), rssi_maps_png)

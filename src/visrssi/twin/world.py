@@ -16,6 +16,7 @@ import numpy as np
 import yaml
 
 from visrssi.config import merge
+from visrssi.site import FloorPlan
 
 WORLDS_DIR = Path(__file__).parent / "worlds"
 WALL_CLASSES = ("none", "light", "heavy")
@@ -132,6 +133,12 @@ class World:
     @cached_property
     def box_hi(self) -> np.ndarray:
         return np.array([b.hi for b in self.boxes])
+
+    def floor_plan(self) -> FloorPlan:
+        """The room outline as one closed wall, and every wall, pillar and furniture box."""
+        w, d = float(self.width), float(self.depth)
+        return FloorPlan(walls=(((0.0, 0.0), (w, 0.0), (w, d), (0.0, d), (0.0, 0.0)),),
+                         obstacles=tuple((*map(float, b.lo), *map(float, b.hi)) for b in self.boxes))
 
     @property
     def targets(self) -> list[Beacon]:

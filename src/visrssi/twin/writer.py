@@ -86,6 +86,7 @@ class Twin:
                         for b in w.beacons],
             "camera": self.camera.site_json(self.cfg["degrade"]["radial_k1"] if self.cfg["degrade"]["enabled"]
                                             else 0.0),
+            "floor_plan": w.floor_plan().as_json(),
         }
 
 
