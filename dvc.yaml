@@ -85,7 +85,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
-        results/sfm/${item}/audit.parquet  # deps 8725b983f804'
+        results/sfm/${item}/audit.parquet  # deps c6c09c553863'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
@@ -95,6 +95,14 @@ stages:
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/audit.py
+      - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/poses.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
+      params:
+      - config.yaml:
+        - poses.max_gap_s
       outs:
       - results/sfm/${item}/audit.json:
           persist: true
@@ -353,7 +361,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps 0021a646cc43'
+        deps aed977190a65'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
@@ -363,10 +371,14 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - poses.max_gap_s
         - poses.source
+        - window.seconds
       outs:
       - results/poses/${item}.parquet:
           persist: true

@@ -12,6 +12,7 @@ COMMAND_MODULES = [
     "visrssi.lineage",
     "visrssi.collector.server",
     "visrssi.collector.replay",
+    "visrssi.import_table",
 ]
 
 

@@ -44,9 +44,7 @@ def final_targets():
 
 def sfm_targets():
     targets = per_session("results/poses/{session}.parquet")
-    if config["source"] == "twin" and config["poses"]["source"] == "sfm":
-        targets += per_session("results/sfm/{session}/audit.json")
-    return targets
+    return targets + [f"results/sfm/{s}/audit.json" for s in audited_sessions()]
 
 
 def keep_dvc_yaml_in_step(log_file):

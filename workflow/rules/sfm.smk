@@ -156,22 +156,18 @@ rule align:
         "../scripts/sfm_align.py"
 
 
-# SfM poses need the aligned model; `poses.source: truth` needs only the twin's truth, so the SfM
-# rules then drop out of the DAG.
-POSES_INPUT = (
-    {"truth": f"{RAW}/truth/{{session}}.parquet", "images": "results/images/{session}.parquet"}
-    if config["poses"]["source"] == "truth"
-    else {"aligned": f"{SFM}/aligned", "keyframes": f"{SFM}/keyframes.parquet"}
-)
+# SfM poses need the aligned model; `poses.source: truth` needs only the twin's truth, and a
+# trajectory-labelled session only its trajectory, so the SfM rules then drop out of the DAG
+# (labels.smk picks the source per session).
 
 
 rule poses:
     input:
-        **POSES_INPUT,
+        unpack(poses_input),
     output:
         poses="results/poses/{session}.parquet",
     params:
-        settings=settings("poses.source", "poses.max_gap_s"),
+        settings=settings("poses.source", "poses.max_gap_s", "poses.trajectory", "window.seconds"),
     log:
         "results/logs/poses/{session}.log",
     benchmark:
@@ -188,12 +184,14 @@ rule poses:
 
 rule audit:
     input:
+        unpack(audit_reference),
         poses="results/poses/{session}.parquet",
         keyframes=f"{SFM}/keyframes.parquet",
-        truth=f"{RAW}/truth/{{session}}.parquet",
     output:
         summary=f"{SFM}/audit.json",
         errors=f"{SFM}/audit.parquet",
+    params:
+        settings=settings("poses.max_gap_s", "poses.trajectory"),
     log:
         "results/logs/audit/{session}.log",
     benchmark:

@@ -195,8 +195,22 @@ properties:
     default: {}
     additionalProperties: false
     properties:
-      source: {enum: [sfm, truth], default: sfm, description: "truth uses the twin's true image poses without SfM: for ablations and paper-scale runs without rendering"}
-      max_gap_s: {type: number, minimum: 0, default: 5, description: "Images without an SfM pose are interpolated in time between registered images at most this far apart; others get no position"}
+      source: {enum: [sfm, truth, trajectory], default: sfm, description: "truth uses the twin's true image poses without SfM: for ablations and paper-scale runs without rendering; trajectory labels each window from the session's trajectory file (the robot's own localisation, docs/data-format.md), with no SfM job. With sfm, a recorded session with a trajectory and no images is labelled by its trajectory, and one with both is audited against it"}
+      max_gap_s: {type: number, minimum: 0, default: 5, description: "Images without an SfM pose are interpolated in time between registered images at most this far apart, and window centres between trajectory poses; others get no position"}
+      trajectory:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "How a session's trajectory file maps to the beacon's position (docs/real-data.md)"
+        properties:
+          beacon_offset_m:
+            type: array
+            items: {type: number}
+            minItems: 3
+            maxItems: 3
+            default: [0.0, 0.0, 0.0]
+            description: "The beacon's position relative to the tracked point, in the robot frame (x forward, y left, z up, metres); a horizontal part needs the trajectory's yaw"
+          clock_offset_s: {type: number, default: 0.0, description: "Collector time minus trajectory time: added to every trajectory time (for example the lag of a ROS clock behind the collector's)"}
 
   window:
     type: object

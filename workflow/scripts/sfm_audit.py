@@ -1,6 +1,16 @@
+import pandas as pd
+
 from visrssi.logs import to_log_file
 from visrssi.sfm.audit import audit
+from visrssi.trajectory.labels import reference_at_images
 
 with to_log_file(snakemake.log[0]):
-    audit(snakemake.input.poses, snakemake.input.truth, snakemake.input.keyframes, snakemake.wildcards.session,
-          snakemake.output.summary, snakemake.output.errors)
+    if "trajectory" in snakemake.input.keys():
+        reference = "trajectory"
+        truth = reference_at_images(snakemake.input.trajectory, pd.read_parquet(snakemake.input.poses),
+                                    snakemake.params.settings)
+    else:
+        reference = "truth"
+        truth = pd.read_parquet(snakemake.input.truth)
+    audit(snakemake.input.poses, truth, snakemake.input.keyframes, snakemake.wildcards.session,
+          snakemake.output.summary, snakemake.output.errors, reference)

@@ -1,4 +1,5 @@
-"""Step 7 (twin only): measure the labels against the twin's truth. Truth is only read here.
+"""Step 7: measure the labels against the twin's truth, or a recorded session's own trajectory.
+Truth is only read here.
 
 Writes a per-image error table and a summary: the registered fraction, and the median, p95 and
 max 2-D (floor plane) error of the labels, overall and per pose source.
@@ -34,11 +35,12 @@ def error_stats(errors: pd.Series) -> dict:
             "p95_m": float(errors.quantile(0.95)), "max_m": float(errors.max())}
 
 
-def summarise(table: pd.DataFrame, session: str) -> dict:
+def summarise(table: pd.DataFrame, session: str, reference: str = "truth") -> dict:
     keyframes = table.loc[table["keyframe"].fillna(False).astype(bool)]
     overall = error_stats(table["error_2d_m"])
     summary = {
         "session": session,
+        "reference": reference,
         "images": int(len(table)),
         "keyframes": int(len(keyframes)),
         "registered_keyframe_fraction": float(keyframes["registered"].mean()) if len(keyframes) else 0.0,
@@ -58,10 +60,13 @@ def summarise(table: pd.DataFrame, session: str) -> dict:
     return summary
 
 
-def audit(poses_path: Path | str, truth_path: Path | str, keyframes_path: Path | str, session: str,
-          summary_path: Path | str, table_path: Path | str) -> dict:
-    table = error_table(pd.read_parquet(poses_path), pd.read_parquet(truth_path), pd.read_parquet(keyframes_path))
-    summary = summarise(table, session)
+def audit(poses_path: Path | str, truth: pd.DataFrame, keyframes_path: Path | str, session: str,
+          summary_path: Path | str, table_path: Path | str, reference: str = "truth") -> dict:
+    """`truth` holds the reference position of each image (kind "image"): the twin's truth, or the
+    session's trajectory at the image times (`reference` "trajectory", see
+    visrssi.trajectory.labels.reference_at_images)."""
+    table = error_table(pd.read_parquet(poses_path), truth, pd.read_parquet(keyframes_path))
+    summary = summarise(table, session, reference)
     table.to_parquet(table_path, index=False)
     Path(summary_path).write_text(json.dumps(summary, indent=2) + "\n")
     return summary

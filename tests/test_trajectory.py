@@ -1,0 +1,67 @@
+"""Trajectory files and the labels made from them (no workflow; see test_trajectory_workflow.py)."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from visrssi.trajectory.io import TrajectoryError, find_trajectory, read_trajectory
+from visrssi.trajectory.labels import beacon_track, trajectory_poses
+
+T0_S = 1_765_533_600  # 2025-12-12T10:00:00Z
+
+
+def write(path, **columns):
+    pd.DataFrame(columns).to_csv(path, index=False)
+    return path
+
+
+@pytest.mark.parametrize("times", [
+    ["2025-12-12T10:00:00Z", "2025-12-12T10:00:00.5+00:00", "2025-12-12T10:00:01"],  # no zone: UTC
+    [T0_S, T0_S + 0.5, T0_S + 1],
+    [T0_S * 10**9, T0_S * 10**9 + 500_000_000, (T0_S + 1) * 10**9],
+])
+def test_times_in_iso_epoch_seconds_or_ns_read_the_same(tmp_path, times):
+    path = write(tmp_path / "trajectory.csv", t=times[::-1], x=[2.0, 1.0, 0.0], y=[0.0, 0.0, 0.0])
+    table = read_trajectory(path)
+    assert table["t"].tolist() == [T0_S * 10**9, T0_S * 10**9 + 500_000_000, (T0_S + 1) * 10**9]
+    assert table["x"].tolist() == [0.0, 1.0, 2.0]  # sorted by time
+    assert find_trajectory(tmp_path) == path
+
+
+@pytest.mark.parametrize("columns, message", [
+    ({"t": [T0_S * 1000], "x": [0], "y": [0]}, "neither epoch seconds nor epoch nanoseconds"),
+    ({"t": [T0_S], "x": [0]}, "no column y"),
+    ({"t": ["yesterday"], "x": [0], "y": [0]}, "row 0: 'yesterday' is not an ISO-8601 time"),
+    ({"t": [T0_S, T0_S], "x": [0, 1], "y": [0, 1]}, "appears twice"),
+    ({"t": [T0_S], "x": ["far"], "y": [0]}, "row 0: x 'far' is not a finite number"),
+])
+def test_a_broken_trajectory_is_refused_naming_the_file(tmp_path, columns, message):
+    path = write(tmp_path / "trajectory.csv", **columns)
+    with pytest.raises(TrajectoryError, match=message) as err:
+        read_trajectory(path)
+    assert str(path) in str(err.value)
+
+
+def test_the_beacon_offset_turns_with_the_heading_and_the_clock_offset_shifts_time():
+    trajectory = pd.DataFrame({"t": [0, 10**9], "x": [1.0, 1.0], "y": [2.0, 2.0], "yaw": [0.0, np.pi / 2]})
+    track = beacon_track(trajectory, (0.5, 0.1, 1.2), clock_offset_s=-0.25)
+    np.testing.assert_allclose(track[["x", "y"]].to_numpy(), [[1.5, 2.1], [0.9, 2.5]])
+    assert track["t"].tolist() == [-250_000_000, 750_000_000]
+    assert np.isnan(track["z"]).all()  # no z in the trajectory: no height, whatever the offset
+    with pytest.raises(TrajectoryError, match="needs the robot's heading"):
+        beacon_track(trajectory.drop(columns="yaw"), (0.5, 0.0, 0.0), 0.0)
+
+
+def test_labels_at_window_centres_are_linear_and_none_across_a_long_gap(tmp_path):
+    # Poses every 0.5 s for 3 s, then nothing for 10 s, then 2 s more.
+    t = np.r_[np.arange(0, 3.01, 0.5), np.arange(13, 15.01, 0.5)] + T0_S
+    path = write(tmp_path / "trajectory.csv", t=t, x=t - T0_S, y=np.zeros(len(t)))
+    settings = {"poses.trajectory": {"beacon_offset_m": [0, 0, 0], "clock_offset_s": 0.0},
+                "poses.max_gap_s": 5, "window.seconds": 1}
+    poses = trajectory_poses(path, settings)
+    # Every window from the first pose's to the last pose's; the last centre lies past the last pose.
+    assert poses["t"].tolist() == [(T0_S + k) * 10**9 + 500_000_000 for k in range(16)]
+    labelled = poses["source"] == "trajectory"
+    assert labelled.tolist() == [True] * 3 + [False] * 10 + [True] * 2 + [False]
+    np.testing.assert_allclose(poses.loc[labelled, "x"], [0.5, 1.5, 2.5, 13.5, 14.5])
+    assert poses["image"].isna().all() and poses["registered"].tolist() == labelled.tolist()
