@@ -333,7 +333,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
         results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps 019c0b19d896'
+        deps 5bc6f213d087'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
@@ -341,7 +341,10 @@ stages:
       - workflow/scripts/parse.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
-      - src/visrssi/parse.py
+      - src/visrssi/parse/__init__.py
+      - src/visrssi/parse/checks.py
+      - src/visrssi/parse/decode.py
+      - src/visrssi/parse/reasons.py
       - src/visrssi/site.py
       params:
       - config.yaml:

@@ -70,8 +70,9 @@ def test_each_post_is_one_line_with_seq_time_sender_image_and_verbatim_body(tmp_
     assert [a["seq"] for a in answers] == [1, 2, 3] == [line["seq"] for line in lines]
     assert [line["body"] for line in lines] == bodies
     for line in lines:
-        assert set(line) == {"seq", "received_at", "gateway_hint", "image", "body"}
+        assert set(line) == {"seq", "received_at", "gateway_hint", "gateway", "image", "body"}
         assert line["gateway_hint"] == "127.0.0.1"
+        assert line["gateway"] == {"name": "gw1", "mac": MAC1}  # authenticated by TOKEN1, whatever the body
         assert len(line["received_at"]) == 24 and line["received_at"].endswith("Z")
         assert (Path(settings["raw_dir"]) / "sessions/s01" / line["image"]).read_bytes()[:2] == b"\xff\xd8"
     meta = json.loads((Path(settings["raw_dir"]) / "sessions/s01/session.json").read_text())

@@ -176,11 +176,11 @@ def test_arrow_and_python_paths_give_identical_tables(site, monkeypatch):
         lines.append(line(seq, body, image=None if seq % 7 == 0 else f"images/{seq // 3:06d}.jpg"))
     lines[10:10] = [case_lines[0] for case_lines, _ in ARROW_TRAPS.values()] + [lines[3]]
     lines[20:20] = LINE_CASES[parse.LINE_BAD_FIELDS] + LINE_CASES[parse.UNKNOWN_GATEWAY]
-    fast_lines = set(parse._decode_with_arrow(lines)[0]["line"])
+    fast_lines = set(parse.decode._decode_with_arrow(lines)[0]["line"])
     assert 0.5 * len(lines) < len(fast_lines) < len(lines)  # both paths are exercised below
     both = run(lines, site)
-    arrow = parse._decode_with_arrow
-    monkeypatch.setattr(parse, "_decode_with_arrow", lambda lines: arrow([]))  # Arrow takes no line
+    arrow = parse.decode._decode_with_arrow
+    monkeypatch.setattr(parse.decode, "_decode_with_arrow", lambda lines: arrow([]))  # Arrow takes no line
     python_only = run(lines, site)
     for part in ("readings", "quarantine", "images"):
         pd.testing.assert_frame_equal(getattr(both, part), getattr(python_only, part))

@@ -1,7 +1,8 @@
 """`visrssi replay`: send a session's payloads.jsonl to a collector, as its gateways would.
 
-Each gateway (element 0 of a body, or the sender address of a line whose body names none) gets its
-own client that posts its lines in order, one at a time, at their original pace divided by `speed`
+Each gateway (the line's authenticated `gateway`, else the body's Gateway element, else the sender
+address of a line whose body names none) gets its own client that posts its lines in order, one at
+a time, at their original pace divided by `speed`
 (0: as fast as the collector answers). Bodies are sent byte for byte as stored, so their reading
 timestamps stay the original ones.
 """
@@ -64,11 +65,15 @@ class ReplayResult:
         }
 
 
-def _gateway_mac(body: str) -> str | None:
+def _gateway_mac(record: dict[str, Any]) -> str | None:
+    """The MAC of the line's authenticated gateway, else of its body's first Gateway element."""
+    if isinstance(record.get("gateway"), dict) and isinstance(record["gateway"].get("mac"), str):
+        return normalise_mac(record["gateway"]["mac"])
     try:
-        head = json.loads(body)[0]
-        return normalise_mac(head["mac"]) if head.get("type") == "Gateway" else None
-    except (ValueError, TypeError, KeyError, IndexError, AttributeError):
+        elements = json.loads(record["body"])
+        return next(normalise_mac(e["mac"]) for e in elements
+                    if isinstance(e, dict) and e.get("type") == "Gateway" and isinstance(e.get("mac"), str))
+    except (ValueError, TypeError, StopIteration):
         return None
 
 
@@ -86,7 +91,7 @@ def load_posts(payloads: Path | str, gateways: list[dict[str, Any]]) -> tuple[li
                 skipped["line_unreadable"] += 1
                 continue
             raw = base64.b64decode(record["body_base64"]) if "body_base64" in record else body.encode("utf-8", "surrogateescape")
-            records.append((number, received, record.get("gateway_hint"), _gateway_mac(body), raw))
+            records.append((number, received, record.get("gateway_hint"), _gateway_mac(record), raw))
     # A body naming no gateway is sent by whichever gateway used the same sender address.
     mac_of_hint = {hint: mac for _, _, hint, mac, _ in records if mac is not None}
     posts = []

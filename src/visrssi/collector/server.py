@@ -72,6 +72,7 @@ class Collector:
         self.folder = SessionFolder(raw_dir, settings["session"] or default_session_id())
         limits = settings["limits"]
         self.access = GatewayAccess(settings["gateways"], limits["rate_per_s"], limits["burst"])
+        self._gateway_macs = {g["name"]: g["mac"] for g in settings["gateways"]}
         self.counters = Counters(per_gateway={g["name"]: {"stored": 0, "last_seen": None}
                                               for g in settings["gateways"]})
         self._started = time.monotonic()
@@ -132,7 +133,10 @@ class Collector:
         async with self._order:
             seq = self.folder.payloads.take_seq()
             image = await self._image_for(seq)
+            # The gateway its token authenticated: the parser attributes a body without a Gateway
+            # element to it, and quarantines one whose Gateway element names another.
             record = {"seq": seq, "received_at": utc_timestamp(), "gateway_hint": sender,
+                      "gateway": {"name": gateway, "mac": self._gateway_macs[gateway]},
                       "image": image.name if image else None, "body": text}
             if original is not None:
                 record["body_base64"] = original
