@@ -65,3 +65,39 @@ def test_labels_at_window_centres_are_linear_and_none_across_a_long_gap(tmp_path
     assert labelled.tolist() == [True] * 3 + [False] * 10 + [True] * 2 + [False]
     np.testing.assert_allclose(poses.loc[labelled, "x"], [0.5, 1.5, 2.5, 13.5, 14.5])
     assert poses["image"].isna().all() and poses["registered"].tolist() == labelled.tolist()
+
+
+def test_sfm_labels_are_audited_against_the_trajectory_with_evo_ape(tmp_path):
+    import json
+
+    from visrssi.sfm.audit import audit
+    from visrssi.trajectory.labels import reference_at_images
+
+    # The robot drives a 4 x 3 m rectangle; its trajectory (100 ms behind the collector) is the truth.
+    corners = np.array([[0, 0], [4, 0], [4, 3], [0, 3], [0, 0]], dtype=float)
+    t_traj = np.linspace(0, 40, 401)
+    xy = np.c_[np.interp(t_traj, np.linspace(0, 40, 5), corners[:, 0]), np.interp(t_traj, np.linspace(0, 40, 5), corners[:, 1])]
+    write(tmp_path / "trajectory.csv", t=T0_S + t_traj - 0.1, x=xy[:, 0], y=xy[:, 1])
+    # SfM labels at 1 Hz image times: the same path turned by 2 degrees about the origin.
+    t_img = np.arange(0, 40)
+    true = np.c_[np.interp(t_img, t_traj, xy[:, 0]), np.interp(t_img, t_traj, xy[:, 1])]
+    a = np.deg2rad(2)
+    labels = true @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])
+    images = [f"images/{i:06d}.jpg" for i in t_img]
+    poses = pd.DataFrame({"image": images, "t": (T0_S + t_img) * 10**9, "x": labels[:, 0], "y": labels[:, 1],
+                          "z": 1.0, "registered": True, "source": "sfm"})
+    poses.to_parquet(tmp_path / "poses.parquet")
+    pd.DataFrame({"image": images, "usable": True, "keyframe": True}).to_parquet(tmp_path / "keyframes.parquet")
+    settings = {"poses.trajectory": {"beacon_offset_m": [0, 0, 0], "clock_offset_s": 0.1}, "poses.max_gap_s": 5}
+
+    reference = reference_at_images(tmp_path / "trajectory.csv", poses, settings)
+    summary = audit(tmp_path / "poses.parquet", reference, tmp_path / "keyframes.parquet", "s01",
+                    tmp_path / "audit.json", tmp_path / "audit.parquet", reference="trajectory")
+    assert json.loads((tmp_path / "audit.json").read_text()) == summary
+    expected = np.hypot(*(labels - true).T)
+    assert summary["reference"] == "trajectory" and summary["error_2d"]["count"] == 40
+    assert summary["error_2d"]["median_m"] == pytest.approx(np.median(expected), abs=1e-9)
+    ape = summary["ape_2d"]
+    assert ape["as_aligned"]["median_m"] == pytest.approx(np.median(expected), abs=1e-9)  # evo agrees
+    assert ape["as_aligned"]["max_m"] > 0.15  # 2 degrees at 5 m
+    assert ape["rigid_refit"]["max_m"] < 1e-6  # a pure rotation: all of it the alignment's

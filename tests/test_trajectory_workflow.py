@@ -75,3 +75,5 @@ def test_sfm_labels_of_a_session_with_images_and_a_trajectory_are_audited_agains
     # The same labels, measured against a reference noisier by NOISE_M per axis.
     assert abs(against_trajectory["error_2d"]["median_m"] - against_truth["error_2d"]["median_m"]) < 2 * NOISE_M
     assert against_trajectory["error_2d"]["count"] >= 0.9 * against_truth["error_2d"]["count"]
+    assert against_trajectory["ape_2d"]["as_aligned"]["median_m"] == pytest.approx(
+        against_trajectory["error_2d"]["median_m"])

@@ -13,6 +13,7 @@ COMMAND_MODULES = [
     "visrssi.collector.server",
     "visrssi.collector.replay",
     "visrssi.import_table",
+    "visrssi.trajectory.bag",
 ]
 
 

@@ -1,17 +1,20 @@
 """Step 7: measure the labels against the twin's truth, or a recorded session's own trajectory.
 Truth is only read here.
 
-Writes a per-image error table and a summary: the registered fraction, and the median, p95 and
-max 2-D (floor plane) error of the labels, overall and per pose source.
+Writes a per-image error table and a summary: the registered fraction, the median, p95 and max
+2-D (floor plane) error of the labels, overall and per pose source, and evo's APE (docs/real-data.md).
 """
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from evo.core import metrics
+from evo.core.trajectory import PoseTrajectory3D
 
 # The accuracy the labels must reach on the default twin (issue 4).
 TARGETS = {"registered_keyframes_min": 0.98, "median_2d_m_max": 0.05, "p95_2d_m_max": 0.15}
@@ -35,6 +38,33 @@ def error_stats(errors: pd.Series) -> dict:
             "p95_m": float(errors.quantile(0.95)), "max_m": float(errors.max())}
 
 
+def ape_stats(table: pd.DataFrame) -> dict:
+    """evo's absolute pose error (APE, translation) of the labels in the floor plane: as they stand,
+    after the reference images' alignment, and after evo's best rigid refit to the reference
+    (Umeyama, no scale). What the refit removes is the alignment's share of the error; what
+    remains is the reconstruction's own."""
+    both = table.dropna(subset=["x", "y", "true_x", "true_y"])
+    if len(both) < 3:
+        return {"count": int(len(both))}
+    times = both["t"].to_numpy(dtype=np.float64) / 1e9
+    identity = np.tile([1.0, 0.0, 0.0, 0.0], (len(both), 1))
+
+    def floor_track(x, y):
+        return PoseTrajectory3D(positions_xyz=np.c_[both[x], both[y], np.zeros(len(both))],
+                                orientations_quat_wxyz=identity, timestamps=times)
+
+    labels, reference = floor_track("x", "y"), floor_track("true_x", "true_y")
+    out = {"count": int(len(both))}
+    for name, estimate in (("as_aligned", labels), ("rigid_refit", copy.deepcopy(labels))):
+        if name == "rigid_refit":
+            estimate.align(reference, correct_scale=False)
+        ape = metrics.APE(metrics.PoseRelation.translation_part)
+        ape.process_data((reference, estimate))
+        stats = ape.get_all_statistics()
+        out[name] = {f"{k}_m": float(stats[k]) for k in ("rmse", "mean", "median", "max")}
+    return out
+
+
 def summarise(table: pd.DataFrame, session: str, reference: str = "truth") -> dict:
     keyframes = table.loc[table["keyframe"].fillna(False).astype(bool)]
     overall = error_stats(table["error_2d_m"])
@@ -50,6 +80,7 @@ def summarise(table: pd.DataFrame, session: str, reference: str = "truth") -> di
         "error_2d_by_source": {source: error_stats(group["error_2d_m"])
                                for source, group in table.groupby("source") if source != "none"},
         "error_3d": error_stats(table["error_3d_m"]),
+        "ape_2d": ape_stats(table),
         "targets": TARGETS,
     }
     summary["meets_targets"] = bool(
