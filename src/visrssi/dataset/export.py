@@ -48,8 +48,9 @@ def statistics(tables: Mapping[str, pd.DataFrame], poses: Mapping[str, pd.DataFr
         sessions[session] = {
             "pairs": int(row.sum()),
             "pairs_per_split": {name: int(row.get(name, 0)) for name in SPLITS},
-            "images": len(frame),
-            "registered_images": int(frame["registered"].sum()),
+            # A trajectory-labelled session's poses are window centres, not images (image null).
+            "images": int(frame["image"].notna().sum()),
+            "registered_images": int((frame["registered"] & frame["image"].notna()).sum()),
             "seconds": round(fill_reports[session]["windows_per_beacon"] * window_s, 3),
             "windows_dropped": fill_reports[session]["dropped"],
         }
