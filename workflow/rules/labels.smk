@@ -29,6 +29,11 @@ def label_source(session):
     source = config["poses"]["source"]
     if source == "sfm" and not has_images(session) and trajectory_of(session) is not None:
         return "trajectory"
+    if source == "trajectory" and config["source"] == "twin":
+        raise WorkflowError(
+            "poses.source: trajectory reads each recorded session's trajectory.csv, which the twin does "
+            "not write; use source: recorded, or poses.source: truth for the twin's own positions"
+        )
     if source == "trajectory" and trajectory_of(session) is None:
         raise WorkflowError(
             f"poses.source is trajectory, but {session_dir(session)} has no trajectory.csv or "
