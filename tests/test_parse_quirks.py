@@ -113,3 +113,21 @@ def test_a_malformed_gateway_key_is_a_bad_line_on_either_decoding_path(site, key
     python_only = run([bad, good], site)
     pd.testing.assert_frame_equal(both.quarantine, python_only.quarantine)
     pd.testing.assert_frame_equal(both.readings, python_only.readings)
+
+
+def test_both_decoding_paths_agree_on_every_quirk(site, monkeypatch):  # noqa: F811
+    lines = [line(1, [unknown_frame(), s1_sensor(), gateway_2017()]),
+             line(2, [unknown_frame(rssi=-66)], authenticated=GW2),
+             line(3, [gateway_2017(mac=GW2), unknown_frame(rssi=-67)], authenticated=GW1),
+             line(4, [unknown_frame(rssi=-68)]),
+             line(5, [gateway_2017(ts="2026-12-01T10:00:20"), unknown_frame(rssi=-69, ts="2026-12-01T10:00:21")],
+                  authenticated=GW1)]
+    both = run(lines, site)
+    arrow = parse.decode._decode_with_arrow
+    assert len(arrow(lines)[0]) == len(lines)  # Arrow reads them all
+    monkeypatch.setattr(parse.decode, "_decode_with_arrow", lambda lines: arrow([]))
+    python_only = run(lines, site)
+    for part in ("readings", "quarantine", "images"):
+        pd.testing.assert_frame_equal(getattr(both, part), getattr(python_only, part))
+    assert both.report == python_only.report
+    assert both.quarantine["reason"].tolist() == [parse.GATEWAY_MISMATCH, parse.NO_GATEWAY_ELEMENT]

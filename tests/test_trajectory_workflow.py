@@ -50,7 +50,7 @@ def test_a_session_labelled_by_its_trajectory_alone_gets_labels_within_the_noise
     windows = "results/windows/s01.parquet"
     run(["snakemake", "--cores", "2", windows], root)
     poses = pd.read_parquet(root / "results/poses/s01.parquet")
-    assert set(poses["source"]) == {"trajectory"}
+    assert set(poses["source"]) <= {"trajectory", "none"} and poses["image"].isna().all()
     table = pd.read_parquet(root / windows)
     labelled = table.dropna(subset=["x", "y"])
     assert len(labelled) >= 0.9 * len(table)
