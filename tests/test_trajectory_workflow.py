@@ -58,6 +58,7 @@ def test_a_session_labelled_by_its_trajectory_alone_gets_labels_within_the_noise
     # or missing clock offset moves the labels 2.5 s along the walk (about a metre).
     true = track_at(true_track(root, "s01"), labelled["t"].to_numpy(), 2.0)
     error = np.hypot(labelled["x"] - true[:, 0], labelled["y"] - true[:, 1])
+    assert np.isfinite(error).all()  # every labelled window lies within the true walk
     assert np.median(error) < 2 * NOISE_M
     assert np.quantile(error, 0.95) < 4 * NOISE_M + 0.03  # plus the linear interpolation within a second
 
