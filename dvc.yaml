@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv  # deps f36ba87f6ace'
+        results/ablation/train_${item}/rec.csv  # deps 46f95acac0ff'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -21,6 +21,9 @@ stages:
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
       - src/visrssi/__init__.py
+      - src/visrssi/dataset/__init__.py
+      - src/visrssi/dataset/contract.py
+      - src/visrssi/dataset/io.py
       - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
@@ -102,7 +105,7 @@ stages:
           persist: true
   dataset_plots:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_plots -- results/dataset/split_histograms.png
-      results/dataset/rssi_maps.png  # deps 47b66b199938'
+      results/dataset/rssi_maps.png  # deps d22ac77dba0f'
     deps:
     - data/raw/site.json
     - results/dataset/split.json
@@ -112,10 +115,9 @@ stages:
     - workflow/scripts/dataset_plots.py
     - src/visrssi/__init__.py
     - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/columns.py
+    - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
-    - src/visrssi/dataset/split.py
     - src/visrssi/logs.py
     - src/visrssi/site.py
     outs:
@@ -125,7 +127,7 @@ stages:
         persist: true
   export:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/csv/train.csv
-      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/stats.json  # deps 310d3e119ff5'
+      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/stats.json  # deps d5ac81620bea'
     deps:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
@@ -136,12 +138,14 @@ stages:
     - results/poses/s02.parquet
     - workflow/scripts/dataset_export.py
     - src/visrssi/__init__.py
+    - src/visrssi/config.py
     - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/columns.py
+    - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/export.py
     - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/split.py
     - src/visrssi/logs.py
+    - src/visrssi/paths.py
+    - src/visrssi/settings.py
     params:
     - config.yaml:
       - window.seconds
@@ -160,7 +164,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules features -- results/sfm/${item}/features.db  #
-        deps c3866f3c6166'
+        deps 3332eb0b23da'
       deps:
       - data/raw/reference/images
       - data/raw/sessions/${item}/images
@@ -171,7 +175,7 @@ stages:
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/features.py
-      - src/visrssi/sfm/keyframes.py
+      - src/visrssi/sfm/images.py
       - src/visrssi/sfm/names.py
       - src/visrssi/site.py
       params:
@@ -189,16 +193,19 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules interpolate -- results/filled/${item}.parquet
-        results/interpolate/${item}.json  # deps c6b6851fc906'
+        results/interpolate/${item}.json  # deps 06022f9e0056'
       deps:
       - results/windows/${item}.parquet
       - workflow/scripts/dataset_interpolate.py
       - src/visrssi/__init__.py
+      - src/visrssi/config.py
       - src/visrssi/dataset/__init__.py
-      - src/visrssi/dataset/columns.py
+      - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/interpolate.py
       - src/visrssi/dataset/io.py
       - src/visrssi/logs.py
+      - src/visrssi/paths.py
+      - src/visrssi/settings.py
       params:
       - config.yaml:
         - interpolate.max_gap_s
@@ -213,7 +220,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules keyframes -- results/sfm/${item}/keyframes.parquet  #
-        deps 671ca485aff3'
+        deps a34209339062'
       deps:
       - data/raw/sessions/${item}/images
       - data/raw/site.json
@@ -222,6 +229,7 @@ stages:
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/images.py
       - src/visrssi/sfm/keyframes.py
       - src/visrssi/site.py
       params:
@@ -295,7 +303,7 @@ stages:
           persist: true
   normalize:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules normalize -- results/dataset/train.parquet
-      results/dataset/val.parquet results/dataset/test.parquet results/dataset/norm.json  # deps b6759964c056'
+      results/dataset/val.parquet results/dataset/test.parquet results/dataset/norm.json  # deps e5c314a6bcd6'
     deps:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
@@ -303,11 +311,9 @@ stages:
     - workflow/scripts/dataset_normalize.py
     - src/visrssi/__init__.py
     - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/columns.py
-    - src/visrssi/dataset/export.py
+    - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
-    - src/visrssi/dataset/split.py
     - src/visrssi/logs.py
     outs:
     - results/dataset/train.parquet:
@@ -372,7 +378,7 @@ stages:
           persist: true
   report_ablation:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_ablation -- results/report/ablation.csv
-      results/report/ablation.md results/report/ablation.png  # deps 4cddc115b053'
+      results/report/ablation.md results/report/ablation.png  # deps 43ae56c9fbab'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
@@ -380,12 +386,15 @@ stages:
     - results/models/per_gateway_lstm/metrics.json
     - workflow/scripts/report_ablation.py
     - src/visrssi/__init__.py
+    - src/visrssi/config.py
     - src/visrssi/logs.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/paths.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
+    - src/visrssi/settings.py
     outs:
     - results/report/ablation.csv:
         persist: true
@@ -393,9 +402,39 @@ stages:
         persist: true
     - results/report/ablation.png:
         persist: true
+  report_audit:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_audit -- results/report/audit/${item}.png  #
+        deps 0d9ed6abf759'
+      deps:
+      - results/sfm/${item}/audit.json
+      - results/sfm/${item}/audit.parquet
+      - workflow/scripts/report_audit.py
+      - src/visrssi/__init__.py
+      - src/visrssi/dataset/__init__.py
+      - src/visrssi/dataset/contract.py
+      - src/visrssi/dataset/io.py
+      - src/visrssi/dataset/plots.py
+      - src/visrssi/logs.py
+      - src/visrssi/models/__init__.py
+      - src/visrssi/models/catalogue.py
+      - src/visrssi/report/__init__.py
+      - src/visrssi/report/labels.py
+      - src/visrssi/report/plots.py
+      - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/align.py
+      - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/track.py
+      - src/visrssi/site.py
+      outs:
+      - results/report/audit/${item}.png:
+          persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps cfdc4b303a03'
+      results/report/models.md results/report/rec_curves.png  # deps 977e64d38ff1'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
@@ -419,12 +458,15 @@ stages:
     - results/models/transformer/rec.csv
     - workflow/scripts/report_models.py
     - src/visrssi/__init__.py
+    - src/visrssi/config.py
     - src/visrssi/logs.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/paths.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
+    - src/visrssi/settings.py
     params:
     - config.yaml:
       - models
@@ -435,19 +477,75 @@ stages:
         persist: true
     - results/report/rec_curves.png:
         persist: true
+  report_training_size:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_training_size -- results/report/training_size.rst  #
+      deps 40a7b7c96e89'
+    deps:
+    - results/report/ablation.csv
+    - results/report/models.csv
+    - workflow/scripts/report_training_size.py
+    - src/visrssi/__init__.py
+    - src/visrssi/config.py
+    - src/visrssi/logs.py
+    - src/visrssi/models/__init__.py
+    - src/visrssi/models/catalogue.py
+    - src/visrssi/paths.py
+    - src/visrssi/report/__init__.py
+    - src/visrssi/report/tables.py
+    - src/visrssi/report/training_size.py
+    - src/visrssi/settings.py
+    outs:
+    - results/report/training_size.rst:
+        persist: true
+  report_trajectory:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_trajectory -- results/report/trajectories/${item}.png  #
+        deps f44d5901c41e'
+      deps:
+      - data/raw/reference/locations.txt
+      - data/raw/site.json
+      - data/raw/truth/${item}.parquet
+      - results/poses/${item}.parquet
+      - workflow/scripts/report_trajectory.py
+      - src/visrssi/__init__.py
+      - src/visrssi/dataset/__init__.py
+      - src/visrssi/dataset/contract.py
+      - src/visrssi/dataset/io.py
+      - src/visrssi/dataset/plots.py
+      - src/visrssi/logs.py
+      - src/visrssi/models/__init__.py
+      - src/visrssi/models/catalogue.py
+      - src/visrssi/report/__init__.py
+      - src/visrssi/report/labels.py
+      - src/visrssi/report/plots.py
+      - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/align.py
+      - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/track.py
+      - src/visrssi/site.py
+      outs:
+      - results/report/trajectories/${item}.png:
+          persist: true
   split:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules split -- results/dataset/split/train.parquet
       results/dataset/split/val.parquet results/dataset/split/test.parquet results/dataset/split.json  #
-      deps cf7676fc7a2b'
+      deps 7e40d1545757'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
     - workflow/scripts/dataset_split.py
     - src/visrssi/__init__.py
+    - src/visrssi/config.py
     - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/split.py
     - src/visrssi/logs.py
+    - src/visrssi/paths.py
+    - src/visrssi/settings.py
     params:
     - config.yaml:
       - split
@@ -475,7 +573,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv  # deps f36ba87f6ace'
+        results/models/${item}/rec.csv  # deps 46f95acac0ff'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -484,6 +582,9 @@ stages:
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
       - src/visrssi/__init__.py
+      - src/visrssi/dataset/__init__.py
+      - src/visrssi/dataset/contract.py
+      - src/visrssi/dataset/io.py
       - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
@@ -520,7 +621,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
         data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet  #
-        deps 9c7abfe5146f'
+        deps df78cf2f90ed'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/__init__.py
@@ -528,6 +629,7 @@ stages:
       - src/visrssi/logs.py
       - src/visrssi/paths.py
       - src/visrssi/sessions.py
+      - src/visrssi/settings.py
       - src/visrssi/site.py
       - src/visrssi/twin/__init__.py
       - src/visrssi/twin/degrade.py
@@ -557,7 +659,7 @@ stages:
           persist: true
   twin_site:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
-      data/raw/reference/locations.txt  # deps 3a0f3181803f'
+      data/raw/reference/locations.txt  # deps 7cd108f61b5e'
     deps:
     - workflow/scripts/twin_site.py
     - src/visrssi/__init__.py
@@ -565,6 +667,7 @@ stages:
     - src/visrssi/logs.py
     - src/visrssi/paths.py
     - src/visrssi/sessions.py
+    - src/visrssi/settings.py
     - src/visrssi/site.py
     - src/visrssi/twin/__init__.py
     - src/visrssi/twin/degrade.py
@@ -593,18 +696,21 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules window -- results/windows/${item}.parquet  #
-        deps db42bd10b7cb'
+        deps 5477cd32229b'
       deps:
       - data/raw/site.json
       - results/poses/${item}.parquet
       - results/readings/${item}.parquet
       - workflow/scripts/dataset_window.py
       - src/visrssi/__init__.py
+      - src/visrssi/config.py
       - src/visrssi/dataset/__init__.py
-      - src/visrssi/dataset/columns.py
+      - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/window.py
       - src/visrssi/logs.py
+      - src/visrssi/paths.py
+      - src/visrssi/settings.py
       - src/visrssi/site.py
       params:
       - config.yaml:

@@ -27,10 +27,13 @@ from aiohttp import web
 
 from visrssi import config as pipeline_config
 from visrssi.collector import settings as collector_settings
-from visrssi.collector.process import READY_MARK, ServiceProcess
 from visrssi.collector.replay import load_posts, replay
 from visrssi.parse import ParseSettings, parse_session
+from visrssi.paths import REPO_ROOT
 from visrssi.twin import writer
+
+sys.path.insert(0, str(REPO_ROOT / "tests"))
+from service_process import READY_MARK, ServiceProcess  # noqa: E402  (the tests' child-process runner)
 
 OUT = Path(__file__).resolve().parent / "out" / "collector"
 
@@ -64,12 +67,13 @@ def make_twin(out: Path, duration_s: float) -> tuple[Path, Path]:
 
     Missed uploads and drop-outs are off, so every gateway posts once a second: 5 x 3600 POSTs.
     """
-    hour = pipeline_config.load(overrides={"twin": {
+    hour = writer.TwinSessionSettings.from_config(pipeline_config.load(overrides={"twin": {
         "duration_s": duration_s, "render": False,
-        "radio": {"missed_upload_prob": 0.0, "dropout_rate_per_h": 0.0}}})
+        "radio": {"missed_upload_prob": 0.0, "dropout_rate_per_h": 0.0}}}))
     writer.write_site(hour, out / "twin")
     writer.write_session(hour, "s01", out / "twin")
-    frames = pipeline_config.load(overrides={"twin": {"duration_s": 6, "render": True}})
+    frames = writer.TwinSessionSettings.from_config(
+        pipeline_config.load(overrides={"twin": {"duration_s": 6, "render": True}}))
     writer.write_session(frames, "s01", out / "camera")
     return out / "twin", out / "camera"
 

@@ -27,8 +27,9 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from visrssi.dataset.contract import SPLITS
+
 OUT = Path(__file__).resolve().parent / "out" / "dataset"
-SPLITS = ("train", "val", "test")
 
 
 def twin_config(sessions: int, minutes: float) -> dict:
@@ -41,19 +42,19 @@ def twin_config(sessions: int, minutes: float) -> dict:
 def generate(raw: Path, sessions: int, minutes: float, workers: int) -> None:
     """The twin's raw data, reused when a previous run made the same size."""
     from visrssi.sessions import twin_session_ids
-    from visrssi.twin.writer import write_session, write_site
+    from visrssi.twin.writer import TwinSessionSettings, write_session, write_site
 
     marker = raw / "benchmark.json"
     size = {"sessions": sessions, "minutes": minutes}
     if marker.is_file() and json.loads(marker.read_text()) == size:
         return
     shutil.rmtree(raw, ignore_errors=True)
-    config = twin_config(sessions, minutes)
+    twin = TwinSessionSettings.from_config(twin_config(sessions, minutes))
     start = time.perf_counter()
-    write_site(config, raw)
+    write_site(twin, raw)
     ids = twin_session_ids(sessions)
     with ProcessPoolExecutor(workers) as pool:
-        list(pool.map(write_session, [config] * len(ids), ids, [raw] * len(ids)))
+        list(pool.map(write_session, [twin] * len(ids), ids, [raw] * len(ids)))
     marker.write_text(json.dumps(size))
     print(f"generated {sessions} x {minutes:g} min of twin payloads in {time.perf_counter() - start:.1f} s "
           "(not part of the measure)")
@@ -96,10 +97,11 @@ def chain_session(raw: Path, work: Path, session: str, settings: dict) -> dict:
     times["poses"] = time.perf_counter() - clock
     clock = time.perf_counter()
     window.main(paths["readings"], paths["poses"], raw / "site.json", paths["windows"], session,
-                settings["window"], settings["interpolate"]["max_gap_s"])
+                window.WindowSettings.from_config(settings))
     times["window"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    interpolate.main(paths["windows"], paths["filled"], paths["interpolate"], settings["interpolate"]["max_gap_s"])
+    interpolate.main(paths["windows"], paths["filled"], paths["interpolate"],
+                     interpolate.InterpolateSettings.from_config(settings))
     times["interpolate"] = time.perf_counter() - clock
     return {"times": times, "readings": len(result.readings), "peak_mb": peak_rss_mb()}
 
@@ -125,7 +127,7 @@ def measure(raw: Path, sessions: int, minutes: float, workers: int, method: str)
         tail = time.perf_counter()
         split.main([work / "filled" / f"{s}.parquet" for s in ids],
                    {n: work / "dataset" / "split" / f"{n}.parquet" for n in SPLITS},
-                   work / "dataset" / "split.json", config["split"])
+                   work / "dataset" / "split.json", split.SplitSettings.from_config(config))
         split_s = time.perf_counter() - tail
         tail = time.perf_counter()
         normalize.main({n: work / "dataset" / "split" / f"{n}.parquet" for n in SPLITS},

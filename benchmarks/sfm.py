@@ -60,8 +60,9 @@ def twin_data(name: str, overrides: dict) -> tuple[dict, Path, Path]:
     if not images.exists():
         shutil.rmtree(raw, ignore_errors=True)
         print(f"generating twin data in {raw} ...", flush=True)
-        writer.write_site(cfg, raw, threads=THREADS)
-        writer.write_session(cfg, "s01", raw, threads=THREADS)
+        twin = writer.TwinSessionSettings.from_config(cfg)
+        writer.write_site(twin, raw, threads=THREADS)
+        writer.write_session(twin, "s01", raw, threads=THREADS)
         session = raw / "sessions" / "s01"
         result = parse_session(session / "payloads.jsonl", session / "session.json", raw / "site.json")
         result.images.to_parquet(images, index=False)

@@ -48,7 +48,8 @@ def fingerprints(twin: writer.Twin, session: str, unheard_dbm: float = -105.0):
 
 
 def knn_difficulty(k: int = 5) -> tuple[float, float]:
-    twin = writer.Twin(config.load(overrides={"twin": {"duration_s": 1800.0, "render": False}}))
+    twin = writer.Twin(writer.TwinSessionSettings.from_config(
+        config.load(overrides={"twin": {"duration_s": 1800.0, "render": False}})))
     train_x, train_y = fingerprints(twin, "s01")
     test_x, test_y = fingerprints(twin, "s02")
     _, idx = cKDTree(train_x).query(test_x, k=k)
@@ -64,7 +65,7 @@ def main() -> None:
     args = parser.parse_args()
     cv2.setNumThreads(1)
 
-    twin = writer.Twin(config.load())
+    twin = writer.Twin(writer.TwinSessionSettings.from_config(config.load()))
     atlas_s = timed(lambda: twin.renderer)
     plan = writer.plan_session(twin, "s01")
     poses = plan.frame_poses(twin.world.camera_height)[: args.frames]
@@ -82,7 +83,8 @@ def main() -> None:
           f"{'met' if frame_s <= 0.150 else 'MISSED'})")
 
     with tempfile.TemporaryDirectory() as tmp:
-        paper = config.load(overrides={"raw_dir": tmp, "twin": {"duration_s": 1800.0, "render": False}})
+        paper = writer.TwinSessionSettings.from_config(
+            config.load(overrides={"twin": {"duration_s": 1800.0, "render": False}}))
         payload_s = timed(writer.write_session, paper, "s01", tmp)
         lines = sum(1 for _ in open(f"{tmp}/sessions/s01/payloads.jsonl"))
         print(f"30-min session without rendering ({lines} POSTs)  {payload_s:7.2f} s "

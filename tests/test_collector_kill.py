@@ -7,7 +7,7 @@ import json
 from collections import Counter
 
 from collector_fixtures import GATEWAYS, collector_settings_for, write_settings
-from visrssi.collector.process import ServiceProcess
+from service_process import ServiceProcess
 from visrssi.collector.replay import Post, replay
 
 TOKENS = {g["name"]: g["token"] for g in GATEWAYS}

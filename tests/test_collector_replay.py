@@ -15,7 +15,7 @@ import cv2
 import pytest
 
 from collector_fixtures import GATEWAYS, collector_settings_for, minew_body, write_settings
-from visrssi.collector.process import ServiceProcess
+from service_process import ServiceProcess
 from visrssi.collector.replay import Post, load_posts, replay
 from visrssi import config as pipeline_config
 from visrssi.collector.settings import validate
@@ -109,10 +109,11 @@ def test_a_session_replayed_through_the_service_parses_to_the_same_readings(tmp_
 @pytest.mark.e2e
 def test_a_twin_session_replayed_through_the_service_gives_the_twin_readings(tmp_path):
     """Done-when test: twin -> `visrssi replay` -> `visrssi collect` (twin camera) -> parse."""
-    config = pipeline_config.load(overrides={"twin": {"duration_s": 10, "render": True}})
+    twin = writer.TwinSessionSettings.from_config(
+        pipeline_config.load(overrides={"twin": {"duration_s": 10, "render": True}}))
     twin_raw, collected = tmp_path / "twin", tmp_path / "collected"
-    writer.write_session(config, "s01", twin_raw)
-    site = writer.Twin(config).site_json()
+    writer.write_session(twin, "s01", twin_raw)
+    site = writer.Twin(twin).site_json()
     (twin_raw / "site.json").write_text(json.dumps(site))
     collected.mkdir()
     shutil.copy(twin_raw / "site.json", collected / "site.json")

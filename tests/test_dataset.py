@@ -6,10 +6,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from visrssi import config
 from visrssi.dataset import export, normalize, split
+from visrssi.dataset.contract import SPLITS
 from visrssi.dataset.io import write_table
-from visrssi.dataset.interpolate import fill_session
-from visrssi.dataset.split import SPLITS, SplitError, SplitSettings, assign_splits
+from visrssi.dataset.interpolate import InterpolateSettings, fill_session
+from visrssi.dataset.split import SplitError, SplitSettings, assign_splits
 from visrssi.dataset.window import WindowSettings, window_session
 from visrssi.site import Beacon, Gateway, Site
 
@@ -20,6 +22,11 @@ SITE = Site(name="test", gateways=tuple(Gateway(mac=f"AC233FC0000{i}", name=n) f
             beacons=(Beacon(mac="AC233FA00001", role="target"), Beacon(mac="AC233FA00002", role="static")))
 GW1, GW2 = (g.mac for g in SITE.gateways)
 TARGET, STATIC = (b.mac for b in SITE.beacons)
+
+
+def defaults(cls, **section):
+    """A step's settings from the schema's defaults, with `section` overriding keys of its section."""
+    return cls.from_config(config.validate({cls.section: section}))
 
 
 def readings(rows):
@@ -65,7 +72,7 @@ def walk_dataset(sessions=2, seconds=600, beacons=("b1", "b2"), drifting=False, 
         values = {gw: [rng.normal(-70, 5, seconds) for _ in beacons] for gw in GATEWAYS}
         frame = windows_frame(values, x, y, beacons, session=f"s{k + 1:02d}")
         frame["t"] += k * 10_000 * S
-        tables.append(fill_session(frame).table)
+        tables.append(fill_session(frame, defaults(InterpolateSettings)).table)
     return pd.concat(tables, ignore_index=True)
 
 
@@ -80,7 +87,7 @@ def test_aggregations_match_a_hand_computed_example():
     walk = poses([0, 2], [0.0, 4.0], [1.0, 1.0])
     expected = {"mean": -64.0, "median": -62.0, "max": -60.0, "last": -62.0}
     for agg, value in expected.items():
-        table = window_session(readings(rows), walk, SITE, "s01", WindowSettings(agg=agg, clock="gateway"))
+        table = window_session(readings(rows), walk, SITE, "s01", defaults(WindowSettings, agg=agg, clock="gateway"))
         assert table["beacon"].tolist() == [TARGET, TARGET]
         assert table["rssi_gw1"].tolist() == [value, -75.0], agg
         assert table["rssi_gw2"].iloc[0] == -80.0 and np.isnan(table["rssi_gw2"].iloc[1])
@@ -97,10 +104,10 @@ def test_readings_move_to_the_collector_clock():
     rows += [(10 + k, GW2, TARGET, T0 + (k + 3) * S + 500_000_000, -70, T0 + k * S + 600_000_000)
              for k in range(5)]
     walk = poses(np.arange(6), np.arange(6.0), np.zeros(6))
-    corrected = window_session(readings(rows), walk, SITE, "s01", WindowSettings(clock="collector"))
+    corrected = window_session(readings(rows), walk, SITE, "s01", defaults(WindowSettings, clock="collector"))
     heard_together = corrected.dropna(subset=["rssi_gw1", "rssi_gw2"])
     assert len(heard_together) == 5  # both gateways now hear the beacon in the same windows
-    raw = window_session(readings(rows), walk, SITE, "s01", WindowSettings(clock="gateway"))
+    raw = window_session(readings(rows), walk, SITE, "s01", defaults(WindowSettings, clock="gateway"))
     assert len(raw.dropna(subset=["rssi_gw1", "rssi_gw2"])) == 2  # only the 2 overlapping seconds
 
 
@@ -108,9 +115,9 @@ def test_unregistered_images_leave_labels_for_the_interpolate_step():
     rows = [(k, GW1, TARGET, T0 + k * S + 500_000_000, -60, T0 + (k + 1) * S) for k in range(6)]
     rows += [(10 + k, GW2, TARGET, T0 + k * S + 500_000_000, -65, T0 + (k + 1) * S) for k in range(6)]
     walk = poses(np.arange(7), np.arange(7.0), np.zeros(7), registered=np.array([1, 1, 0, 1, 1, 1, 1], bool))
-    table = window_session(readings(rows), walk, SITE, "s01", WindowSettings(clock="gateway"))
+    table = window_session(readings(rows), walk, SITE, "s01", defaults(WindowSettings, clock="gateway"))
     assert np.isnan(table["x"].to_numpy()[[1, 2]]).all()  # windows next to the unregistered image
-    filled = fill_session(table).table
+    filled = fill_session(table, defaults(InterpolateSettings)).table
     np.testing.assert_allclose(filled["x"], np.arange(6) + 0.5)
     assert filled["filled_x"].tolist() == [False, True, True, False, False, False]
 
@@ -131,7 +138,7 @@ def test_interpolation_never_changes_a_measured_cell_and_respects_the_max_gap():
     x = np.linspace(0, 10, n)
     x[30:32] = np.nan
     frame = windows_frame({"gw1": [gw1, other], "gw2": [gw2, gw2]}, x, x / 2, beacons=("b1", "b2"))
-    result = fill_session(frame, max_gap_s=10)
+    result = fill_session(frame, InterpolateSettings(max_gap_s=10))
     filled = result.table
     # Measured cells come through bit for bit; every flag marks a cell that was NaN.
     merged = frame.merge(filled, on=["session", "beacon", "t"], suffixes=("", "_out"))
@@ -159,7 +166,7 @@ def test_interpolation_never_changes_a_measured_cell_and_respects_the_max_gap():
 def test_zero_max_gap_fills_nothing():
     gw1 = np.array([-60, np.nan, -62, -63.0])
     frame = windows_frame({"gw1": [gw1], "gw2": [gw1 - 5]}, [0, 1, 2, 3], [0, 0, 0, 0])
-    filled = fill_session(frame, max_gap_s=0).table
+    filled = fill_session(frame, InterpolateSettings(max_gap_s=0)).table
     assert len(filled) == 3 and not filled["filled_rssi_gw1"].any()
 
 
@@ -170,7 +177,7 @@ def test_no_window_straddles_a_split(method):
     table = walk_dataset()
     table = table[~(((table["t"] - T0) // S) % 97 == 50)]  # gaps the segments must respect
     table = resegment(table)
-    result = assign_splits(table, SplitSettings(method=method, block_s=30))
+    result = assign_splits(table, defaults(SplitSettings, method=method, block_s=30))
     rows = pd.concat([t.assign(split=name) for name, t in result.tables.items()], ignore_index=True)
     assert len(rows) == len(table)
     per_segment = rows.groupby("segment").agg(splits=("split", "nunique"), sessions=("session", "nunique"),
@@ -201,10 +208,10 @@ def resegment(table):
 def test_fractions_are_within_tolerance():
     table = walk_dataset(sessions=3, seconds=400)
     for fractions in ([0.7, 0.15, 0.15], [0.6, 0.2, 0.2], [0.5, 0.3, 0.2]):
-        balanced = assign_splits(table, SplitSettings(method="bhattacharyya", fractions=fractions, block_s=20))
+        balanced = assign_splits(table, defaults(SplitSettings, method="bhattacharyya", fractions=fractions, block_s=20))
         achieved = [balanced.report["achieved"][s] for s in SPLITS]
         assert np.all(np.abs(np.subtract(achieved, fractions)) <= 0.02), (fractions, achieved)
-        sequential = assign_splits(table, SplitSettings(fractions=fractions))
+        sequential = assign_splits(table, defaults(SplitSettings, fractions=fractions))
         achieved = [sequential.report["achieved"][s] for s in SPLITS]
         # Sequential cuts between moments: off by less than one moment's rows (2 beacons).
         assert np.all(np.abs(np.subtract(achieved, fractions)) <= 2 / len(table)), (fractions, achieved)
@@ -213,20 +220,20 @@ def test_fractions_are_within_tolerance():
 def test_too_few_blocks_fail_with_the_setting_to_change():
     table = walk_dataset(sessions=1, seconds=100)
     with pytest.raises(SplitError, match="split.block_s"):
-        assign_splits(table, SplitSettings(method="bhattacharyya", block_s=50))
+        assign_splits(table, defaults(SplitSettings, method="bhattacharyya", block_s=50))
 
 
 def test_balanced_split_beats_the_sequential_one_on_a_drifting_walk():
     table = walk_dataset(sessions=2, seconds=600, drifting=True)
-    sequential = assign_splits(table, SplitSettings(method="sequential", block_s=30)).report
-    balanced = assign_splits(table, SplitSettings(method="bhattacharyya", block_s=30, seed=1)).report
+    sequential = assign_splits(table, defaults(SplitSettings, method="sequential", block_s=30)).report
+    balanced = assign_splits(table, defaults(SplitSettings, method="bhattacharyya", block_s=30, seed=1)).report
     for pair in sequential["bhattacharyya"]:
         assert balanced["bhattacharyya"][pair]["coefficient"] > sequential["bhattacharyya"][pair]["coefficient"]
         assert balanced["bhattacharyya"][pair]["distance"] < sequential["bhattacharyya"][pair]["distance"]
     assert sequential["bhattacharyya"]["val-test"]["coefficient"] < 0.6  # the case really drifts
     # The local search, not just the random deal of blocks, lifts every pair well above it.
     assert min(v["coefficient"] for v in balanced["bhattacharyya"].values()) > 0.7
-    again = assign_splits(table, SplitSettings(method="bhattacharyya", block_s=30, seed=1)).report
+    again = assign_splits(table, defaults(SplitSettings, method="bhattacharyya", block_s=30, seed=1)).report
     assert again == balanced  # deterministic from the seed
 
 
@@ -234,8 +241,8 @@ def test_balanced_split_beats_the_sequential_one_on_a_drifting_walk():
 
 def test_val_and_test_data_leave_norm_json_unchanged(tmp_path):
     table = walk_dataset()
-    settings = {"method": "sequential", "fractions": [0.7, 0.15, 0.15], "block_s": 30, "seed": 0,
-                "tolerance": 0.02, "bin_m": 1.0}
+    settings = SplitSettings(method="sequential", fractions=(0.7, 0.15, 0.15), block_s=30, seed=0,
+                             tolerance=0.02, bin_m=1.0)
 
     def norm_json(frame, name):
         """split -> normalize through the rules' entry points; returns norm.json's bytes."""
@@ -275,7 +282,7 @@ def test_csv_keeps_the_original_layout(tmp_path):
 
 def test_statistics_count_pairs_images_and_seconds():
     table = walk_dataset(sessions=2, seconds=60)
-    tables = assign_splits(table, SplitSettings()).tables
+    tables = assign_splits(table, defaults(SplitSettings)).tables
     walk = {s: poses(np.arange(10), np.zeros(10), np.zeros(10), registered=np.arange(10) < 7 + i)
             for i, s in enumerate(["s01", "s02"])}
     reports = {s: {"windows_per_beacon": 60, "dropped": {"no_label": 0, "no_rssi": 0}} for s in walk}

@@ -16,7 +16,7 @@ QUIET = {"shadowing_sigma_db": 0.0, "heading_loss_db": 0.0, "rician_k_db": 20.0,
 def run(radio=None, duration=300.0, session="s01", seed=7):
     cfg = config.load(overrides={"twin": {"seed": seed, "duration_s": duration, "render": False,
                                           "radio": radio or {}}})
-    twin = writer.Twin(cfg)
+    twin = writer.Twin(writer.TwinSessionSettings.from_config(cfg))
     plan = writer.plan_session(twin, session)
     rec = plan.receptions
     return twin, plan, rec

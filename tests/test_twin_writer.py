@@ -19,8 +19,8 @@ ISO_ANY = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d{3})?Z$")
 SIFT_FLOOR = 150
 
 
-def twin_config(raw, **twin):
-    return config.load(overrides={"raw_dir": str(raw), "twin": twin})
+def twin_settings(**twin):
+    return writer.TwinSessionSettings.from_config(config.load(overrides={"twin": twin}))
 
 
 def parse_iso(text):
@@ -30,7 +30,7 @@ def parse_iso(text):
 @pytest.fixture(scope="module")
 def payload_only(tmp_path_factory):
     raw = tmp_path_factory.mktemp("raw")
-    cfg = twin_config(raw, duration_s=40.0, render=False)
+    cfg = twin_settings(duration_s=40.0, render=False)
     writer.write_site(cfg, raw)
     writer.write_session(cfg, "s01", raw)
     return raw
@@ -99,7 +99,7 @@ def test_truth_has_every_image_and_second(payload_only):
 def test_same_seed_gives_byte_identical_payloads(tmp_path):
     def payloads(name, **twin):
         raw = tmp_path / name
-        writer.write_session(twin_config(raw, duration_s=20.0, render=False, **twin), "s02", raw)
+        writer.write_session(twin_settings(duration_s=20.0, render=False, **twin), "s02", raw)
         return (raw / "sessions" / "s02" / "payloads.jsonl").read_bytes()
 
     first = payloads("a")
@@ -111,7 +111,7 @@ def test_same_seed_gives_byte_identical_payloads(tmp_path):
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
     raw = tmp_path_factory.mktemp("rendered")
-    cfg = twin_config(raw, duration_s=6.0)
+    cfg = twin_settings(duration_s=6.0)
     writer.write_site(cfg, raw, threads=2)
     writer.write_session(cfg, "s01", raw, threads=2)
     return cfg, raw
@@ -119,8 +119,7 @@ def rendered(tmp_path_factory):
 
 def test_rendered_frames_are_deterministic_across_thread_counts(rendered, tmp_path):
     cfg, raw = rendered
-    again = config.load(overrides={**cfg, "raw_dir": str(tmp_path)})
-    writer.write_session(again, "s01", tmp_path, threads=1)
+    writer.write_session(cfg, "s01", tmp_path, threads=1)
     names = sorted(p.name for p in (raw / "sessions" / "s01" / "images").iterdir())
     assert names == [f"{k:06d}.jpg" for k in range(1, len(names) + 1)] and len(names) >= 5
     for name in names:

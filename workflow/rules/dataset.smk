@@ -1,15 +1,16 @@
 # The dataset chain (docs/dataset.md): readings + poses -> windows -> filled -> split -> normalised
 # tables, the paper-format CSV, statistics and the report plots.
 
+from visrssi.dataset.contract import SPLITS
+
 DATASET = "results/dataset"
-SPLIT_NAMES = ["train", "val", "test"]
 # Unnormalised split tables (the split rule's output), then the normalised ones models read.
-SPLIT_TABLES = {name: f"{DATASET}/split/{name}.parquet" for name in SPLIT_NAMES}
-DATASET_TABLES = {name: f"{DATASET}/{name}.parquet" for name in SPLIT_NAMES}
+SPLIT_TABLES = {name: f"{DATASET}/split/{name}.parquet" for name in SPLITS}
+DATASET_TABLES = {name: f"{DATASET}/{name}.parquet" for name in SPLITS}
 # What the chain ends in; common.smk's final_targets() asks for it.
 DATASET_TARGETS = (
     list(DATASET_TABLES.values())
-    + expand(f"{DATASET}/csv/{{split}}.csv", split=SPLIT_NAMES)
+    + expand(f"{DATASET}/csv/{{split}}.csv", split=SPLITS)
     + [
         f"{DATASET}/{name}"
         for name in ("norm.json", "stats.json", "split_histograms.png", "rssi_maps.png")

@@ -1,11 +1,20 @@
-# The comparison of the models and the ablation, as files and as `snakemake --report` entries.
+# The comparison of the models and the ablation, and each session's labels, as files and as
+# `snakemake --report` entries.
 
 REPORT = "results/report"
-# What the model stage ends in; common.smk's final_targets() asks for it.
-MODEL_TARGETS = [
-    f"{REPORT}/{name}"
-    for name in ("models.csv", "models.md", "rec_curves.png", "ablation.csv", "ablation.md", "ablation.png")
-]
+# The twin's truth, where there is one, is drawn under the labels; the audit needs it and SfM.
+TRUTH_INPUT = {"truth": f"{RAW}/truth/{{session}}.parquet"} if config["source"] == "twin" else {}
+AUDITED = config["source"] == "twin" and config["poses"]["source"] == "sfm"
+# What the model stage and the report end in; common.smk's final_targets() asks for it.
+MODEL_TARGETS = (
+    [
+        f"{REPORT}/{name}"
+        for name in ("models.csv", "models.md", "rec_curves.png", "ablation.csv", "ablation.md", "ablation.png",
+                     "training_size.rst")
+    ]
+    + per_session(f"{REPORT}/trajectories/{{session}}.png")
+    + (per_session(f"{REPORT}/audit/{{session}}.png") if AUDITED else [])
+)
 
 
 rule report_models:
@@ -73,3 +82,78 @@ rule report_ablation:
         "../envs/visrssi.yaml"
     script:
         "../scripts/report_ablation.py"
+
+
+# Included by the model table's caption (models_table.rst), so the warning sits on the table.
+rule report_training_size:
+    input:
+        models=f"{REPORT}/models.csv",
+        ablation=f"{REPORT}/ablation.csv",
+    output:
+        note=f"{REPORT}/training_size.rst",
+    params:
+        settings=settings("evaluate.ablation_model"),
+    log:
+        "results/logs/report_training_size/report_training_size.log",
+    benchmark:
+        "results/benchmarks/report_training_size/report_training_size.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/visrssi.yaml"
+    script:
+        "../scripts/report_training_size.py"
+
+
+rule report_trajectory:
+    input:
+        poses="results/poses/{session}.parquet",
+        site=f"{RAW}/site.json",
+        locations=f"{RAW}/reference/locations.txt",
+        **TRUTH_INPUT,
+    output:
+        plot=report(
+            f"{REPORT}/trajectories/{{session}}.png",
+            caption="../report/trajectory.rst",
+            category="Labels",
+            labels={"session": "{session}", "figure": "trajectory"},
+        ),
+    log:
+        "results/logs/report_trajectory/{session}.log",
+    benchmark:
+        "results/benchmarks/report_trajectory/{session}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/visrssi.yaml"
+    script:
+        "../scripts/report_trajectory.py"
+
+
+rule report_audit:
+    input:
+        summary="results/sfm/{session}/audit.json",
+        errors="results/sfm/{session}/audit.parquet",
+    output:
+        plot=report(
+            f"{REPORT}/audit/{{session}}.png",
+            caption="../report/audit.rst",
+            category="Labels",
+            labels={"session": "{session}", "figure": "audit against truth"},
+        ),
+    log:
+        "results/logs/report_audit/{session}.log",
+    benchmark:
+        "results/benchmarks/report_audit/{session}.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/visrssi.yaml"
+    script:
+        "../scripts/report_audit.py"

@@ -1,5 +1,5 @@
 from visrssi.dataset import export
-from visrssi.dataset.split import SPLITS
+from visrssi.dataset.contract import SPLITS
 from visrssi.logs import to_log_file
 
 with to_log_file(snakemake.log[0]):
@@ -9,5 +9,5 @@ with to_log_file(snakemake.log[0]):
         fill_reports=list(snakemake.input.fill_reports),
         csv={name: snakemake.output[name] for name in SPLITS},
         stats=snakemake.output.stats,
-        window_s=snakemake.params.settings["window.seconds"],
+        settings=export.ExportSettings.from_selected(snakemake.params.settings),
     )

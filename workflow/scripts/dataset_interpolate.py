@@ -6,5 +6,5 @@ with to_log_file(snakemake.log[0]):
         windows=snakemake.input.windows,
         output=snakemake.output.filled,
         report=snakemake.output.report,
-        max_gap_s=snakemake.params.settings["interpolate.max_gap_s"],
+        settings=interpolate.InterpolateSettings.from_selected(snakemake.params.settings),
     )

@@ -1,5 +1,5 @@
 from visrssi.dataset import plots
-from visrssi.dataset.split import SPLITS
+from visrssi.dataset.contract import SPLITS
 from visrssi.logs import to_log_file
 
 with to_log_file(snakemake.log[0]):

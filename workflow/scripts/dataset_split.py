@@ -1,10 +1,11 @@
 from visrssi.dataset import split
+from visrssi.dataset.contract import SPLITS
 from visrssi.logs import to_log_file
 
 with to_log_file(snakemake.log[0]):
     split.main(
         filled=list(snakemake.input.filled),
-        outputs={name: snakemake.output[name] for name in split.SPLITS},
+        outputs={name: snakemake.output[name] for name in SPLITS},
         report=snakemake.output.report,
-        settings=snakemake.params.settings["split"],
+        settings=split.SplitSettings.from_selected(snakemake.params.settings),
     )

@@ -8,6 +8,5 @@ with to_log_file(snakemake.log[0]):
         site=snakemake.input.site,
         output=snakemake.output.windows,
         session=snakemake.wildcards.session,
-        settings=snakemake.params.settings["window"],
-        max_gap_s=snakemake.params.settings["interpolate.max_gap_s"],
+        settings=window.WindowSettings.from_selected(snakemake.params.settings),
     )

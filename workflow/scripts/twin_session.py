@@ -1,9 +1,12 @@
 from pathlib import Path
 
 from visrssi.logs import to_log_file
-from visrssi.twin.writer import twin_config, write_session
+from visrssi.twin.writer import TwinSessionSettings, write_session
 
 with to_log_file(snakemake.log[0]):
-    raw_dir = Path(snakemake.output.session).parents[2]  # <raw>/sessions/<s>/session.json
-    write_session(twin_config(snakemake.params.settings), snakemake.wildcards.session, raw_dir,
-                  threads=snakemake.threads)
+    write_session(
+        settings=TwinSessionSettings.from_selected(snakemake.params.settings),
+        session=snakemake.wildcards.session,
+        raw_dir=Path(snakemake.output.session).parents[2],  # <raw>/sessions/<s>/session.json
+        threads=snakemake.threads,
+    )

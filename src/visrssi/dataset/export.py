@@ -7,26 +7,21 @@ or filled, not normalised), then x and y in metres.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
-from visrssi.dataset.columns import LABELS, count_columns, flag_columns, gateway_names, rssi_columns
-from visrssi.dataset.io import read_json, write_json, write_table
-from visrssi.dataset.split import SPLITS
+from visrssi.dataset.contract import LABELS, SPLITS, gateway_names, rssi_columns
+from visrssi.dataset.io import read_json, write_json
+from visrssi.settings import StepSettings, config_key
 
 CSV_FLOAT_FORMAT = "%.4f"
 
 
-def dataset_columns(gateways: list[str]) -> list[str]:
-    """Column order of the dataset tables (docs/dataset.md)."""
-    rssi = rssi_columns(gateways)
-    return (["session", "beacon", "t", "segment"] + LABELS + rssi + flag_columns(rssi)
-            + count_columns(gateways) + flag_columns(LABELS))
-
-
-def write_parquet(table: pd.DataFrame, path: Path | str) -> None:
-    write_table(table[dataset_columns(gateway_names(table))], path)
+@dataclass(frozen=True)
+class ExportSettings(StepSettings):
+    window_s: float = config_key("window.seconds")
 
 
 def write_csv(table: pd.DataFrame, path: Path | str) -> None:
@@ -59,10 +54,10 @@ def statistics(tables: Mapping[str, pd.DataFrame], poses: Mapping[str, pd.DataFr
 
 
 def main(inputs: Mapping[str, str], poses: list[str], fill_reports: list[str], csv: Mapping[str, str],
-         stats: str, window_s: float) -> None:
+         stats: str, settings: ExportSettings) -> None:
     tables = {name: pd.read_parquet(path) for name, path in inputs.items()}
     for name, table in tables.items():
         write_csv(table, csv[name])
     stats_data = statistics(tables, {Path(p).stem: pd.read_parquet(p) for p in poses},
-                            {Path(p).stem: read_json(p) for p in fill_reports}, window_s)
+                            {Path(p).stem: read_json(p) for p in fill_reports}, settings.window_s)
     write_json(stats_data, stats)

@@ -11,17 +11,25 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
-from visrssi.dataset.columns import LABELS, flag_columns, gateway_names, rssi_columns
+from visrssi.dataset.contract import LABELS, flag_columns, gateway_names, rssi_columns
 from visrssi.dataset.io import write_json, write_table
+from visrssi.settings import StepSettings
 
 log = logging.getLogger(__name__)
 
 NO_LABEL = "no_label"
 NO_RSSI = "no_rssi"
+
+
+@dataclass(frozen=True)
+class InterpolateSettings(StepSettings):
+    section: ClassVar[str] = "interpolate"
+    max_gap_s: float
 
 
 @dataclass
@@ -55,7 +63,7 @@ def fill_gaps(values: np.ndarray, t: np.ndarray, series: np.ndarray, max_gap_ns:
     return filled, fill
 
 
-def fill_session(windows: pd.DataFrame, max_gap_s: float = 10.0) -> FillResult:
+def fill_session(windows: pd.DataFrame, settings: InterpolateSettings) -> FillResult:
     """The filled table of one session (docs/artifacts.md) and a report of what was filled and dropped."""
     windows = windows.sort_values(["beacon", "t"], kind="stable").reset_index(drop=True)
     rssi = rssi_columns(gateway_names(windows))
@@ -63,7 +71,7 @@ def fill_session(windows: pd.DataFrame, max_gap_s: float = 10.0) -> FillResult:
     series = pd.factorize(windows["beacon"])[0]
     t = windows["t"].to_numpy(dtype=np.int64)
     values, filled = fill_gaps(windows[columns].to_numpy(dtype=np.float64), t, series,
-                               int(round(max_gap_s * 1e9)))
+                               int(round(settings.max_gap_s * 1e9)))
     table = windows.copy()
     for i, c in enumerate(columns):
         table[c] = values[:, i].astype(windows[c].dtype)
@@ -90,8 +98,8 @@ def fill_session(windows: pd.DataFrame, max_gap_s: float = 10.0) -> FillResult:
     return FillResult(table=table, report=report)
 
 
-def main(windows: str, output: str, report: str, max_gap_s: float) -> None:
-    result = fill_session(pd.read_parquet(windows), max_gap_s)
+def main(windows: str, output: str, report: str, settings: InterpolateSettings) -> None:
+    result = fill_session(pd.read_parquet(windows), settings)
     log.info("%s: kept %d of %d windows, dropped %s", result.report["session"], result.report["kept"],
              result.report["windows"], result.report["dropped"])
     write_table(result.table, output)

@@ -11,8 +11,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
-from visrssi.dataset.columns import gateway_names, rssi_columns
-from visrssi.dataset.export import write_parquet
+from visrssi.dataset.contract import gateway_names, rssi_columns, write_dataset_table
 from visrssi.dataset.io import write_json
 
 
@@ -54,5 +53,5 @@ def main(inputs: Mapping[str, str], outputs: Mapping[str, str], norm_path: str) 
     """Fit on inputs["train"], apply to every split, write the normalised tables and norm.json."""
     norm = fit(pd.read_parquet(inputs["train"]))
     for name, path in inputs.items():
-        write_parquet(apply(pd.read_parquet(path), norm, name), outputs[name])
+        write_dataset_table(apply(pd.read_parquet(path), norm, name), outputs[name])
     write_json(norm, norm_path)

@@ -13,7 +13,7 @@ from matplotlib.patches import Rectangle  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from visrssi.dataset.columns import flag_columns, gateway_names, rssi_columns  # noqa: E402
+from visrssi.dataset.contract import flag_columns, gateway_names, rssi_columns  # noqa: E402
 from visrssi.dataset.io import read_json  # noqa: E402
 from visrssi.site import FloorPlan, Site, load_site  # noqa: E402
 

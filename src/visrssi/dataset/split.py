@@ -18,16 +18,17 @@ import itertools
 import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
+from visrssi.dataset.contract import SPLITS
 from visrssi.dataset.io import write_json, write_table
+from visrssi.settings import StepSettings
 
 log = logging.getLogger(__name__)
 
-SPLITS = ("train", "val", "test")
-METHODS = ("sequential", "bhattacharyya")
 PAIRS = list(itertools.combinations(range(len(SPLITS)), 2))
 RESTARTS = 4  # seeded starting deals of the local search; the best one wins
 SWAP_CANDIDATES = 24  # per split pair and side: the blocks whose single move scores best
@@ -38,19 +39,19 @@ class SplitError(ValueError):
 
 
 @dataclass(frozen=True)
-class SplitSettings:
-    method: str = "sequential"
-    fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
-    block_s: float = 30.0
-    seed: int = 0
-    tolerance: float = 0.02
-    bin_m: float = 1.0
+class SplitSettings(StepSettings):
+    section: ClassVar[str] = "split"
+    method: str
+    fractions: tuple[float, float, float]
+    block_s: float
+    seed: int
+    tolerance: float
+    bin_m: float
 
     def __post_init__(self):
-        if self.method not in METHODS:
-            raise ValueError(f"split.method '{self.method}' is not one of {', '.join(METHODS)}")
-        if len(self.fractions) != 3 or abs(sum(self.fractions) - 1) > 1e-6:
-            raise ValueError(f"split.fractions {list(self.fractions)} must be 3 numbers summing to 1")
+        # The one check the schema cannot express.
+        if abs(sum(self.fractions) - 1) > 1e-6:
+            raise ValueError(f"split.fractions {list(self.fractions)} must sum to 1")
         object.__setattr__(self, "fractions", tuple(float(f) for f in self.fractions))
 
 
@@ -278,10 +279,10 @@ def _report(ordered: pd.DataFrame, split: np.ndarray, block: np.ndarray, hist: n
     }
 
 
-def main(filled: list[str], outputs: Mapping[str, str], report: str, settings: dict) -> None:
+def main(filled: list[str], outputs: Mapping[str, str], report: str, settings: SplitSettings) -> None:
     table = pd.concat([pd.read_parquet(path) for path in filled], ignore_index=True)
-    result = assign_splits(table, SplitSettings(**settings))
-    log.info("split %s: achieved %s, Bhattacharyya %s", settings["method"], result.report["achieved"],
+    result = assign_splits(table, settings)
+    log.info("split %s: achieved %s, Bhattacharyya %s", settings.method, result.report["achieved"],
              {pair: v["coefficient"] for pair, v in result.report["bhattacharyya"].items()})
     for name in SPLITS:
         write_table(result.tables[name], outputs[name])

@@ -12,35 +12,30 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
-from visrssi.dataset.columns import count_columns, rssi_columns
+from visrssi.dataset.contract import count_columns, rssi_columns
 from visrssi.dataset.io import write_table
+from visrssi.settings import StepSettings, config_key
 from visrssi.site import Site, load_site
 
 log = logging.getLogger(__name__)
-
-AGGREGATIONS = ("mean", "median", "max", "last")
-CLOCKS = ("collector", "gateway")
-
 
 class WindowError(ValueError):
     """The session cannot be windowed; the message names it and says what to check."""
 
 
 @dataclass(frozen=True)
-class WindowSettings:
-    seconds: float = 1.0
-    agg: str = "mean"
-    clock: str = "collector"
-
-    def __post_init__(self):
-        if self.agg not in AGGREGATIONS:
-            raise ValueError(f"window.agg '{self.agg}' is not one of {', '.join(AGGREGATIONS)}")
-        if self.clock not in CLOCKS:
-            raise ValueError(f"window.clock '{self.clock}' is not one of {', '.join(CLOCKS)}")
+class WindowSettings(StepSettings):
+    section: ClassVar[str] = "window"
+    seconds: float
+    agg: str
+    clock: str
+    # Also bounds the image spacing a window's label may be interpolated over.
+    max_gap_s: float = config_key("interpolate.max_gap_s")
 
     @property
     def ns(self) -> int:
@@ -98,7 +93,7 @@ def _aggregate(keys: np.ndarray, rssi: np.ndarray, size: int, agg: str) -> tuple
 
 
 def window_session(readings: pd.DataFrame, poses: pd.DataFrame, site: Site, session: str,
-                   settings: WindowSettings = WindowSettings(), max_gap_s: float = 10.0) -> pd.DataFrame:
+                   settings: WindowSettings) -> pd.DataFrame:
     """The windows table of one session (docs/artifacts.md), rows ordered by beacon then time."""
     gateway_macs = [g.mac for g in site.gateways]
     targets = site.target_beacons
@@ -129,7 +124,7 @@ def window_session(readings: pd.DataFrame, poses: pd.DataFrame, site: Site, sess
     values, count = _aggregate(keys, rssi, n_beacons * n_windows * n_gw, settings.agg)
 
     centres = start + np.arange(n_windows, dtype=np.int64) * width + width // 2
-    xy = position_at(poses, centres, int(round(max_gap_s * 1e9)))
+    xy = position_at(poses, centres, int(round(settings.max_gap_s * 1e9)))
     names = site.gateway_names
     table = pd.DataFrame({
         "session": pd.Series([session] * (n_beacons * n_windows), dtype="string"),
@@ -143,9 +138,8 @@ def window_session(readings: pd.DataFrame, poses: pd.DataFrame, site: Site, sess
     return table
 
 
-def main(readings: str, poses: str, site: str, output: str, session: str, settings: dict,
-         max_gap_s: float) -> None:
+def main(readings: str, poses: str, site: str, output: str, session: str, settings: WindowSettings) -> None:
     table = window_session(pd.read_parquet(readings), pd.read_parquet(poses), load_site(site), session,
-                           WindowSettings(**settings), max_gap_s)
+                           settings)
     log.info("%s: %d windows (%d beacons)", session, len(table), table["beacon"].nunique())
     write_table(table, output)

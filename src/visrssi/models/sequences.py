@@ -7,9 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-RSSI_PREFIX = "rssi_"
-LABELS = ["x", "y"]
-KEYS = ["session", "beacon", "t", "segment"]
+from visrssi.dataset.contract import KEYS, LABELS, RSSI_PREFIX
 
 
 class DatasetError(ValueError):

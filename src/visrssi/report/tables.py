@@ -3,12 +3,24 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import pandas as pd
 
 from visrssi.models.catalogue import display_name, original_error_m
+from visrssi.settings import StepSettings, config_key
+
+
+@dataclass(frozen=True)
+class ModelTableSettings(StepSettings):
+    models: Mapping[str, Any]  # each model's entry, for its window
+
+
+@dataclass(frozen=True)
+class AblationSettings(StepSettings):
+    model: str = config_key("evaluate.ablation_model")
 
 
 def read_metrics(paths: Iterable[Path | str]) -> list[dict]:
@@ -73,16 +85,16 @@ ABLATION_COLUMNS = {"train_percent": ("Train data (%)", "{:.0f}"),
                     "median_m": ("Median (m)", METRES), "p90_m": ("p90 (m)", METRES)}
 
 
-def write_model_table(metrics_paths, models_config, csv_path, md_path) -> pd.DataFrame:
-    table = model_table(read_metrics(metrics_paths), models_config)
+def write_model_table(metrics_paths, settings: ModelTableSettings, csv_path, md_path) -> pd.DataFrame:
+    table = model_table(read_metrics(metrics_paths), settings.models)
     table.to_csv(csv_path, index=False)
     Path(md_path).write_text(markdown(table, MODEL_COLUMNS, "Test error of each model"))
     return table
 
 
-def write_ablation_table(metrics_paths, model: str, csv_path, md_path) -> pd.DataFrame:
+def write_ablation_table(metrics_paths, settings: AblationSettings, csv_path, md_path) -> pd.DataFrame:
     table = ablation_table(read_metrics(metrics_paths))
     table.to_csv(csv_path, index=False)
     Path(md_path).write_text(markdown(table, ABLATION_COLUMNS,
-                                      f"{display_name(model)}: test error by training-set size"))
+                                      f"{display_name(settings.model)}: test error by training-set size"))
     return table

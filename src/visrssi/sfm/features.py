@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
-from visrssi.sfm.keyframes import check_image
+from visrssi.sfm.images import check_image
 from visrssi.sfm.names import REFERENCE_DIR, in_database
 from visrssi.site import load_site
 

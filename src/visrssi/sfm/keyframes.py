@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from visrssi.sfm.images import check_image
 from visrssi.site import load_site
 
 log = logging.getLogger(__name__)
@@ -32,20 +33,6 @@ KEYFRAMES_SCHEMA = {"image": "string", "t": "int64", "usable": "bool", "reason":
 # too much to measure, which is itself enough motion for a new keyframe.
 FLOW = {"max_corners": 400, "quality": 0.01, "min_distance_px": 8, "min_tracked": 0.5,
         "window_px": 21, "pyramid_levels": 3}
-
-
-def check_image(path: Path, expected_size: tuple[int, int] | None) -> tuple[np.ndarray | None, str | None]:
-    """Decode one image to grayscale; return (pixels, None), or (None, reason) when it is unusable."""
-    if not path.is_file():
-        return None, "missing: no such file"
-    pixels = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if pixels is None:
-        return None, "unreadable: OpenCV cannot decode it (corrupt or not an image)"
-    height, width = pixels.shape
-    if expected_size is not None and (width, height) != tuple(expected_size):
-        return None, (f"size {width}x{height} differs from the site.json camera "
-                      f"{expected_size[0]}x{expected_size[1]}")
-    return pixels, None
 
 
 def nearest_to_grid(t: np.ndarray, interval_ns: int) -> np.ndarray:

@@ -32,7 +32,7 @@ from visrssi.sfm.names import SfmError, database_images, in_database, is_referen
 log = logging.getLogger(__name__)
 
 # Global bundle adjustment once the model has grown by this ratio (COLMAP: 1.1): faster at the
-# same accuracy (docs/sfm.md, DESIGN.md section 6).
+# same accuracy (docs/sfm.md, docs/design.md §6).
 INCREMENTAL = {"ba_global_frames_ratio": 1.3, "ba_global_points_ratio": 1.3, "extract_colors": False}
 # A robot turning in place sees new walls from one spot, with no parallax to triangulate them. So
 # register images from fewer 2D-3D inliers (COLMAP: 30) and keep points from smaller triangulation

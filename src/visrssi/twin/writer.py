@@ -1,12 +1,12 @@
 """Write the twin as the raw-data contract (docs/data-format.md), without Snakemake.
 
-    write_site(config, raw_dir)                       site.json, reference images, locations.txt
-    write_session(config, "s01", raw_dir, threads=2)  session.json, payloads.jsonl, images/, truth
-    write_dataset(config, raw_dir, threads=2)         all of it, for every configured session
+    settings = TwinSessionSettings.from_config(config)
+    write_site(settings, raw_dir)                       site.json, reference images, locations.txt
+    write_session(settings, "s01", raw_dir, threads=2)  session.json, payloads.jsonl, images/, truth
+    write_dataset(config, raw_dir, threads=2)           all of it, for every configured session
 
-`config` is the whole validated pipeline config (only its `twin` section is read). A session's
-content depends only on the seed, the session id and the other twin keys, never on how many
-sessions there are.
+A session's content depends only on the seed, the session id and the other twin keys, never on
+how many sessions there are.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import re
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, ClassVar, Mapping
 
 import cv2
 import numpy as np
@@ -26,12 +26,13 @@ import pandas as pd
 from tqdm import tqdm
 
 from visrssi.sessions import twin_session_ids
+from visrssi.settings import StepSettings
 from visrssi.twin.degrade import Degrader, FrameMotion, session_exposure
 from visrssi.twin.payloads import payload_lines
 from visrssi.twin.radio import Receptions, SiteRadio, Uploads, simulate, site_radio
 from visrssi.twin.render import Camera, Renderer
 from visrssi.twin.trajectory import Trajectory, walk
-from visrssi.twin.world import World, world_from_config
+from visrssi.twin.world import World, load_world
 
 log = logging.getLogger(__name__)
 
@@ -39,37 +40,56 @@ FIRST_SESSION_START = np.datetime64("2026-12-01T09:00:00", "ns")
 STILL = FrameMotion(0.0, 0.0, 0.0, (1.0, 1.0, 1.0))
 
 
-def twin_config(settings: Mapping[str, Any]) -> dict:
-    """Rebuild {"twin": {...}} from a rule's dotted `settings` (the twin keys that rule reads)."""
-    return {"twin": {key.split(".", 1)[1]: value for key, value in settings.items()}}
+@dataclass(frozen=True)
+class TwinSiteSettings(StepSettings):
+    """The twin keys the site (site.json, reference images) reads."""
+
+    section: ClassVar[str] = "twin"
+    seed: int
+    world: str
+    world_overrides: Mapping[str, Any]
+    camera: Mapping[str, Any]
+    degrade: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class TwinSessionSettings(TwinSiteSettings):
+    """Every twin key a session reads: all but `twin.sessions`, so adding sessions changes no old one."""
+
+    duration_s: float
+    camera_hz: float
+    render: bool
+    robot: Mapping[str, Any]
+    radio: Mapping[str, Any]
 
 
 class Twin:
-    """The site-level parts of the twin, built lazily from the config's `twin` section."""
+    """The site-level parts of the twin, built lazily from its settings (a session's settings also
+    give the radio)."""
 
-    def __init__(self, config: Mapping[str, Any]):
-        self.cfg = config["twin"]
-        self.seed = int(self.cfg["seed"])
+    def __init__(self, settings: TwinSiteSettings):
+        self.settings = settings
+        self.seed = int(settings.seed)
 
     @cached_property
     def world(self) -> World:
-        return world_from_config(self.cfg)
+        return load_world(self.settings.world, self.settings.world_overrides)
 
     @cached_property
     def camera(self) -> Camera:
-        return Camera.from_config(self.cfg["camera"])
+        return Camera.from_config(self.settings.camera)
 
     @cached_property
     def renderer(self) -> Renderer:
-        return Renderer(self.world, self.camera, self.seed, self.cfg["camera"]["texels_per_m"])
+        return Renderer(self.world, self.camera, self.seed, self.settings.camera["texels_per_m"])
 
     @cached_property
     def degrader(self) -> Degrader:
-        return Degrader(self.camera, self.cfg["degrade"])
+        return Degrader(self.camera, self.settings.degrade)
 
     @cached_property
     def radio(self) -> SiteRadio:
-        return site_radio(self.world, self.cfg["radio"], self.seed)
+        return site_radio(self.world, self.settings.radio, self.seed)
 
     def frame_jpeg(self, pose, motion: FrameMotion = STILL, rng: np.random.Generator | None = None) -> bytes:
         """One degraded JPEG frame for a camera pose (x, y, z, yaw in radians)."""
@@ -84,7 +104,7 @@ class Twin:
                          for g in w.gateways],
             "beacons": [{"mac": b.mac, "role": b.role, "advertising_interval_ms": b.advertising_interval_ms}
                         for b in w.beacons],
-            "camera": self.camera.site_json(self.cfg["degrade"]["radial_k1"] if self.cfg["degrade"]["enabled"]
+            "camera": self.camera.site_json(self.settings.degrade["radial_k1"] if self.settings.degrade["enabled"]
                                             else 0.0),
             "floor_plan": w.floor_plan().as_json(),
         }
@@ -130,12 +150,12 @@ def plan_session(twin: Twin, session: str) -> SessionPlan:
     if not re.fullmatch(r"s\d+", session):
         raise ValueError(f"twin session ids look like s01, s02, ...; got {session!r}")
     robot_rng, radio_rng, start_rng, _ = _session_streams(twin.seed, session)
-    duration = float(twin.cfg["duration_s"])
+    duration = float(twin.settings.duration_s)
     start = (FIRST_SESSION_START + np.timedelta64(int(session[1:]) - 1, "D")
              + np.timedelta64(int(start_rng.integers(0, 120)), "m"))
-    trajectory = walk(twin.world, duration, twin.cfg["robot"], robot_rng, twin.seed)
-    receptions, uploads = simulate(twin.world, twin.radio, twin.cfg["radio"], trajectory, duration, radio_rng)
-    frames = capture_times(uploads.received_at, duration, twin.cfg["camera_hz"])
+    trajectory = walk(twin.world, duration, twin.settings.robot, robot_rng, twin.seed)
+    receptions, uploads = simulate(twin.world, twin.radio, twin.settings.radio, trajectory, duration, radio_rng)
+    frames = capture_times(uploads.received_at, duration, twin.settings.camera_hz)
     return SessionPlan(session, int(start.astype(np.int64)), duration, trajectory, receptions, uploads,
                        frames, [f"images/{k + 1:06d}.jpg" for k in range(len(frames))])
 
@@ -170,8 +190,8 @@ def render_frames(twin: Twin, tasks: list, threads: int, desc: str) -> None:
             pass
 
 
-def write_site(config: Mapping[str, Any], raw_dir: str | Path, threads: int = 1) -> None:
-    twin = Twin(config)
+def write_site(settings: TwinSiteSettings, raw_dir: str | Path, threads: int = 1) -> None:
+    twin = Twin(settings)
     raw = Path(raw_dir)
     images = raw / "reference" / "images"
     images.mkdir(parents=True, exist_ok=True)
@@ -201,8 +221,8 @@ def truth_table(plan: SessionPlan, camera_height: float) -> pd.DataFrame:
     })
 
 
-def write_session(config: Mapping[str, Any], session: str, raw_dir: str | Path, threads: int = 1) -> None:
-    twin = Twin(config)
+def write_session(settings: TwinSessionSettings, session: str, raw_dir: str | Path, threads: int = 1) -> None:
+    twin = Twin(settings)
     raw = Path(raw_dir)
     plan = plan_session(twin, session)
     camera_rng = _session_streams(twin.seed, session)[3]
@@ -227,14 +247,14 @@ def write_session(config: Mapping[str, Any], session: str, raw_dir: str | Path, 
         "session": session, "start_time": _iso(plan.start_ns), "end_time": _iso(end_ns),
         "camera": twin.site_json()["camera"],
         "notes": f"synthetic twin of {twin.world.name}, seed {twin.seed}"
-                 + ("" if twin.cfg["render"] else "; rendering off, so images/ is empty"),
-        "twin": {"seed": twin.seed, "world": twin.world.name, "camera_hz": twin.cfg["camera_hz"],
-                 "rendered": bool(twin.cfg["render"]), "frames": len(plan.image_names)},
+                 + ("" if settings.render else "; rendering off, so images/ is empty"),
+        "twin": {"seed": twin.seed, "world": twin.world.name, "camera_hz": settings.camera_hz,
+                 "rendered": bool(settings.render), "frames": len(plan.image_names)},
     }
     (folder / "session.json").write_text(json.dumps(meta, indent=2) + "\n")
-    if not twin.cfg["render"]:
+    if not settings.render:
         return
-    ev, wb = session_exposure(camera_rng, plan.frame_times_s, twin.cfg["degrade"])
+    ev, wb = session_exposure(camera_rng, plan.frame_times_s, settings.degrade)
     speed, yaw_rate = plan.trajectory.motion_at(plan.frame_times_s)
     poses = plan.frame_poses(twin.world.camera_height)
     tasks = [(folder / name, tuple(poses[k]), FrameMotion(speed[k], yaw_rate[k], ev[k], tuple(wb[k])),
@@ -243,9 +263,11 @@ def write_session(config: Mapping[str, Any], session: str, raw_dir: str | Path, 
 
 
 def write_dataset(config: Mapping[str, Any], raw_dir: str | Path, threads: int = 1) -> list[str]:
-    """The whole raw dataset for `config["twin"]["sessions"]` sessions; returns the session ids."""
-    write_site(config, raw_dir, threads)
+    """The whole raw dataset for the whole validated `config`'s `twin.sessions` sessions; returns
+    the session ids."""
+    settings = TwinSessionSettings.from_config(config)
+    write_site(settings, raw_dir, threads)
     sessions = twin_session_ids(config["twin"]["sessions"])
     for session in sessions:
-        write_session(config, session, raw_dir, threads)
+        write_session(settings, session, raw_dir, threads)
     return sessions

@@ -1,4 +1,4 @@
-"""Run `visrssi collect` (or any service that prints "listening on <url>") as a child process.
+"""Test support: run `visrssi collect` (or any service that prints "listening on <url>") as a child process.
 
 Used by the tests and the soak benchmark, which must exercise the real service, not an import.
 """

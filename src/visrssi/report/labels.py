@@ -1,0 +1,111 @@
+"""Per-session figures of the position labels: the trajectory on the floor plan, and the audit of
+the labels against the twin's truth (registered fraction, error distribution)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from visrssi.dataset.plots import draw_floor_plan  # noqa: E402
+from visrssi.report.plots import PNG_METADATA  # noqa: E402
+from visrssi.sfm.align import read_locations  # noqa: E402
+from visrssi.site import load_site  # noqa: E402
+
+# How each label source is drawn; sources not listed (an unlabelled image: "none") are left out.
+SOURCE_STYLE = {
+    "sfm": {"color": "tab:blue", "label": "SfM (registered)"},
+    "interpolated": {"color": "tab:orange", "label": "interpolated in time"},
+    "truth": {"color": "tab:green", "label": "twin truth (poses.source: truth)"},
+}
+
+MIN_ERROR_M = 1e-4  # errors are drawn on log axes; smaller ones (a tenth of a millimetre) sit on the floor
+
+
+def _save(figure, out: Path | str) -> None:
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(out, dpi=110, metadata=PNG_METADATA)
+    plt.close(figure)
+
+
+def trajectory_figure(poses_path: Path | str, site_path: Path | str, locations_path: Path | str,
+                      session: str, out: Path | str, truth_path: Path | str | None = None) -> None:
+    """The image labels of one session over the floor plan, with the true path where the twin
+    gives it, the reference images' surveyed positions and the gateways."""
+    poses = pd.read_parquet(poses_path)
+    site = load_site(site_path)
+    figure, axes = plt.subplots(figsize=(9, 6.5))
+    draw_floor_plan(axes, site.floor_plan)
+    if truth_path is not None:
+        truth = pd.read_parquet(truth_path)
+        path = truth[truth["kind"] == "second"].sort_values("t", kind="stable")
+        axes.plot(path["x"], path["y"], color="0.2", linewidth=0.9, label="true path (twin)")
+    ordered = poses.sort_values("t", kind="stable")
+    labelled = ordered[ordered["x"].notna()]
+    axes.plot(labelled["x"], labelled["y"], color="tab:blue", linewidth=0.5, alpha=0.4)
+    for source, style in SOURCE_STYLE.items():
+        rows = labelled[labelled["source"] == source]
+        if len(rows):
+            axes.scatter(rows["x"], rows["y"], s=9, color=style["color"], zorder=3,
+                         label=f"{style['label']}: {len(rows)} images")
+    for name, (x, y, _) in read_locations(locations_path).items():
+        axes.plot(x, y, marker="*", markersize=11, color="red", markeredgecolor="black", zorder=4)
+        axes.annotate(Path(name).stem, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    axes.plot([], [], marker="*", linestyle="", color="red", markeredgecolor="black",
+              label="reference images (surveyed)")
+    for gateway in site.gateways:
+        if gateway.position is not None:
+            axes.plot(*gateway.position[:2], marker="^", markersize=9, color="cyan", markeredgecolor="black",
+                      zorder=4)
+            axes.annotate(gateway.name, gateway.position[:2], textcoords="offset points", xytext=(4, -10),
+                          fontsize=7)
+    unlabelled = int(poses["x"].isna().sum())
+    axes.set(xlabel="x (m)", ylabel="y (m)", aspect="equal",
+             title=f"{session}: {len(labelled)} of {len(poses)} images labelled ({unlabelled} without a position)")
+    axes.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    figure.tight_layout()
+    _save(figure, out)
+
+
+def audit_figure(summary: dict, errors_path: Path | str, out: Path | str) -> None:
+    """The audit of one session: label error over time, and its distribution (ECDF) per source,
+    with the targets the labels must meet."""
+    errors = pd.read_parquet(errors_path)
+    targets = summary["targets"]
+    start = errors["t"].min()
+    figure, (over_time, ecdf) = plt.subplots(1, 2, figsize=(11, 4))
+    for source, style in SOURCE_STYLE.items():
+        rows = errors[(errors["source"] == source) & errors["error_2d_m"].notna()]
+        if rows.empty:
+            continue
+        over_time.scatter((rows["t"] - start) / 1e9, np.maximum(rows["error_2d_m"], MIN_ERROR_M), s=6, color=style["color"],
+                          label=style["label"])
+        values = np.sort(np.maximum(rows["error_2d_m"].to_numpy(), MIN_ERROR_M))
+        ecdf.step(values, np.arange(1, len(values) + 1) / len(values), where="post", color=style["color"],
+                  label=f"{style['label']} ({len(values)})")
+    over_time.set_yscale("log")
+    ecdf.set_xscale("log")
+    for axes in (over_time, ecdf):
+        axes.grid(alpha=0.3, which="both")
+    over_time.set(xlabel="time in session (s)", ylabel="2-D label error (m)", title="error over time")
+    ecdf.axvline(targets["median_2d_m_max"], color="0.3", linestyle="--", linewidth=0.8,
+                 label=f"median target {targets['median_2d_m_max']} m")
+    ecdf.axvline(targets["p95_2d_m_max"], color="0.3", linestyle=":", linewidth=0.8,
+                 label=f"p95 target {targets['p95_2d_m_max']} m")
+    ecdf.set(xlabel="2-D label error (m)", ylabel="fraction of labelled images", ylim=(0, 1.01),
+             title="error distribution")
+    ecdf.legend(fontsize=7, loc="lower right")
+    overall = summary["error_2d"]
+    stats = (f"median {overall['median_m'] * 100:.1f} cm, p95 {overall['p95_m'] * 100:.1f} cm"
+             if overall["count"] else "no labelled image")
+    verdict = "meets" if summary["meets_targets"] else "MISSES"
+    figure.suptitle(f"{summary['session']}: {summary['registered_keyframe_fraction']:.1%} of "
+                    f"{summary['keyframes']} keyframes registered, {summary['labelled_fraction']:.1%} of "
+                    f"{summary['images']} images labelled; {stats}; {verdict} the targets", fontsize=10)
+    figure.tight_layout()
+    _save(figure, out)

@@ -1,0 +1,66 @@
+"""A step's settings: a frozen dataclass read from the config keys its rule selects (docs/settings.md).
+
+    @dataclass(frozen=True)
+    class WindowSettings(StepSettings):
+        section: ClassVar[str] = "window"
+        seconds: float                                     # reads window.seconds
+        max_gap_s: float = config_key("interpolate.max_gap_s")
+
+    WindowSettings.from_selected(snakemake.params.settings)   # in the rule's script
+    WindowSettings.from_config(config)                       # anywhere else, from a whole config
+
+The fields carry no defaults: the schema is the only source of defaults and checks, and a key the
+rule does not select is an error here rather than a silent default.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar
+
+from visrssi.config import select
+
+
+def config_key(dotted: str) -> Any:
+    """A field read from `dotted` instead of `<section>.<field name>`."""
+    return field(metadata={"config_key": dotted})
+
+
+def _lookup(selected: Mapping[str, Any], key: str, owner: str) -> Any:
+    """The value of dotted `key` inside the selected keys, which may hold it or a section above it."""
+    for prefix, value in selected.items():
+        if key == prefix or key.startswith(prefix + "."):
+            for part in key[len(prefix):].split(".")[1:]:
+                value = value[part]
+            return value
+    raise KeyError(f"{owner} reads config key '{key}', which its rule does not select; "
+                   f"add it to the rule's settings(...)")
+
+
+def _frozen(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+@dataclass(frozen=True)
+class StepSettings:
+    """Base of every step's settings. `section` names the config section its fields live in
+    (None: the top level, as in the collector's own settings file)."""
+
+    section: ClassVar[str | None] = None
+
+    @classmethod
+    def config_keys(cls) -> list[str]:
+        prefix = f"{cls.section}." if cls.section else ""
+        return [f.metadata.get("config_key", prefix + f.name) for f in fields(cls)]
+
+    @classmethod
+    def from_selected(cls, selected: Mapping[str, Any]):
+        """From a rule's `settings(...)` param (dotted key -> value); lists become tuples."""
+        return cls(**{f.name: _frozen(_lookup(selected, key, cls.__name__))
+                      for f, key in zip(fields(cls), cls.config_keys())})
+
+    @classmethod
+    def from_config(cls, config: Mapping[str, Any]):
+        """From a whole validated config (tests, benchmarks, the command line)."""
+        return cls.from_selected(select(config, *cls.config_keys()))

@@ -1,0 +1,52 @@
+"""A step's settings come from exactly the config keys its rule selects, with the schema's defaults."""
+
+from dataclasses import FrozenInstanceError, dataclass
+from typing import ClassVar
+
+import pytest
+
+from visrssi import config
+from visrssi.dataset.split import SplitSettings
+from visrssi.dataset.window import WindowSettings
+from visrssi.settings import StepSettings, config_key
+from visrssi.twin.writer import TwinSessionSettings, TwinSiteSettings
+
+DEFAULTS = config.validate({})
+
+
+def test_fields_read_their_section_and_named_keys_from_a_rules_selection():
+    selected = config.select(DEFAULTS, "window", "interpolate.max_gap_s")
+    settings = WindowSettings.from_selected(selected)
+    assert settings == WindowSettings(seconds=1, agg="mean", clock="collector", max_gap_s=10)
+    assert WindowSettings.config_keys() == ["window.seconds", "window.agg", "window.clock",
+                                            "interpolate.max_gap_s"]
+
+
+def test_a_key_the_rule_does_not_select_is_an_error_not_a_default():
+    with pytest.raises(KeyError, match="interpolate.max_gap_s.*settings"):
+        WindowSettings.from_selected(config.select(DEFAULTS, "window"))
+
+
+def test_settings_are_frozen_and_lists_become_tuples():
+    settings = SplitSettings.from_config(config.validate({"split": {"fractions": [0.8, 0.1, 0.1]}}))
+    assert settings.fractions == (0.8, 0.1, 0.1)
+    with pytest.raises(FrozenInstanceError):
+        settings.seed = 3
+
+
+def test_the_twin_rules_keys_build_the_twin_settings():
+    site = TwinSiteSettings.from_selected(
+        config.select(DEFAULTS, "twin.seed", "twin.world", "twin.world_overrides", "twin.camera", "twin.degrade"))
+    session = TwinSessionSettings.from_config(DEFAULTS)
+    assert session.seed == site.seed == 7 and session.camera == site.camera
+    assert "twin.sessions" not in TwinSessionSettings.config_keys()  # more sessions never change one
+
+
+def test_top_level_sections_and_dotted_overrides():
+    @dataclass(frozen=True)
+    class Example(StepSettings):
+        section: ClassVar[str | None] = None
+        source: str
+        seed: int = config_key("twin.seed")
+
+    assert Example.from_config(DEFAULTS) == Example(source="twin", seed=7)

@@ -1,0 +1,12 @@
+from visrssi.logs import to_log_file
+from visrssi.report.labels import trajectory_figure
+
+with to_log_file(snakemake.log[0]):
+    trajectory_figure(
+        poses_path=snakemake.input.poses,
+        site_path=snakemake.input.site,
+        locations_path=snakemake.input.locations,
+        session=snakemake.wildcards.session,
+        out=snakemake.output.plot,
+        truth_path=snakemake.input.get("truth"),
+    )
