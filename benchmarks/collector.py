@@ -120,8 +120,8 @@ def main() -> int:
     print(f"twin: {time.monotonic() - began:.1f} s to generate", file=sys.stderr)
     settings_file = soak_settings(OUT, twin, camera, args.speed)
     settings = collector_settings.load(settings_file)
-    tokens = {g["name"]: g["token"] for g in settings["gateways"]}
-    posts, skipped = load_posts(twin / "sessions/s01/payloads.jsonl", settings["gateways"])
+    tokens = {g["name"]: g["token"] for g in settings.gateways}
+    posts, skipped = load_posts(twin / "sessions/s01/payloads.jsonl", settings.gateways)
 
     bare = ServiceProcess([sys.executable, __file__, "--bare-server"], OUT / "bare.log")
     try:
@@ -136,7 +136,7 @@ def main() -> int:
     finally:
         exit_code = service.stop()
 
-    session = Path(settings["raw_dir"]) / "sessions" / "soak"
+    session = Path(settings.raw_dir) / "sessions" / "soak"
     lines = [json.loads(line) for line in (session / "payloads.jsonl").read_text().splitlines()]
     stored_seqs = {line["seq"] for line in lines}
     acknowledged = soak.acknowledged

@@ -15,6 +15,7 @@ from aiohttp.test_utils import TestClient, TestServer
 from collector_fixtures import GATEWAYS, STATIC, collector_settings_for, minew_body
 from visrssi.collector.camera import Camera, CameraError
 from visrssi.collector.server import Collector
+from visrssi.collector.settings import CollectorSettings
 from visrssi.parse import parse_session
 
 TOKEN1, TOKEN2 = GATEWAYS[0]["token"], GATEWAYS[1]["token"]
@@ -42,7 +43,7 @@ class CountingCamera(Camera):
 def run_with_client(settings: dict, scenario, camera: Camera | None = None):
     """Run `await scenario(client, collector)` against an in-process collector, then shut it down."""
     async def main():
-        collector = Collector(settings, camera=camera or CountingCamera())
+        collector = Collector(CollectorSettings.from_selected(settings), camera=camera or CountingCamera())
         async with TestClient(TestServer(collector.app(), host="127.0.0.1")) as client:
             result = await scenario(client, collector)
         return collector, result

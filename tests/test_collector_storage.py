@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import asyncio
 import json
+from dataclasses import replace
 
 import pytest
 
 from collector_fixtures import GATEWAYS, SITE, collector_settings_for
-from visrssi.collector.settings import SettingsError, validate
+from visrssi.collector.settings import CollectorSettings, SettingsError, validate
 from visrssi.collector.storage import PayloadLog, SessionFolder, encode_line, ensure_site, write_atomically
 
 
@@ -69,21 +70,20 @@ def test_session_json_keeps_its_start_time_when_the_session_continues(tmp_path):
 
 
 def test_site_json_is_written_then_checked(tmp_path):
-    settings = collector_settings_for(tmp_path)
+    settings = CollectorSettings.from_selected(collector_settings_for(tmp_path))
     path = ensure_site(tmp_path / "raw", settings)
     assert json.loads(path.read_text()) == {**SITE, "gateways": [{"mac": g["mac"], "name": g["name"]} for g in GATEWAYS]}
-    ensure_site(tmp_path / "raw", {**settings, "site": {}})  # an existing site needs no site section
-    swapped = {**settings, "gateways": list(reversed(settings["gateways"]))}
+    ensure_site(tmp_path / "raw", replace(settings, site={}))  # an existing site needs no site section
     with pytest.raises(ValueError, match="'gateways' differs"):
-        ensure_site(tmp_path / "raw", swapped)
+        ensure_site(tmp_path / "raw", replace(settings, gateways=settings.gateways[::-1]))
     with pytest.raises(ValueError, match="'beacons' differs"):
-        ensure_site(tmp_path / "raw", {**settings, "site": {"beacons": []}})
+        ensure_site(tmp_path / "raw", replace(settings, site={"beacons": []}))
 
 
 def test_a_new_site_needs_its_name_and_beacons(tmp_path):
-    settings = collector_settings_for(tmp_path)
+    settings = CollectorSettings.from_selected(collector_settings_for(tmp_path))
     with pytest.raises(ValueError, match="give site.beacons"):
-        ensure_site(tmp_path / "other", {**settings, "site": {"site": "x"}})
+        ensure_site(tmp_path / "other", replace(settings, site={"site": "x"}))
 
 
 @pytest.mark.parametrize("change, message", [

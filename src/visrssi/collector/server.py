@@ -61,19 +61,19 @@ def default_session_id() -> str:
 class Collector:
     """The service's state: one session folder, the camera feed, the access rules, the counters."""
 
-    def __init__(self, settings: dict[str, Any], camera: Camera | None = None):
+    def __init__(self, settings: collector_settings.CollectorSettings, camera: Camera | None = None):
         self.settings = settings
-        raw_dir = Path(settings["raw_dir"])
+        raw_dir = Path(settings.raw_dir)
         ensure_site(raw_dir, settings)
-        cam = settings["camera"]
+        cam = settings.camera
         camera = camera or open_camera(cam)  # before the session folder: a bad camera leaves no trace
         self.camera_description = camera.describe()
         self.feed = FrameFeed(camera, cam["mode"], cam["first_frame_timeout_s"], cam["max_frame_age_s"])
-        self.folder = SessionFolder(raw_dir, settings["session"] or default_session_id())
-        limits = settings["limits"]
-        self.access = GatewayAccess(settings["gateways"], limits["rate_per_s"], limits["burst"])
+        self.folder = SessionFolder(raw_dir, settings.session or default_session_id())
+        limits = settings.limits
+        self.access = GatewayAccess(settings.gateways, limits["rate_per_s"], limits["burst"])
         self.counters = Counters(per_gateway={g["name"]: {"stored": 0, "last_seen": None}
-                                              for g in settings["gateways"]})
+                                              for g in settings.gateways})
         self._started = time.monotonic()
         self._order = asyncio.Lock()  # seq, received_at and image are taken in arrival order
         self._saved: SavedImage | None = None  # the newest frame given to a payload
@@ -81,7 +81,7 @@ class Collector:
 
     # --- HTTP ---------------------------------------------------------------------------------
     def app(self) -> web.Application:
-        app = web.Application(client_max_size=self.settings["limits"]["max_body_bytes"])
+        app = web.Application(client_max_size=self.settings.limits["max_body_bytes"])
         app.add_routes([
             web.post("/ingest/{token}", self.ingest),
             web.post("/ingest", self.ingest),
@@ -102,7 +102,7 @@ class Collector:
             self.counters.rate_limited += 1
             raise web.HTTPTooManyRequests(headers={"Retry-After": str(math.ceil(bucket.retry_after_s()))},
                                           text=f"gateway {gateway} posts too often\n")
-        limit = self.settings["limits"]["max_body_bytes"]
+        limit = self.settings.limits["max_body_bytes"]
         try:
             if request.content_length is not None and request.content_length > limit:
                 raise web.HTTPRequestEntityTooLarge(max_size=limit, actual_size=request.content_length)
@@ -167,7 +167,7 @@ class Collector:
         return self._saved
 
     async def _save(self, name: str, pixels) -> None:
-        quality = self.settings["camera"]["jpeg_quality"]
+        quality = self.settings.camera["jpeg_quality"]
         try:
             await asyncio.to_thread(lambda: self.folder.save_image(name, encode_jpeg(pixels, quality)))
         except (OSError, CameraError) as err:
@@ -181,11 +181,11 @@ class Collector:
 
     # --- lifetime -----------------------------------------------------------------------------
     def write_session_json(self) -> None:
-        self.folder.write_meta(self.camera_description, self.settings["notes"])
+        self.folder.write_meta(self.camera_description, self.settings.notes)
 
     async def _keep_session_json_current(self) -> None:
         while True:
-            await asyncio.sleep(self.settings["session_json_every_s"])
+            await asyncio.sleep(self.settings.session_json_every_s)
             await asyncio.to_thread(self.write_session_json)
 
     async def _on_startup(self, app: web.Application) -> None:
@@ -201,12 +201,12 @@ class Collector:
         self.feed.close()
 
 
-async def serve(settings: dict[str, Any], on_ready: Callable[[str], None] = print) -> None:
+async def serve(settings: collector_settings.CollectorSettings, on_ready: Callable[[str], None] = print) -> None:
     """Run until SIGINT or SIGTERM, then finish in-flight requests and shut down cleanly."""
     collector = Collector(settings)
     runner = web.AppRunner(collector.app(), access_log=None)
     await runner.setup()
-    listen = settings["listen"]
+    listen = settings.listen
     await web.TCPSite(runner, listen["host"], listen["port"]).start()
     host, port = runner.addresses[0][:2]
     stop = asyncio.Event()

@@ -3,18 +3,36 @@
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from visrssi import config as visrssi_config
+from visrssi.settings import StepSettings
 
 SCHEMA = Path(__file__).with_name("settings.schema.yaml")
 
 
 class SettingsError(ValueError):
     """The collector settings file is invalid. The message names the file and the key."""
+
+
+@dataclass(frozen=True)
+class CollectorSettings(StepSettings):
+    """The service's settings, one field per top-level key of the settings file."""
+
+    raw_dir: str
+    session: str | None
+    notes: str
+    listen: Mapping[str, Any]
+    site: Mapping[str, Any]
+    gateways: tuple[Mapping[str, Any], ...]
+    limits: Mapping[str, Any]
+    camera: Mapping[str, Any]
+    session_json_every_s: float
 
 
 def validate(settings: dict[str, Any], source: str = "collector settings") -> dict[str, Any]:
@@ -31,7 +49,7 @@ def validate(settings: dict[str, Any], source: str = "collector settings") -> di
     return resolved
 
 
-def load(path: Path | str, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+def load(path: Path | str, overrides: dict[str, Any] | None = None) -> CollectorSettings:
     """Read a settings file, deep-merge command-line overrides, validate."""
     try:
         with open(path) as f:
@@ -40,4 +58,4 @@ def load(path: Path | str, overrides: dict[str, Any] | None = None) -> dict[str,
         raise SettingsError(f"{path}: cannot read collector settings: {err}") from None
     if not isinstance(settings, dict):
         raise SettingsError(f"{path}: collector settings must be a mapping of keys")
-    return validate(visrssi_config.merge(settings, overrides or {}), source=str(path))
+    return CollectorSettings.from_selected(validate(visrssi_config.merge(settings, overrides or {}), source=str(path)))

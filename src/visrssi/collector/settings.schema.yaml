@@ -31,6 +31,7 @@ properties:
       What site.json holds besides the gateways. Needed only when site.json does not exist yet;
       when it does, the keys given here (and the gateways) must match it.
     type: object
+    default: {}
     additionalProperties: false
     properties:
       site: {type: string, minLength: 1}

@@ -20,6 +20,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from visrssi.collector.settings import CollectorSettings
+
 log = logging.getLogger(__name__)
 
 _TAIL_BLOCK = 1 << 16
@@ -215,16 +217,16 @@ class SessionFolder:
         )
 
 
-def site_description(settings: dict[str, Any], existing: dict[str, Any] | None) -> dict[str, Any]:
+def site_description(settings: CollectorSettings, existing: dict[str, Any] | None) -> dict[str, Any]:
     """What site.json must hold: the configured gateways (in order) plus the `site` section."""
     gateways = [
         {"mac": g["mac"], "name": g["name"], **({"position": g["position"]} if "position" in g else {})}
-        for g in settings["gateways"]
+        for g in settings.gateways
     ]
-    return {**(existing or {}), **settings.get("site", {}), "gateways": gateways}
+    return {**(existing or {}), **settings.site, "gateways": gateways}
 
 
-def ensure_site(raw_dir: Path, settings: dict[str, Any]) -> Path:
+def ensure_site(raw_dir: Path, settings: CollectorSettings) -> Path:
     """Write <raw_dir>/site.json, or check that an existing one agrees with the settings."""
     path = Path(raw_dir) / "site.json"
     if not path.exists():
