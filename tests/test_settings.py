@@ -50,3 +50,14 @@ def test_top_level_sections_and_dotted_overrides():
         seed: int = config_key("twin.seed")
 
     assert Example.from_config(DEFAULTS) == Example(source="twin", seed=7)
+
+
+def test_one_class_can_serve_sections_of_one_shape():
+    @dataclass(frozen=True)
+    class Recurrent(StepSettings):
+        window_s: float
+        hidden: int
+
+    selected = config.select(DEFAULTS, "models.gru", "models.lstm")
+    assert Recurrent.from_selected(selected, section="models.gru") == Recurrent(window_s=15, hidden=64)
+    assert Recurrent.from_config(DEFAULTS, section="models.lstm") == Recurrent(window_s=20, hidden=64)

@@ -50,17 +50,20 @@ class StepSettings:
     section: ClassVar[str | None] = None
 
     @classmethod
-    def config_keys(cls) -> list[str]:
-        prefix = f"{cls.section}." if cls.section else ""
+    def config_keys(cls, section: str | None = None) -> list[str]:
+        """The dotted key of each field. `section` replaces the class's own, for a class that
+        serves several sections of one shape (`models.<name>`)."""
+        section = section or cls.section
+        prefix = f"{section}." if section else ""
         return [f.metadata.get("config_key", prefix + f.name) for f in fields(cls)]
 
     @classmethod
-    def from_selected(cls, selected: Mapping[str, Any]):
+    def from_selected(cls, selected: Mapping[str, Any], section: str | None = None):
         """From a rule's `settings(...)` param (dotted key -> value); lists become tuples."""
         return cls(**{f.name: _frozen(_lookup(selected, key, cls.__name__))
-                      for f, key in zip(fields(cls), cls.config_keys())})
+                      for f, key in zip(fields(cls), cls.config_keys(section))})
 
     @classmethod
-    def from_config(cls, config: Mapping[str, Any]):
+    def from_config(cls, config: Mapping[str, Any], section: str | None = None):
         """From a whole validated config (tests, benchmarks, the command line)."""
-        return cls.from_selected(select(config, *cls.config_keys()))
+        return cls.from_selected(select(config, *cls.config_keys(section)), section)
