@@ -12,6 +12,8 @@ COMMAND_MODULES = [
     "visrssi.lineage",
     "visrssi.collector.server",
     "visrssi.collector.replay",
+    "visrssi.locate.offline",
+    "visrssi.locate.export",
 ]
 
 

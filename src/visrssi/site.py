@@ -102,7 +102,11 @@ def _floor_plan(raw, path: Path) -> FloorPlan | None:
 
 def load_site(path: Path | str) -> Site:
     path = Path(path)
-    data = read_metadata(path, SiteError, "site.json not found; every raw data folder needs one")
+    return site_from_json(read_metadata(path, SiteError, "site.json not found; every raw data folder needs one"), path)
+
+
+def site_from_json(data, path: Path) -> Site:
+    """The site described by site.json's decoded `data`; `path` names where it came from in errors."""
     _require(isinstance(data, dict), path, "the top level must be an object")
     gateways_raw = data.get("gateways")
     _require(isinstance(gateways_raw, list) and gateways_raw, path, "'gateways' must be a non-empty list")

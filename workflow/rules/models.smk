@@ -1,6 +1,7 @@
 # Localisation models (docs/models.md): fit each on the dataset splits, score it on test, and
 # train the ablation model on growing shares of the training data.
 
+from visrssi.locate.recorded import INPUT_SETTINGS
 from visrssi.models.catalogue import MODEL_FILES, MODELS
 
 ABLATION_MODEL = config["evaluate"]["ablation_model"]
@@ -28,7 +29,7 @@ rule train:
         **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
     params:
         settings=lambda wildcards: settings(
-            f"models.{wildcards.model}", "train", "evaluate.rec_step_m"
+            f"models.{wildcards.model}", "train", "evaluate.rec_step_m", *INPUT_SETTINGS
         ),
     log:
         "results/logs/train/{model}.log",
@@ -53,7 +54,8 @@ rule ablation:
         **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},
     params:
         settings=settings(
-            f"models.{ABLATION_MODEL}", "train", "evaluate.rec_step_m", "evaluate.ablation_model"
+            f"models.{ABLATION_MODEL}", "train", "evaluate.rec_step_m", "evaluate.ablation_model",
+            *INPUT_SETTINGS,
         ),
     log:
         "results/logs/ablation/train_{percent}.log",

@@ -2,7 +2,8 @@
 
 Each authorised POST to /ingest/<token> (or /ingest?token=...) becomes one line of the session's
 payloads.jsonl, paired with a camera image, and is answered only once that line is on disk.
-GET /health reports the counters. See docs/collector.md.
+GET /health reports the counters. See docs/collector.md. With `positions.model` set, a trained model
+also runs on the stream and /positions, /positions/stream and /live serve it (docs/locate.md).
 """
 
 from __future__ import annotations
@@ -78,6 +79,11 @@ class Collector:
         self._order = asyncio.Lock()  # seq, received_at and image are taken in arrival order
         self._saved: SavedImage | None = None  # the newest frame given to a payload
         self._meta_task: asyncio.Task | None = None
+        self.live = None
+        if settings["positions"]["model"]:
+            from visrssi.locate.web import LivePositions  # torch and the model load only when asked for
+
+            self.live = LivePositions(settings["positions"], self.folder.session)
 
     # --- HTTP ---------------------------------------------------------------------------------
     def app(self) -> web.Application:
@@ -89,6 +95,11 @@ class Collector:
         ])
         app.on_startup.append(self._on_startup)
         app.on_cleanup.append(self._on_cleanup)
+        if self.live is not None:
+            app.add_routes(self.live.routes())
+            app.on_startup.append(self.live.start)
+            app.on_shutdown.append(self.live.close_streams)
+            app.on_cleanup.append(self.live.stop)
         return app
 
     async def ingest(self, request: web.Request) -> web.Response:
@@ -149,6 +160,8 @@ class Collector:
         per_gateway = self.counters.per_gateway[gateway]
         per_gateway["stored"] += 1
         per_gateway["last_seen"] = record["received_at"]
+        if self.live is not None:
+            self.live.submit(record)
         return seq
 
     async def _image_for(self, seq: int) -> SavedImage | None:

@@ -28,6 +28,12 @@ def validate(settings: dict[str, Any], source: str = "collector settings") -> di
         if repeated:
             shown = "<hidden>" if field == "token" else repeated[0]
             raise SettingsError(f"{source}: gateways: {field} {shown} is used by more than one gateway")
+    positions = resolved["positions"]
+    if positions["model"] and not positions["token"]:
+        raise SettingsError(f"{source}: positions.token is needed to serve positions.model's positions")
+    if positions["token"] in {g["token"] for g in resolved["gateways"]}:
+        raise SettingsError(f"{source}: positions.token must not be a gateway's token (readers and gateways "
+                            "are told apart by their tokens)")
     return resolved
 
 

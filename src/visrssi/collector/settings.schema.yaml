@@ -112,6 +112,17 @@ properties:
           raw_dir: {type: string, default: data/raw, description: "Raw folder of the twin (or recorded) session whose images are played back"}
           session: {type: string, default: s01}
           speed: {type: number, exclusiveMinimum: 0, default: 1, description: "Session seconds per wall-clock second (match the replay's speed)"}
+  positions:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: Live positions from a trained model on the incoming stream (docs/locate.md); off while model is null.
+    properties:
+      model: {type: [string, "null"], default: null, description: "A trained model folder, e.g. results/models/per_gateway_lstm"}
+      token: {type: [string, "null"], pattern: "^[A-Za-z0-9_-]{16,128}$", default: null, description: "What a reader sends (?token= or Authorization: Bearer) to read positions; not a gateway's token"}
+      settle_s: {type: number, minimum: 0, default: 1.5, description: "A window is located once the collector's clock is this far past its end (a gateway's upload lag)"}
+      track_s: {type: number, exclusiveMinimum: 0, default: 60, description: "How much of each beacon's recent track /positions returns"}
+      threads: {type: integer, minimum: 1, default: 1, description: "Torch threads for the model"}
   session_json_every_s:
     type: number
     exclusiveMinimum: 0

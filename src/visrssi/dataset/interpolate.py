@@ -55,11 +55,15 @@ def fill_gaps(values: np.ndarray, t: np.ndarray, series: np.ndarray, max_gap_ns:
     return filled, fill
 
 
-def fill_session(windows: pd.DataFrame, max_gap_s: float = 10.0) -> FillResult:
-    """The filled table of one session (docs/artifacts.md) and a report of what was filled and dropped."""
+def fill_session(windows: pd.DataFrame, max_gap_s: float = 10.0, labelled: bool = True) -> FillResult:
+    """The filled table of one session (docs/artifacts.md) and a report of what was filled and dropped.
+
+    `labelled=False` (locating a session without poses) fills and checks the RSSI columns only.
+    """
     windows = windows.sort_values(["beacon", "t"], kind="stable").reset_index(drop=True)
     rssi = rssi_columns(gateway_names(windows))
-    columns = rssi + LABELS
+    labels = LABELS if labelled else []
+    columns = rssi + labels
     series = pd.factorize(windows["beacon"])[0]
     t = windows["t"].to_numpy(dtype=np.int64)
     values, filled = fill_gaps(windows[columns].to_numpy(dtype=np.float64), t, series,
@@ -69,8 +73,8 @@ def fill_session(windows: pd.DataFrame, max_gap_s: float = 10.0) -> FillResult:
         table[c] = values[:, i].astype(windows[c].dtype)
     table[flag_columns(columns)] = filled
 
-    no_label = np.isnan(values[:, -2:]).any(axis=1)
-    no_rssi = np.isnan(values[:, :-2]).any(axis=1) & ~no_label
+    no_label = np.isnan(values[:, len(rssi):]).any(axis=1)
+    no_rssi = np.isnan(values[:, :len(rssi)]).any(axis=1) & ~no_label
     keep = ~(no_label | no_rssi)
     # A segment starts at each kept row whose predecessor was dropped or belongs to another beacon.
     starts = keep & np.r_[True, ~keep[:-1] | (series[1:] != series[:-1])]

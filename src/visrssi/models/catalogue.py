@@ -5,7 +5,7 @@ from __future__ import annotations
 
 # The artifacts of one model job, by output key (DVC: metrics.json are metrics, rec.csv plots).
 MODEL_FILES = {"model": "model.pt", "metrics": "metrics.json", "timing": "timing.json",
-               "predictions": "predictions.parquet", "rec": "rec.csv"}
+               "predictions": "predictions.parquet", "rec": "rec.csv", "settings": "settings.json"}
 # Table order; the error is the original work's test mean (Puglisi et al. 2022, Table 4.2).
 MODELS = {
     "knn": ("KNN", 1.99),

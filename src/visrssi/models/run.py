@@ -2,7 +2,8 @@
 
 Artifacts per model folder: model.pt (everything needed to predict again), metrics.json (small,
 DVC metrics, identical for the same config and seed), timing.json (machine-dependent seconds),
-predictions.parquet (one row per test sample) and rec.csv (DVC plot).
+predictions.parquet (one row per test sample), rec.csv (DVC plot) and settings.json (the input
+settings, norm.json and site.json the model was trained with, for `visrssi locate`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from visrssi.locate import recorded
 from visrssi.models import registry
 from visrssi.models.evaluate import error_metrics, euclidean_errors, predictions_table, rec_curve
 from visrssi.models.trilateration import GeometricLocaliser
@@ -125,8 +127,10 @@ def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_set
 
 def train_and_evaluate(name: str, settings: Mapping[str, Any], train_config: Mapping[str, Any],
                        rec_step_m: float, dataset: Mapping[str, Path | str],
-                       outputs: Mapping[str, Path | str], threads: int = 1, train_percent: float = 100) -> dict:
-    """Fit model `name` and write outputs["model"], ["metrics"], ["timing"], ["predictions"], ["rec"]."""
+                       outputs: Mapping[str, Path | str], threads: int = 1, train_percent: float = 100,
+                       input_settings: Mapping[str, Any] | None = None) -> dict:
+    """Fit model `name` and write outputs["model"], ["metrics"], ["timing"], ["predictions"], ["rec"],
+    and ["settings"] from `input_settings` (the config sections in recorded.INPUT_SETTINGS)."""
     started = time.perf_counter()
     splits = Splits.read(dataset["train"], dataset["val"], dataset["test"], train_percent)
     if name == "knn":
@@ -147,6 +151,9 @@ def train_and_evaluate(name: str, settings: Mapping[str, Any], train_config: Map
     predictions_table(fitted.test.keys, fitted.test.labels, fitted.predicted).to_parquet(
         outputs["predictions"], index=False)
     rec_curve(errors, rec_step_m).to_csv(outputs["rec"], index=False)
+    if "settings" in outputs:
+        recorded.write(recorded.model_settings(name, settings, input_settings or {}, step_seconds(splits.train),
+                                               dataset["norm"], dataset["site"]), outputs["settings"])
     log.info("%s: test %s", name, metrics["test"])
     return metrics
 

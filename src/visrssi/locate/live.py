@@ -1,0 +1,132 @@
+"""Live positions: a trained model run causally on the collector's stream of POSTs.
+
+Each stored POST is parsed with the model's recorded parse rules into a rolling buffer of readings.
+A window is closed once the collector's clock (the latest `received_at`) is `settle_s` past its
+end, the time a gateway's upload may lag its readings. The buffer then goes through the model's own
+chain (window, interpolate, z-score, sequence windows) and each newly closed window of each target
+beacon gets one position. Only what has arrived so far is used: clock offsets come from the
+buffered POSTs, and a gap is bridged only by values already received.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+
+import numpy as np
+import pandas as pd
+import torch
+
+from visrssi.locate.model import LocatingModel
+from visrssi.parse import parse_lines
+
+log = logging.getLogger(__name__)
+
+# A live stream has no session end, and replayed bodies keep their original reading times.
+UNBOUNDED_SPAN = (0, 2**62)
+
+
+@dataclass(frozen=True)
+class Position:
+    beacon: str
+    t: int  # window centre, collector clock, UTC ns
+    x: float
+    y: float
+    trigger_seq: int  # the POST whose arrival closed the window
+
+    def as_json(self) -> dict:
+        iso = datetime.fromtimestamp(self.t / 1e9, timezone.utc).isoformat(timespec="milliseconds")
+        return {"beacon": self.beacon, "t": iso.replace("+00:00", "Z"), "t_ns": self.t,
+                "x": round(self.x, 4), "y": round(self.y, 4), "trigger_seq": self.trigger_seq}
+
+
+@dataclass
+class Stats:
+    posts: int = 0
+    positions: int = 0
+    cpu_s: float = 0.0  # thread CPU time spent parsing, windowing and predicting
+
+    def as_json(self) -> dict:
+        return {"posts": self.posts, "positions": self.positions, "cpu_s": round(self.cpu_s, 6),
+                "cpu_ms_per_position": round(1000 * self.cpu_s / self.positions, 3) if self.positions else None}
+
+
+@dataclass
+class LiveLocator:
+    model: LocatingModel
+    session: str
+    settle_s: float = 1.5
+    track_s: float = 60.0
+    threads: int = 1
+    stats: Stats = field(default_factory=Stats)
+
+    def __post_init__(self):
+        torch.set_num_threads(self.threads)
+        width_s = self.model.window_settings.seconds
+        # Enough past for a full sequence window of the newest closed window, plus a gap to bridge.
+        self.history_ns = int((self.model.recorded.window_s + self.model.max_gap_s + self.settle_s + 3 * width_s) * 1e9)
+        self.width_ns = self.model.window_settings.ns
+        self.settle_ns = int(round(self.settle_s * 1e9))
+        self._readings: collections.deque[pd.DataFrame] = collections.deque()
+        self.emitted_until = np.iinfo(np.int64).min  # centre of the newest window given a position
+        self.latest: dict[str, Position] = {}
+        points = max(1, int(self.track_s * 1e9 // self.width_ns))
+        self.tracks: dict[str, collections.deque[Position]] = collections.defaultdict(
+            lambda: collections.deque(maxlen=points))
+
+    def add(self, record: dict) -> list[Position]:
+        """One stored payload line (as the collector writes it) -> the positions it makes available."""
+        started = time.thread_time()
+        try:
+            return self._add(record)
+        finally:
+            self.stats.posts += 1
+            self.stats.cpu_s += time.thread_time() - started
+
+    def _add(self, record: dict) -> list[Position]:
+        parsed = parse_lines([json.dumps(record)], self.session, self.model.site, UNBOUNDED_SPAN,
+                             self.model.parse_settings)
+        if parsed.readings.empty:
+            return []
+        now = int(parsed.readings["received_at"].iat[0])
+        self._readings.append(parsed.readings)
+        while self._readings and int(self._readings[0]["received_at"].iat[0]) < now - self.history_ns:
+            self._readings.popleft()
+        readings = pd.concat(self._readings, ignore_index=True)
+        rows = self.model.input_rows(readings, self.session).table
+        if rows.empty:
+            return []
+        windows = self.model.windows(rows)
+        keys = windows.keys
+        t = keys["t"].to_numpy()
+        chosen = np.flatnonzero((t > self.emitted_until) & (t + self.width_ns // 2 + self.settle_ns <= now))
+        if not len(chosen):
+            return []
+        predicted = self.model.predict(windows.subset(chosen))
+        self.emitted_until = int(t[chosen].max())
+        seq = int(record["seq"])
+        positions = [Position(str(b), int(tt), float(x), float(y), seq)
+                     for b, tt, (x, y) in zip(keys["beacon"].iloc[chosen], keys["t"].iloc[chosen], predicted)]
+        positions.sort(key=lambda p: (p.t, p.beacon))
+        for p in positions:
+            self.latest[p.beacon] = p
+            self.tracks[p.beacon].append(p)
+        self.stats.positions += len(positions)
+        return positions
+
+    def snapshot(self) -> dict:
+        """What GET /positions returns: the latest position and recent track of each beacon."""
+        return {"model": self.model.name, "session": self.session, "stats": self.stats.as_json(),
+                "beacons": {b: {**p.as_json(), "track": [[q.x, q.y] for q in self.tracks[b]]}
+                            for b, p in sorted(self.latest.items())}}
+
+    def site_json(self) -> dict:
+        site = self.model.site
+        return {"site": site.name, "model": self.model.name,
+                "floor_plan": site.floor_plan.as_json() if site.floor_plan else None,
+                "gateways": [{"name": g.name, "position": g.position} for g in site.gateways],
+                "beacons": site.target_beacons}

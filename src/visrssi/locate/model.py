@@ -1,0 +1,109 @@
+"""A trained model folder, ready to locate: its recorded input chain and its predictor.
+
+The chain is the pipeline's own: parse rules, (filter,) windowing, interpolation and the training
+split's z-score, each with the settings the model folder recorded at training (settings.json).
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+from visrssi.dataset import normalize
+from visrssi.dataset.interpolate import fill_session
+from visrssi.dataset.window import WindowSettings, window_session
+from visrssi.locate import recorded
+from visrssi.locate.recorded import ModelFolderError
+from visrssi.models.run import _rssi_dbm, load_localiser
+from visrssi.models.sequences import Windows, build_windows
+from visrssi.models.train import predict
+from visrssi.models.trilateration import GeometricLocaliser
+from visrssi.parse import ParseSettings
+from visrssi.site import Site, site_from_json
+
+log = logging.getLogger(__name__)
+
+NO_POSES = pd.DataFrame({"t": pd.Series(dtype="int64"), "x": pd.Series(dtype="float64"),
+                         "y": pd.Series(dtype="float64"), "registered": pd.Series(dtype="bool")})
+
+
+@dataclass
+class InputRows:
+    """The normalised rows of a session (one per target beacon and window) and the fill report."""
+
+    table: pd.DataFrame
+    fill_report: dict
+
+
+class LocatingModel:
+    """`model.pt` + `settings.json` of one folder of results/models/."""
+
+    def __init__(self, folder: Path | str):
+        self.folder = Path(folder)
+        self.recorded = recorded.read(self.folder)
+        self.site: Site = site_from_json(self.recorded.site, self.recorded.path)
+        self.checkpoint = torch.load(self.folder / "model.pt", weights_only=False)
+        self.name: str = self.checkpoint["model"]
+        columns = list(self.recorded.norm["columns"])
+        if self.checkpoint["gateways"] != columns:
+            raise ModelFolderError(f"{self.folder}: model.pt reads {self.checkpoint['gateways']} but settings.json's "
+                                   f"norm has {columns}; the folder mixes two trainings, retrain it")
+        self.columns = columns
+        self.parse_settings = ParseSettings(**self.recorded.inputs["parse"])
+        self.window_settings = WindowSettings(**self.recorded.inputs["window"])
+        self.max_gap_s = float(self.recorded.inputs["interpolate"]["max_gap_s"])
+        self._filter = self._filter_function(self.recorded.inputs.get("filter", {"method": "none"}))
+        self._predictor = self._build_predictor()
+
+    # --- the input chain ----------------------------------------------------------------------
+    def _filter_function(self, settings: dict):
+        if settings.get("method", "none") == "none":
+            return None
+        try:
+            filters = importlib.import_module("visrssi.dataset.filters")
+        except ModuleNotFoundError:
+            raise ModelFolderError(f"{self.recorded.path}: the model was trained on '{settings['method']}'-filtered "
+                                   "RSSI, and this installation has no visrssi.dataset.filters; "
+                                   "install the version that trained it") from None
+        return lambda readings: filters.apply_filter(readings, settings, self.max_gap_s)
+
+    def input_rows(self, readings: pd.DataFrame, session: str, poses: pd.DataFrame | None = None) -> InputRows:
+        """Readings (the parse output) -> normalised rows; `poses` labels them as the pipeline does."""
+        if self._filter is not None:
+            readings = self._filter(readings)
+        windows = window_session(readings, NO_POSES if poses is None else poses, self.site, session,
+                                 self.window_settings, self.max_gap_s)
+        filled = fill_session(windows, self.max_gap_s, labelled=poses is not None)
+        return InputRows(normalize.apply(filled.table, self.recorded.norm, session), filled.report)
+
+    def windows(self, rows: pd.DataFrame) -> Windows:
+        return build_windows(rows, self.recorded.window_s, self.recorded.step_s)
+
+    # --- prediction ---------------------------------------------------------------------------
+    def _build_predictor(self):
+        checkpoint, settings = self.checkpoint, self.checkpoint["settings"]
+        if self.name == "knn":
+            from visrssi.models.neighbours import KNNRegressor  # scipy is slow to import; only knn needs it
+
+            knn = KNNRegressor(checkpoint["fingerprints"].numpy(), checkpoint["positions"].numpy(),
+                               k=checkpoint["k"], weights=checkpoint["weights"])
+            return lambda w: knn.predict(w.features.reshape(len(w), -1))
+        if self.name == "geometric":
+            localiser = GeometricLocaliser(checkpoint["gateway_xyz"].numpy(), settings["rssi_at_1m_dbm"],
+                                           settings["path_loss_exponent"], settings["beacon_height_m"],
+                                           settings["method"])
+            return lambda w: localiser.predict(_rssi_dbm(w.features[:, -1], self.columns, self.recorded.norm))
+        self.localiser = load_localiser(self.folder / "model.pt")
+        return lambda w: predict(self.localiser, w)
+
+    def predict(self, windows: Windows) -> np.ndarray:
+        """(samples, 2) positions in site metres."""
+        if len(windows) == 0:
+            return np.zeros((0, 2), np.float32)
+        return self._predictor(windows)

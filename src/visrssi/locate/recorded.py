@@ -1,0 +1,72 @@
+"""A model folder's settings.json: every setting that shaped the model's input, recorded at training.
+
+`visrssi locate` and the live positions replay a model from its own folder (model.pt + settings.json),
+never from the current config.yaml, so a model trained under another config still locates right.
+No heavy imports here: the Snakefile reads INPUT_SETTINGS.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+# The config sections whose values shape a model's input rows (the train rule passes them in).
+INPUT_SETTINGS = ("parse", "window", "interpolate")
+FORMAT = 1
+FILE = "settings.json"
+
+
+class ModelFolderError(ValueError):
+    """A model folder cannot be replayed; the message names the file and what to do."""
+
+
+def model_settings(name: str, model: Mapping[str, Any], inputs: Mapping[str, Any], step_s: float,
+                   norm_path: Path | str, site_path: Path | str) -> dict:
+    """What settings.json holds: the input settings, the training time step, norm.json and site.json."""
+    return {"format": FORMAT, "model": name, "model_settings": dict(model),
+            "inputs": {key: inputs[key] for key in sorted(inputs)}, "step_s": step_s,
+            "norm": json.loads(Path(norm_path).read_text()), "site": json.loads(Path(site_path).read_text())}
+
+
+def write(settings: dict, path: Path | str) -> None:
+    Path(path).write_text(json.dumps(settings, indent=2, sort_keys=True) + "\n")
+
+
+@dataclass(frozen=True)
+class Recorded:
+    """settings.json read back, checked enough that a missing piece fails here, not mid-run."""
+
+    path: Path
+    model: str
+    model_settings: dict
+    inputs: dict
+    step_s: float
+    norm: dict
+    site: dict
+
+    @property
+    def window_s(self) -> float:
+        """The model's own window (sequence length, seconds); 1 step for the one-row models."""
+        return self.model_settings.get("window_s", self.step_s)
+
+
+def read(folder: Path | str) -> Recorded:
+    path = Path(folder) / FILE
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ModelFolderError(f"{path} not found: this model folder was trained before models recorded "
+                               "their input settings; retrain it (snakemake results/models/<name>/settings.json)"
+                               ) from None
+    except json.JSONDecodeError as err:
+        raise ModelFolderError(f"{path}: not valid JSON ({err}); retrain the model") from None
+    if data.get("format") != FORMAT:
+        raise ModelFolderError(f"{path}: format {data.get('format')!r}, this version reads {FORMAT}; retrain the model")
+    missing = [k for k in INPUT_SETTINGS if k not in data.get("inputs", {})]
+    if missing:
+        raise ModelFolderError(f"{path}: no recorded {', '.join(missing)} settings; retrain the model")
+    return Recorded(path=path, model=data["model"], model_settings=data["model_settings"], inputs=data["inputs"],
+                    step_s=float(data["step_s"]), norm=data["norm"], site=data["site"])
