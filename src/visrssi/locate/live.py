@@ -3,9 +3,11 @@
 Each stored POST is parsed with the model's recorded parse rules into a rolling buffer of readings.
 A window is closed once the collector's clock (the latest `received_at`) is `settle_s` past its
 end, the time a gateway's upload may lag its readings. The buffer then goes through the model's own
-chain (window, interpolate, z-score, sequence windows) and each newly closed window of each target
-beacon gets one position. Only what has arrived so far is used: clock offsets come from the
-buffered POSTs, and a gap is bridged only by values already received.
+chain (window, interpolate, z-score, sequence windows), and each closed window of a target beacon
+that is complete gets its one position. Only what has arrived so far is used: clock offsets come
+from the buffered POSTs, and a window a gateway did not hear waits, up to `interpolate.max_gap_s`,
+until a later value bridges the gap, as training bridged it. Time is the collector's clock, so a
+replay must keep the gateways' pace (`visrssi replay --speed 1`).
 """
 
 from __future__ import annotations
@@ -72,7 +74,10 @@ class LiveLocator:
         self.width_ns = self.model.window_settings.ns
         self.settle_ns = int(round(self.settle_s * 1e9))
         self._readings: collections.deque[pd.DataFrame] = collections.deque()
-        self.emitted_until = np.iinfo(np.int64).min  # centre of the newest window given a position
+        # A closed window may still wait this long for a value that bridges its gap.
+        self.pending_ns = int((self.model.max_gap_s + self.settle_s + 2 * width_s) * 1e9)
+        self._emitted: dict[str, set[int]] = collections.defaultdict(set)  # window centres given a position
+        self._closed_until = np.iinfo(np.int64).min  # end of the newest closed window the chain has seen
         self.latest: dict[str, Position] = {}
         points = max(1, int(self.track_s * 1e9 // self.width_ns))
         self.tracks: dict[str, collections.deque[Position]] = collections.defaultdict(
@@ -96,6 +101,11 @@ class LiveLocator:
         self._readings.append(parsed.readings)
         while self._readings and int(self._readings[0]["received_at"].iat[0]) < now - self.history_ns:
             self._readings.popleft()
+        # Windows start at whole multiples of their width, so the chain needs to run only when one more closes.
+        closed_until = (now - self.settle_ns) // self.width_ns * self.width_ns
+        if closed_until <= self._closed_until:
+            return []
+        self._closed_until = closed_until
         readings = pd.concat(self._readings, ignore_index=True)
         rows = self.model.input_rows(readings, self.session).table
         if rows.empty:
@@ -103,25 +113,29 @@ class LiveLocator:
         windows = self.model.windows(rows)
         keys = windows.keys
         t = keys["t"].to_numpy()
-        chosen = np.flatnonzero((t > self.emitted_until) & (t + self.width_ns // 2 + self.settle_ns <= now))
+        closed = (t + self.width_ns // 2 <= closed_until) & (t >= now - self.pending_ns)
+        chosen = np.array([i for i in np.flatnonzero(closed) if t[i] not in self._emitted[keys["beacon"].iat[i]]], int)
         if not len(chosen):
             return []
         predicted = self.model.predict(windows.subset(chosen))
-        self.emitted_until = int(t[chosen].max())
         seq = int(record["seq"])
         positions = [Position(str(b), int(tt), float(x), float(y), seq)
                      for b, tt, (x, y) in zip(keys["beacon"].iloc[chosen], keys["t"].iloc[chosen], predicted)]
         positions.sort(key=lambda p: (p.t, p.beacon))
         for p in positions:
-            self.latest[p.beacon] = p
+            self._emitted[p.beacon].add(p.t)
+            if p.beacon not in self.latest or p.t > self.latest[p.beacon].t:
+                self.latest[p.beacon] = p
             self.tracks[p.beacon].append(p)
+        for emitted in self._emitted.values():  # forget what can no longer come back
+            emitted.difference_update({c for c in emitted if c < now - self.pending_ns})
         self.stats.positions += len(positions)
         return positions
 
     def snapshot(self) -> dict:
         """What GET /positions returns: the latest position and recent track of each beacon."""
         return {"model": self.model.name, "session": self.session, "stats": self.stats.as_json(),
-                "beacons": {b: {**p.as_json(), "track": [[q.x, q.y] for q in self.tracks[b]]}
+                "beacons": {b: {**p.as_json(), "track": [[q.x, q.y, q.t] for q in sorted(self.tracks[b], key=lambda q: q.t)]}
                             for b, p in sorted(self.latest.items())}}
 
     def site_json(self) -> dict:
