@@ -35,4 +35,11 @@ camera:
   jpeg_quality: 90
   opencv: {device: 0, width: 640, height: 480, fps: 30}
 
+# Live positions from a trained model (docs/locate.md); null leaves them off.
+positions:
+  model: null              # e.g. results/models/per_gateway_lstm
+  token: null              # what readers send to /positions, its stream and the /live page
+  settle_s: 1.5
+  track_s: 60
+
 session_json_every_s: 10

@@ -103,6 +103,7 @@ class Collector:
         return app
 
     async def ingest(self, request: web.Request) -> web.Response:
+        arrived = time.perf_counter()
         self.counters.received += 1
         gateway = self.access.gateway_for(request.match_info.get("token") or request.query.get("token"))
         if gateway is None:
@@ -121,7 +122,7 @@ class Collector:
         except web.HTTPRequestEntityTooLarge:
             self.counters.too_large += 1
             raise
-        seq = await self.store(gateway, request.remote or "", body)
+        seq = await self.store(gateway, request.remote or "", body, arrived)
         return web.json_response({"seq": seq})
 
     async def health(self, request: web.Request) -> web.Response:
@@ -132,8 +133,10 @@ class Collector:
         })
 
     # --- storing ------------------------------------------------------------------------------
-    async def store(self, gateway: str, sender: str, body: bytes) -> int:
-        """Append one payload line; returns its seq once the line and its image are on disk."""
+    async def store(self, gateway: str, sender: str, body: bytes, arrived: float | None = None) -> int:
+        """Append one payload line; returns its seq once the line and its image are on disk.
+
+        `arrived` (perf_counter at the request's arrival) times the live positions it leads to."""
         try:
             text, original = body.decode("utf-8"), None
         except UnicodeDecodeError:
@@ -161,7 +164,7 @@ class Collector:
         per_gateway["stored"] += 1
         per_gateway["last_seen"] = record["received_at"]
         if self.live is not None:
-            self.live.submit(record)
+            self.live.submit(record, arrived if arrived is not None else time.perf_counter())
         return seq
 
     async def _image_for(self, seq: int) -> SavedImage | None:

@@ -1,6 +1,6 @@
 """Live positions: a trained model run causally on the collector's stream of POSTs.
 
-Each stored POST is parsed with the model's recorded parse rules into a rolling buffer of readings.
+Stored POSTs are parsed with the model's recorded parse rules into a rolling buffer of readings.
 A window is closed once the collector's clock (the latest `received_at`) is `settle_s` past its
 end, the time a gateway's upload may lag its readings. The buffer then goes through the model's own
 chain (window, interpolate, z-score, sequence windows), and each closed window of a target beacon
@@ -21,10 +21,11 @@ from datetime import datetime, timezone
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import torch
 
 from visrssi.locate.model import LocatingModel
-from visrssi.parse import parse_lines
+from visrssi.parse import parse_lines, to_utc_ns
 
 log = logging.getLogger(__name__)
 
@@ -73,7 +74,8 @@ class LiveLocator:
         self.history_ns = int((self.model.recorded.window_s + self.model.max_gap_s + self.settle_s + 3 * width_s) * 1e9)
         self.width_ns = self.model.window_settings.ns
         self.settle_ns = int(round(self.settle_s * 1e9))
-        self._readings: collections.deque[pd.DataFrame] = collections.deque()
+        self._readings: collections.deque[pd.DataFrame] = collections.deque()  # parsed, oldest first
+        self._unparsed: list[str] = []  # payload lines since the chain last ran
         # A closed window may still wait this long for a value that bridges its gap.
         self.pending_ns = int((self.model.max_gap_s + self.settle_s + 2 * width_s) * 1e9)
         self._emitted: dict[str, set[int]] = collections.defaultdict(set)  # window centres given a position
@@ -93,19 +95,23 @@ class LiveLocator:
             self.stats.cpu_s += time.thread_time() - started
 
     def _add(self, record: dict) -> list[Position]:
-        parsed = parse_lines([json.dumps(record)], self.session, self.model.site, UNBOUNDED_SPAN,
-                             self.model.parse_settings)
-        if parsed.readings.empty:
-            return []
-        now = int(parsed.readings["received_at"].iat[0])
-        self._readings.append(parsed.readings)
-        while self._readings and int(self._readings[0]["received_at"].iat[0]) < now - self.history_ns:
-            self._readings.popleft()
-        # Windows start at whole multiples of their width, so the chain needs to run only when one more closes.
+        self._unparsed.append(json.dumps(record))
+        now = int(to_utc_ns(pa.array([record["received_at"]], pa.string()))[0])
+        # Windows start at whole multiples of their width, so the chain needs to run only when one
+        # more closes; the POSTs since the last run are parsed then, together (parsing one costs
+        # about as much as parsing five).
         closed_until = (now - self.settle_ns) // self.width_ns * self.width_ns
         if closed_until <= self._closed_until:
             return []
         self._closed_until = closed_until
+        parsed = parse_lines(self._unparsed, self.session, self.model.site, UNBOUNDED_SPAN, self.model.parse_settings)
+        self._unparsed = []
+        self._readings.append(parsed.readings)
+        while self._readings and (self._readings[0].empty
+                                  or int(self._readings[0]["received_at"].iat[-1]) < now - self.history_ns):
+            self._readings.popleft()
+        if not self._readings:
+            return []
         readings = pd.concat(self._readings, ignore_index=True)
         rows = self.model.input_rows(readings, self.session).table
         if rows.empty:

@@ -15,6 +15,7 @@ import contextlib
 import hmac
 import json
 import logging
+import time
 from importlib import resources
 from typing import Any
 
@@ -39,7 +40,7 @@ class LivePositions:
         self.locator = LiveLocator(LocatingModel(settings["model"]), session, settings["settle_s"],
                                    settings["track_s"], settings["threads"])
         self._token = settings["token"].encode()
-        self._pending: asyncio.Queue[dict] = asyncio.Queue()
+        self._pending: asyncio.Queue[tuple[dict, float]] = asyncio.Queue()
         self._streams: set[asyncio.Queue[bytes | None]] = set()
         self._worker: asyncio.Task | None = None
         self.unauthorized = 0
@@ -48,20 +49,23 @@ class LivePositions:
         return [web.get("/positions", self.positions), web.get("/positions/stream", self.stream),
                 web.get("/positions/site", self.site), web.get("/live", self.page)]
 
-    def submit(self, record: dict) -> None:
-        """A payload line that is on disk: locate from it once the ones before it are done."""
-        self._pending.put_nowait(record)
+    def submit(self, record: dict, arrived: float) -> None:
+        """A payload line that is on disk (its POST arrived at perf_counter `arrived`): locate from it
+        once the ones before it are done."""
+        self._pending.put_nowait((record, arrived))
 
     async def _run(self) -> None:
         while True:
-            record = await self._pending.get()
+            record, arrived = await self._pending.get()
             try:
                 positions = await asyncio.to_thread(self.locator.add, record)
             except Exception:  # a bad line must not stop the live positions; the parser quarantines it offline
                 log.exception("live positions: cannot locate from seq %s", record.get("seq"))
                 continue
+            # From the closing POST's arrival to its positions going out: what benchmarks/locate.py reports.
+            latency_ms = round((time.perf_counter() - arrived) * 1000, 3)
             for position in positions:
-                self._broadcast(_event("position", position.as_json()))
+                self._broadcast(_event("position", {**position.as_json(), "latency_ms": latency_ms}))
 
     def _broadcast(self, message: bytes | None) -> None:
         for queue in self._streams:
