@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv  # deps f36ba87f6ace'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 86d6ec25fa14'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -21,6 +21,8 @@ stages:
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
       - src/visrssi/__init__.py
+      - src/visrssi/locate/__init__.py
+      - src/visrssi/locate/recorded.py
       - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
@@ -35,14 +37,19 @@ stages:
       - src/visrssi/site.py
       params:
       - config.yaml:
+        - interpolate
         - models.per_gateway_lstm
+        - parse
         - train
+        - window
       outs:
       - results/ablation/train_${item}/model.pt:
           persist: true
       - results/ablation/train_${item}/timing.json:
           persist: true
       - results/ablation/train_${item}/predictions.parquet:
+          persist: true
+      - results/ablation/train_${item}/settings.json:
           persist: true
       metrics:
       - results/ablation/train_${item}/metrics.json:
@@ -475,7 +482,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv  # deps f36ba87f6ace'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 86d6ec25fa14'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -484,6 +491,8 @@ stages:
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
       - src/visrssi/__init__.py
+      - src/visrssi/locate/__init__.py
+      - src/visrssi/locate/recorded.py
       - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
@@ -498,14 +507,19 @@ stages:
       - src/visrssi/site.py
       params:
       - config.yaml:
+        - interpolate
         - models.${item}
+        - parse
         - train
+        - window
       outs:
       - results/models/${item}/model.pt:
           persist: true
       - results/models/${item}/timing.json:
           persist: true
       - results/models/${item}/predictions.parquet:
+          persist: true
+      - results/models/${item}/settings.json:
           persist: true
       metrics:
       - results/models/${item}/metrics.json:
