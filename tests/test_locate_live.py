@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import aiohttp
+import numpy as np
 import pytest
 
 from collector_fixtures import write_camera_session, write_settings
@@ -32,7 +33,7 @@ SPEED = 1
 SESSION_S = 30
 CHROMIUM, CHROMEDRIVER = Path("/usr/bin/chromium"), Path("/usr/bin/chromedriver")
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync", "--no-first-run", "--window-size=1000,800"]
+                  "--disable-component-update", "--disable-sync", "--no-first-run", "--window-size=1000,900"]
 
 
 def live_settings(root: Path, site: dict, model_dir: Path) -> dict:
@@ -52,12 +53,13 @@ def live_settings(root: Path, site: dict, model_dir: Path) -> dict:
 
 @pytest.fixture(scope="module")
 def live(tiny_run, tmp_path_factory):
-    """The collector serving per-gateway-LSTM positions, and a twin session it never saw (s03)."""
+    """The collector serving KNN positions, and a twin session it never saw (s03). KNN, because the
+    tiny twin's two-epoch networks barely leave the room's centre, and the dots must visibly move."""
     root = tmp_path_factory.mktemp("live")
     config = pipeline_config.load(tiny_run.path("config.yaml"), {"twin": {"render": False, "duration_s": SESSION_S}})
     writer.write_session(config, "s03", root / "twin")
     site = json.loads(tiny_run.path("data/raw/site.json").read_text())
-    settings = live_settings(root, site, tiny_run.path("results/models/per_gateway_lstm"))
+    settings = live_settings(root, site, tiny_run.path("results/models/knn"))
     service = ServiceProcess.collector(write_settings(root / "collector.yaml", settings))
     yield service, settings, root / "twin/sessions/s03/payloads.jsonl"
     assert service.stop() == 0
@@ -76,7 +78,7 @@ def test_reading_positions_needs_the_reader_token_and_no_gateway_token(live):
         assert asyncio.run(_get(service.url + path))[0] == 401
         assert asyncio.run(_get(service.url + path, params={"token": gateway_token}))[0] == 401
     status, text = asyncio.run(_get(service.url + "/positions", headers={"Authorization": f"Bearer {READER_TOKEN}"}))
-    assert status == 200 and json.loads(text)["model"] == "per_gateway_lstm"
+    assert status == 200 and json.loads(text)["model"] == "knn"
 
     async def post_as_reader():
         async with aiohttp.ClientSession() as client:
@@ -154,7 +156,8 @@ def test_the_page_draws_the_models_positions_as_a_twin_session_is_replayed(live,
     for beacon, x, y, t, _ in final:
         assert by_time[(beacon, iso_to_ns[(beacon, t)])] == pytest.approx([x, y], abs=1e-3)
     moved = {b: {(x, y) for bb, x, y, _, _ in seen if bb == b} for b in latest}
-    assert all(len(points) >= 3 for points in moved.values()), moved  # the dots moved as the walk went on
+    # the dots moved as the walk went on
+    assert all(len(points) >= 3 and max(np.ptp(np.array(list(points)), axis=0)) > 1.0 for points in moved.values())
     assert min(d[4] for d in final) >= 3  # and each left a track
 
     # The positions are the model's, run causally: the same stored lines through a fresh locator agree.
