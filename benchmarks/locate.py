@@ -25,7 +25,6 @@ import json
 import secrets
 import shutil
 import sys
-import time
 from pathlib import Path
 
 import aiohttp

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import collections
 import json
-import logging
 import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -24,10 +23,9 @@ import pandas as pd
 import pyarrow as pa
 import torch
 
+from visrssi.dataset.window import WindowError
 from visrssi.locate.model import LocatingModel
 from visrssi.parse import parse_lines, to_utc_ns
-
-log = logging.getLogger(__name__)
 
 # A live stream has no session end, and replayed bodies keep their original reading times.
 UNBOUNDED_SPAN = (0, 2**62)
@@ -112,8 +110,10 @@ class LiveLocator:
             self._readings.popleft()
         if not self._readings:
             return []
-        readings = pd.concat(self._readings, ignore_index=True)
-        rows = self.model.input_rows(readings, self.session).table
+        try:
+            rows = self.model.input_rows(pd.concat(self._readings, ignore_index=True), self.session).table
+        except WindowError:  # no target beacon heard in the buffer (yet): nothing to locate
+            return []
         if rows.empty:
             return []
         windows = self.model.windows(rows)

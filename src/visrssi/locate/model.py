@@ -59,6 +59,7 @@ class LocatingModel:
         self.window_settings = WindowSettings(**self.recorded.inputs["window"])
         self.max_gap_s = float(self.recorded.inputs["interpolate"]["max_gap_s"])
         self._filter = self._filter_function(self.recorded.inputs.get("filter", {"method": "none"}))
+        self.localiser = None  # the torch module, for the networks
         self._predictor = self._build_predictor()
 
     # --- the input chain ----------------------------------------------------------------------

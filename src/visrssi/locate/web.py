@@ -37,6 +37,8 @@ class LivePositions:
     """Runs the model on each stored POST, in arrival order, beside the collector's event loop."""
 
     def __init__(self, settings: dict[str, Any], session: str):
+        # The chain runs once a second here; its per-session INFO lines (clock offsets) would flood the log.
+        logging.getLogger("visrssi.dataset.window").setLevel(logging.WARNING)
         self.locator = LiveLocator(LocatingModel(settings["model"]), session, settings["settle_s"],
                                    settings["track_s"], settings["threads"])
         self._token = settings["token"].encode()
