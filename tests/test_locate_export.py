@@ -10,7 +10,7 @@ from models_toy import write_toy_dataset
 from visrssi import config
 from visrssi.locate.export import INPUT, export_onnx
 from visrssi.locate.model import LocatingModel
-from visrssi.locate.recorded import INPUT_SETTINGS, ModelFolderError
+from visrssi.locate.recorded import ModelFolderError, input_keys, inputs_from_rule
 from visrssi.models.catalogue import MODEL_FILES, NEURAL
 from visrssi.models.run import _rssi_dbm, train_and_evaluate
 
@@ -25,7 +25,7 @@ def dataset(tmp_path_factory):
 def trained(name, dataset, folder) -> LocatingModel:
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
     train_and_evaluate(name, DEFAULTS["models"][name], DEFAULTS["train"], 0.05, dataset, outputs,
-                       input_settings={key: DEFAULTS[key] for key in INPUT_SETTINGS})
+                       input_settings=inputs_from_rule(config.select(DEFAULTS, *input_keys(DEFAULTS))))
     return LocatingModel(folder)
 
 

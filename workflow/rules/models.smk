@@ -1,7 +1,7 @@
 # Localisation models (docs/models.md): fit each on the dataset splits, score it on test, and
 # train the ablation model on growing shares of the training data.
 
-from visrssi.locate.recorded import INPUT_SETTINGS
+from visrssi.locate.recorded import input_keys
 from visrssi.models.catalogue import MODEL_FILES, MODELS
 
 ABLATION_MODEL = config["evaluate"]["ablation_model"]
@@ -29,7 +29,7 @@ rule train:
         **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
     params:
         settings=lambda wildcards: settings(
-            f"models.{wildcards.model}", "train", "evaluate.rec_step_m", *INPUT_SETTINGS
+            f"models.{wildcards.model}", "train", "evaluate.rec_step_m", *input_keys(config)
         ),
     log:
         "results/logs/train/{model}.log",
@@ -55,7 +55,7 @@ rule ablation:
     params:
         settings=settings(
             f"models.{ABLATION_MODEL}", "train", "evaluate.rec_step_m", "evaluate.ablation_model",
-            *INPUT_SETTINGS,
+            *input_keys(config),
         ),
     log:
         "results/logs/ablation/train_{percent}.log",

@@ -1,4 +1,4 @@
-from visrssi.locate.recorded import INPUT_SETTINGS
+from visrssi.locate.recorded import inputs_from_rule
 from visrssi.logs import to_log_file
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.run import train_and_evaluate
@@ -15,5 +15,5 @@ with to_log_file(snakemake.log[0]):
         outputs={key: snakemake.output[key] for key in MODEL_FILES},
         threads=snakemake.threads,
         train_percent=int(snakemake.wildcards.get("percent", 100)),
-        input_settings={key: settings[key] for key in INPUT_SETTINGS},
+        input_settings=inputs_from_rule(settings),
     )

@@ -2,7 +2,7 @@
 
 `visrssi locate` and the live positions replay a model from its own folder (model.pt + settings.json),
 never from the current config.yaml, so a model trained under another config still locates right.
-No heavy imports here: the Snakefile reads INPUT_SETTINGS.
+No heavy imports here: the Snakefile calls input_keys.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-# The config sections whose values shape a model's input rows (the train rule passes them in).
+# The config sections whose values shape a model's input rows; `filter` too where the pipeline has it.
 INPUT_SETTINGS = ("parse", "window", "interpolate")
 FORMAT = 1
 FILE = "settings.json"
@@ -21,6 +21,30 @@ FILE = "settings.json"
 
 class ModelFolderError(ValueError):
     """A model folder cannot be replayed; the message names the file and what to do."""
+
+
+def input_keys(config: Mapping[str, Any]) -> tuple[str, ...]:
+    """The dotted config keys the train rule selects for settings.json: the input sections, and of
+    the filter only its method and the chosen method's parameters, as the filter rule selects them."""
+    keys = INPUT_SETTINGS
+    if "filter" in config:
+        method = config["filter"]["method"]
+        keys += ("filter.method",) + (() if method == "none" else ("filter.causal", f"filter.{method}"))
+    return keys
+
+
+def inputs_from_rule(settings: Mapping[str, Any]) -> dict:
+    """The input sections of a rule's dotted settings: {"filter.method": m} -> {"filter": {"method": m}}."""
+    inputs: dict = {}
+    for key, value in settings.items():
+        section, _, name = key.partition(".")
+        if section not in INPUT_SETTINGS + ("filter",):
+            continue
+        if name:
+            inputs.setdefault(section, {})[name] = value
+        else:
+            inputs[section] = value
+    return inputs
 
 
 def model_settings(name: str, model: Mapping[str, Any], inputs: Mapping[str, Any], step_s: float,

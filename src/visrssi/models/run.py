@@ -130,7 +130,7 @@ def train_and_evaluate(name: str, settings: Mapping[str, Any], train_config: Map
                        outputs: Mapping[str, Path | str], threads: int = 1, train_percent: float = 100,
                        input_settings: Mapping[str, Any] | None = None) -> dict:
     """Fit model `name` and write outputs["model"], ["metrics"], ["timing"], ["predictions"], ["rec"],
-    and ["settings"] from `input_settings` (the config sections in recorded.INPUT_SETTINGS)."""
+    and ["settings"] from `input_settings` (the sections that shaped the input, recorded.inputs_from_rule)."""
     started = time.perf_counter()
     splits = Splits.read(dataset["train"], dataset["val"], dataset["test"], train_percent)
     if name == "knn":
