@@ -16,6 +16,7 @@ wildcard_constraints:
 
 include: "workflow/rules/twin.smk"
 include: "workflow/rules/parse.smk"
+include: "workflow/rules/filter.smk"
 include: "workflow/rules/sfm.smk"
 include: "workflow/rules/dataset.smk"
 include: "workflow/rules/models.smk"

@@ -42,6 +42,16 @@ poses:
   source: sfm
   max_gap_s: 5
 
+# RSSI filter per (gateway, beacon) series between parse and window (docs/filters.md).
+filter:
+  method: none   # none | kalman | moving_average | fourier | particle | grey
+  causal: true
+  kalman: {process_var_db2_per_s: 4.0, measurement_var_db2: 25.0}
+  moving_average: {window_s: 3.0}
+  fourier: {cutoff_hz: 0.2, order: 2, grid_hz: 4.0}
+  particle: {particles: 500, process_sd_db_per_sqrt_s: 2.0, measurement_sd_db: 5.0, seed: 0}
+  grey: {readings: 4, offset_db: 120}
+
 window:
   seconds: 1
   agg: mean

@@ -183,6 +183,28 @@ stages:
       outs:
       - results/sfm/${item}/features.db:
           persist: true
+  filter:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules filter -- results/filtered/${item}.parquet  #
+        deps ef0e073b4b58'
+      deps:
+      - results/readings/${item}.parquet
+      - workflow/scripts/dataset_filter.py
+      - src/visrssi/__init__.py
+      - src/visrssi/dataset/__init__.py
+      - src/visrssi/dataset/filters.py
+      - src/visrssi/dataset/io.py
+      - src/visrssi/logs.py
+      params:
+      - config.yaml:
+        - filter.method
+        - interpolate.max_gap_s
+      outs:
+      - results/filtered/${item}.parquet:
+          persist: true
   interpolate:
     foreach:
     - s01
@@ -593,11 +615,11 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules window -- results/windows/${item}.parquet  #
-        deps db42bd10b7cb'
+        deps 3943b9e532a1'
       deps:
       - data/raw/site.json
+      - results/filtered/${item}.parquet
       - results/poses/${item}.parquet
-      - results/readings/${item}.parquet
       - workflow/scripts/dataset_window.py
       - src/visrssi/__init__.py
       - src/visrssi/dataset/__init__.py

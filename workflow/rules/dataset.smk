@@ -1,4 +1,4 @@
-# The dataset chain (docs/dataset.md): readings + poses -> windows -> filled -> split -> normalised
+# The dataset chain (docs/dataset.md): filtered readings + poses -> windows -> filled -> split -> normalised
 # tables, the paper-format CSV, statistics and the report plots.
 
 DATASET = "results/dataset"
@@ -19,7 +19,7 @@ DATASET_TARGETS = (
 
 rule window:
     input:
-        readings="results/readings/{session}.parquet",
+        readings="results/filtered/{session}.parquet",
         poses="results/poses/{session}.parquet",
         site=f"{RAW}/site.json",
     output:

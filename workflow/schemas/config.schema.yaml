@@ -198,6 +198,52 @@ properties:
       source: {enum: [sfm, truth], default: sfm, description: "truth uses the twin's true image poses without SfM: for ablations and paper-scale runs without rendering"}
       max_gap_s: {type: number, minimum: 0, default: 5, description: "Images without an SfM pose are interpolated in time between registered images at most this far apart; others get no position"}
 
+  filter:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: "Filter each (gateway, beacon) RSSI series before windowing (docs/filters.md). No state crosses a gap longer than interpolate.max_gap_s."
+    properties:
+      method: {enum: [none, kalman, moving_average, fourier, particle, grey], default: none, description: "none keeps the raw readings (the default: no filter lowered the model errors in benchmarks/filters.py, docs/filters.md)"}
+      causal: {type: boolean, default: true, description: "true: each output reads only past and present readings, as a live locator must (the default, so a model trains on what it will see live); false: the offline variant where there is one (kalman: RTS smoother, moving_average: centred window, fourier: zero phase); particle and grey are causal only"}
+      kalman:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          process_var_db2_per_s: {type: number, exclusiveMinimum: 0, default: 4.0, description: "Growth of the level's variance per second between readings (dB^2/s): how fast the mean power may change as the robot moves"}
+          measurement_var_db2: {type: number, exclusiveMinimum: 0, default: 25.0, description: "Variance of one reading about the mean (dB^2): fast fading with Rician K 0 dB spreads readings by about 5 dB"}
+      moving_average:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          window_s: {type: number, exclusiveMinimum: 0, default: 3.0, description: "Width of the time window averaged (trailing when causal, centred otherwise)"}
+      fourier:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          cutoff_hz: {type: number, exclusiveMinimum: 0, default: 0.2, description: "Butterworth low-pass cut-off; must be below grid_hz / 2"}
+          order: {type: integer, minimum: 1, maximum: 8, default: 2}
+          grid_hz: {type: number, exclusiveMinimum: 0, default: 4.0, description: "Rate of the time grid the readings are laid on before filtering"}
+      particle:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          particles: {type: integer, minimum: 10, maximum: 100000, default: 500}
+          process_sd_db_per_sqrt_s: {type: number, exclusiveMinimum: 0, default: 2.0, description: "Random-walk spread of the level per square root of a second (sqrt of kalman.process_var_db2_per_s)"}
+          measurement_sd_db: {type: number, exclusiveMinimum: 0, default: 5.0, description: "Sd of the Gaussian likelihood of one reading"}
+          seed: {type: integer, minimum: 0, default: 0, description: "Seeds the draws, together with each series' gateway and beacon"}
+      grey:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          readings: {type: integer, minimum: 3, maximum: 100, default: 4, description: "Readings in the GM(1,1) model's window (the current one and those before it)"}
+          offset_db: {type: number, exclusiveMinimum: 0, default: 120, description: "Added before fitting so that every value is positive, as GM(1,1) needs; must exceed -parse.rssi_min_dbm"}
+
   window:
     type: object
     default: {}

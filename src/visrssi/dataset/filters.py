@@ -1,0 +1,237 @@
+"""Filter each (gateway, beacon) RSSI series of a session before windowing (docs/filters.md).
+
+    apply_filter(readings, settings, max_gap_s) -> readings with `rssi` filtered
+
+`settings` is the config's `filter` section: `method` (none, kalman, moving_average, fourier,
+particle, grey), `causal` and one block of parameters per method. Every method is time-aware:
+readings come at irregular times, so each step uses the real time since the previous reading, and
+a series is cut into segments wherever two readings are more than `max_gap_s` apart
+(`interpolate.max_gap_s`). Each segment starts afresh (no state crosses a gap); what each method
+does at a segment's start is in METHOD_DOCS and docs/filters.md.
+
+Causal variants read only the past and present reading, so they can run live; `causal: false`
+gives the offline variant where the method has one (Kalman: RTS smoother; moving average: a
+centred window; Fourier: zero-phase). The particle and grey filters are causal only.
+
+Libraries: the Kalman filter and RTS smoother are filterpy's; the moving average is pandas'
+time-based rolling window; the low-pass is scipy.signal's Butterworth (sosfilt, sosfiltfilt). Hand
+written, because none of them provides it: the bootstrap particle filter's propagation, weighting
+and systematic resampling (filterpy's resampler draws from NumPy's global generator, so it is not
+seedable per series), and the grey model GM(1,1) with unequal time steps.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from filterpy.kalman import KalmanFilter
+from scipy import signal
+
+from visrssi.dataset.io import write_table
+
+log = logging.getLogger(__name__)
+
+METHODS = ("none", "kalman", "moving_average", "fourier", "particle", "grey")
+CAUSAL_ONLY = ("particle", "grey")
+SERIES = ["gateway", "beacon"]
+
+# What each method does at a segment's start (after a gap or at the first reading).
+METHOD_DOCS = {
+    "none": "readings pass unchanged",
+    "kalman": "the level restarts at the first reading, with the measurement variance",
+    "moving_average": "the window holds only the segment's readings, so it starts with one",
+    "fourier": "the filter starts in its steady state at the first reading (no ramp from 0)",
+    "particle": "the particles are drawn afresh around the first reading, which passes unchanged",
+    "grey": "the first two readings pass unchanged; the model needs three",
+}
+
+
+class FilterError(ValueError):
+    """The filter settings cannot be used; the message names the key."""
+
+
+def segments(t_ns: np.ndarray, max_gap_s: float) -> np.ndarray:
+    """Segment number of each reading of one time-sorted series: a new one after each gap."""
+    return np.concatenate([[0], np.cumsum(np.diff(t_ns) > max_gap_s * 1e9)]).astype(np.int64)
+
+
+def kalman(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], causal: bool) -> np.ndarray:
+    """A random-walk level: variance grows by `process_var_db2_per_s` per second between readings."""
+    r = float(params["measurement_var_db2"])
+    dt = np.diff(t, prepend=t[0])
+    kf = KalmanFilter(dim_x=1, dim_z=1)
+    # A diffuse prior at the first reading: after its update the level is z0 with variance ~ R.
+    kf.x, kf.P, kf.F, kf.H, kf.R = np.array([[z[0]]]), np.array([[1e9 * r]]), np.eye(1), np.eye(1), np.array([[r]])
+    qs = (float(params["process_var_db2_per_s"]) * dt).reshape(-1, 1, 1)
+    fs = np.ones((len(z), 1, 1))
+    means, covs, _, _ = kf.batch_filter(z.reshape(-1, 1, 1), Fs=fs, Qs=qs, update_first=False)
+    if causal:
+        return means[:, 0, 0]
+    smoothed, _, _, _ = kf.rts_smoother(means, covs, Fs=fs, Qs=qs)
+    return smoothed[:, 0, 0]
+
+
+def moving_average(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], causal: bool) -> np.ndarray:
+    """Mean of the readings in the last `window_s` (causal) or in `window_s` centred on the reading."""
+    index = pd.to_datetime(np.round(t * 1e9).astype(np.int64))
+    series = pd.Series(z, index=index)
+    window = pd.Timedelta(seconds=float(params["window_s"]))
+    if causal:
+        return series.rolling(window, closed="right").mean().to_numpy()
+    return series.rolling(window, center=True, closed="both").mean().to_numpy()
+
+
+def _grid_steps(t: np.ndarray, grid_hz: float) -> np.ndarray:
+    """Grid steps from each reading to the next (the first reading takes one): at least one each."""
+    steps = np.maximum(np.round(np.diff(t) * grid_hz).astype(np.int64), 1)
+    return np.concatenate([[1], steps])
+
+
+def fourier(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], causal: bool) -> np.ndarray:
+    """Butterworth low-pass at `cutoff_hz` on a `grid_hz` time grid laid through the readings.
+
+    Each reading ends its own run of grid steps (as many as the time since the previous reading
+    spans), so the filter sees real time. Causal: the previous reading is held over the run and
+    the reading itself enters at its end, so an output never depends on a later reading.
+    Offline: the grid is linear between readings and filtered forwards and backwards (zero phase).
+    """
+    grid_hz = float(params["grid_hz"])
+    sos = signal.butter(int(params["order"]), float(params["cutoff_hz"]), fs=grid_hz, output="sos")
+    steps = _grid_steps(t, grid_hz)
+    ends = np.cumsum(steps) - 1  # grid index of each reading
+    if causal:
+        held = np.repeat(np.concatenate([[z[0]], z[:-1]]), steps)
+        held[ends] = z
+        out, _ = signal.sosfilt(sos, held, zi=signal.sosfilt_zi(sos) * z[0])
+        return out[ends]
+    grid = np.interp(np.arange(ends[-1] + 1), ends, z)
+    padlen = min(3 * (2 * len(sos) + 1), len(grid) - 1)
+    return signal.sosfiltfilt(sos, grid, padlen=padlen)[ends]
+
+
+def particle(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+    """Bootstrap particle filter of a random-walk level; the estimate is the weighted mean.
+
+    Hand written (see the module docstring): particles spread by `process_sd_db_per_sqrt_s` times
+    the square root of the time step, are weighted by a Gaussian likelihood of sd
+    `measurement_sd_db`, and are resampled systematically after every reading.
+    """
+    n = int(params["particles"])
+    q, r = float(params["process_sd_db_per_sqrt_s"]), float(params["measurement_sd_db"])
+    # The first reading is the level's estimate, with the measurement's spread (as the Kalman filter).
+    states = z[0] + r * rng.standard_normal(n)
+    dt = np.diff(t, prepend=t[0])
+    out = np.empty(len(z))
+    out[0] = z[0]
+    for k in range(1, len(z)):
+        states = states + q * np.sqrt(dt[k]) * rng.standard_normal(n)
+        log_w = -0.5 * ((z[k] - states) / r) ** 2
+        w = np.exp(log_w - log_w.max())
+        w /= w.sum()
+        out[k] = w @ states
+        cumulative = np.cumsum(w)
+        cumulative[-1] = 1.0
+        states = states[np.searchsorted(cumulative, (rng.random() + np.arange(n)) / n)]
+    return out
+
+
+def grey(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any]) -> np.ndarray:
+    """GM(1,1) on the last `readings` readings, with unequal time steps; hand written.
+
+    The series is shifted by `offset_db` to be positive (the model needs it). Accumulated
+    x1(t_k) = sum of x0_i * dt_i; the whitening equation dx1/dt + a x1 = b is fitted by least
+    squares over the window's background values (x1(t_k) + x1(t_k-1)) / 2, and the output is
+    its derivative at the current reading, dx1/dt = -a (x1(t_1) - b/a) exp(-a (t - t_1)).
+    """
+    n, offset = int(params["readings"]), float(params["offset_db"])
+    x0 = z + offset
+    out = z.astype(np.float64).copy()
+    for k in range(2, len(z)):
+        lo = max(0, k - n + 1)
+        tw, xw = t[lo:k + 1], x0[lo:k + 1]
+        dt = np.maximum(np.diff(tw), 1e-3)
+        dt = np.concatenate([[np.median(dt)], dt])
+        x1 = np.cumsum(xw * dt)
+        background = 0.5 * (x1[1:] + x1[:-1])
+        design = np.column_stack([-background, np.ones(len(background))])
+        (a, b), *_ = np.linalg.lstsq(design, xw[1:], rcond=None)
+        if abs(a) < 1e-12:
+            out[k] = b - offset
+        else:
+            out[k] = -a * (x1[0] - b / a) * np.exp(-a * (tw[-1] - tw[0])) - offset
+    return out
+
+
+def series_filter(settings: Mapping[str, Any]) -> Callable[[np.ndarray, np.ndarray, np.random.Generator], np.ndarray]:
+    """The configured method as f(t_seconds, rssi, rng) -> filtered rssi, for one segment."""
+    method = settings["method"]
+    if method not in METHODS:
+        raise FilterError(f"filter.method '{method}' is not one of {', '.join(METHODS)}")
+    params = settings.get(method, {})
+    causal = bool(settings.get("causal", True))
+    if method == "fourier" and params["cutoff_hz"] >= params["grid_hz"] / 2:
+        raise FilterError(f"filter.fourier.cutoff_hz ({params['cutoff_hz']}) must be below half of "
+                          f"filter.fourier.grid_hz ({params['grid_hz']}); raise grid_hz or lower the cut-off")
+    if method in ("kalman", "moving_average", "fourier"):
+        fn = {"kalman": kalman, "moving_average": moving_average, "fourier": fourier}[method]
+        return lambda t, z, rng: fn(t, z, params, causal)
+    if method == "particle":
+        return lambda t, z, rng: particle(t, z, params, rng)
+    if method == "grey":
+        return lambda t, z, rng: grey(t, z, params)
+    return lambda t, z, rng: z
+
+
+def apply_filter(readings: pd.DataFrame, settings: Mapping[str, Any], max_gap_s: float) -> pd.DataFrame:
+    """The readings table with `rssi` filtered per (gateway, beacon) series; rows keep their order.
+
+    Method `none` returns the table unchanged. Otherwise `rssi` becomes float32 dBm; every other
+    column is untouched. The particle filter's random draws are seeded by `particle.seed` and the
+    series' names, so a series' output does not depend on the other series.
+    """
+    if settings["method"] == "none":
+        return readings
+    fn = series_filter(settings)
+    seed = int(settings.get("particle", {}).get("seed", 0))
+    filtered = np.empty(len(readings))
+    t_ns = readings["t"].to_numpy(dtype=np.int64)
+    rssi = readings["rssi"].to_numpy(dtype=np.float64)
+    for (gateway, beacon), rows in readings.groupby(SERIES, sort=True).indices.items():
+        rows = rows[np.argsort(t_ns[rows], kind="stable")]
+        rng = np.random.default_rng(np.random.SeedSequence([seed, *f"{gateway}/{beacon}".encode()]))
+        seg = segments(t_ns[rows], max_gap_s)
+        bounds = np.flatnonzero(np.diff(seg, prepend=-1, append=seg[-1] + 1))
+        for lo, hi in zip(bounds[:-1], bounds[1:]):
+            part = rows[lo:hi]
+            filtered[part] = fn((t_ns[part] - t_ns[part[0]]) / 1e9, rssi[part], rng)
+    out = readings.copy()
+    out["rssi"] = filtered.astype(np.float32)
+    return out
+
+
+def settings_from_rule(dotted: Mapping[str, Any]) -> dict:
+    """The `filter` section rebuilt from a rule's dotted settings (filter.method, filter.<method>, ...)."""
+    section: dict = {}
+    for key, value in dotted.items():
+        if key.startswith("filter."):
+            section[key.split(".", 1)[1]] = value
+    return section
+
+
+def main(readings: str, output: str, settings: Mapping[str, Any]) -> None:
+    """The rule's job; `settings` are its dotted keys (filter.*, interpolate.max_gap_s)."""
+    table = pd.read_parquet(readings)
+    section = settings_from_rule(settings)
+    started = time.perf_counter()
+    filtered = apply_filter(table, section, settings["interpolate.max_gap_s"])
+    elapsed = time.perf_counter() - started
+    method = section["method"]
+    log.info("filter %s (%s): %d readings in %d series, %.2f s; at a segment start %s",
+             method, "causal" if section.get("causal", True) or method in CAUSAL_ONLY else "offline",
+             len(table), table.groupby(SERIES).ngroups, elapsed, METHOD_DOCS[method])
+    write_table(filtered, output)

@@ -1,0 +1,29 @@
+# The RSSI filter (docs/filters.md): each (gateway, beacon) series of a session's readings, filtered
+# by `filter.method`; window reads the result. A rule hands the job only the keys of the chosen
+# method, so changing another method's parameters reruns nothing.
+
+FILTER_METHOD = config["filter"]["method"]
+
+
+rule filter:
+    input:
+        readings="results/readings/{session}.parquet",
+    output:
+        filtered="results/filtered/{session}.parquet",
+    params:
+        settings=settings(
+            "filter.method", "interpolate.max_gap_s",
+            *(() if FILTER_METHOD == "none" else ("filter.causal", f"filter.{FILTER_METHOD}")),
+        ),
+    log:
+        "results/logs/filter/{session}.log",
+    benchmark:
+        "results/benchmarks/filter/{session}.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
+    script:
+        "../scripts/dataset_filter.py"
