@@ -541,8 +541,8 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
-        data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet  #
-        deps 9c7abfe5146f'
+        data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet
+        data/raw/truth/rssi/${item}.parquet  # deps 9c7abfe5146f'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/__init__.py
@@ -576,6 +576,8 @@ stages:
       - data/raw/sessions/${item}/images:
           persist: true
       - data/raw/truth/${item}.parquet:
+          persist: true
+      - data/raw/truth/rssi/${item}.parquet:
           persist: true
   twin_site:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images

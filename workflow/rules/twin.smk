@@ -37,6 +37,7 @@ if config["source"] == "twin":
             payloads=f"{RAW}/sessions/{{session}}/payloads.jsonl",
             images=directory(f"{RAW}/sessions/{{session}}/images"),
             truth=f"{RAW}/truth/{{session}}.parquet",
+            rssi_truth=f"{RAW}/truth/rssi/{{session}}.parquet",
         params:
             settings=settings(*TWIN_SESSION_KEYS),
         log:

@@ -138,6 +138,11 @@ class Receptions:
     t_gateway: np.ndarray  # the gateway's clock
     rssi: np.ndarray  # int
     upload: np.ndarray  # index into Uploads
+    # Noise-free truth, for measurement only (never written into the payloads): the mean received
+    # power before shadowing, drift, channel offset, fading, interference and quantisation, and
+    # the same plus the site's shadowing (the local mean a fingerprint can hold).
+    mean_dbm: np.ndarray
+    shadowed_dbm: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -209,14 +214,16 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
         for g in range(n_gw):
             delta = gw_pos[g] - pos
             d = np.maximum(np.linalg.norm(delta, axis=1), 0.1)
-            rssi = (site.p1m[g] + site.tx_offset[e] - 10.0 * site.exponent[g] * np.log10(d)
-                    - _grid_lookup(site.wall_loss[g], pos[:, :2], WALL_GRID_M)
-                    + _shadow_at(site.shadow[g], pos[:, :2])
-                    + np.interp(times, drift_t, drift[:, g]))
+            mean = (site.p1m[g] + site.tx_offset[e] - 10.0 * site.exponent[g] * np.log10(d)
+                    - _grid_lookup(site.wall_loss[g], pos[:, :2], WALL_GRID_M))
+            shadow = _shadow_at(site.shadow[g], pos[:, :2])
+            rssi = mean + shadow + np.interp(times, drift_t, drift[:, g])
             if lobe is not None:
                 # Antenna pattern plus the robot's body: a cardioid, 0 dB ahead, -depth dB behind.
                 off_axis = np.arctan2(delta[:, 1], delta[:, 0]) - lobe
-                rssi -= radio["heading_loss_db"] * 0.5 * (1.0 - np.cos(off_axis))
+                heading = radio["heading_loss_db"] * 0.5 * (1.0 - np.cos(off_axis))
+                rssi -= heading
+                mean = mean - heading
             channel = rng.integers(0, CHANNELS, n)
             rssi += site.channel_offset[g, channel]
             # Rician fast fading, independent per advertisement on the channel the scanner heard.
@@ -231,8 +238,8 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
             heard = ((rssi >= radio["sensitivity_dbm"]) & (rng.random(n) >= p_loss)
                      & ~_in_spans(times, outages[g]))
             parts.append((np.full(heard.sum(), g), np.full(heard.sum(), e), times[heard],
-                          np.round(rssi[heard]).astype(np.int64)))
-    gateway, emitter_idx, t_true, rssi = (np.concatenate(c) for c in zip(*parts))
+                          np.round(rssi[heard]).astype(np.int64), mean[heard], mean[heard] + shadow[heard]))
+    gateway, emitter_idx, t_true, rssi, mean_dbm, shadowed_dbm = (np.concatenate(c) for c in zip(*parts))
 
     # Uploads: every `interval` on the gateway's own phase, with jitter; late by network latency.
     up_g, up_t = [], []
@@ -279,7 +286,7 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
     receptions = Receptions(
         gateway=gateway[sel], emitter=emitter_idx[sel], t_true=t_true[sel],
         t_gateway=to_gateway_clock(gateway[sel], t_true[sel]), rssi=rssi[sel],
-        upload=new_index[upload[sel]],
+        upload=new_index[upload[sel]], mean_dbm=mean_dbm[sel], shadowed_dbm=shadowed_dbm[sel],
     )
     return receptions, uploads
 

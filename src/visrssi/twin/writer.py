@@ -2,6 +2,7 @@
 
     write_site(config, raw_dir)                       site.json, reference images, locations.txt
     write_session(config, "s01", raw_dir, threads=2)  session.json, payloads.jsonl, images/, truth
+                                                      (poses, and per reading the noise-free RSSI)
     write_dataset(config, raw_dir, threads=2)         all of it, for every configured session
 
 `config` is the whole validated pipeline config (only its `twin` section is read). A session's
@@ -201,6 +202,26 @@ def truth_table(plan: SessionPlan, camera_height: float) -> pd.DataFrame:
     })
 
 
+def rssi_truth_table(twin: Twin, plan: SessionPlan) -> pd.DataFrame:
+    """Per reading in the payloads, its noise-free RSSI (docs/twin.md); for measurement only.
+
+    A reading is named as parse names it: the upload's `seq`, its gateway and beacon, and
+    `occurrence` (0, 1, ... for the beacon's readings in that upload, in the order written).
+    """
+    rec = plan.receptions
+    gateway = np.array([g.mac for g in twin.world.gateways], dtype=object)[rec.gateway]
+    beacon = np.array([e.mac for e in twin.radio.emitters], dtype=object)[rec.emitter]
+    seq = rec.upload + 1
+    table = pd.DataFrame({
+        "seq": seq, "gateway": pd.array(gateway, dtype="string"), "beacon": pd.array(beacon, dtype="string"),
+        "t": plan.start_ns + np.round(rec.t_true * 1e9).astype(np.int64),
+        "rssi": rec.rssi.astype(np.int16),
+        "mean_dbm": rec.mean_dbm.astype(np.float32), "shadowed_dbm": rec.shadowed_dbm.astype(np.float32),
+    })
+    table.insert(3, "occurrence", table.groupby(["seq", "beacon"], sort=False).cumcount().astype(np.int32))
+    return table
+
+
 def write_session(config: Mapping[str, Any], session: str, raw_dir: str | Path, threads: int = 1) -> None:
     twin = Twin(config)
     raw = Path(raw_dir)
@@ -221,6 +242,8 @@ def write_session(config: Mapping[str, Any], session: str, raw_dir: str | Path, 
     truth = raw / "truth"
     truth.mkdir(parents=True, exist_ok=True)
     truth_table(plan, twin.world.camera_height).to_parquet(truth / f"{session}.parquet", index=False)
+    (truth / "rssi").mkdir(exist_ok=True)
+    rssi_truth_table(twin, plan).to_parquet(truth / "rssi" / f"{session}.parquet", index=False)
 
     end_ns = plan.start_ns + int(round(plan.duration_s * 1e9))
     meta = {
