@@ -415,6 +415,39 @@ stages:
         persist: true
     - results/report/ablation.png:
         persist: true
+  report_filters:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_filters -- results/report/filters.csv
+      results/report/filters.md results/report/filters.png  # deps 4aa36c908d09'
+    deps:
+    - data/raw/site.json
+    - data/raw/truth/rssi/s01.parquet
+    - data/raw/truth/rssi/s02.parquet
+    - results/readings/s01.parquet
+    - results/readings/s02.parquet
+    - workflow/scripts/report_filters.py
+    - src/visrssi/__init__.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/filters.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/logs.py
+    - src/visrssi/models/__init__.py
+    - src/visrssi/models/catalogue.py
+    - src/visrssi/report/__init__.py
+    - src/visrssi/report/filters.py
+    - src/visrssi/report/plots.py
+    - src/visrssi/report/tables.py
+    - src/visrssi/site.py
+    params:
+    - config.yaml:
+      - filter
+      - interpolate.max_gap_s
+    outs:
+    - results/report/filters.csv:
+        persist: true
+    - results/report/filters.md:
+        persist: true
+    - results/report/filters.png:
+        persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
       results/report/models.md results/report/rec_curves.png  # deps cfdc4b303a03'

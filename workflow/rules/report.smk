@@ -73,3 +73,43 @@ rule report_ablation:
         "../envs/visrssi.yaml"
     script:
         "../scripts/report_ablation.py"
+
+
+# The RSSI filters compared on this run's readings (docs/filters.md): every method, whatever
+# `filter.method` is, against the twin's noise-free signal when there is one.
+FILTER_REPORT = {name: f"{REPORT}/{name}" for name in ("filters.csv", "filters.md", "filters.png")}
+
+
+rule report_filters:
+    input:
+        readings=per_session("results/readings/{session}.parquet"),
+        truth=per_session(f"{RAW}/truth/rssi/{{session}}.parquet") if config["source"] == "twin" else [],
+        site=f"{RAW}/site.json",
+    output:
+        csv=report(
+            FILTER_REPORT["filters.csv"],
+            caption="../report/filters_table.rst",
+            category="RSSI filters",
+            labels={"figure": "filter comparison table"},
+        ),
+        md=FILTER_REPORT["filters.md"],
+        figure=report(
+            FILTER_REPORT["filters.png"],
+            caption="../report/filters.rst",
+            category="RSSI filters",
+            labels={"figure": "one series, each filter"},
+        ),
+    params:
+        settings=settings("filter", "interpolate.max_gap_s"),
+    log:
+        "results/logs/report_filters/report_filters.log",
+    benchmark:
+        "results/benchmarks/report_filters/report_filters.tsv"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/visrssi.yaml"
+    script:
+        "../scripts/report_filters.py"
