@@ -439,7 +439,12 @@ stages:
     - src/visrssi/site.py
     params:
     - config.yaml:
-      - filter
+      - filter.causal
+      - filter.fourier
+      - filter.grey
+      - filter.kalman
+      - filter.moving_average
+      - filter.particle
       - interpolate.max_gap_s
     outs:
     - results/report/filters.csv:

@@ -203,25 +203,37 @@ def test_the_filter_stage_declares_only_the_chosen_method():
     assert f"results/filtered/{window.wildcards['session']}.parquet" in window.inputs
 
 
+UPSTREAM = {"twin_site", "twin_session", "parse", "keyframes", "features", "match", "map", "align",
+            "poses", "audit", "report_filters"}
+
+
+def planned_rules(root) -> set[str]:
+    """The rules a `snakemake all` would run now, from its dry run's job table."""
+    text = run(["snakemake", "--cores", "1", "--dry-run", "--quiet", "rules", "all"], root).stdout
+    table = text.split("Job stats:", 1)[1].split("total", 1)[0]
+    return {line.split()[0] for line in table.splitlines()[3:] if line.strip()}
+
+
 @pytest.mark.e2e
-def test_lineage_shows_the_filter_and_its_parameters(tiny_run, tmp_path):
+def test_lineage_shows_the_filter_and_a_change_reruns_only_what_follows(tiny_run, tmp_path):
     root = built_copy(tiny_run, tmp_path / "copy")
     artifact = "results/windows/s01.parquet"
     report = json.loads(run([VISRSSI, "lineage", artifact, "--json"], root).stdout)
     stage = next(s for s in report["stages"] if s["name"] == "filter@s01")
-    assert {p["key"]: p["value"] for p in stage["params"]}["filter.method"] == "none"
     assert any(c["path"] == "src/visrssi/dataset/filters.py" for c in stage["code"])
+    assert planned_rules(root) == set()
 
-    # Switching the method: the plan reruns the filter and what is downstream of it, nothing upstream.
+    # Switching the method reruns the filter and what follows it, nothing upstream.
     config = root / "config.yaml"
-    config.write_text(config.read_text() + "filter:\n  method: kalman\n")
-    run([VISRSSI, "dvc-sync"], root)
-    plan = run(["snakemake", "--cores", "1", "--dry-run", "--quiet", "rules", "all"], root).stdout
-    rules = {line.split()[0] for line in plan.splitlines()[1:] if line.strip() and line.split()[0].isidentifier()}
-    assert {"filter", "window", "interpolate", "split", "normalize", "train"} <= rules
-    assert not rules & {"twin_site", "twin_session", "parse", "sfm_features", "poses"}
-    run(["snakemake", "--cores", "2", "results/windows/s01.parquet"], root)
+    config.write_text(config.read_text() + "filter:\n  method: kalman\n"
+                      "  kalman: {process_var_db2_per_s: 2.0, measurement_var_db2: 25.0}\n")
+    planned = planned_rules(root)
+    assert {"filter", "window", "interpolate", "split", "normalize", "train"} <= planned
+    assert not planned & UPSTREAM
+    run(["snakemake", "--cores", "2", artifact], root)
     report = json.loads(run([VISRSSI, "lineage", artifact, "--json"], root).stdout)
     stage = next(s for s in report["stages"] if s["name"] == "filter@s01")
     params = {p["key"]: p["value"] for p in stage["params"]}
-    assert params["filter.method"] == "kalman" and params["filter.kalman"] == DEFAULTS["kalman"]
+    assert params["filter.method"] == "kalman"
+    assert params["filter.kalman"] == {"process_var_db2_per_s": 2.0, "measurement_var_db2": 25.0}
+    assert stage["outs"][0]["state"] == "ok"

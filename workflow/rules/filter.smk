@@ -2,6 +2,8 @@
 # by `filter.method`; window reads the result. A rule hands the job only the keys of the chosen
 # method, so changing another method's parameters reruns nothing.
 
+from visrssi.dataset.filters import METHODS as FILTER_METHODS
+
 FILTER_METHOD = config["filter"]["method"]
 
 

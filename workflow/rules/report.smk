@@ -100,7 +100,11 @@ rule report_filters:
             labels={"figure": "one series, each filter"},
         ),
     params:
-        settings=settings("filter", "interpolate.max_gap_s"),
+        # every method's parameters, but not filter.method: the comparison does not depend on it
+        settings=settings(
+            "filter.causal", *(f"filter.{m}" for m in FILTER_METHODS if m != "none"),
+            "interpolate.max_gap_s",
+        ),
     log:
         "results/logs/report_filters/report_filters.log",
     benchmark:

@@ -25,7 +25,8 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from visrssi.dataset.filters import CAUSAL_ONLY, METHODS, SERIES, apply_filter, segments  # noqa: E402
+from visrssi.dataset.filters import (CAUSAL_ONLY, METHODS, SERIES, apply_filter, segments,  # noqa: E402
+                                     settings_from_rule)
 from visrssi.report.plots import PNG_METADATA  # noqa: E402
 from visrssi.report.tables import markdown  # noqa: E402
 from visrssi.site import load_site  # noqa: E402
@@ -173,9 +174,11 @@ FILTER_COLUMNS = {"filter": ("Filter", ""), "rmse_mean_db": ("RMSE to mean (dB)"
                   "overshoot_on_approach_db": ("Error on approach (dB)", DB)}
 
 
-def main(readings: list[str], truth: list[str], site: str, filter_config: Mapping[str, Any],
+def main(readings: list[str], truth: list[str], site: str, settings: Mapping[str, Any],
          max_gap_s: float, csv: str, md: str, figure: str) -> pd.DataFrame:
-    """The report rule's job: the comparison table (csv, md) and the figure, over all sessions."""
+    """The report rule's job: the comparison table (csv, md) and the figure, over all sessions.
+    `settings` are the rule's dotted keys (filter.causal and each method's block)."""
+    filter_config = settings_from_rule(settings)
     loaded = load_site(site)
     tables = [pd.read_parquet(p) for p in readings]
     if truth:
