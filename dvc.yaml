@@ -85,7 +85,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
-        results/sfm/${item}/audit.parquet  # deps 8725b983f804'
+        results/sfm/${item}/audit.parquet  # deps c6c09c553863'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
@@ -95,6 +95,14 @@ stages:
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/audit.py
+      - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/poses.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
+      params:
+      - config.yaml:
+        - poses.max_gap_s
       outs:
       - results/sfm/${item}/audit.json:
           persist: true
@@ -347,7 +355,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
         results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps 019c0b19d896'
+        deps 5bc6f213d087'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
@@ -355,7 +363,10 @@ stages:
       - workflow/scripts/parse.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
-      - src/visrssi/parse.py
+      - src/visrssi/parse/__init__.py
+      - src/visrssi/parse/checks.py
+      - src/visrssi/parse/decode.py
+      - src/visrssi/parse/reasons.py
       - src/visrssi/site.py
       params:
       - config.yaml:
@@ -375,7 +386,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps 0021a646cc43'
+        deps aed977190a65'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
@@ -385,10 +396,14 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - poses.max_gap_s
         - poses.source
+        - window.seconds
       outs:
       - results/poses/${item}.parquet:
           persist: true
