@@ -115,6 +115,13 @@ def twin_run(args, models: list[str], filter_config: dict, max_gap_s: float) -> 
     ratios.to_csv(args.workdir / "twin_models.csv", index=False)
 
 
+def real_import_args(folder: Path) -> list[str]:
+    """The Kolakowski (2021) calibration runs as docs/real-data.md imports them."""
+    return ["--time", "ts", "--yaw", "heading", "--receivers", str(folder / "anchors.csv"),
+            "--floor-plan", str(folder / "layout.csv"), "--split-gap-s", "60", "--session", "run",
+            "--site", "kolakowski2021"]
+
+
 def real_run(args, models: list[str]) -> None:
     """The shared real recording through `visrssi import-table` (issue 14) and trajectory poses."""
     workdir = args.workdir / "real"
@@ -122,9 +129,8 @@ def real_run(args, models: list[str]) -> None:
     if raw.exists():
         shutil.rmtree(raw)
     raw.mkdir(parents=True)
-    table = args.real / "calibration_df.csv"
-    subprocess.run([shutil.which("visrssi") or "visrssi", "import-table", str(table), "--raw-dir", str(raw),
-                    *args.import_args], check=True)
+    subprocess.run([str(Path(sys.executable).parent / "visrssi"), "import-table", str(args.real / "calibration_df.csv"),
+                    "--raw-dir", str(raw), *real_import_args(args.real)], check=True)
     bench = workdir / "bench.yaml"
     bench.write_text(yaml.safe_dump({"source": "recorded", "raw_dir": "data/raw",
                                      "poses": {"source": "trajectory"}, "models": models_config(models)}))
@@ -141,8 +147,6 @@ def main(argv=None) -> int:
     parser.add_argument("--models", default=",".join(MODELS), help="comma-separated; default: all")
     parser.add_argument("--methods", default=",".join(METHODS), help="filter methods to train with")
     parser.add_argument("--real", type=Path, default=None, help="folder of the real recording (SOURCE.md)")
-    parser.add_argument("--import-arg", dest="import_args", action="append", default=[],
-                        help="extra argument for `visrssi import-table` (repeatable)")
     parser.add_argument("--skip-twin", action="store_true")
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--workdir", type=Path, default=REPO_ROOT / "benchmarks" / "out" / "filters")
