@@ -12,7 +12,10 @@ import pytest
 from visrssi import config as visrssi_config
 from visrssi import dvc_sync
 from visrssi.dataset import filters
+from visrssi.parse import parse_session
 from visrssi.paths import REPO_ROOT
+from visrssi.report.filters import with_truth
+from visrssi.twin.writer import Twin, write_session
 
 from conftest import built_copy, run
 
@@ -237,3 +240,32 @@ def test_lineage_shows_the_filter_and_a_change_reruns_only_what_follows(tiny_run
     assert params["filter.method"] == "kalman"
     assert params["filter.kalman"] == {"process_var_db2_per_s": 2.0, "measurement_var_db2": 25.0}
     assert stage["outs"][0]["state"] == "ok"
+
+
+# --- the twin's noise-free truth --------------------------------------------------------------------
+
+def test_the_twin_truth_names_every_reading_and_only_measurement_reads_it(tmp_path):
+    """Also: with method none the stage hands window the readings as parse wrote them."""
+    config = visrssi_config.load(overrides={"twin": {"render": False, "duration_s": 20.0, "seed": 3}})
+    raw = tmp_path / "raw"
+    (raw / "sessions").mkdir(parents=True)
+    (raw / "site.json").write_text(json.dumps(Twin(config).site_json()))
+    write_session(config, "s01", raw)
+    readings = parse_session(raw / "sessions/s01/payloads.jsonl", raw / "sessions/s01/session.json",
+                             raw / "site.json").readings
+    # With method none the window step reads exactly the table parse wrote.
+    readings.to_parquet(tmp_path / "readings.parquet", index=False)
+    filters.main(tmp_path / "readings.parquet", tmp_path / "filtered.parquet",
+                 {"filter.method": "none", "interpolate.max_gap_s": 10.0})
+    passed = pd.read_parquet(tmp_path / "filtered.parquet")
+    assert passed.equals(pd.read_parquet(tmp_path / "readings.parquet"))
+    assert passed.dtypes.equals(pd.read_parquet(tmp_path / "readings.parquet").dtypes)
+    joined = with_truth(readings, pd.read_parquet(raw / "truth/rssi/s01.parquet"))
+    assert len(joined) == len(readings) > 100
+    # the noise the twin adds (shadowing aside) is a few dB, not a mismatch of tens
+    assert 2.0 < np.sqrt(np.mean((joined["rssi"] - joined["shadowed_dbm"]) ** 2)) < 10.0
+    assert "mean_dbm" not in (raw / "sessions/s01/payloads.jsonl").read_text()
+
+    jobs = dvc_sync.snakemake_jobs(REPO_ROOT)
+    readers = {j.rule for j in jobs if any("/truth/rssi/" in i for i in j.inputs)}
+    assert readers == {"report_filters"}
