@@ -196,7 +196,8 @@ def main(readings: list[str], truth: list[str], site: str, settings: Mapping[str
     summary = pooled(table, [len(t) for t in tables])
     summary.to_csv(csv, index=False)
     columns = {k: v for k, v in FILTER_COLUMNS.items() if k in summary.columns}
-    Path(md).write_text(markdown(summary, columns, "RSSI filters against the noise-free signal"))
+    title = "RSSI filters against the noise-free signal" if truth else "RSSI filters (no noise-free truth here)"
+    Path(md).write_text(markdown(summary, columns, title))
     return summary
 
 
