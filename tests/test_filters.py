@@ -213,6 +213,8 @@ UPSTREAM = {"twin_site", "twin_session", "parse", "keyframes", "features", "matc
 def planned_rules(root) -> set[str]:
     """The rules a `snakemake all` would run now, from its dry run's job table."""
     text = run(["snakemake", "--cores", "1", "--dry-run", "--quiet", "rules", "all"], root).stdout
+    if "Job stats:" not in text:
+        return set()  # nothing to be done
     table = text.split("Job stats:", 1)[1].split("total", 1)[0]
     return {line.split()[0] for line in table.splitlines()[3:] if line.strip()}
 
@@ -226,10 +228,11 @@ def test_lineage_shows_the_filter_and_a_change_reruns_only_what_follows(tiny_run
     assert any(c["path"] == "src/visrssi/dataset/filters.py" for c in stage["code"])
     assert planned_rules(root) == set()
 
-    # Switching the method reruns the filter and what follows it, nothing upstream.
+    # Switching the method reruns the filter and what follows it, nothing upstream (the Kalman
+    # block is written with its defaults, so that lineage can show it; DVC tracks written keys).
     config = root / "config.yaml"
     config.write_text(config.read_text() + "filter:\n  method: kalman\n"
-                      "  kalman: {process_var_db2_per_s: 2.0, measurement_var_db2: 25.0}\n")
+                      "  kalman: {process_var_db2_per_s: 4.0, measurement_var_db2: 25.0}\n")
     planned = planned_rules(root)
     assert {"filter", "window", "interpolate", "split", "normalize", "train"} <= planned
     assert not planned & UPSTREAM
@@ -238,7 +241,7 @@ def test_lineage_shows_the_filter_and_a_change_reruns_only_what_follows(tiny_run
     stage = next(s for s in report["stages"] if s["name"] == "filter@s01")
     params = {p["key"]: p["value"] for p in stage["params"]}
     assert params["filter.method"] == "kalman"
-    assert params["filter.kalman"] == {"process_var_db2_per_s": 2.0, "measurement_var_db2": 25.0}
+    assert params["filter.kalman"] == {"process_var_db2_per_s": 4.0, "measurement_var_db2": 25.0}
     assert stage["outs"][0]["state"] == "ok"
 
 
