@@ -37,6 +37,7 @@ stages:
       - src/visrssi/site.py
       params:
       - config.yaml:
+        - filter.method
         - interpolate
         - models.per_gateway_lstm
         - parse
@@ -92,7 +93,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
-        results/sfm/${item}/audit.parquet  # deps 8725b983f804'
+        results/sfm/${item}/audit.parquet  # deps c6c09c553863'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
@@ -102,6 +103,14 @@ stages:
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/audit.py
+      - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/poses.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
+      params:
+      - config.yaml:
+        - poses.max_gap_s
       outs:
       - results/sfm/${item}/audit.json:
           persist: true
@@ -189,6 +198,28 @@ stages:
         - sfm.max_num_features
       outs:
       - results/sfm/${item}/features.db:
+          persist: true
+  filter:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules filter -- results/filtered/${item}.parquet  #
+        deps ef0e073b4b58'
+      deps:
+      - results/readings/${item}.parquet
+      - workflow/scripts/dataset_filter.py
+      - src/visrssi/__init__.py
+      - src/visrssi/dataset/__init__.py
+      - src/visrssi/dataset/filters.py
+      - src/visrssi/dataset/io.py
+      - src/visrssi/logs.py
+      params:
+      - config.yaml:
+        - filter.method
+        - interpolate.max_gap_s
+      outs:
+      - results/filtered/${item}.parquet:
           persist: true
   interpolate:
     foreach:
@@ -332,7 +363,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
         results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps 019c0b19d896'
+        deps 5bc6f213d087'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
@@ -340,7 +371,10 @@ stages:
       - workflow/scripts/parse.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
-      - src/visrssi/parse.py
+      - src/visrssi/parse/__init__.py
+      - src/visrssi/parse/checks.py
+      - src/visrssi/parse/decode.py
+      - src/visrssi/parse/reasons.py
       - src/visrssi/site.py
       params:
       - config.yaml:
@@ -360,7 +394,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps 0021a646cc43'
+        deps aed977190a65'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
@@ -370,10 +404,14 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - poses.max_gap_s
         - poses.source
+        - window.seconds
       outs:
       - results/poses/${item}.parquet:
           persist: true
@@ -399,6 +437,44 @@ stages:
     - results/report/ablation.md:
         persist: true
     - results/report/ablation.png:
+        persist: true
+  report_filters:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_filters -- results/report/filters.csv
+      results/report/filters.md results/report/filters.png  # deps 4aa36c908d09'
+    deps:
+    - data/raw/site.json
+    - data/raw/truth/rssi/s01.parquet
+    - data/raw/truth/rssi/s02.parquet
+    - results/readings/s01.parquet
+    - results/readings/s02.parquet
+    - workflow/scripts/report_filters.py
+    - src/visrssi/__init__.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/filters.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/logs.py
+    - src/visrssi/models/__init__.py
+    - src/visrssi/models/catalogue.py
+    - src/visrssi/report/__init__.py
+    - src/visrssi/report/filters.py
+    - src/visrssi/report/plots.py
+    - src/visrssi/report/tables.py
+    - src/visrssi/site.py
+    params:
+    - config.yaml:
+      - filter.causal
+      - filter.fourier
+      - filter.grey
+      - filter.kalman
+      - filter.moving_average
+      - filter.particle
+      - interpolate.max_gap_s
+    outs:
+    - results/report/filters.csv:
+        persist: true
+    - results/report/filters.md:
+        persist: true
+    - results/report/filters.png:
         persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
@@ -507,6 +583,7 @@ stages:
       - src/visrssi/site.py
       params:
       - config.yaml:
+        - filter.method
         - interpolate
         - models.${item}
         - parse
@@ -533,8 +610,8 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
-        data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet  #
-        deps 9c7abfe5146f'
+        data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet
+        data/raw/truth/rssi/${item}.parquet  # deps 9c7abfe5146f'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/__init__.py
@@ -568,6 +645,8 @@ stages:
       - data/raw/sessions/${item}/images:
           persist: true
       - data/raw/truth/${item}.parquet:
+          persist: true
+      - data/raw/truth/rssi/${item}.parquet:
           persist: true
   twin_site:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
@@ -607,11 +686,11 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules window -- results/windows/${item}.parquet  #
-        deps db42bd10b7cb'
+        deps 3943b9e532a1'
       deps:
       - data/raw/site.json
+      - results/filtered/${item}.parquet
       - results/poses/${item}.parquet
-      - results/readings/${item}.parquet
       - workflow/scripts/dataset_window.py
       - src/visrssi/__init__.py
       - src/visrssi/dataset/__init__.py

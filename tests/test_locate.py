@@ -13,7 +13,7 @@ import yaml
 
 from conftest import built_copy, run
 from visrssi import config as pipeline_config
-from visrssi.dataset import interpolate, normalize, window
+from visrssi.dataset import filters, interpolate, normalize, window
 from visrssi.locate.model import LocatingModel
 from visrssi.locate.offline import locate, read_metadata, sha256
 from visrssi.locate.recorded import ModelFolderError
@@ -144,10 +144,26 @@ def test_a_folder_without_settings_json_is_refused_by_name(tmp_path):
 
 
 @pytest.mark.e2e
-def test_a_filter_this_installation_lacks_fails_clearly(tiny_run, tmp_path):
+def test_a_model_trained_on_filtered_rssi_is_fed_filtered_rssi(tiny_run, tmp_path):
+    """settings.json's filter goes through the filter rule's own function before windowing."""
     folder = built_copy(tiny_run, tmp_path / "project") / "results/models/knn"
+    defaults = pipeline_config.load(tiny_run.path("config.yaml"))
     settings = json.loads((folder / "settings.json").read_text())
-    settings["inputs"]["filter"] = {"method": "kalman"}
+    settings["inputs"]["filter"] = {"method": "kalman", "causal": True, "kalman": defaults["filter"]["kalman"]}
     (folder / "settings.json").write_text(json.dumps(settings))
-    with pytest.raises(ModelFolderError, match="'kalman'-filtered RSSI"):
-        LocatingModel(folder)
+    model = LocatingModel(folder)
+    readings, poses = (tiny_run.path(f"results/{kind}/s01.parquet") for kind in ("readings", "poses"))
+    rows = model.input_rows(pd.read_parquet(readings), "s01", pd.read_parquet(poses)).table
+
+    max_gap_s = defaults["interpolate"]["max_gap_s"]
+    filters.main(str(readings), str(tmp_path / "filtered.parquet"),
+                 {"filter.method": "kalman", "filter.causal": True, "filter.kalman": defaults["filter"]["kalman"],
+                  "interpolate.max_gap_s": max_gap_s})
+    window.main(str(tmp_path / "filtered.parquet"), str(poses), str(tiny_run.path("data/raw/site.json")),
+                str(tmp_path / "windows.parquet"), "s01", defaults["window"], max_gap_s)
+    interpolate.main(str(tmp_path / "windows.parquet"), str(tmp_path / "filled.parquet"), str(tmp_path / "fill.json"),
+                     max_gap_s)
+    pd.testing.assert_frame_equal(rows, normalize.apply(pd.read_parquet(tmp_path / "filled.parquet"), model.recorded.norm))
+    unfiltered = LocatingModel(tiny_run.path("results/models/knn")).input_rows(
+        pd.read_parquet(readings), "s01", pd.read_parquet(poses)).table
+    assert not np.allclose(rows["rssi_gw1"].to_numpy()[:50], unfiltered["rssi_gw1"].to_numpy()[:50])

@@ -14,6 +14,8 @@ COMMAND_MODULES = [
     "visrssi.collector.replay",
     "visrssi.locate.offline",
     "visrssi.locate.export",
+    "visrssi.import_table",
+    "visrssi.trajectory.bag",
 ]
 
 

@@ -39,14 +39,13 @@ def per_session(pattern):
 def final_targets():
     return (
         per_session("results/parse/{session}.json") + sfm_targets() + DATASET_TARGETS + MODEL_TARGETS
+        + list(FILTER_REPORT.values())
     )
 
 
 def sfm_targets():
     targets = per_session("results/poses/{session}.parquet")
-    if config["source"] == "twin" and config["poses"]["source"] == "sfm":
-        targets += per_session("results/sfm/{session}/audit.json")
-    return targets
+    return targets + [f"results/sfm/{s}/audit.json" for s in audited_sessions()]
 
 
 def keep_dvc_yaml_in_step(log_file):

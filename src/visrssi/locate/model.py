@@ -1,12 +1,11 @@
 """A trained model folder, ready to locate: its recorded input chain and its predictor.
 
-The chain is the pipeline's own: parse rules, (filter,) windowing, interpolation and the training
+The chain is the pipeline's own: parse rules, the RSSI filter, windowing, interpolation and the training
 split's z-score, each with the settings the model folder recorded at training (settings.json).
 """
 
 from __future__ import annotations
 
-import importlib
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +15,7 @@ import pandas as pd
 import torch
 
 from visrssi.dataset import normalize
+from visrssi.dataset.filters import apply_filter
 from visrssi.dataset.interpolate import fill_session
 from visrssi.dataset.window import WindowSettings, window_session
 from visrssi.locate import recorded
@@ -66,13 +66,7 @@ class LocatingModel:
     def _filter_function(self, settings: dict):
         if settings.get("method", "none") == "none":
             return None
-        try:
-            filters = importlib.import_module("visrssi.dataset.filters")
-        except ModuleNotFoundError:
-            raise ModelFolderError(f"{self.recorded.path}: the model was trained on '{settings['method']}'-filtered "
-                                   "RSSI, and this installation has no visrssi.dataset.filters; "
-                                   "install the version that trained it") from None
-        return lambda readings: filters.apply_filter(readings, settings, self.max_gap_s)
+        return lambda readings: apply_filter(readings, settings, self.max_gap_s)
 
     def input_rows(self, readings: pd.DataFrame, session: str, poses: pd.DataFrame | None = None) -> InputRows:
         """Readings (the parse output) -> normalised rows; `poses` labels them as the pipeline does."""
