@@ -7,6 +7,8 @@ to each trained model folder in turn.
 
 - latency: from the arrival of the POST that closes a window to that window's positions going out
   on the SSE stream, stamped by the collector (`latency_ms` of each event);
+- CPU of the closing POST (`cpu_ms` of each event): the locator's thread CPU time for that POST,
+  which is what the latency would be on a core of its own (the machine here may be shared);
 - CPU per position: the locator's thread CPU time (parsing every POST, the windowing chain, the
   model) over the positions it gave, from GET /positions.
 Baseline in the same run: the same replay to the collector without a model, whose POST -> answer
@@ -129,17 +131,18 @@ def main() -> int:
     baseline, _, _ = run_one(baseline_file, posts, tokens, False)
     base_p99 = baseline["latency_ms"]["p99"]
     print(f"baseline (no model): POST -> answer p50 {baseline['latency_ms']['p50']:.1f} ms, p99 {base_p99:.1f} ms")
-    print("| model | positions | POST -> position p50 (ms) | p99 (ms) | p99 / baseline p99 | CPU per position (ms) "
-          "| POST -> answer p99 (ms) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| model | positions | POST -> position p50 (ms) | p99 (ms) | p99 / baseline p99 "
+          "| CPU of the closing POST p50 / p99 (ms) | CPU per position (ms) | POST -> answer p99 (ms) |")
+    print("|---|---|---|---|---|---|---|---|")
     for folder in folders:
         summary, events, stats = run_one(collector_file(folder.name, site, camera, folder), posts, tokens, True)
         latency = np.array([e["latency_ms"] for e in events])
         if not len(latency):
-            print(f"| {folder.name} | 0 | - | - | - | - | {summary['latency_ms']['p99']:.1f} |")
+            print(f"| {folder.name} | 0 | - | - | - | - | - | {summary['latency_ms']['p99']:.1f} |")
             continue
         p50, p99 = np.percentile(latency, [50, 99])
-        print(f"| {folder.name} | {len(events)} | {p50:.1f} | {p99:.1f} | {p99 / base_p99:.1f} | "
+        cpu50, cpu99 = np.percentile([e["cpu_ms"] for e in events], [50, 99])
+        print(f"| {folder.name} | {len(events)} | {p50:.1f} | {p99:.1f} | {p99 / base_p99:.1f} | {cpu50:.1f} / {cpu99:.1f} | "
               f"{stats['cpu_ms_per_position']:.1f} | {summary['latency_ms']['p99']:.1f} |", flush=True)
     return 0
 

@@ -50,6 +50,7 @@ class Stats:
     posts: int = 0
     positions: int = 0
     cpu_s: float = 0.0  # thread CPU time spent parsing, windowing and predicting
+    last_cpu_s: float = 0.0  # of the latest POST alone: its latency on a core of its own
 
     def as_json(self) -> dict:
         return {"posts": self.posts, "positions": self.positions, "cpu_s": round(self.cpu_s, 6),
@@ -90,7 +91,8 @@ class LiveLocator:
             return self._add(record)
         finally:
             self.stats.posts += 1
-            self.stats.cpu_s += time.thread_time() - started
+            self.stats.last_cpu_s = time.thread_time() - started
+            self.stats.cpu_s += self.stats.last_cpu_s
 
     def _add(self, record: dict) -> list[Position]:
         self._unparsed.append(json.dumps(record))

@@ -65,9 +65,10 @@ class LivePositions:
                 log.exception("live positions: cannot locate from seq %s", record.get("seq"))
                 continue
             # From the closing POST's arrival to its positions going out: what benchmarks/locate.py reports.
-            latency_ms = round((time.perf_counter() - arrived) * 1000, 3)
+            timing = {"latency_ms": round((time.perf_counter() - arrived) * 1000, 3),
+                      "cpu_ms": round(self.locator.stats.last_cpu_s * 1000, 3)}
             for position in positions:
-                self._broadcast(_event("position", {**position.as_json(), "latency_ms": latency_ms}))
+                self._broadcast(_event("position", {**position.as_json(), **timing}))
 
     def _broadcast(self, message: bytes | None) -> None:
         for queue in self._streams:
