@@ -25,6 +25,7 @@ import torch
 
 from visrssi.dataset.window import WindowError
 from visrssi.locate.model import LocatingModel
+from visrssi.models.sequences import KEYS, Windows, window_rows
 from visrssi.parse import parse_lines, to_utc_ns
 
 # A live stream has no session end, and replayed bodies keep their original reading times.
@@ -83,6 +84,14 @@ class LiveLocator:
         points = max(1, int(self.track_s * 1e9 // self.width_ns))
         self.tracks: dict[str, collections.deque[Position]] = collections.defaultdict(
             lambda: collections.deque(maxlen=points))
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """One prediction at start, so the first real window does not pay for torch's first call."""
+        steps = window_rows(self.model.recorded.window_s, self.model.recorded.step_s)
+        keys = pd.DataFrame({k: [0] for k in KEYS})
+        self.model.predict(Windows(np.zeros((1, steps, len(self.model.columns)), np.float32),
+                                   np.zeros((1, 2), np.float32), keys))
 
     def add(self, record: dict) -> list[Position]:
         """One stored payload line (as the collector writes it) -> the positions it makes available."""
