@@ -27,6 +27,8 @@ from visrssi.locate.model import LocatingModel
 from visrssi.locate.offline import locate
 from visrssi.twin import writer
 
+pytestmark = pytest.mark.e2e  # every test here shares the collector serving a tiny-twin model
+
 READER_TOKEN = "reader-token-0123456789abcdef"
 # Live windows run on the collector's clock, so a replay must keep the gateways' pace (speed 1).
 SPEED = 1
@@ -113,7 +115,6 @@ DOTS_JS = """return Array.from(document.querySelectorAll('circle.beacon')).filte
              document.getElementById('track-' + c.id.slice(7)).getAttribute('points').split(' ').length]);"""
 
 
-@pytest.mark.e2e
 def test_the_page_draws_the_models_positions_as_a_twin_session_is_replayed(live, tmp_path):
     service, settings, payloads = live
     posts, skipped = load_posts(payloads, settings["gateways"])
