@@ -14,7 +14,7 @@ from visrssi import dvc_sync
 from visrssi.dataset import filters
 from visrssi.parse import parse_session
 from visrssi.paths import REPO_ROOT
-from visrssi.report.filters import with_truth
+from visrssi.report.filters import _approaching, _lag_s, with_truth
 from visrssi.twin.writer import Twin, write_session
 
 from conftest import built_copy, run
@@ -272,3 +272,17 @@ def test_the_twin_truth_names_every_reading_and_only_measurement_reads_it(tmp_pa
     jobs = dvc_sync.snakemake_jobs(REPO_ROOT)
     readers = {j.rule for j in jobs if any("/truth/rssi/" in i for i in j.inputs)}
     assert readers == {"report_filters"}
+
+
+def test_the_comparison_finds_a_known_lag_and_overshoot():
+    t = np.arange(0.0, 120.0, 0.5)
+    truth = -80 + 15 * np.sin(2 * np.pi * t / 40)
+    table = pd.DataFrame({"gateway": "G1", "beacon": "B1", "t_true": np.round(t * 1e9).astype(np.int64),
+                          "shadowed_dbm": truth, "mean_dbm": truth,
+                          "late": -80 + 15 * np.sin(2 * np.pi * (t - 1.5) / 40)})
+    assert _lag_s(table, "late", max_gap_s=10.0) == pytest.approx(1.5)
+    assert _lag_s(table, "shadowed_dbm", max_gap_s=10.0) == 0.0
+    rising = _approaching(table)
+    # 15 dB amplitude over 40 s rises faster than 2 dB/s only near the sine's upward zero crossings
+    assert rising.any() and not rising.all()
+    assert np.all(np.cos(2 * np.pi * t[rising] / 40) > 0)
