@@ -73,8 +73,10 @@ def signal_table(workdir: Path, sessions: list[str], filter_config: dict, max_ga
     return table.round(3)
 
 
-def model_ratios(workdir: Path, configs: list[Path], models: list[str], cores: int, methods: list[str]) -> pd.DataFrame:
-    """Part 2: each model's test error per filter method, as a ratio to the same model unfiltered."""
+def model_ratios(workdir: Path, configs: list[Path], models: list[str], cores: int, methods: list[str],
+                 csv: Path) -> pd.DataFrame:
+    """Part 2: each model's test error per filter method, as a ratio to the same model unfiltered;
+    `csv` is rewritten after each method, so a cut-short run keeps what it measured."""
     targets = [f"results/models/{m}/metrics.json" for m in models]
     errors, timings = {}, {}
     for method in methods:
@@ -86,12 +88,14 @@ def model_ratios(workdir: Path, configs: list[Path], models: list[str], cores: i
         errors[method] = {m: json.loads((workdir / f"results/models/{m}/metrics.json").read_text())["test"]["mean_m"]
                           for m in models}
         print(f"filter {method}: {errors[method]} ({timings[method]:.0f} s)", flush=True)
-    table = pd.DataFrame(errors).T  # rows: methods, columns: models
-    ratios = table / table.loc["none"]
-    ratios.columns = [f"{m}_vs_none" for m in ratios.columns]
-    out = pd.concat([table.add_suffix("_mean_m"), ratios], axis=1)
-    out["mean_ratio"] = ratios.mean(axis=1)
-    return out.round(3).rename_axis("filter").reset_index()
+        table = pd.DataFrame(errors).T  # rows: methods, columns: models
+        ratios = table / table.loc["none"]
+        ratios.columns = [f"{m}_vs_none" for m in ratios.columns]
+        out = pd.concat([table.add_suffix("_mean_m"), ratios], axis=1)
+        out["mean_ratio"] = ratios.mean(axis=1)
+        out = out.round(3).rename_axis("filter").reset_index()
+        out.to_csv(csv, index=False)
+    return out
 
 
 def twin_run(args, models: list[str], filter_config: dict, max_gap_s: float) -> None:
@@ -107,12 +111,11 @@ def twin_run(args, models: list[str], filter_config: dict, max_gap_s: float) -> 
     signal = signal_table(workdir, sessions, filter_config, max_gap_s)
     print(f"\n## Twin, signal ({args.sessions} sessions x {args.duration_s:.0f} s; cost baseline "
           f"{COST_BASELINE}; the machine was shared)\n")
-    print(signal.to_string(index=False))
-    ratios = model_ratios(workdir, [bench], models, args.cores, args.methods)
+    print(signal.to_string(index=False), flush=True)
+    signal.to_csv(args.workdir / "twin_signal.csv", index=False)
+    ratios = model_ratios(workdir, [bench], models, args.cores, args.methods, args.workdir / "twin_models.csv")
     print("\n## Twin, model test error per filter (ratio to unfiltered)\n")
     print(ratios.to_string(index=False))
-    signal.to_csv(args.workdir / "twin_signal.csv", index=False)
-    ratios.to_csv(args.workdir / "twin_models.csv", index=False)
 
 
 def real_import_args(folder: Path) -> list[str]:
@@ -134,10 +137,9 @@ def real_run(args, models: list[str]) -> None:
     bench = workdir / "bench.yaml"
     bench.write_text(yaml.safe_dump({"source": "recorded", "raw_dir": "data/raw",
                                      "poses": {"source": "trajectory"}, "models": models_config(models)}))
-    ratios = model_ratios(workdir, [bench], models, args.cores, args.methods)
+    ratios = model_ratios(workdir, [bench], models, args.cores, args.methods, args.workdir / "real_models.csv")
     print(f"\n## Real recording ({args.real.name}), model test error per filter (ratio to unfiltered)\n")
     print(ratios.to_string(index=False))
-    ratios.to_csv(args.workdir / "real_models.csv", index=False)
 
 
 def main(argv=None) -> int:
