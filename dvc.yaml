@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv  # deps 46f95acac0ff'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 821456efd75a'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -24,6 +24,8 @@ stages:
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
+      - src/visrssi/locate/__init__.py
+      - src/visrssi/locate/recorded.py
       - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
@@ -38,14 +40,20 @@ stages:
       - src/visrssi/site.py
       params:
       - config.yaml:
+        - filter.method
+        - interpolate
         - models.per_gateway_lstm
+        - parse
         - train
+        - window
       outs:
       - results/ablation/train_${item}/model.pt:
           persist: true
       - results/ablation/train_${item}/timing.json:
           persist: true
       - results/ablation/train_${item}/predictions.parquet:
+          persist: true
+      - results/ablation/train_${item}/settings.json:
           persist: true
       metrics:
       - results/ablation/train_${item}/metrics.json:
@@ -194,6 +202,28 @@ stages:
         - sfm.max_num_features
       outs:
       - results/sfm/${item}/features.db:
+          persist: true
+  filter:
+    foreach:
+    - s01
+    - s02
+    do:
+      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules filter -- results/filtered/${item}.parquet  #
+        deps ef0e073b4b58'
+      deps:
+      - results/readings/${item}.parquet
+      - workflow/scripts/dataset_filter.py
+      - src/visrssi/__init__.py
+      - src/visrssi/dataset/__init__.py
+      - src/visrssi/dataset/filters.py
+      - src/visrssi/dataset/io.py
+      - src/visrssi/logs.py
+      params:
+      - config.yaml:
+        - filter.method
+        - interpolate.max_gap_s
+      outs:
+      - results/filtered/${item}.parquet:
           persist: true
   interpolate:
     foreach:
@@ -447,6 +477,47 @@ stages:
       outs:
       - results/report/audit/${item}.png:
           persist: true
+  report_filters:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_filters -- results/report/filters.csv
+      results/report/filters.md results/report/filters.png  # deps 87b021699b5f'
+    deps:
+    - data/raw/site.json
+    - data/raw/truth/rssi/s01.parquet
+    - data/raw/truth/rssi/s02.parquet
+    - results/readings/s01.parquet
+    - results/readings/s02.parquet
+    - workflow/scripts/report_filters.py
+    - src/visrssi/__init__.py
+    - src/visrssi/config.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/filters.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/logs.py
+    - src/visrssi/models/__init__.py
+    - src/visrssi/models/catalogue.py
+    - src/visrssi/paths.py
+    - src/visrssi/report/__init__.py
+    - src/visrssi/report/filters.py
+    - src/visrssi/report/plots.py
+    - src/visrssi/report/tables.py
+    - src/visrssi/settings.py
+    - src/visrssi/site.py
+    params:
+    - config.yaml:
+      - filter.causal
+      - filter.fourier
+      - filter.grey
+      - filter.kalman
+      - filter.moving_average
+      - filter.particle
+      - interpolate.max_gap_s
+    outs:
+    - results/report/filters.csv:
+        persist: true
+    - results/report/filters.md:
+        persist: true
+    - results/report/filters.png:
+        persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
       results/report/models.md results/report/rec_curves.png  # deps 977e64d38ff1'
@@ -588,7 +659,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv  # deps 46f95acac0ff'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 821456efd75a'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -600,6 +671,8 @@ stages:
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
+      - src/visrssi/locate/__init__.py
+      - src/visrssi/locate/recorded.py
       - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
@@ -614,14 +687,20 @@ stages:
       - src/visrssi/site.py
       params:
       - config.yaml:
+        - filter.method
+        - interpolate
         - models.${item}
+        - parse
         - train
+        - window
       outs:
       - results/models/${item}/model.pt:
           persist: true
       - results/models/${item}/timing.json:
           persist: true
       - results/models/${item}/predictions.parquet:
+          persist: true
+      - results/models/${item}/settings.json:
           persist: true
       metrics:
       - results/models/${item}/metrics.json:
@@ -635,8 +714,8 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
-        data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet  #
-        deps df78cf2f90ed'
+        data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet
+        data/raw/truth/rssi/${item}.parquet  # deps df78cf2f90ed'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/__init__.py
@@ -671,6 +750,8 @@ stages:
       - data/raw/sessions/${item}/images:
           persist: true
       - data/raw/truth/${item}.parquet:
+          persist: true
+      - data/raw/truth/rssi/${item}.parquet:
           persist: true
   twin_site:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
@@ -711,11 +792,11 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules window -- results/windows/${item}.parquet  #
-        deps 5477cd32229b'
+        deps 50cad673cdf7'
       deps:
       - data/raw/site.json
+      - results/filtered/${item}.parquet
       - results/poses/${item}.parquet
-      - results/readings/${item}.parquet
       - workflow/scripts/dataset_window.py
       - src/visrssi/__init__.py
       - src/visrssi/config.py
