@@ -23,7 +23,7 @@ from torch import nn
 
 from interleaved import fastest_per_call  # benchmarks/interleaved.py, beside this script
 from visrssi import config
-from visrssi.models import nets, registry
+from visrssi.models import nets, reference
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.sequences import Windows
 from visrssi.models.train import Localiser, TrainSettings, _train_epoch, make_deterministic
@@ -51,7 +51,7 @@ def fused_against_separate(settings: dict, batches: list[int], seconds: float) -
     rows = []
     for batch in batches:
         window, target = torch.randn(batch, steps, GATEWAYS), torch.randn(batch, 2)
-        separate = nets.SeparatePerGatewayLSTM(GATEWAYS, hidden, settings["fc_layers"], settings["fc_hidden"])
+        separate = reference.ReferencePerGatewayLSTM(GATEWAYS, hidden, settings["fc_layers"], settings["fc_hidden"])
         fused = nets.PerGatewayLSTM(GATEWAYS, hidden, settings["fc_layers"], settings["fc_hidden"])
         fused.lstms.load_separate(list(separate.lstms))
         fused.head.load_state_dict(separate.head.state_dict())
@@ -90,7 +90,7 @@ def seconds_per_epoch(models_config: dict, train_config: dict, samples: int) -> 
         steps = int(settings["window_s"])
         windows = Windows(rng.normal(size=(samples, steps, GATEWAYS)).astype(np.float32),
                           rng.uniform(0, 10, size=(samples, 2)).astype(np.float32), pd.DataFrame())
-        localiser = Localiser(registry.build_net(name, settings, steps, GATEWAYS), np.full(2, 5.0), np.ones(2))
+        localiser = Localiser(nets.build_net(name, settings, steps, GATEWAYS), np.full(2, 5.0), np.ones(2))
         train = TrainSettings.from_config(train_config, settings)
         optimiser = torch.optim.Adam(localiser.parameters(), lr=train.lr)
         targets = localiser.standardise(torch.from_numpy(windows.labels))

@@ -8,7 +8,7 @@ from torch import nn
 
 from models_toy import GATEWAYS, rssi_dbm, walk
 from visrssi import config
-from visrssi.models import nets, registry
+from visrssi.models import fused_lstm, nets, reference
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.neighbours import KNNRegressor
 from visrssi.models.sequences import Windows, build_windows, time_prefix
@@ -60,7 +60,7 @@ def test_time_prefix_takes_the_earliest_rows():
 @pytest.mark.parametrize("name", NEURAL)
 def test_each_network_maps_windows_to_positions(name):
     torch.manual_seed(0)
-    net = registry.build_net(name, DEFAULTS["models"][name], steps=7, gateways=5)
+    net = nets.build_net(name, DEFAULTS["models"][name], steps=7, gateways=5)
     assert net(torch.randn(4, 7, 5)).shape == (4, 2)
 
 
@@ -68,7 +68,7 @@ def test_each_network_maps_windows_to_positions(name):
 def test_each_network_overfits_a_tiny_batch(name):
     make_deterministic(0, 1)
     settings = {**DEFAULTS["models"][name], "dropout": 0.0}
-    net = registry.build_net(name, settings, steps=6, gateways=5)
+    net = nets.build_net(name, settings, steps=6, gateways=5)
     windows, targets = torch.randn(8, 6, 5), torch.randn(8, 2)
     optimiser = torch.optim.Adam(net.parameters(), lr=3e-3)
     initial = nn.functional.mse_loss(net(windows), targets).item()
@@ -83,7 +83,7 @@ def test_each_network_overfits_a_tiny_batch(name):
 def test_fused_lstms_equal_separate_nn_lstms():
     torch.manual_seed(0)
     separate = [nn.LSTM(1, 16, batch_first=True) for _ in range(5)]
-    fused = nets.FusedLSTMs(5, 16)
+    fused = fused_lstm.FusedLSTMs(5, 16)
     fused.load_separate(separate)
     window = torch.randn(3, 9, 5, requires_grad=True)
     expected = torch.stack([lstm(window[:, :, g : g + 1])[1][0][-1] for g, lstm in enumerate(separate)])
@@ -105,7 +105,7 @@ def test_fused_lstms_equal_separate_nn_lstms():
 
 def test_fused_lstms_backward_passes_gradcheck():
     torch.manual_seed(0)
-    fused = nets.FusedLSTMs(3, 4).double()
+    fused = fused_lstm.FusedLSTMs(3, 4).double()
     names, params = zip(*fused.named_parameters())
 
     def final_states(window, *weights):
@@ -117,20 +117,20 @@ def test_fused_lstms_backward_passes_gradcheck():
 
 def test_per_gateway_model_equals_its_unfused_reference():
     torch.manual_seed(1)
-    reference = nets.SeparatePerGatewayLSTM(5, 8, fc_layers=4, fc_hidden=12)
+    unfused = reference.ReferencePerGatewayLSTM(5, 8, fc_layers=4, fc_hidden=12)
     fused = nets.PerGatewayLSTM(5, 8, fc_layers=4, fc_hidden=12)
-    fused.lstms.load_separate(list(reference.lstms))
-    fused.head.load_state_dict(reference.head.state_dict())
+    fused.lstms.load_separate(list(unfused.lstms))
+    fused.head.load_state_dict(unfused.head.state_dict())
     window, targets = torch.randn(6, 20, 5), torch.randn(6, 2)
-    for model in (reference, fused):
+    for model in (unfused, fused):
         prediction = model(window)
         nn.functional.smooth_l1_loss(prediction, targets).backward()
-    torch.testing.assert_close(prediction, reference(window), rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(prediction, unfused(window), rtol=1e-5, atol=1e-6)
     # The training step sees the same gradients: the head's, and the LSTMs' stacked per gateway.
     for name, param in fused.head.named_parameters():
-        torch.testing.assert_close(param.grad, reference.head.get_parameter(name).grad, rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(param.grad, unfused.head.get_parameter(name).grad, rtol=1e-5, atol=1e-6)
     for name, param in fused.lstms.named_parameters():
-        expected = torch.stack([getattr(lstm, f"{name}_l0").grad for lstm in reference.lstms])
+        expected = torch.stack([getattr(lstm, f"{name}_l0").grad for lstm in unfused.lstms])
         torch.testing.assert_close(param.grad, expected, rtol=1e-5, atol=1e-6)
 
 
@@ -182,7 +182,7 @@ def small_windows(seed, samples=64):
 def train_small(seed=0, patience=50):
     make_deterministic(seed, 1)
     train, val = small_windows(1), small_windows(2, 32)
-    localiser = Localiser(registry.build_net("mlp", DEFAULTS["models"]["mlp"], 4, 5),
+    localiser = Localiser(nets.build_net("mlp", DEFAULTS["models"]["mlp"], 4, 5),
                           train.labels.mean(0), train.labels.std(0))
     settings = TrainSettings(seed=seed, max_epochs=15, time_budget_s=600, batch_size=16, lr=1e-3,
                              lr_halve_every=100, patience=patience)

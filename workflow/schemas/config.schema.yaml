@@ -261,6 +261,7 @@ properties:
           hidden: {type: integer, minimum: 1, default: 128}
           fc_layers: {type: integer, minimum: 1, maximum: 8, default: 3, description: "Linear layers, the output layer included"}
           lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+          weight_decay: {type: number, minimum: 0, default: 0, description: "Adam L2 penalty"}
       rnn: &recurrent
         description: Elman RNN over the window, then an FC head.
         type: object
@@ -274,6 +275,7 @@ properties:
           fc_layers: {type: integer, minimum: 1, maximum: 8, default: 2, description: "Linear layers in the head, the output layer included"}
           fc_hidden: {type: integer, minimum: 1, default: 64}
           lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+          weight_decay: {type: number, minimum: 0, default: 0, description: "Adam L2 penalty"}
       gru:
         description: GRU over the window, then an FC head.
         type: object
@@ -287,6 +289,7 @@ properties:
           fc_layers: {type: integer, minimum: 1, maximum: 8, default: 2}
           fc_hidden: {type: integer, minimum: 1, default: 64}
           lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+          weight_decay: {type: number, minimum: 0, default: 0, description: "Adam L2 penalty"}
       lstm:
         <<: *recurrent
         description: LSTM over the window, then an FC head.
@@ -308,6 +311,7 @@ properties:
           fc_layers: {type: integer, minimum: 1, maximum: 8, default: 4}
           fc_hidden: {type: integer, minimum: 1, default: 128}
           lr: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "Adam, halved every train.lr_halve_every epochs"}
+          weight_decay: {type: number, minimum: 0, default: 0, description: "Adam L2 penalty"}
       transformer:
         description: Transformer encoder (pre-norm, learned positions) over the window, read at the last step.
         type: object
@@ -324,6 +328,7 @@ properties:
           fc_layers: {type: integer, minimum: 1, maximum: 8, default: 2}
           fc_hidden: {type: integer, minimum: 1, default: 64}
           lr: {type: number, exclusiveMinimum: 0, default: 5.0e-4}
+          weight_decay: {type: number, minimum: 0, default: 0, description: "Adam L2 penalty"}
       geometric:
         description: Log-distance ranging plus trilateration; needs gateway positions in site.json, no training.
         type: object
@@ -343,11 +348,29 @@ properties:
     additionalProperties: false
     properties:
       seed: {type: integer, minimum: 0, default: 0}
-      max_epochs: {type: integer, minimum: 1, default: 20, description: "Sized so the default run trains all models in about a minute on 2 cores"}
-      time_budget_s: {type: number, exclusiveMinimum: 0, default: 60, description: "Per model; stopping by it is not reproducible, so size max_epochs to stop first"}
+      max_epochs: {type: integer, minimum: 1, default: 20, description: "Training stops here or by patience, both deterministic"}
+      time_budget_s: {type: number, exclusiveMinimum: 0, default: 1800, description: "Per model, a safety cap only: a stop by it depends on the machine and is reported in metrics.json (stopped_by: time_budget)"}
       batch_size: {type: integer, minimum: 1, default: 64}
       lr_halve_every: {type: integer, minimum: 1, default: 100, description: "StepLR: epochs between halvings of the lr"}
       patience: {type: integer, minimum: 1, default: 5, description: "Epochs without a better val error before stopping"}
+      augment:
+        description: Per-batch perturbations of the training windows (docs/models.md, "Augmentation"); 0 is off.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          receiver_dropout: {type: number, minimum: 0, maximum: 1, default: 0, description: "Chance that a sample loses one receiver's whole window (set to its mean)"}
+          rssi_jitter_db: {type: number, minimum: 0, default: 0, description: "Std of Gaussian noise added to every RSSI cell, dB"}
+          time_shift_s: {type: number, minimum: 0, default: 0, description: "The window lags its label by a uniform 0..this many seconds"}
+      search:
+        description: Optuna search per neural model on the val split (docs/models.md, "Model selection"); costs `trials` trainings per model.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: false}
+          trials: {type: integer, minimum: 1, default: 12, description: "Trainings per model (TPE, seeded by train.seed)"}
+          time_cap_s: {type: number, exclusiveMinimum: 0, default: 3600, description: "Per model, a safety cap: past it no new trial starts and the best trial so far wins (reported as search.stopped_by: time_cap)"}
 
   evaluate:
     type: object

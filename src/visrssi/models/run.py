@@ -18,11 +18,11 @@ import numpy as np
 import pandas as pd
 import torch
 
-from visrssi.models import registry
+from visrssi.models import nets, search
 from visrssi.models.evaluate import error_metrics, euclidean_errors, predictions_table, rec_curve
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.models.sequences import Windows, build_windows, gateway_columns, step_seconds, time_prefix
-from visrssi.models.train import Localiser, TrainSettings, fit, make_deterministic, predict
+from visrssi.models.train import Localiser, TrainResult, TrainSettings, fit, make_deterministic, predict
 from visrssi.site import load_site
 
 log = logging.getLogger(__name__)
@@ -104,22 +104,48 @@ def fit_geometric(splits: Splits, settings: Mapping[str, Any], site_path: Path |
     return Fitted(test, predicted_test, details, {"gateway_xyz": torch.from_numpy(localiser.gateway_xyz)}, {})
 
 
-def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_settings: TrainSettings,
-               threads: int) -> Fitted:
-    train, val, test = _windows(splits, settings["window_s"])
-    make_deterministic(train_settings.seed, threads)
+def _train_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_config: Mapping[str, Any],
+                  threads: int, rssi_std_db: np.ndarray | None) -> tuple[Localiser, TrainResult, Windows, int]:
+    """One seeded training of model `name` on train, stopped and picked on val; never reads test."""
+    train, val = (build_windows(t, settings["window_s"], step_seconds(splits.train)) for t in (splits.train, splits.val))
+    make_deterministic(train_config["seed"], threads)
     steps, gateways = train.features.shape[1:]
-    net = registry.build_net(name, settings, steps, gateways)
+    net = nets.build_net(name, settings, steps, gateways)
     localiser = Localiser(net, train.labels.mean(axis=0), train.labels.std(axis=0) + 1e-6)
-    result = fit(localiser, train, val, train_settings, desc=name)
+    train_settings = TrainSettings.from_config(train_config, settings, step_seconds(splits.train))
+    result = fit(localiser, train, val, train_settings, desc=name, rssi_std_db=rssi_std_db)
     log.info("%s: %s", name, result.summary())
-    checkpoint = {"steps": steps, "state_dict": localiser.state_dict(),
-                  "history": result.history}
+    return localiser, result, train, steps
+
+
+def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_config: Mapping[str, Any],
+               threads: int, rssi_std_db: np.ndarray | None = None) -> Fitted:
+    """Train (after an Optuna search on val when train.search.enabled), then predict test."""
+    selection = None
+    if train_config["search"]["enabled"]:
+        def candidate(chosen: Mapping[str, Any]) -> tuple[float, tuple]:
+            trained = _train_neural(name, splits, chosen, train_config, threads, rssi_std_db)
+            return trained[1].best_val_error_m, trained
+
+        selection = search.select(name, settings, train_config, candidate)
+        settings = selection.settings
+        localiser, result, train, steps = selection.trained
+    else:
+        localiser, result, train, steps = _train_neural(name, splits, settings, train_config, threads, rssi_std_db)
+    test = build_windows(splits.test, settings["window_s"], step_seconds(splits.train))
+    checkpoint = {"steps": steps, "state_dict": localiser.state_dict(), "history": result.history,
+                  "settings": dict(settings)}
     details = {"epochs": result.epochs, "best_epoch": result.best_epoch, "stopped_by": result.stopped_by,
                "val_mean_m": round(result.best_val_error_m, 4), "train_samples": len(train),
-               "parameters": sum(p.numel() for p in net.parameters())}
+               "parameters": sum(p.numel() for p in localiser.net.parameters())}
+    if result.stopped_by == "time_budget":
+        log.warning("%s: the time budget (train.time_budget_s) stopped training at epoch %d; this result "
+                    "depends on the machine's speed", name, result.epochs)
     timing = {"train_seconds": round(result.seconds, 3),
               "seconds_per_epoch": round(result.seconds / max(result.epochs, 1), 4)}
+    if selection is not None:
+        details["search"] = selection.summary()
+        timing["search_seconds"] = round(selection.seconds, 3)
     return Fitted(test, predict(localiser, test), details, checkpoint, timing)
 
 
@@ -134,12 +160,15 @@ def train_and_evaluate(name: str, settings: Mapping[str, Any], train_config: Map
     elif name == "geometric":
         fitted = fit_geometric(splits, settings, dataset["site"], dataset["norm"])
     else:
-        fitted = fit_neural(name, splits, settings, TrainSettings.from_config(train_config, settings), threads)
+        norm = json.loads(Path(dataset["norm"]).read_text())
+        rssi_std_db = np.array([norm["std"][c] for c in gateway_columns(splits.train)])
+        fitted = fit_neural(name, splits, settings, train_config, threads, rssi_std_db)
     errors = euclidean_errors(fitted.predicted, fitted.test.labels)
     metrics = {"model": name, "train_percent": train_percent, "test": error_metrics(errors), **fitted.details}
     timing = {**fitted.timing, "job_seconds": round(time.perf_counter() - started, 3)}
     for path in outputs.values():
         Path(path).parent.mkdir(parents=True, exist_ok=True)
+    # A search's chosen settings in fitted.checkpoint replace the configured ones.
     torch.save({"model": name, "settings": dict(settings), "gateways": gateway_columns(splits.train),
                 "train_percent": train_percent, **fitted.checkpoint}, outputs["model"])
     Path(outputs["metrics"]).write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
@@ -155,7 +184,7 @@ def load_localiser(path: Path | str) -> Localiser:
     """Rebuild a trained neural model from its model.pt, ready for `train.predict`."""
     checkpoint = torch.load(path, weights_only=False)
     name = checkpoint["model"]
-    net = registry.build_net(name, checkpoint["settings"], checkpoint["steps"], len(checkpoint["gateways"]))
+    net = nets.build_net(name, checkpoint["settings"], checkpoint["steps"], len(checkpoint["gateways"]))
     localiser = Localiser(net, np.zeros(2), np.ones(2))
     localiser.load_state_dict(checkpoint["state_dict"])
     return localiser

@@ -1,4 +1,9 @@
-"""Mini-batch training with early stopping on the validation error, deterministic from the seed."""
+"""Mini-batch training with early stopping on the validation error, deterministic from the seed.
+
+Optional augmentations (`train.augment`) perturb each training batch the way a real recording
+varies: a receiver that hears nothing for a while, RSSI fading, and a lag between the radio and
+the position labels. They draw from the training generator, so they stay reproducible.
+"""
 
 from __future__ import annotations
 
@@ -21,6 +26,19 @@ INFERENCE_BATCH = 4096
 
 
 @dataclass(frozen=True)
+class Augment:
+    """Per-batch perturbations of the z-scored windows (all off at 0)."""
+
+    receiver_dropout: float = 0.0  # chance that one sample loses one receiver's whole window (set to its mean)
+    rssi_jitter_db: float = 0.0  # std of Gaussian noise added to every RSSI cell, in dB
+    time_shift_steps: int = 0  # the window lags its label by 0..this many steps (uniform)
+
+    @property
+    def active(self) -> bool:
+        return bool(self.receiver_dropout or self.rssi_jitter_db or self.time_shift_steps)
+
+
+@dataclass(frozen=True)
 class TrainSettings:
     seed: int
     max_epochs: int
@@ -29,13 +47,20 @@ class TrainSettings:
     lr: float
     lr_halve_every: int
     patience: int
+    weight_decay: float = 0.0
+    augment: Augment = Augment()
 
     @classmethod
-    def from_config(cls, train: Mapping[str, Any], model: Mapping[str, Any]) -> "TrainSettings":
-        """The `train` section, with the model's own `lr` (each model entry carries one)."""
+    def from_config(cls, train: Mapping[str, Any], model: Mapping[str, Any],
+                    step_s: float = 1.0) -> "TrainSettings":
+        """The `train` section, with the model's own `lr` and `weight_decay` (each model entry carries them)."""
+        augment = train["augment"]
         return cls(seed=train["seed"], max_epochs=train["max_epochs"],
                    time_budget_s=train["time_budget_s"], batch_size=train["batch_size"],
-                   lr=model["lr"], lr_halve_every=train["lr_halve_every"], patience=train["patience"])
+                   lr=model["lr"], lr_halve_every=train["lr_halve_every"], patience=train["patience"],
+                   weight_decay=model.get("weight_decay", 0.0),
+                   augment=Augment(augment["receiver_dropout"], augment["rssi_jitter_db"],
+                                   int(round(augment["time_shift_s"] / step_s))))
 
 
 @dataclass
@@ -85,13 +110,37 @@ def predict(localiser: Localiser, windows: Windows) -> np.ndarray:
     return torch.cat(chunks).numpy() if chunks else np.zeros((0, 2), np.float32)
 
 
-def _train_epoch(localiser, optimiser, features, targets, batch_size, generator) -> float:
+def augmented(window: torch.Tensor, augment: Augment, rssi_std_db: torch.Tensor,
+              generator: torch.Generator) -> torch.Tensor:
+    """A perturbed copy of a (batch, steps, gateways) batch of z-scored windows."""
+    batch, steps, gateways = window.shape
+    if augment.time_shift_steps:
+        # Lag by s steps: step j reads step j - s, the earliest step repeating (as at a segment start).
+        shift = torch.randint(0, augment.time_shift_steps + 1, (batch, 1), generator=generator)
+        source = (torch.arange(steps)[None, :] - shift).clamp_(min=0)
+        window = torch.gather(window, 1, source[:, :, None].expand(batch, steps, gateways))
+    if augment.rssi_jitter_db:
+        noise = torch.randn(window.shape, generator=generator) * (augment.rssi_jitter_db / rssi_std_db)
+        window = window + noise
+    if augment.receiver_dropout:
+        dropped = torch.rand(batch, generator=generator) < augment.receiver_dropout
+        receiver = torch.randint(0, gateways, (batch,), generator=generator)
+        keep = torch.ones(batch, 1, gateways)
+        keep[dropped.nonzero()[:, 0], 0, receiver[dropped]] = 0.0
+        window = window * keep  # z = 0 is the receiver's training mean: no information
+    return window
+
+
+def _train_epoch(localiser, optimiser, features, targets, settings, rssi_std_db, generator) -> float:
     localiser.train()
     order = torch.randperm(len(features), generator=generator)
     total = 0.0
-    for start in range(0, len(order), batch_size):
-        batch = order[start : start + batch_size]
-        loss = nn.functional.smooth_l1_loss(localiser.net(features[batch]), targets[batch])
+    for start in range(0, len(order), settings.batch_size):
+        batch = order[start : start + settings.batch_size]
+        window = features[batch]
+        if settings.augment.active:
+            window = augmented(window, settings.augment, rssi_std_db, generator)
+        loss = nn.functional.smooth_l1_loss(localiser.net(window), targets[batch])
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()
@@ -100,12 +149,13 @@ def _train_epoch(localiser, optimiser, features, targets, batch_size, generator)
 
 
 def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSettings,
-        desc: str = "train") -> TrainResult:
-    """Train until max_epochs, `patience` epochs without a better val error, or the time budget.
+        desc: str = "train", rssi_std_db: np.ndarray | None = None) -> TrainResult:
+    """Train until max_epochs or `patience` epochs without a better val error (both deterministic).
 
-    The weights of the best validation epoch are restored before returning. Stopping by the time
-    budget depends on the machine's speed, so only the other two stops are reproducible; the
-    result says which one ended the run.
+    `time_budget_s` is only a safety cap: a stop by it depends on the machine's speed, so the result
+    says which stop ended the run (`stopped_by`) and the caller reports it. The weights of the best
+    validation epoch are restored before returning. `rssi_std_db` (per gateway, from norm.json)
+    converts the jitter from dB to z-score units; without it one z unit counts as 1 dB.
     """
     if len(train) == 0 or len(val) == 0:
         raise ValueError(f"{desc}: the train split has {len(train)} samples and val {len(val)}; "
@@ -113,7 +163,9 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
     generator = torch.Generator().manual_seed(settings.seed)
     features = torch.from_numpy(train.features)
     targets = localiser.standardise(torch.tensor(train.labels))
-    optimiser = torch.optim.Adam(localiser.net.parameters(), lr=settings.lr)
+    std_db = torch.tensor(rssi_std_db if rssi_std_db is not None else np.ones(features.shape[2]),
+                             dtype=torch.float32)
+    optimiser = torch.optim.Adam(localiser.net.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
     schedule = torch.optim.lr_scheduler.StepLR(optimiser, step_size=settings.lr_halve_every, gamma=0.5)
     best_error, best_epoch, best_state = math.inf, 0, copy.deepcopy(localiser.state_dict())
     history: list[dict] = []
@@ -121,7 +173,7 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
     started = time.perf_counter()
     progress = tqdm(range(1, settings.max_epochs + 1), desc=desc, file=sys.stderr, mininterval=1.0)
     for epoch in progress:
-        loss = _train_epoch(localiser, optimiser, features, targets, settings.batch_size, generator)
+        loss = _train_epoch(localiser, optimiser, features, targets, settings, std_db, generator)
         schedule.step()
         val_error = float(euclidean_errors(predict(localiser, val), val.labels).mean())
         history.append({"epoch": epoch, "loss": round(loss, 6), "val_mean_m": round(val_error, 4)})
