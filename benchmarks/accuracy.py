@@ -3,7 +3,8 @@
 Runs the real workflow in its own work folder with 14 sessions of 10 min (the issue asks for at
 least 7; the networks are data-limited and 14 still fit the 30-min budget), `twin.render: false`,
 `poses.source: truth` and the twin's patrol walk, then prints the model table, the ablation and
-each goal as a ratio to the KNN baseline of the same run. Usage:
+each goal as a ratio to the KNN baseline of the same run. It changes only the data: every model and
+training setting is config.yaml's. Usage:
 
     .venv/bin/python benchmarks/accuracy.py [--sessions 14] [--duration-s 600] [--cores 2]
 """
@@ -23,11 +24,6 @@ import yaml
 
 from visrssi.paths import REPO_ROOT
 
-# The training sizing that fits the 30-minute budget on 2 cores (see docs/models.md). The
-# per-gateway LSTMs get lr 1e-3 instead of their 1e-4 default: at 1e-4 they need hundreds of epochs,
-# which a CPU cannot give them here (val error 1.62 m after 7 epochs at 1e-4, 1.42 m after 4 at 1e-3).
-TRAIN = {"max_epochs": 30, "time_budget_s": 240, "batch_size": 64, "patience": 8}
-MODELS = {"per_gateway_lstm": {"lr": 1.0e-3}}
 TARGETS = ["results/report/models.csv", "results/report/ablation.csv"]
 
 
@@ -37,11 +33,10 @@ TARGETS = ["results/report/models.csv", "results/report/ablation.csv"]
 ROBOT = {"walk": "patrol"}
 
 
-def bench_config(sessions: int, duration_s: float, max_epochs: int | None) -> dict:
+def bench_config(sessions: int, duration_s: float) -> dict:
     return {"source": "twin", "raw_dir": "data/raw",
             "twin": {"sessions": sessions, "duration_s": float(duration_s), "render": False, "robot": ROBOT},
-            "poses": {"source": "truth"},
-            "train": {**TRAIN, **({"max_epochs": max_epochs} if max_epochs else {})}, "models": MODELS}
+            "poses": {"source": "truth"}}
 
 
 def goals(table: pd.DataFrame) -> list[tuple[str, bool, str]]:
@@ -65,12 +60,11 @@ def main(argv=None) -> int:
     parser.add_argument("--sessions", type=int, default=14)
     parser.add_argument("--duration-s", type=float, default=600)
     parser.add_argument("--cores", type=int, default=2)
-    parser.add_argument("--max-epochs", type=int, default=None, help="override the sizing (smoke runs)")
     parser.add_argument("--workdir", type=Path, default=REPO_ROOT / "benchmarks" / "out" / "accuracy")
     args = parser.parse_args(argv)
     args.workdir.mkdir(parents=True, exist_ok=True)
     config_path = args.workdir / "bench.yaml"
-    config_path.write_text(yaml.safe_dump(bench_config(args.sessions, args.duration_s, args.max_epochs)))
+    config_path.write_text(yaml.safe_dump(bench_config(args.sessions, args.duration_s)))
     started = time.perf_counter()
     command = [sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "-d", str(args.workdir),
                "--configfile", str(REPO_ROOT / "config.yaml"), str(config_path), "--cores", str(args.cores),

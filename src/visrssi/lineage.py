@@ -58,6 +58,8 @@ class StageRecord:
     params: list[ParamRecord]
     deps: list[FileRecord]
     outs: list[FileRecord]
+    # Settings a model search chose on val (metrics.json `search.chosen`), which config.yaml lacks.
+    selected: dict = field(default_factory=dict)
 
     @property
     def stale(self) -> bool:
@@ -88,7 +90,7 @@ class Lineage:
             "dirty_code": self.dirty_code,
             "stages": [
                 {"name": s.name, "cmd": s.cmd, "recorded": s.recorded,
-                 "command_changed": s.command_changed, "stale": s.stale,
+                 "command_changed": s.command_changed, "stale": s.stale, "selected": s.selected,
                  **{key: [with_stale(r) for r in getattr(s, key)]
                     for key in ("code", "params", "deps", "outs")}}
                 for s in self.stages
@@ -167,8 +169,17 @@ def _stage_record(repo, stage) -> tuple[StageRecord, list]:
     record = StageRecord(name=_stage_name(stage, repo), cmd=stage.cmd, recorded=recorded,
                          command_changed=recorded and stage.changed_stage(), code=code,
                          params=_params(stage), deps=deps,
-                         outs=[_file(out, repo) for out in stage.outs])
+                         outs=[_file(out, repo) for out in stage.outs],
+                         selected=_selected(Path(repo.root_dir), [_relpath(out, repo) for out in stage.outs]))
     return record, upstream
+
+
+def _selected(root: Path, outs: list[str]) -> dict:
+    """The values a model search chose, from the stage's metrics.json (empty without a search)."""
+    for out in outs:
+        if out.endswith("metrics.json") and (root / out).is_file():
+            return json.loads((root / out).read_text()).get("search", {}).get("chosen", {})
+    return {}
 
 
 def _artifact_stage(repo, path: Path, shown: str):
@@ -263,6 +274,8 @@ def format_text(lineage: Lineage) -> str:
         for i, p in enumerate(stage.params):
             value = json.dumps(p.value, sort_keys=True)
             lines.append(f"  {'params' if i == 0 else '':8}{p.key} = {value}{_mark(p)}")
+        for i, (key, value) in enumerate(sorted(stage.selected.items())):
+            lines.append(f"  {'chosen' if i == 0 else '':8}{key} = {json.dumps(value)}  (search on val)")
         lines += _files("deps", stage.deps, arrows=True)
         lines += _files("outs", stage.outs)
     if lineage.raw_inputs:

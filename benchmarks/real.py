@@ -1,0 +1,168 @@
+"""Real-data benchmark: the whole pipeline on a real robot BLE recording, with the shipped defaults.
+
+The recording is Kolakowski 2021 (Zenodo, doi 10.5281/zenodo.5457591, CC BY 4.0; M. Kolakowski,
+Sensors 21 (2021) 6270): a robot with LiDAR-SLAM carried a BLE tag through a furnished flat heard
+by 6 receivers. `visrssi import-table` turns its calibration table into raw sessions (one per run)
+with trajectories, `poses.source: trajectory` labels the windows, and the workflow trains and
+scores every model. Only the data and the split are set here; every model and training setting is
+config.yaml's.
+
+The test split is one whole run that neither training nor selection sees: by default the last
+calibration run; with `--test-table` a separate run (the dataset's robot test run), imported the
+same way. The earlier runs are cut in time into train and val (`--val-fraction` of their rows). The
+split fractions are computed from the windowed rows so that the cut falls on the run boundary.
+Prints the model table with ratios to KNN, the goals, the hyperparameters each model ran with (and
+a search's choice when train.search is on), epochs and times. Usage:
+
+    .venv/bin/python benchmarks/real.py [--data DIR] [--test-table CSV] [--cores 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+from visrssi import config
+from visrssi.models.catalogue import NEURAL
+from visrssi.models.search import searched_keys
+from visrssi.paths import REPO_ROOT
+
+DATA = Path("/work/shared/data/kolakowski2021-calibration")
+SITE = "kolakowski2021"
+# How the table maps to the raw contract (SOURCE.md): ns times, blank = not heard, runs split at
+# pauses longer than a minute, the receivers' positions and the flat's walls.
+IMPORT = ["--time", "ts", "--time-unit", "ns", "--yaw", "heading", "--split-gap-s", "60"]
+RECURRENT = ["rnn", "gru", "lstm", "bigru", "bilstm", "per_gateway_lstm"]
+
+
+def visrssi(*args: str) -> None:
+    subprocess.run([sys.executable, "-m", "visrssi.cli", *args], check=True)
+
+
+def import_runs(data: Path, test_table: Path | None, raw: Path) -> tuple[list[str], list[str]]:
+    """Raw sessions of the calibration runs (and the test run); returns (train/val, test) sessions."""
+    common = [*IMPORT, "--raw-dir", str(raw), "--site", SITE, "--receivers", str(data / "anchors.csv"),
+              "--floor-plan", str(data / "layout.csv")]
+    visrssi("import-table", str(data / "calibration_df.csv"), *common, "--session", "calibration")
+    runs = sorted(p.name for p in (raw / "sessions").iterdir())
+    if test_table is None:
+        return runs[:-1], runs[-1:]
+    visrssi("import-table", str(test_table), *common, "--session", "test")
+    return runs, sorted(set(p.name for p in (raw / "sessions").iterdir()) - set(runs))
+
+
+def snakemake(workdir: Path, configs: list[Path], cores: int, targets: list[str]) -> None:
+    command = [sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "-d", str(workdir),
+               "--configfile", str(REPO_ROOT / "config.yaml"), *map(str, configs), "--cores", str(cores),
+               "--quiet", "progress", "--", *targets]
+    if subprocess.run(command).returncode:
+        raise SystemExit(f"the workflow failed; logs under {workdir}/results/logs/")
+
+
+def fractions(workdir: Path, learn: list[str], test: list[str], val_fraction: float) -> list[float]:
+    """Split fractions that put exactly the test runs' windows in test (they come last in time)."""
+    rows = {s: len(pd.read_parquet(workdir / "results" / "filled" / f"{s}.parquet", columns=["t"]))
+            for s in learn + test}
+    starts = {s: pd.read_parquet(workdir / "results" / "filled" / f"{s}.parquet", columns=["t"])["t"].min()
+              for s in learn + test}
+    if max(starts[s] for s in learn) > min(starts[s] for s in test):
+        raise SystemExit(f"the test runs {test} must come after the calibration runs in time "
+                         "(the sequential split puts the latest rows in test)")
+    total = sum(rows.values())
+    test_share = sum(rows[s] for s in test) / total
+    val_share = (1 - test_share) * val_fraction
+    return [1 - test_share - val_share, val_share, test_share]
+
+
+def model_rows(workdir: Path, settings: dict) -> list[str]:
+    table = pd.read_csv(workdir / "results" / "report" / "models.csv")
+    lines = ["| model | mean (m) | x KNN | settings (chosen by the search where marked *) | epochs | stopped by | train s |",
+             "|---|---|---|---|---|---|---|"]
+    knn = float(table.loc[table["key"] == "knn", "mean_m"].iloc[0])
+    for key, mean in zip(table["key"], table["mean_m"]):
+        folder = workdir / "results" / "models" / key
+        metrics = json.loads((folder / "metrics.json").read_text())
+        timing = json.loads((folder / "timing.json").read_text())
+        if key in NEURAL:
+            chosen = metrics.get("search", {}).get("chosen", {})
+            shown = {k: chosen.get(k, settings["models"][key][k]) for k in searched_keys(key)}
+            described = ", ".join(f"{k} {v}{'*' if k in chosen else ''}" for k, v in shown.items())
+        elif key == "knn":
+            described = f"k {metrics['k']}"
+        else:
+            described = settings["models"][key]["method"]
+        seconds = timing.get("search_seconds", timing.get("train_seconds", timing["job_seconds"]))
+        lines.append(f"| {key} | {mean:.3f} | {mean / knn:.3f} | {described} | {metrics.get('epochs', '–')} | "
+                     f"{metrics.get('stopped_by', '–')} | {seconds} |")
+    return lines
+
+
+def goals(table: pd.DataFrame) -> list[tuple[str, bool, str]]:
+    mean = dict(zip(table["key"], table["mean_m"]))
+    knn = mean["knn"]
+    learned = {k: v for k, v in mean.items() if k in NEURAL}
+    best = min(learned, key=learned.get)
+    return [
+        ("every recurrent model beats KNN", all(mean[k] < knn for k in RECURRENT),
+         ", ".join(f"{k} {mean[k] / knn:.2f} x" for k in RECURRENT)),
+        ("per-gateway LSTMs <= 0.80 x KNN", mean["per_gateway_lstm"] <= 0.80 * knn,
+         f"{mean['per_gateway_lstm'] / knn:.3f} x"),
+        ("best model <= 0.75 x KNN", learned[best] <= 0.75 * knn, f"{best}: {learned[best] / knn:.3f} x"),
+    ]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=DATA, help="the recording's folder (SOURCE.md)")
+    parser.add_argument("--test-table", type=Path, help="a separate run for the test split (same columns)")
+    parser.add_argument("--val-fraction", type=float, default=0.18,
+                        help="share of the calibration rows, the latest, that form val (default 0.18, as 0.15 / 0.85)")
+    parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--workdir", type=Path, default=REPO_ROOT / "benchmarks" / "out" / "real")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    if args.workdir.exists():
+        shutil.rmtree(args.workdir)  # a fresh import: import-table refuses to overwrite sessions
+    raw = args.workdir / "data" / "raw"
+    learn, test = import_runs(args.data, args.test_table, raw)
+    base = {"source": "recorded", "raw_dir": "data/raw", "poses": {"source": "trajectory"}}
+    config_path = args.workdir / "bench.yaml"
+    config_path.write_text(yaml.safe_dump(base))
+    filled = [f"results/filled/{s}.parquet" for s in learn + test]
+    snakemake(args.workdir, [config_path], args.cores, filled)
+    split = {"split": {"method": "sequential", "fractions": fractions(args.workdir, learn, test, args.val_fraction)}}
+    config_path.write_text(yaml.safe_dump({**base, **split}))
+    snakemake(args.workdir, [config_path], args.cores, ["results/report/models.csv"])
+    wall = time.perf_counter() - started
+    report = json.loads((args.workdir / "results" / "dataset" / "split.json").read_text())
+    tested = {session for session, _, _ in report["time_ranges"]["test"]}
+    learned = {session for part in ("train", "val") for session, _, _ in report["time_ranges"][part]}
+    if tested != set(test) or learned & tested:
+        raise SystemExit(f"the split did not hold out {test} whole (test holds {sorted(tested)}); "
+                         f"see {args.workdir}/results/dataset/split.json")
+    settings = config.validate(yaml.safe_load((REPO_ROOT / "config.yaml").read_text()))
+    table = pd.read_csv(args.workdir / "results" / "report" / "models.csv")
+    print(f"train/val: {', '.join(learn)}; test: {', '.join(test)}; split rows "
+          f"{ {k: v for k, v in report.items() if k in ('rows', 'achieved')} }")
+    print("\n".join(model_rows(args.workdir, settings)))
+    print()
+    for goal, met, detail in goals(table):
+        print(f"{'PASS' if met else 'MISS'}  {goal}: {detail}")
+    search = settings["train"]["search"]
+    print(f"\ntrain.search: {'on, ' + str(search['trials']) + ' trials per model' if search['enabled'] else 'off'}; "
+          f"wall time, import to report: {wall:.0f} s on --cores {args.cores}; load average at the end "
+          f"(1/5/15 min): {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
