@@ -85,7 +85,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
-        results/sfm/${item}/audit.parquet  # deps 8725b983f804'
+        results/sfm/${item}/audit.parquet  # deps c6c09c553863'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
@@ -95,6 +95,14 @@ stages:
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/audit.py
+      - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/poses.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
+      params:
+      - config.yaml:
+        - poses.max_gap_s
       outs:
       - results/sfm/${item}/audit.json:
           persist: true
@@ -325,7 +333,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
         results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps 019c0b19d896'
+        deps 5bc6f213d087'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
@@ -333,7 +341,10 @@ stages:
       - workflow/scripts/parse.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
-      - src/visrssi/parse.py
+      - src/visrssi/parse/__init__.py
+      - src/visrssi/parse/checks.py
+      - src/visrssi/parse/decode.py
+      - src/visrssi/parse/reasons.py
       - src/visrssi/site.py
       params:
       - config.yaml:
@@ -353,7 +364,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps 0021a646cc43'
+        deps aed977190a65'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
@@ -363,10 +374,14 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - poses.max_gap_s
         - poses.source
+        - window.seconds
       outs:
       - results/poses/${item}.parquet:
           persist: true
