@@ -64,17 +64,21 @@ models:
   lstm: {window_s: 20, hidden: 64, fc_layers: 2}
   bigru: {window_s: 20, hidden: 64, fc_layers: 2}
   bilstm: {window_s: 20, hidden: 64, fc_layers: 2}
-  per_gateway_lstm: {window_s: 20, hidden: 128, fc_layers: 4, lr: 1.0e-4}
+  per_gateway_lstm: {window_s: 20, hidden: 128, fc_layers: 4, lr: 1.0e-3}
   transformer: {window_s: 20, d_model: 64, layers: 2}
   geometric: {method: weighted_centroid, path_loss_exponent: 2.5}
 
+# Training stops by epochs or patience (deterministic); the time budget is only a safety cap
+# (docs/models.md, "Training"). The search is off: it costs `trials` trainings per model.
 train:
   seed: 0
-  max_epochs: 20
-  time_budget_s: 60
+  max_epochs: 30
+  time_budget_s: 1800
   batch_size: 64
   lr_halve_every: 100
-  patience: 5
+  patience: 8
+  augment: {receiver_dropout: 0, rssi_jitter_db: 0, time_shift_s: 0}
+  search: {enabled: false, trials: 12}
 
 evaluate:
   ablation_percents: [25, 50, 75, 100]

@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv  # deps f36ba87f6ace'
+        results/ablation/train_${item}/rec.csv  # deps d38c41e90e45'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -25,10 +25,11 @@ stages:
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
+      - src/visrssi/models/fused_lstm.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
-      - src/visrssi/models/registry.py
       - src/visrssi/models/run.py
+      - src/visrssi/models/search.py
       - src/visrssi/models/sequences.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
@@ -490,7 +491,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv  # deps f36ba87f6ace'
+        results/models/${item}/rec.csv  # deps d38c41e90e45'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -503,10 +504,11 @@ stages:
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
+      - src/visrssi/models/fused_lstm.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
-      - src/visrssi/models/registry.py
       - src/visrssi/models/run.py
+      - src/visrssi/models/search.py
       - src/visrssi/models/sequences.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py

@@ -324,7 +324,7 @@ properties:
           hidden: {type: integer, minimum: 1, default: 128}
           fc_layers: {type: integer, minimum: 1, maximum: 8, default: 4}
           fc_hidden: {type: integer, minimum: 1, default: 128}
-          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "Adam, halved every train.lr_halve_every epochs"}
+          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "Adam, halved every train.lr_halve_every epochs; the original's 1e-4 needs hundreds of epochs (docs/models.md)"}
           weight_decay: {type: number, minimum: 0, default: 0, description: "Adam L2 penalty"}
       transformer:
         description: Transformer encoder (pre-norm, learned positions) over the window, read at the last step.
@@ -362,11 +362,11 @@ properties:
     additionalProperties: false
     properties:
       seed: {type: integer, minimum: 0, default: 0}
-      max_epochs: {type: integer, minimum: 1, default: 20, description: "Training stops here or by patience, both deterministic"}
+      max_epochs: {type: integer, minimum: 1, default: 30, description: "Training stops here or by patience, both deterministic"}
       time_budget_s: {type: number, exclusiveMinimum: 0, default: 1800, description: "Per model, a safety cap only: a stop by it depends on the machine and is reported in metrics.json (stopped_by: time_budget)"}
       batch_size: {type: integer, minimum: 1, default: 64}
       lr_halve_every: {type: integer, minimum: 1, default: 100, description: "StepLR: epochs between halvings of the lr"}
-      patience: {type: integer, minimum: 1, default: 5, description: "Epochs without a better val error before stopping"}
+      patience: {type: integer, minimum: 1, default: 8, description: "Epochs without a better val error before stopping"}
       augment:
         description: Per-batch perturbations of the training windows (docs/models.md, "Augmentation"); 0 is off.
         type: object
