@@ -70,6 +70,21 @@ def test_changed_raw_data_code_and_params_are_flagged(tracked_folder):
     assert trace.raw_inputs[0].stale and trace.stale
 
 
+def test_a_model_search_choice_shows_under_its_stage(tmp_path):
+    run(["git", "init", "-q"], tmp_path)
+    run(["dvc", "init", "-q"], tmp_path)
+    chosen = {"lr": 0.0007, "hidden": 32}
+    (tmp_path / "trained.json").write_text(json.dumps({"search": {"chosen": chosen, "trials": []}}))
+    (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({"stages": {"train": {
+        "cmd": "cp trained.json metrics.json", "deps": ["trained.json"],
+        "metrics": [{"metrics.json": {"cache": False}}]}}}))
+    run(["dvc", "repro", "-q"], tmp_path)
+    trace = lineage.trace("metrics.json", cwd=tmp_path)
+    assert trace.stages[0].selected == chosen
+    assert "  chosen  hidden = 32  (search on val)\n          lr = 0.0007  (search on val)" in lineage.format_text(trace)
+    assert trace.to_dict()["stages"][0]["selected"] == chosen
+
+
 @pytest.mark.e2e
 def test_metrics_of_a_model_trace_back_to_the_payloads(tiny_run):
     root = tiny_run.root
