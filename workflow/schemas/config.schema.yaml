@@ -249,9 +249,9 @@ properties:
   models:
     description: >
       One entry per localisation model (docs/models.md). Defaults follow the original work
-      (Puglisi et al. 2022): window lengths, 1-4 FC layers, hidden 128 and lr 1e-4 for the
-      per-gateway LSTMs. The other networks default to a larger lr so that they converge within
-      the small default epoch budget.
+      (Puglisi et al. 2022) in window lengths, 1-4 FC layers and hidden 128 for the per-gateway
+      LSTMs; every network's lr is 1e-3 (the Transformer's 5e-4), because the original's 1e-4
+      needs hundreds of epochs. train.search can choose lr, width, window and weight decay on val.
     type: object
     default: {}
     additionalProperties: false
