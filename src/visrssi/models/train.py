@@ -58,7 +58,7 @@ class TrainSettings:
         return cls(seed=train["seed"], max_epochs=train["max_epochs"],
                    time_budget_s=train["time_budget_s"], batch_size=train["batch_size"],
                    lr=model["lr"], lr_halve_every=train["lr_halve_every"], patience=train["patience"],
-                   weight_decay=model.get("weight_decay", 0.0),
+                   weight_decay=model["weight_decay"],
                    augment=Augment(augment["receiver_dropout"], augment["rssi_jitter_db"],
                                    int(round(augment["time_shift_s"] / step_s))))
 
@@ -164,7 +164,7 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
     features = torch.from_numpy(train.features)
     targets = localiser.standardise(torch.tensor(train.labels))
     std_db = torch.tensor(rssi_std_db if rssi_std_db is not None else np.ones(features.shape[2]),
-                             dtype=torch.float32)
+                          dtype=torch.float32)
     optimiser = torch.optim.Adam(localiser.net.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
     schedule = torch.optim.lr_scheduler.StepLR(optimiser, step_size=settings.lr_halve_every, gamma=0.5)
     best_error, best_epoch, best_state = math.inf, 0, copy.deepcopy(localiser.state_dict())
