@@ -70,11 +70,10 @@ def snakemake(workdir: Path, configs: list[Path], cores: int, targets: list[str]
 
 def fractions(workdir: Path, learn: list[str], test: list[str], val_fraction: float) -> list[float]:
     """Split fractions that put exactly the test runs' windows in test (they come last in time)."""
-    rows = {s: len(pd.read_parquet(workdir / "results" / "filled" / f"{s}.parquet", columns=["t"]))
-            for s in learn + test}
-    starts = {s: pd.read_parquet(workdir / "results" / "filled" / f"{s}.parquet", columns=["t"])["t"].min()
-              for s in learn + test}
-    if max(starts[s] for s in learn) > min(starts[s] for s in test):
+    times = {s: pd.read_parquet(workdir / "results" / "filled" / f"{s}.parquet", columns=["t"])["t"]
+             for s in learn + test}
+    rows = {s: len(t) for s, t in times.items()}
+    if max(times[s].max() for s in learn) > min(times[s].min() for s in test):
         raise SystemExit(f"the test runs {test} must come after the calibration runs in time "
                          "(the sequential split puts the latest rows in test)")
     total = sum(rows.values())
