@@ -22,6 +22,7 @@ from torch import nn
 from visrssi.locate.model import LocatingModel
 from visrssi.locate.recorded import ModelFolderError
 from visrssi.models import nets
+from visrssi.models.separate_lstms import SeparatePerGatewayLSTM
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.train import Localiser
 
@@ -44,13 +45,13 @@ class PortableLocaliser(nn.Module):
         return self.localiser((rssi_dbm - self.rssi_mean) / self.rssi_std)
 
 
-def separate_lstms(fused: nets.PerGatewayLSTM) -> nets.SeparatePerGatewayLSTM:
+def separate_lstms(fused: nets.PerGatewayLSTM) -> SeparatePerGatewayLSTM:
     """The same per-gateway LSTMs as one `nn.LSTM` each (the fused state dict is theirs stacked)."""
     groups, four_hidden, _ = fused.lstms.weight_ih.shape
     hidden = four_hidden // 4
     fc_layers = sum(isinstance(m, nn.Linear) for m in fused.head)
     fc_hidden = fused.head[0].out_features if fc_layers > 1 else hidden
-    separate = nets.SeparatePerGatewayLSTM(groups, hidden, fc_layers, fc_hidden)
+    separate = SeparatePerGatewayLSTM(groups, hidden, fc_layers, fc_hidden)
     with torch.no_grad():
         for g, lstm in enumerate(separate.lstms):
             for name in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"):
