@@ -22,6 +22,10 @@ include: "workflow/rules/models.smk"
 include: "workflow/rules/report.smk"
 
 
+# Every rule's script gets its package modules as the input `code`, so editing one reruns its jobs.
+add_code_inputs(workflow)
+
+
 rule all:
     default_target: True
     input:

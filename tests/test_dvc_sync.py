@@ -5,30 +5,30 @@ import shutil
 import pytest
 import yaml
 
-from visrssi import dvc_sync
+from visrssi import dag, dvc_sync, dvc_yaml
 from visrssi.paths import REPO_ROOT
 
 from conftest import project_copy, run
 
 
 def test_dvc_yaml_is_in_step_with_the_snakefile():
-    assert dvc_sync.sync(check=True), "dvc.yaml drifted from the Snakefile: run `visrssi dvc-sync`"
+    assert dvc_sync.sync(check=True, root=REPO_ROOT), "dvc.yaml drifted from the Snakefile: run `visrssi dvc-sync`"
 
 
 def test_every_rule_is_a_stage_with_the_rule_outputs_and_params():
     document = yaml.safe_load((REPO_ROOT / "dvc.yaml").read_text())
-    jobs = dvc_sync.snakemake_jobs(REPO_ROOT)
-    assert {j.rule for j in jobs} | {dvc_sync.GUARD_STAGE} == set(document["stages"])
-    stages = dvc_sync.expand_stages(document)
+    jobs = dag.snakemake_jobs(REPO_ROOT)
+    assert {j.rule for j in jobs} | {dvc_yaml.GUARD_STAGE} == set(document["stages"])
+    stages = dvc_yaml.expand_stages(document)
     written = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
     for job in jobs:
-        stage = stages[dvc_sync.stage_name(job.rule, job.wildcards)]
-        assert sorted(dvc_sync.stage_outputs(stage)) == sorted(job.outputs)
+        stage = stages[dvc_yaml.stage_name(job.rule, job.wildcards)]
+        assert sorted(dvc_yaml.stage_outputs(stage)) == sorted(job.outputs)
         assert set(job.inputs) <= set(stage["deps"])
         assert job.script in stage["deps"]
         params = [p for entry in stage.get("params", []) for p in entry["config.yaml"]]
-        assert params in (dvc_sync.tracked_params(job, written),
-                          dvc_sync.tracked_params(job, written, coarse=True))
+        assert params in (dvc_yaml.tracked_params(job, written),
+                          dvc_yaml.tracked_params(job, written, coarse=True))
         assert stage["cmd"].split(" -- ")[1].split("  # deps ")[0].split() == job.outputs
 
 
@@ -44,42 +44,42 @@ def test_drift_is_detected(tmp_path):
 
 
 def test_wildcard_values_are_templated_only_as_whole_names():
-    job = dvc_sync.Job(rule="train", wildcards={"model": "lstm"},
+    job = dag.Job(rule="train", wildcards={"model": "lstm"},
                        inputs=["results/dataset/train.parquet", "results/models/bilstm/x"],
                        outputs=["results/models/lstm/model.pt", "results/models/lstm/metrics.json"],
                        directories=set(), params=["models.lstm", "train"], script=None)
-    body = dvc_sync.build_dvc_yaml([job])["stages"]["train"]
+    body = dvc_yaml.build_dvc_yaml([job])["stages"]["train"]
     assert body["foreach"] == ["lstm"]
     assert body["do"]["deps"] == ["results/dataset/train.parquet", "results/models/bilstm/x"]
-    assert dvc_sync.stage_outputs(body["do"]) == ["results/models/${item}/model.pt",
+    assert dvc_yaml.stage_outputs(body["do"]) == ["results/models/${item}/model.pt",
                                                   "results/models/${item}/metrics.json"]
     assert body["do"]["params"] == [{"config.yaml": ["models.${item}", "train"]}]
 
 
 def test_jobs_that_differ_beyond_their_wildcards_are_refused():
-    make = lambda s, extra: dvc_sync.Job(  # noqa: E731
+    make = lambda s, extra: dag.Job(  # noqa: E731
         rule="parse", wildcards={"session": s}, inputs=[f"raw/{s}.jsonl", *extra],
         outputs=[f"out/{s}.parquet"], directories=set(), params=[], script=None)
     with pytest.raises(ValueError, match="rule parse"):
-        dvc_sync.build_dvc_yaml([make("s01", []), make("s02", ["raw/extra"])])
+        dvc_yaml.build_dvc_yaml([make("s01", []), make("s02", ["raw/extra"])])
 
 
 def test_only_params_written_in_config_yaml_are_tracked():
-    job = dvc_sync.Job(rule="train", wildcards={"model": "knn"}, inputs=[], outputs=["m/knn.pt"],
+    job = dag.Job(rule="train", wildcards={"model": "knn"}, inputs=[], outputs=["m/knn.pt"],
                        directories=set(), script=None,
                        params=["models.knn", "train", "twin.sessions", "twin.seed"])
     written = {"models": {"knn": {"window_s": 1}}, "twin": {"seed": 7}}
     # DVC refuses params missing from the file; `twin` as a whole would hold twin.sessions
-    assert dvc_sync.tracked_params(job, written) == ["models.knn", "twin.seed"]
-    assert dvc_sync.tracked_params(job, written, coarse=True) == ["models", "twin.seed"]
+    assert dvc_yaml.tracked_params(job, written) == ["models.knn", "twin.seed"]
+    assert dvc_yaml.tracked_params(job, written, coarse=True) == ["models", "twin.seed"]
 
 
 def test_the_guard_stage_depends_on_what_sets_the_session_list():
     twin = {"source": "twin", "twin": {"sessions": 3}}
-    assert dvc_sync.guard_stage(twin)["params"] == [{"config.yaml": ["twin.sessions"]}]
+    assert dvc_yaml.guard_stage(twin)["params"] == [{"config.yaml": ["twin.sessions"]}]
     # left to its default, twin.sessions reaches DVC only as a change of the whole file
-    assert dvc_sync.guard_stage({"source": "twin"})["deps"] == ["config.yaml"]
+    assert dvc_yaml.guard_stage({"source": "twin"})["deps"] == ["config.yaml"]
     recorded = {"source": "recorded", "raw_dir": "elsewhere/raw"}
-    assert dvc_sync.guard_stage(recorded)["deps"] == ["elsewhere/raw/sessions"]
-    assert all(dvc_sync.guard_stage(c)["cmd"] == "visrssi dvc-sync --check" for c in (twin, recorded))
-    assert not any({"outs", "metrics", "plots"} & set(dvc_sync.guard_stage(c)) for c in (twin, recorded))
+    assert dvc_yaml.guard_stage(recorded)["deps"] == ["elsewhere/raw/sessions"]
+    assert all(dvc_yaml.guard_stage(c)["cmd"] == "visrssi dvc-sync --check" for c in (twin, recorded))
+    assert not any({"outs", "metrics", "plots"} & set(dvc_yaml.guard_stage(c)) for c in (twin, recorded))

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from visrssi import dvc_sync
+from visrssi.dag import loaded_workflow
 from visrssi.config import merge
 from visrssi.models.catalogue import MODELS
 
@@ -41,7 +41,7 @@ class DagJob:
 
 
 def dag(root: Path) -> list[DagJob]:
-    with dvc_sync.loaded_workflow(root) as workflow:
+    with loaded_workflow(root) as workflow:
         return [DagJob(rule=job.rule.name, session=job.wildcards_dict.get("session"),
                        params=frozenset(dict(job.params.items()).get("settings", {})),
                        inputs=frozenset(map(str, job.input)), outputs=frozenset(map(str, job.output)),

@@ -4,14 +4,14 @@ import pytest
 import yaml
 from snakemake.cli import get_argument_parser
 
-from visrssi import dvc_sync
+from visrssi import dag
 from visrssi.paths import REPO_ROOT
 
 PROFILES = sorted((REPO_ROOT / "profiles").glob("*/config.yaml"))
 
 
 def test_every_rule_declares_threads_memory_and_runtime():
-    with dvc_sync.loaded_workflow(REPO_ROOT) as workflow:
+    with dag.loaded_workflow(REPO_ROOT) as workflow:
         rules = [rule for rule in workflow.rules if rule.output]
         lacking = []
         for rule in rules:

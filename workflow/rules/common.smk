@@ -7,7 +7,8 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
 
 from visrssi import config as visrssi_config
-from visrssi import dvc_sync
+from visrssi import dvc_lock, dvc_sync
+from visrssi.code_deps import add_code_inputs
 from visrssi.sessions import SESSION_ID, session_ids
 
 min_version("9.27")
@@ -56,4 +57,4 @@ def keep_dvc_yaml_in_step(log_file):
 
 def record_in_dvc_lock(log_file):
     """After a successful run, record what was built in dvc.lock so both tools agree."""
-    dvc_sync.commit_built(workflow.dag.jobs)
+    dvc_lock.commit_built(workflow.dag.jobs)
