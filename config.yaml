@@ -1,4 +1,4 @@
-# VisRSSI pipeline configuration. Validated against workflow/schemas/config.schema.yaml
+# VisRSSI pipeline configuration. Validated against src/visrssi/config.schema.yaml
 # (defaults are filled in from there). DVC reads its params from this same file.
 
 # Where the raw data comes from: `twin` generates it, `recorded` uses data/raw as provided.

@@ -21,7 +21,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from visrssi.paths import REPO_ROOT
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 # The training sizing that fits the 30-minute budget on 2 cores (see docs/models.md). The
 # per-gateway LSTMs get lr 1e-3 instead of their 1e-4 default: at 1e-4 they need hundreds of epochs,

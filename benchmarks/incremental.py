@@ -25,9 +25,8 @@ from pathlib import Path
 import yaml
 
 from visrssi.config import merge
-from visrssi.paths import REPO_ROOT
 
-sys.path.insert(0, str(REPO_ROOT / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from conftest import TINY_CONFIG, project_copy, run  # noqa: E402  (the tests' project copy)
 
 

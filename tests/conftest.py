@@ -12,9 +12,10 @@ from pathlib import Path
 import pytest
 
 from visrssi import dvc_sync
-from visrssi.paths import REPO_ROOT
 
-TINY_CONFIG = Path(__file__).parent / "configs" / "tiny.yaml"
+REPO_ROOT = Path(__file__).resolve().parents[1]
+PROJECT_CONFIG = REPO_ROOT / "config.yaml"
+TINY_CONFIG = REPO_ROOT / "tests" / "configs" / "tiny.yaml"
 VENV_BIN = str(Path(sys.executable).parent)
 
 

@@ -7,11 +7,12 @@ import pytest
 import yaml
 
 from visrssi import config
-from visrssi.paths import DEFAULT_CONFIG, REPO_ROOT
+
+from conftest import PROJECT_CONFIG, REPO_ROOT
 
 
 def test_shipped_config_is_valid_and_defaults_fill_in():
-    resolved = config.load(DEFAULT_CONFIG)
+    resolved = config.load(PROJECT_CONFIG)
     assert resolved["source"] == "twin"
     minimal = config.validate({})
     assert minimal["window"]["agg"] == "mean"
@@ -36,20 +37,20 @@ def test_validate_does_not_modify_its_input():
 ])
 def test_mistakes_name_the_key(override, message):
     with pytest.raises(config.ConfigError) as err:
-        config.validate(config.merge(config.load(DEFAULT_CONFIG), override))
+        config.validate(config.merge(config.load(PROJECT_CONFIG), override))
     text = str(err.value)
     assert message in text
     assert "\n" not in text
 
 
 def test_select_returns_dotted_keys():
-    resolved = config.load(DEFAULT_CONFIG)
+    resolved = config.load(PROJECT_CONFIG)
     picked = config.select(resolved, "twin.seed", "window")
     assert picked == {"twin.seed": resolved["twin"]["seed"], "window": resolved["window"]}
 
 
 def test_snakemake_stops_before_any_job_on_a_bad_key(tmp_path):
-    bad = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    bad = yaml.safe_load(PROJECT_CONFIG.read_text())
     bad["window"]["seconds"] = -1
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(bad))

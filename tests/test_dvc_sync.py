@@ -6,9 +6,8 @@ import pytest
 import yaml
 
 from visrssi import dag, dvc_sync, dvc_yaml
-from visrssi.paths import REPO_ROOT
 
-from conftest import project_copy, run
+from conftest import REPO_ROOT, project_copy, run
 
 
 def test_dvc_yaml_is_in_step_with_the_snakefile():

@@ -5,7 +5,8 @@ import yaml
 from snakemake.cli import get_argument_parser
 
 from visrssi import dag
-from visrssi.paths import REPO_ROOT
+
+from conftest import REPO_ROOT
 
 PROFILES = sorted((REPO_ROOT / "profiles").glob("*/config.yaml"))
 

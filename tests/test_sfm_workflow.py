@@ -12,8 +12,9 @@ import pytest
 import yaml
 
 from visrssi import config
-from visrssi.paths import DEFAULT_CONFIG, REPO_ROOT
 from visrssi.sfm import features, mapping, matching
+
+from conftest import PROJECT_CONFIG, REPO_ROOT
 
 SFM_RULES = {"keyframes", "features", "match", "map", "align"}
 
@@ -74,7 +75,7 @@ def test_deterministic_sfm_repeats_the_workflow_to_the_byte(tiny_run, tmp_path):
 
 def dry_run_rules(tmp_path, overrides: dict, *targets: str) -> set[str]:
     """The rules Snakemake would run for `targets` (dry run, nothing is built)."""
-    config = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    config = yaml.safe_load(PROJECT_CONFIG.read_text())
     for section, values in overrides.items():
         config.setdefault(section, {}).update(values)
     config["raw_dir"] = str(tmp_path / "raw")

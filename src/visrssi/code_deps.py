@@ -13,6 +13,8 @@ import ast
 import os
 from pathlib import Path
 
+from visrssi.paths import PACKAGE_DIR
+
 PACKAGE = "visrssi"
 CODE_INPUT = "code"
 
@@ -24,9 +26,7 @@ def package_source(project: Path) -> Path:
     checkout = Path(project) / "src" / PACKAGE
     if (checkout / "__init__.py").is_file():
         return checkout
-    import visrssi
-
-    return Path(visrssi.__file__).resolve().parent
+    return PACKAGE_DIR
 
 
 def module_deps(script: Path, package_dir: Path) -> list[Path]:

@@ -1,7 +1,12 @@
-"""Where the project's own files live, so code and tests find them without guessing."""
+"""Where the files the package reads live.
+
+The package's own data (the config schema, the twin's worlds, the collector's schema) is package
+data, found beside the code, so a plain `pip install .` works as an editable one does. The project's
+files (config.yaml, the Snakefile, dvc.yaml) are the working directory's, as for snakemake, dvc and git.
+"""
 
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-CONFIG_SCHEMA = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
-DEFAULT_CONFIG = REPO_ROOT / "config.yaml"
+PACKAGE_DIR = Path(__file__).resolve().parent
+CONFIG_SCHEMA = PACKAGE_DIR / "config.schema.yaml"
+DEFAULT_CONFIG = Path("config.yaml")

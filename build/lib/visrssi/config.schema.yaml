@@ -1,0 +1,364 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: VisRSSI pipeline configuration
+description: >
+  Every key the workflow reads. Unknown keys are rejected, and missing keys take the default
+  given here. Each section is owned by one stage group; see docs/config.md.
+type: object
+additionalProperties: false
+properties:
+  source:
+    description: Where the raw data comes from.
+    enum: [twin, recorded]
+    default: twin
+  raw_dir:
+    description: Folder holding the raw-data contract (docs/data-format.md).
+    type: string
+    default: data/raw
+
+  twin:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      seed: {type: integer, minimum: 0, default: 7}
+      sessions: {type: integer, minimum: 1, maximum: 99, default: 2}
+      duration_s: {type: number, exclusiveMinimum: 0, maximum: 86400, default: 150}
+      camera_hz: {type: number, exclusiveMinimum: 0, maximum: 30, default: 1.0}
+      world: {type: string, default: office-160m2, description: "A bundled world (src/visrssi/twin/worlds/<name>.yaml) or a path to a world YAML file"}
+      world_overrides:
+        type: object
+        default: {}
+        description: "Deep-merged into the world description (dicts merge, lists and values replace); see docs/twin.md"
+      render: {type: boolean, default: true, description: "false writes payloads and truth only, images/ stays empty (use with poses.source: truth)"}
+      camera:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "The robot's level pinhole camera, also used for the reference images"
+        properties:
+          width: {type: integer, minimum: 64, maximum: 4096, default: 640}
+          height: {type: integer, minimum: 48, maximum: 4096, default: 480}
+          hfov_deg: {type: number, minimum: 20, maximum: 150, default: 65, description: "Horizontal field of view"}
+          texels_per_m: {type: number, minimum: 16, maximum: 512, default: 128, description: "Texture resolution of every surface (mip-mapped)"}
+      degrade:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "Camera degradations applied to every rendered frame"
+        properties:
+          enabled: {type: boolean, default: true}
+          exposure_time_s: {type: number, minimum: 0, maximum: 0.2, default: 0.03, description: "Sets the motion blur from turning and driving"}
+          vibration_px: {type: number, minimum: 0, maximum: 20, default: 1.5, description: "Largest vertical shake blur, pixels"}
+          defocus_px: {type: number, minimum: 0, maximum: 5, default: 0.6, description: "Gaussian blur sigma, pixels"}
+          read_noise: {type: number, minimum: 0, maximum: 0.2, default: 0.012, description: "Sensor read-noise sigma (fraction of full scale)"}
+          shot_noise: {type: number, minimum: 0, maximum: 0.3, default: 0.04, description: "Photon noise: sigma = shot_noise * sqrt(signal)"}
+          exposure_drift_ev: {type: number, minimum: 0, maximum: 2, default: 0.3, description: "Std of the slow exposure drift, EV"}
+          exposure_tau_s: {type: number, exclusiveMinimum: 0, default: 40, description: "Correlation time of exposure and white-balance drift"}
+          auto_exposure: {type: number, minimum: 0, maximum: 1, default: 0.6, description: "How strongly auto-exposure pulls mean brightness to mid-grey"}
+          white_balance_drift: {type: number, minimum: 0, maximum: 0.3, default: 0.04, description: "Std of each channel's white-balance gain drift"}
+          vignetting: {type: number, minimum: 0, maximum: 0.9, default: 0.3, description: "Brightness loss in the image corners"}
+          radial_k1: {type: number, minimum: -0.5, maximum: 0.5, default: 0.0, description: "Radial distortion (COLMAP SIMPLE_RADIAL k); 0 keeps a PINHOLE camera"}
+          jpeg_quality: {type: integer, minimum: 10, maximum: 100, default: 85}
+      robot:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          walk: {enum: [explore, patrol], default: explore, description: "explore: always head for the least-visited floor cell (uniform cover, no route repeats); patrol: a fixed loop of stops per site, as a survey robot drives (docs/twin.md)"}
+          patrol:
+            type: object
+            default: {}
+            additionalProperties: false
+            description: "The patrol walk (walk: patrol)"
+            properties:
+              waypoints: {type: integer, minimum: 2, maximum: 50, default: 6, description: "Stops of the loop, spread over the floor from the twin seed"}
+              jitter_m: {type: number, minimum: 0, maximum: 2, default: 0.15, description: "Each visit aims within this of the stop, in x and y"}
+              detour_prob: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "Chance of heading for another stop than the loop's next"}
+              pause_prob: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "Chance of pausing at a stop"}
+              pause_s:
+                type: array
+                items: {type: number, minimum: 0, maximum: 600}
+                minItems: 2
+                maxItems: 2
+                default: [2.0, 8.0]
+                description: "[min, max] length of a pause, drawn uniformly"
+          speed_min_m_s: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.3, description: "Cruise speed is drawn per leg between min and max"}
+          speed_max_m_s: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.5}
+          max_turn_rate_deg_s: {type: number, exclusiveMinimum: 0, maximum: 180, default: 15, description: "With frames up to ~1.4 s apart this keeps consecutive frames within ~20 deg of yaw"}
+          max_turn_accel_deg_s2: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 60}
+          radius_m: {type: number, minimum: 0.05, maximum: 1, default: 0.3, description: "The robot never comes closer than this to an obstacle"}
+          clearance_m: {type: number, minimum: 0, maximum: 1, default: 0.15, description: "Extra margin kept by the path planner"}
+          lookahead_m: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.15, description: "Waypoint switching distance of the path follower"}
+          explore_scale_m: {type: number, exclusiveMinimum: 0, default: 4.0, description: "Nearer unvisited cells are preferred with weight exp(-distance / scale)"}
+          turn_speed_m_s: {type: number, minimum: 0, maximum: 1, default: 0.1, description: "Forward speed kept while turning (on an arc, not on the spot)"}
+          camera_forward_m: {type: number, minimum: 0, maximum: 1, default: 0.2, description: "Camera ahead of the rotation centre; truth and labels are the camera centre"}
+      radio:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "BLE propagation and gateway behaviour; defaults and their sources are in docs/twin.md"
+        properties:
+          rssi_1m_dbm: {type: number, minimum: -90, maximum: -30, default: -59}
+          rssi_1m_spread_db: {type: number, minimum: 0, maximum: 10, default: 2.0, description: "Std of each gateway's RSSI at 1 m"}
+          tx_power_spread_db: {type: number, minimum: 0, maximum: 10, default: 1.0, description: "Std of each beacon's transmit power"}
+          path_loss_exponent:
+            type: array
+            items: {type: number, minimum: 1, maximum: 6}
+            minItems: 2
+            maxItems: 2
+            default: [1.8, 3.0]
+            description: "[min, max]: each gateway's log-distance exponent is drawn uniformly in this range"
+          wall_loss_db:
+            type: object
+            default: {}
+            additionalProperties: false
+            description: "COST-231 multi-wall loss per wall crossed"
+            properties:
+              light: {type: number, minimum: 0, maximum: 30, default: 3.4}
+              heavy: {type: number, minimum: 0, maximum: 40, default: 6.9}
+          shadowing_sigma_db: {type: number, minimum: 0, maximum: 15, default: 5.0}
+          shadowing_decorrelation_m: {type: number, exclusiveMinimum: 0, maximum: 50, default: 3.0}
+          drift_sigma_db: {type: number, minimum: 0, maximum: 10, default: 2.0, description: "Std of each gateway's slow drift within a session"}
+          drift_tau_s: {type: number, exclusiveMinimum: 0, default: 600}
+          rician_k_db: {type: number, minimum: -30, maximum: 30, default: 0.0, description: "Rician K-factor of the fast fading; very low means Rayleigh"}
+          channel_offset_sigma_db: {type: number, minimum: 0, maximum: 10, default: 1.5, description: "Fixed gain difference between the 3 advertising channels, per gateway"}
+          heading_loss_db: {type: number, minimum: 0, maximum: 30, default: 8.0, description: "Robot beacons: loss when the gateway is straight behind the antenna lobe"}
+          sensitivity_dbm: {type: number, minimum: -130, maximum: -60, default: -100}
+          loss_base: {type: number, minimum: 0, maximum: 1, default: 0.05, description: "Packet loss close to a gateway"}
+          loss_d50_m: {type: number, exclusiveMinimum: 0, default: 14.0, description: "Distance at which half the remaining packets are lost"}
+          loss_width_m: {type: number, exclusiveMinimum: 0, default: 3.0}
+          interference_noise_db: {type: number, minimum: 0, maximum: 20, default: 4.0, description: "Extra RSSI noise std in the interference zone"}
+          interference_loss: {type: number, minimum: 0, maximum: 1, default: 0.3, description: "Extra packet loss in the interference zone"}
+          adv_delay_max_ms: {type: number, minimum: 0, maximum: 10, default: 10, description: "BLE advDelay added to every advertising interval"}
+          clock_offset_sigma_s: {type: number, minimum: 0, maximum: 60, default: 0.4, description: "Std of each gateway's clock offset"}
+          clock_drift_ppm: {type: number, minimum: 0, maximum: 1000, default: 20}
+          upload_interval_s: {type: number, minimum: 0.1, maximum: 60, default: 1.0}
+          upload_jitter_s: {type: number, minimum: 0, maximum: 1, default: 0.05}
+          duplicate_filter: {type: boolean, default: true, description: "Each upload reports every beacon at most once (its latest advert), as a Minew G1 with duplicate filtering does; false reports every advert heard"}
+          latency_median_s: {type: number, minimum: 0, maximum: 5, default: 0.05, description: "Network latency, log-normal"}
+          missed_upload_prob: {type: number, minimum: 0, maximum: 1, default: 0.01}
+          dropout_rate_per_h: {type: number, minimum: 0, maximum: 100, default: 2.0, description: "Gateway drop-outs per hour"}
+          dropout_mean_s: {type: number, minimum: 0, maximum: 3600, default: 10.0}
+
+  parse:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      rssi_min_dbm: {type: integer, minimum: -200, maximum: 0, default: -110, description: "Readings below are physically implausible and quarantined"}
+      rssi_max_dbm: {type: integer, minimum: -100, maximum: 20, default: 0}
+      session_slack_s: {type: number, minimum: 0, default: 5, description: "Readings this far outside the session's span are still accepted"}
+
+  keyframes:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: Which images SfM reconstructs, and how the other images get their pose (docs/sfm.md).
+    properties:
+      select: {enum: [time, motion, all], default: time, description: "time: the image nearest each multiple of interval_s; motion: a new keyframe once the optical flow from the last one reaches min_flow_px; all: every usable image"}
+      interval_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 1.0, description: "Keyframe spacing in seconds with select: time"}
+      min_flow_px: {type: number, exclusiveMinimum: 0, maximum: 1000, default: 40, description: "Median optical flow in pixels since the last keyframe that makes a new one (select: motion)"}
+      max_interval_s: {type: number, exclusiveMinimum: 0, maximum: 60, default: 2.0, description: "Longest time between keyframes with select: motion, however little the view changes"}
+      others: {enum: [interpolate, register], default: interpolate, description: "Non-keyframes: interpolated in time between registered images, or registered into the model (on a 5 Hz twin session: p95 label error 8.8 instead of 22.6 mm, for 4.1x the SfM CPU time; docs/sfm.md)"}
+
+  sfm:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: pycolmap feature extraction, matching and mapping (docs/sfm.md).
+    properties:
+      max_num_features: {type: integer, minimum: 64, maximum: 65536, default: 2048, description: "SIFT features per image"}
+      first_octave: {type: integer, minimum: -1, maximum: 4, default: 0, description: "SIFT first octave; -1 upsamples the image first (slower, more small features)"}
+      matcher: {enum: [sequential, exhaustive], default: sequential, description: "sequential: each keyframe with the next `overlap` ones in time, plus every reference image with every keyframe; exhaustive: all pairs"}
+      overlap: {type: integer, minimum: 1, maximum: 1000, default: 10, description: "Keyframes ahead in time that each keyframe is matched with (matcher: sequential)"}
+      mapper: {enum: [auto, incremental, global], default: auto, description: "auto: incremental up to global_above keyframes, global (GLOMAP) above"}
+      global_above: {type: integer, minimum: 0, default: 1000, description: "With mapper: auto, sessions with more keyframes use global mapping. Measured (benchmarks/sfm.py, docs/sfm.md): incremental takes less CPU time up to 1000 keyframes (341 s against 514 s), global at 1400 (756 s against 2072 s); between 1000 and 1400 is not measured"}
+      min_registered_fraction: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "The map step fails, naming the session, when its largest model holds fewer of the keyframes (the others are interpolated or left unlabelled; the audit reports the fraction)"}
+      fallback: {type: boolean, default: true, description: "When an incremental model does not align whole (the align step's check, align.*, fails or leaves keyframes out), map globally too and keep the model that aligns more keyframes (docs/sfm.md)"}
+      seed: {type: integer, minimum: 0, default: 0, description: "Random seed of the two-view RANSAC in matching and of the mappers"}
+      deterministic: {type: boolean, default: true, description: "Run features, match and map on one thread each: the databases, models and poses are then byte-identical from run to run (the threaded mapper is not). One session alone takes 1.27x the wall time and 0.90x the CPU time of 2 threads; with 2 sessions or more, Snakemake runs two such jobs side by side on 2 cores (docs/sfm.md)"}
+
+  align:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: Sim3 from the reference images' surveyed centres (docs/sfm.md).
+    properties:
+      min_common_images: {type: integer, minimum: 3, default: 3, description: "Registered reference images needed; fewer fails the session, naming them"}
+      max_error_m: {type: number, exclusiveMinimum: 0, default: 0.25, description: "RANSAC inlier threshold, and the largest RMSE of the kept reference images after alignment"}
+      max_outlier_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.2, description: "Share of the registered reference images (rounded down) whose worst residuals may be left out of the RMSE as registered in the wrong place; each one is listed in align/<s>.json"}
+      max_speed_m_s: {type: number, exclusiveMinimum: 0, default: 1.0, description: "Fastest the camera can move; where the aligned camera centres jump faster (plus align.max_error_m), the track is split, and a piece that no reference image confirms is left unregistered (docs/sfm.md)"}
+      min_kept_fraction: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "Share of the keyframes that must lie on a confirmed part of the track; fewer fails the session, listing the images left out"}
+
+  poses:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      source: {enum: [sfm, truth], default: sfm, description: "truth uses the twin's true image poses without SfM: for ablations and paper-scale runs without rendering"}
+      max_gap_s: {type: number, minimum: 0, default: 5, description: "Images without an SfM pose are interpolated in time between registered images at most this far apart; others get no position"}
+
+  window:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      seconds: {type: number, exclusiveMinimum: 0, maximum: 3600, default: 1, description: "Width of a window; one dataset row per target beacon and window"}
+      agg: {enum: [mean, median, max, last], default: mean, description: "How a gateway's readings of a beacon within one window become one RSSI value"}
+      clock: {enum: [collector, gateway], default: collector, description: "Time base: readings corrected per gateway to the collector's clock (estimated from received_at), or the gateways' own timestamps as sent"}
+
+  interpolate:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      max_gap_s: {type: number, minimum: 0, default: 10, description: "Longest time between the measured values around a gap that is still bridged linearly (also bounds the image spacing a window's label may be interpolated over); 0 fills nothing"}
+
+  split:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      method: {enum: [sequential, bhattacharyya], default: sequential, description: "sequential: three contiguous time ranges; bhattacharyya: time blocks dealt so the splits' label histograms match"}
+      fractions:
+        type: array
+        items: {type: number, minimum: 0, maximum: 1}
+        minItems: 3
+        maxItems: 3
+        default: [0.7, 0.15, 0.15]
+        description: "Fractions of rows for train, val and test; they must sum to 1"
+      block_s: {type: number, exclusiveMinimum: 0, default: 30, description: "Length of the contiguous time blocks the bhattacharyya method deals to the splits"}
+      seed: {type: integer, minimum: 0, default: 0, description: "Seeds the bhattacharyya method's starting deals"}
+      tolerance: {type: number, minimum: 0, maximum: 0.5, default: 0.02, description: "Largest allowed |achieved - requested| fraction per split for the bhattacharyya method"}
+      bin_m: {type: number, exclusiveMinimum: 0, default: 1.0, description: "Cell size of the 2-D label histograms behind the Bhattacharyya coefficient"}
+
+  models:
+    description: >
+      One entry per localisation model (docs/models.md). Defaults follow the original work
+      (Puglisi et al. 2022): window lengths, 1-4 FC layers, hidden 128 and lr 1e-4 for the
+      per-gateway LSTMs. The other networks default to a larger lr so that they converge within
+      the small default epoch budget.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      knn:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 1, description: "Seconds of RSSI history in one fingerprint"}
+          k_candidates: {type: array, items: {type: integer, minimum: 1}, minItems: 1, default: [1, 2, 3, 5, 7, 10, 15, 20, 30, 50], description: "k is the candidate with the lowest val error"}
+          weights: {enum: [uniform, distance], default: uniform}
+      mlp:
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 3}
+          hidden: {type: integer, minimum: 1, default: 128}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 3, description: "Linear layers, the output layer included"}
+          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      rnn: &recurrent
+        description: Elman RNN over the window, then an FC head.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 20}
+          hidden: {type: integer, minimum: 1, default: 64}
+          layers: {type: integer, minimum: 1, maximum: 4, default: 1, description: "Stacked recurrent layers"}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 2, description: "Linear layers in the head, the output layer included"}
+          fc_hidden: {type: integer, minimum: 1, default: 64}
+          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      gru:
+        description: GRU over the window, then an FC head.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 15}
+          hidden: {type: integer, minimum: 1, default: 64}
+          layers: {type: integer, minimum: 1, maximum: 4, default: 1}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 2}
+          fc_hidden: {type: integer, minimum: 1, default: 64}
+          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-3}
+      lstm:
+        <<: *recurrent
+        description: LSTM over the window, then an FC head.
+      bigru:
+        <<: *recurrent
+        description: Bidirectional GRU over the window, then an FC head.
+      bilstm:
+        <<: *recurrent
+        description: Bidirectional LSTM over the window, then an FC head.
+      per_gateway_lstm:
+        description: One LSTM per gateway over its own RSSI; the final states feed an MLP.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 20}
+          hidden: {type: integer, minimum: 1, default: 128}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 4}
+          fc_hidden: {type: integer, minimum: 1, default: 128}
+          lr: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "Adam, halved every train.lr_halve_every epochs"}
+      transformer:
+        description: Transformer encoder (pre-norm, learned positions) over the window, read at the last step.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 20}
+          d_model: {type: integer, minimum: 1, default: 64}
+          heads: {type: integer, minimum: 1, default: 4, description: "Must divide d_model"}
+          layers: {type: integer, minimum: 1, maximum: 8, default: 2}
+          feedforward: {type: integer, minimum: 1, default: 128}
+          dropout: {type: number, minimum: 0, maximum: 0.9, default: 0.1}
+          fc_layers: {type: integer, minimum: 1, maximum: 8, default: 2}
+          fc_hidden: {type: integer, minimum: 1, default: 64}
+          lr: {type: number, exclusiveMinimum: 0, default: 5.0e-4}
+      geometric:
+        description: Log-distance ranging plus trilateration; needs gateway positions in site.json, no training.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true, description: "Also needs every gateway's position in site.json"}
+          method: {enum: [weighted_centroid, least_squares], default: weighted_centroid, description: "weighted_centroid measured 2.6 m against 4.4 m for least_squares on the twin (docs/models.md)"}
+          rssi_at_1m_dbm: {type: number, minimum: -120, maximum: 0, default: -59}
+          path_loss_exponent: {type: number, minimum: 1, maximum: 6, default: 2.5, description: "Mid-range of the indoor literature values (1.8-3)"}
+          beacon_height_m: {type: number, minimum: 0, maximum: 10, default: 1.0}
+
+  train:
+    description: Gradient training of the neural models (each model's lr is in its models entry).
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      seed: {type: integer, minimum: 0, default: 0}
+      max_epochs: {type: integer, minimum: 1, default: 20, description: "Sized so the default run trains all models in about a minute on 2 cores"}
+      time_budget_s: {type: number, exclusiveMinimum: 0, default: 60, description: "Per model; stopping by it is not reproducible, so size max_epochs to stop first"}
+      batch_size: {type: integer, minimum: 1, default: 64}
+      lr_halve_every: {type: integer, minimum: 1, default: 100, description: "StepLR: epochs between halvings of the lr"}
+      patience: {type: integer, minimum: 1, default: 5, description: "Epochs without a better val error before stopping"}
+
+  evaluate:
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      rec_step_m: {type: number, exclusiveMinimum: 0, default: 0.05, description: "Threshold step of the REC curves"}
+      ablation_model: {enum: [knn, mlp, rnn, gru, lstm, bigru, bilstm, per_gateway_lstm, transformer], default: per_gateway_lstm}
+      ablation_percents:
+        description: Shares of the training data (its first rows in time) for the training-size ablation
+        type: array
+        items: {type: integer, minimum: 1, maximum: 100}
+        minItems: 1
+        default: [25, 50, 75, 100]

@@ -1,0 +1,80 @@
+"""The Snakemake DAG as plain data: every job's rule, wildcards, files, params and script.
+
+It is built through Snakemake's API without running anything, for `visrssi dvc-sync` (which turns
+each job into a DVC stage) and for the tests that derive from the DAG which jobs a change reruns.
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass
+class Job:
+    """One Snakemake job, as plain data."""
+
+    rule: str
+    wildcards: dict[str, str]
+    inputs: list[str]
+    outputs: list[str]
+    directories: set[str]
+    params: list[str]
+    script: str | None
+
+
+@contextmanager
+def loaded_workflow(workdir: Path, configfiles: list[Path] | None = None,
+                    config: dict | None = None, targets: tuple[str, ...] = ("all",)):
+    """The Snakemake workflow object with its DAG for `targets` built, without running anything."""
+    from snakemake.api import SnakemakeApi
+    from snakemake.settings.enums import Quietness
+    from snakemake.settings.types import (ConfigSettings, DAGSettings, OutputSettings,
+                                          ResourceSettings)
+
+    workdir = Path(workdir).resolve()
+    settings = ConfigSettings(configfiles=[Path(f).resolve() for f in (configfiles or [])],
+                              config=config or {})
+    cwd = Path.cwd()
+    try:
+        with SnakemakeApi(OutputSettings(quiet={Quietness.ALL})) as api:
+            workflow_api = api.workflow(resource_settings=ResourceSettings(cores=1),
+                                        config_settings=settings,
+                                        snakefile=workdir / "Snakefile", workdir=workdir)
+            workflow_api.dag(DAGSettings(targets=set(targets), forceall=True))
+            workflow = workflow_api._workflow
+            workflow._prepare_dag(forceall=True, ignore_incomplete=True, lock_warn_only=True)
+            workflow._build_dag()
+            yield workflow
+    finally:
+        os.chdir(cwd)
+
+
+def snakemake_jobs(workdir: Path, configfiles: list[Path] | None = None,
+                   config: dict | None = None, targets: tuple[str, ...] = ("all",)) -> list[Job]:
+    """Every job in the DAG for `targets`, built without running anything."""
+    from snakemake.io import is_flagged
+
+    workdir = Path(workdir).resolve()
+    with loaded_workflow(workdir, configfiles, config, targets) as workflow:
+        jobs = []
+        for job in workflow.dag.jobs:
+            if job.rule.name in targets:
+                continue
+            script = job.rule.script
+            if script is not None:
+                script = os.path.relpath(
+                    Path(job.rule.basedir.get_path_or_uri(secret_free=True)) / script, workdir)
+            settings_param = dict(job.params.items()).get("settings", {})
+            jobs.append(Job(
+                rule=job.rule.name,
+                wildcards=dict(job.wildcards_dict),
+                inputs=sorted(set(map(str, job.input))),
+                outputs=[str(f) for f in job.output],
+                directories={str(f) for f in job.output if is_flagged(f, "directory")},
+                params=sorted(settings_param),
+                script=script,
+            ))
+    return sorted(jobs, key=lambda j: (j.rule, sorted(j.wildcards.items())))

@@ -1,0 +1,58 @@
+"""Z-score the RSSI columns with statistics from the training split only.
+
+`norm.json` keeps the column order with each column's mean and std, so inference can apply the
+same transform to new readings. Labels stay in metres.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+
+from visrssi.dataset.columns import gateway_names, rssi_columns
+from visrssi.dataset.export import write_parquet
+from visrssi.dataset.io import write_json
+
+
+class NormalizeError(ValueError):
+    """The tables cannot be normalised; the message names the column or split."""
+
+
+def fit(train: pd.DataFrame) -> dict:
+    """Mean and std (population) per rssi_<gw> column of the training rows."""
+    columns = rssi_columns(gateway_names(train))
+    if train.empty:
+        raise NormalizeError("the train split is empty; check split.fractions and results/dataset/split.json")
+    values = train[columns].to_numpy(dtype=np.float64)
+    if np.isnan(values).any():
+        raise NormalizeError("the train split holds NaN RSSI; the interpolate step must drop those rows")
+    std = values.std(axis=0)
+    # A gateway that reads the same value on every training row carries no information: scale 1.
+    std = np.where(std > 0, std, 1.0)
+    return {"columns": columns, "source": "train", "rows": len(train),
+            "mean": dict(zip(columns, values.mean(axis=0).round(9).tolist())),
+            "std": dict(zip(columns, std.round(9).tolist()))}
+
+
+def apply(table: pd.DataFrame, norm: dict, split: str = "table") -> pd.DataFrame:
+    """A copy of `table` with the norm's columns z-scored as float32; refuses to emit NaN."""
+    columns = norm["columns"]
+    mean = np.array([norm["mean"][c] for c in columns])
+    std = np.array([norm["std"][c] for c in columns])
+    z = (table[columns].to_numpy(dtype=np.float64) - mean) / std
+    if np.isnan(z).any():
+        bad = [c for c, has in zip(columns, np.isnan(z).any(axis=0)) if has]
+        raise NormalizeError(f"{split}: NaN in {', '.join(bad)} after normalising; no NaN may reach a model")
+    out = table.copy()
+    out[columns] = z.astype(np.float32)
+    return out
+
+
+def main(inputs: Mapping[str, str], outputs: Mapping[str, str], norm_path: str) -> None:
+    """Fit on inputs["train"], apply to every split, write the normalised tables and norm.json."""
+    norm = fit(pd.read_parquet(inputs["train"]))
+    for name, path in inputs.items():
+        write_parquet(apply(pd.read_parquet(path), norm, name), outputs[name])
+    write_json(norm, norm_path)

@@ -1,0 +1,288 @@
+"""Split the filled windows of all sessions into train, val and test without leaks.
+
+All target beacons ride the same robot, so rows at the same moment always go to the same split.
+- `sequential`: the sessions in time order, cut into three contiguous time ranges whose row counts
+  are closest to the fractions.
+- `bhattacharyya`: contiguous time blocks of `block_s` seconds are dealt to the splits so that the
+  splits' 2-D label histograms match: a seeded greedy deal close to the fractions, then a local
+  search (block moves and swaps) that maximises the mean pairwise Bhattacharyya coefficient while
+  keeping every fraction within `tolerance`.
+Afterwards `segment` numbers the runs of rows that share session, beacon, split and gap-free
+segment, uniquely across the dataset, so sequence windows built inside a segment never cross a
+split or a gap.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from visrssi.dataset.io import write_json, write_table
+
+log = logging.getLogger(__name__)
+
+SPLITS = ("train", "val", "test")
+METHODS = ("sequential", "bhattacharyya")
+PAIRS = list(itertools.combinations(range(len(SPLITS)), 2))
+RESTARTS = 4  # seeded starting deals of the local search; the best one wins
+SWAP_CANDIDATES = 24  # per split pair and side: the blocks whose single move scores best
+
+
+class SplitError(ValueError):
+    """The split cannot meet its settings; the message says which setting to change."""
+
+
+@dataclass(frozen=True)
+class SplitSettings:
+    method: str = "sequential"
+    fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)
+    block_s: float = 30.0
+    seed: int = 0
+    tolerance: float = 0.02
+    bin_m: float = 1.0
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"split.method '{self.method}' is not one of {', '.join(METHODS)}")
+        if len(self.fractions) != 3 or abs(sum(self.fractions) - 1) > 1e-6:
+            raise ValueError(f"split.fractions {list(self.fractions)} must be 3 numbers summing to 1")
+        object.__setattr__(self, "fractions", tuple(float(f) for f in self.fractions))
+
+
+@dataclass
+class SplitResult:
+    tables: dict[str, pd.DataFrame]
+    report: dict
+
+
+def time_order(table: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Per row: the session's rank (sessions ordered by their first window) and the time's rank."""
+    first = table.groupby("session", sort=True)["t"].min().sort_values(kind="stable")
+    rank = pd.Series(np.arange(len(first)), index=first.index)
+    session_rank = rank.reindex(table["session"]).to_numpy()
+    t = table["t"].to_numpy(dtype=np.int64)
+    moments = np.stack([session_rank, t], axis=1)
+    _, time_rank = np.unique(moments, axis=0, return_inverse=True)
+    return session_rank, time_rank.ravel()
+
+
+def time_blocks(table: pd.DataFrame, session_rank: np.ndarray, block_s: float) -> np.ndarray:
+    """Per row: a block id, numbering `block_s`-long stretches of each session in time order."""
+    t = table["t"].to_numpy(dtype=np.int64)
+    start = pd.Series(t).groupby(session_rank).transform("min").to_numpy()
+    index = (t - start) // int(round(block_s * 1e9))
+    _, block = np.unique(np.stack([session_rank, index], axis=1), axis=0, return_inverse=True)
+    return block.ravel()
+
+
+def sequential_assignment(time_rank: np.ndarray, fractions: tuple[float, ...]) -> np.ndarray:
+    """Split per row: each moment goes where the middle of its rows falls on the cumulative fractions."""
+    rows = np.bincount(time_rank).astype(np.float64)
+    middle = (np.cumsum(rows) - rows / 2) / rows.sum()
+    per_moment = np.searchsorted(np.cumsum(fractions)[:-1], middle, side="right")
+    return per_moment[time_rank]
+
+
+def label_histograms(x: np.ndarray, y: np.ndarray, group: np.ndarray, n_groups: int, bin_m: float
+                     ) -> np.ndarray:
+    """Counts of labels per grid cell (`bin_m` square) for each group: shape (n_groups, cells)."""
+    ix = np.floor((x - x.min()) / bin_m).astype(np.int64)
+    iy = np.floor((y - y.min()) / bin_m).astype(np.int64)
+    cell = ix * (iy.max() + 1) + iy
+    n_cells = int(cell.max()) + 1
+    return np.bincount(group * n_cells + cell, minlength=n_groups * n_cells).reshape(n_groups, n_cells)
+
+
+def _root_density(counts: np.ndarray) -> np.ndarray:
+    return np.sqrt(counts / np.maximum(counts.sum(axis=-1, keepdims=True), 1))
+
+
+def bhattacharyya(p_counts: np.ndarray, q_counts: np.ndarray) -> np.ndarray:
+    """Bhattacharyya coefficient sum(sqrt(p * q)) of histograms given as counts (last axis = cells)."""
+    return (_root_density(p_counts) * _root_density(q_counts)).sum(axis=-1)
+
+
+class _BlockDeal:
+    """Scores deals of blocks to splits: mean pairwise coefficient, minus a steep penalty per unit
+    of fraction outside the tolerance, so feasibility always comes first."""
+
+    PENALTY = 100.0
+
+    def __init__(self, hist: np.ndarray, fractions, tolerance: float):
+        # Counts are exact in float32 (< 2**24), and the candidate arrays are 3x faster to score.
+        self.hist = hist.astype(np.float32)
+        self.sizes = hist.sum(axis=1).astype(np.float64)
+        self.total = self.sizes.sum()
+        self.fractions = np.asarray(fractions)
+        self.tolerance = tolerance
+
+    def violation(self, counts: np.ndarray) -> np.ndarray:
+        """counts: (..., 3) rows per split -> the summed excess over the tolerance."""
+        excess = np.abs(counts / self.total - self.fractions) - self.tolerance
+        return np.clip(excess, 0, None).sum(axis=-1)
+
+    def score(self, split_hist: np.ndarray) -> np.ndarray:
+        """split_hist: (..., 3, cells)."""
+        roots = _root_density(split_hist)
+        coefficient = sum((roots[..., i, :] * roots[..., j, :]).sum(axis=-1) for i, j in PAIRS) / len(PAIRS)
+        return coefficient - self.PENALTY * self.violation(split_hist.sum(axis=-1))
+
+    def split_hist(self, assign: np.ndarray) -> np.ndarray:
+        return np.stack([self.hist[assign == k].sum(axis=0) for k in range(len(SPLITS))])
+
+    def initial(self, rng: np.random.Generator) -> np.ndarray:
+        """Blocks in random order, each to the split furthest below its fraction."""
+        assign = np.empty(len(self.hist), dtype=np.int64)
+        filled = np.zeros(len(SPLITS))
+        for block in rng.permutation(len(self.hist)):  # one step per block, not per row
+            k = int(np.argmax(self.fractions - filled / self.total))
+            assign[block] = k
+            filled[k] += self.sizes[block]
+        return assign
+
+    def improve(self, assign: np.ndarray) -> tuple[np.ndarray, float]:
+        """Best-improvement local search over single moves and swaps until nothing helps."""
+        assign = assign.copy()
+        current = self.split_hist(assign)
+        best = float(self.score(current))
+        for _ in range(20 * len(self.hist)):
+            moves = self._moves(assign, current)
+            candidates = list(moves.values()) + self._swaps(current, moves)
+            score, change = max(((float(s.max()), c[int(np.argmax(s))]) for c, s in candidates if len(s)),
+                                key=lambda pair: pair[0])
+            if score <= best + 1e-12:
+                break
+            for block, k in change:
+                current[assign[block]] -= self.hist[block]
+                current[k] += self.hist[block]
+                assign[block] = k
+            best = score
+        return assign, best
+
+    def _trial(self, current: np.ndarray, source: int, target: int, delta: np.ndarray) -> np.ndarray:
+        """Split histograms after moving `delta` (candidates x cells) from `source` to `target`."""
+        trial = np.empty((len(delta),) + current.shape, dtype=current.dtype)
+        trial[:] = current
+        trial[:, source] -= delta
+        trial[:, target] += delta
+        return trial
+
+    def _moves(self, assign, current) -> dict:
+        """(source, target) -> every such block move as [[block, target]] changes, and their scores."""
+        out = {}
+        for source, target in itertools.permutations(range(len(SPLITS)), 2):
+            blocks = np.flatnonzero(assign == source)
+            changes = np.stack([blocks, np.full_like(blocks, target)], axis=1)[:, None, :]
+            out[source, target] = (changes, self.score(self._trial(current, source, target, self.hist[blocks])))
+        return out
+
+    def _swaps(self, current, moves) -> list:
+        """Swaps between the best-moving blocks of each pair of splits, and their scores."""
+        def best_blocks(source, target):
+            changes, scores = moves[source, target]
+            return changes[np.argsort(-scores, kind="stable")[:SWAP_CANDIDATES], 0, 0]
+
+        out = []
+        for i, j in PAIRS:
+            a, b = (grid.ravel() for grid in np.meshgrid(best_blocks(i, j), best_blocks(j, i), indexing="ij"))
+            changes = np.stack([np.stack([a, np.full_like(a, j)], axis=1),
+                                np.stack([b, np.full_like(b, i)], axis=1)], axis=1)
+            out.append((changes, self.score(self._trial(current, i, j, self.hist[a] - self.hist[b]))))
+        return out
+
+
+def balanced_assignment(hist: np.ndarray, settings: SplitSettings) -> np.ndarray:
+    """Split per block maximising the label-histogram match within the fraction tolerance."""
+    deal = _BlockDeal(hist, settings.fractions, settings.tolerance)
+    rng = np.random.default_rng(settings.seed)
+    best_assign, best_score = None, -np.inf
+    for _ in range(RESTARTS):
+        assign, score = deal.improve(deal.initial(rng))
+        if score > best_score:
+            best_assign, best_score = assign, score
+    counts = np.bincount(best_assign, weights=deal.sizes, minlength=len(SPLITS))
+    if deal.violation(counts) > 0:
+        achieved = ", ".join(f"{s} {c / deal.total:.3f}" for s, c in zip(SPLITS, counts))
+        raise SplitError(
+            f"the {len(hist)} blocks of split.block_s={settings.block_s} s cannot meet "
+            f"split.fractions {list(settings.fractions)} within ±{settings.tolerance} "
+            f"(best: {achieved}); lower split.block_s or record more data")
+    return best_assign
+
+
+def assign_splits(table: pd.DataFrame, settings: SplitSettings) -> SplitResult:
+    """Split the concatenated filled tables of all sessions; see the module docstring."""
+    if table.empty:
+        raise SplitError("no complete windows in any session; see results/interpolate/*.json for why")
+    session_rank, time_rank = time_order(table)
+    block = time_blocks(table, session_rank, settings.block_s)
+    x, y = table["x"].to_numpy(), table["y"].to_numpy()
+    if settings.method == "sequential":
+        split = sequential_assignment(time_rank, settings.fractions)
+    else:
+        hist = label_histograms(x, y, block, int(block.max()) + 1, settings.bin_m)
+        split = balanced_assignment(hist, settings)[block]
+
+    order = np.lexsort((table["t"].to_numpy(), pd.factorize(table["beacon"], sort=True)[0], session_rank))
+    ordered = table.iloc[order].reset_index(drop=True)
+    split, session_rank, block = split[order], session_rank[order], block[order]
+    beacon = pd.factorize(ordered["beacon"])[0]
+    local = ordered["segment"].to_numpy()
+    starts = np.r_[True, (np.diff(session_rank) != 0) | (np.diff(beacon) != 0)
+                   | (np.diff(local) != 0) | (np.diff(split) != 0)]
+    ordered["segment"] = np.cumsum(starts) - 1
+
+    hist = label_histograms(ordered["x"].to_numpy(), ordered["y"].to_numpy(), split, len(SPLITS),
+                            settings.bin_m)
+    report = _report(ordered, split, block, hist, settings)
+    tables = {name: ordered[split == k].reset_index(drop=True) for k, name in enumerate(SPLITS)}
+    return SplitResult(tables=tables, report=report)
+
+
+def _report(ordered: pd.DataFrame, split: np.ndarray, block: np.ndarray, hist: np.ndarray,
+            settings: SplitSettings) -> dict:
+    rows = np.bincount(split, minlength=len(SPLITS))
+    pairs = {}
+    for i, j in PAIRS:
+        coefficient = float(bhattacharyya(hist[i], hist[j]))
+        pairs[f"{SPLITS[i]}-{SPLITS[j]}"] = {
+            "coefficient": round(coefficient, 6),
+            "distance": round(float(-np.log(coefficient)) if coefficient > 0 else float("inf"), 6),
+        }
+    # Runs of consecutive time that went to the same split, as [session, first t, last t].
+    by_time = ordered.assign(split=split, block=block).sort_values(["block", "t"], kind="stable")
+    starts = (by_time["split"].diff() != 0) | (by_time["session"] != by_time["session"].shift())
+    runs = by_time.groupby(np.cumsum(starts.to_numpy()), sort=True).agg(
+        split=("split", "first"), session=("session", "first"), first=("t", "min"), last=("t", "max"))
+    ranges = {name: [] for name in SPLITS}
+    for run in runs.itertuples():  # one step per run of blocks, not per row
+        ranges[SPLITS[run.split]].append([str(run.session), int(run.first), int(run.last)])
+    return {
+        "method": settings.method,
+        "seed": settings.seed,
+        "block_s": settings.block_s,
+        "bin_m": settings.bin_m,
+        "tolerance": settings.tolerance,
+        "fractions": dict(zip(SPLITS, settings.fractions)),
+        "achieved": {name: round(float(rows[k] / rows.sum()), 6) for k, name in enumerate(SPLITS)},
+        "rows": {name: int(rows[k]) for k, name in enumerate(SPLITS)},
+        "blocks": {name: int(len(np.unique(block[split == k]))) for k, name in enumerate(SPLITS)},
+        "segments": {name: int(ordered["segment"][split == k].nunique()) for k, name in enumerate(SPLITS)},
+        "bhattacharyya": pairs,
+        "time_ranges": ranges,
+    }
+
+
+def main(filled: list[str], outputs: Mapping[str, str], report: str, settings: dict) -> None:
+    table = pd.concat([pd.read_parquet(path) for path in filled], ignore_index=True)
+    result = assign_splits(table, SplitSettings(**settings))
+    log.info("split %s: achieved %s, Bhattacharyya %s", settings["method"], result.report["achieved"],
+             {pair: v["coefficient"] for pair, v in result.report["bhattacharyya"].items()})
+    for name in SPLITS:
+        write_table(result.tables[name], outputs[name])
+    write_json(result.report, report)

@@ -1,0 +1,65 @@
+"""`visrssi dvc-sync`: regenerate dvc.yaml from the Snakemake DAG and drop what dvc.lock no longer needs.
+
+The Snakefile is the source of truth: visrssi.dag reads its jobs, visrssi.dvc_yaml turns them into
+stages, visrssi.dvc_lock keeps the lock in step.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from visrssi.dag import snakemake_jobs
+from visrssi.dvc_lock import prune_lock
+from visrssi.dvc_yaml import build_dvc_yaml, expand_stages, render
+
+OUT_OF_STEP = ("dvc.yaml is out of step with the Snakefile (sessions added or removed, or a config "
+               "key written for the first time, since the last sync): run `visrssi dvc-sync`, then "
+               "`dvc repro` again")
+
+
+def sync(check: bool = False, root: Path = Path(".")) -> bool:
+    """Regenerate dvc.yaml from the Snakefile; with check=True only report drift."""
+    document = build_dvc_yaml(snakemake_jobs(root), root)
+    text = render(document)
+    path = root / "dvc.yaml"
+    current = path.read_text() if path.exists() else ""
+    if check:
+        return current == text
+    if text != current:
+        path.write_text(text)
+    prune_lock(root, set(expand_stages(document)))
+    return True
+
+
+def keep_in_step(root: Path = Path(".")) -> None:
+    """Regenerate dvc.yaml before Snakemake runs jobs, so that a session added or removed since
+    (a new `dvc add`-ed folder, a changed twin.sessions) reaches DVC without a manual step.
+
+    Called from the Snakefile's `onstart`. It runs `visrssi dvc-sync` in a subprocess because
+    building a second DAG inside the running workflow would disturb Snakemake's global state.
+    """
+    if not (root / ".dvc").is_dir():
+        return
+    command = [sys.executable, "-m", "visrssi.cli", "dvc-sync"]
+    result = subprocess.run(command, cwd=root, capture_output=True, text=True)
+    if result.returncode != 0:
+        print(f"VisRSSI: `visrssi dvc-sync` failed, so dvc.yaml may lag behind:\n{result.stderr}",
+              file=sys.stderr)
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("dvc-sync", help="regenerate dvc.yaml from the Snakefile")
+    parser.add_argument("--check", action="store_true",
+                        help="exit 1 if dvc.yaml differs from what the Snakefile implies")
+    parser.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    # like git, dvc and snakemake, act on the project in the current directory
+    in_step = sync(check=args.check, root=Path.cwd())
+    if args.check and not in_step:
+        print(OUT_OF_STEP, file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,183 @@
+"""dvc.yaml as a faithful mirror of the Snakemake DAG: building it from the jobs, and reading it back.
+
+Each Snakemake rule becomes one DVC stage; a rule with wildcards becomes a `foreach` stage over the
+wildcard values. A stage's `cmd` asks Snakemake for exactly that job's outputs, its `deps` are the
+job's inputs (the package modules its script imports among them, see visrssi.code_deps) plus the
+rule script, and its `params` are the dotted config keys the rule declares through
+`params: settings=settings(...)`. One more stage, GUARD_STAGE, exists only in DVC: it stops
+`dvc repro` when dvc.yaml has fallen out of step with the session list.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from pathlib import Path
+
+import yaml
+
+from visrssi import config as visrssi_config
+from visrssi.dag import Job
+
+CONFIG_FILE = "config.yaml"
+HEADER = ("# Generated from the Snakefile by `visrssi dvc-sync`; do not edit by hand.\n"
+          "# tests/test_dvc_sync.py fails whenever this file and the Snakefile drift apart.\n"
+          "# A cmd ends in `# deps <digest>` of its dep list: DVC reruns a stage for a changed cmd,\n"
+          "# but not for a dep that left dvc.yaml (a removed session). Outs `persist`, which turns\n"
+          "# off DVC's run-cache: a run-cache restore would leave Snakemake's metadata behind.\n")
+SNAKEMAKE_CMD = "snakemake --cores all --no-hooks --force --allowed-rules {rule} --"
+# A DVC-only stage that fails `dvc repro` when the session list changed since the last sync.
+# DVC runs no hooks, and a stale dvc.yaml's foreach lists would otherwise make it build nothing
+# for a new session, and say nothing. It has no outs, so passing it reruns nothing downstream.
+GUARD_STAGE = "sessions_in_step"
+GUARD_CMD = "visrssi dvc-sync --check"
+
+
+def _template(text: str, wildcards: dict[str, str], single: bool) -> str:
+    for name, value in sorted(wildcards.items(), key=lambda kv: -len(kv[1])):
+        placeholder = "${item}" if single else "${item.%s}" % name
+        text = re.sub(rf"(?<![A-Za-z0-9]){re.escape(value)}(?![A-Za-z0-9])", placeholder, text)
+    return text
+
+
+def _is_written(config: dict, parts: list[str]) -> bool:
+    node = config
+    for part in parts:
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def tracked_params(job: Job, written: dict, coarse: bool = False) -> list[str]:
+    """The config keys DVC tracks for a job: those it reads that config.yaml writes down.
+
+    DVC refuses a param missing from its file, and a key left to its schema default cannot change
+    without being written. Tracking an ancestor instead would be too coarse (all of `twin` holds
+    `twin.sessions`, and adding a session must not touch the others), so a newly written key reaches
+    DVC with the next `visrssi dvc-sync`, which every `snakemake` run does first. `coarse` cuts keys
+    at the first wildcard value, so that every job of a foreach stage tracks the same keys when
+    config.yaml writes only some of them.
+    """
+    tracked = set()
+    for key in job.params:
+        parts = key.split(".")
+        if coarse:
+            values = set(job.wildcards.values())
+            parts = parts[:next((i for i, p in enumerate(parts) if p in values), len(parts))]
+        if parts and _is_written(written, parts):
+            tracked.add(".".join(parts))
+    # a key inside another tracked key adds nothing
+    return sorted(k for k in tracked if not any(k.startswith(f"{o}.") for o in tracked))
+
+
+def _stage_body(job: Job, single: bool, written: dict, coarse: bool = False) -> dict:
+    t = lambda s: _template(s, job.wildcards, single) if job.wildcards else s  # noqa: E731
+    targets = " ".join(t(o) for o in job.outputs)
+    deps = [t(d) for d in job.inputs] + ([job.script] if job.script else [])
+    digest = hashlib.md5("\n".join(sorted(deps)).encode()).hexdigest()[:12]
+    body: dict = {"cmd": f"{SNAKEMAKE_CMD.format(rule=job.rule)} {targets}  # deps {digest}",
+                  "deps": deps}
+    params = tracked_params(job, written, coarse)
+    if params:
+        body["params"] = [{CONFIG_FILE: [t(p) for p in params]}]
+    outs, metrics, plots = [], [], []
+    for out in job.outputs:
+        name = Path(out).name
+        bucket = metrics if name.endswith("metrics.json") else plots if name == "rec.csv" else outs
+        bucket.append({t(out): {"persist": True}})
+    for key, paths in (("outs", outs), ("metrics", metrics), ("plots", plots)):
+        if paths:
+            body[key] = paths
+    return body
+
+
+def build_dvc_yaml(jobs: list[Job], root: Path = Path(".")) -> dict:
+    """The dvc.yaml content for these jobs, with params from the project's config.yaml."""
+    by_rule: dict[str, list[Job]] = {}
+    for job in jobs:
+        by_rule.setdefault(job.rule, []).append(job)
+    config_file = root / CONFIG_FILE
+    written = (yaml.safe_load(config_file.read_text()) if config_file.is_file() else None) or {}
+    stages = {}
+    for rule, rule_jobs in by_rule.items():
+        names = sorted(rule_jobs[0].wildcards)
+        if not names:
+            stages[rule] = _stage_body(rule_jobs[0], True, written)
+            continue
+        single = len(names) == 1
+        bodies = [_stage_body(j, single, written) for j in rule_jobs]
+        if any(b != bodies[0] for b in bodies):
+            bodies = [_stage_body(j, single, written, coarse=True) for j in rule_jobs]
+        if any(b != bodies[0] for b in bodies):
+            raise ValueError(f"rule {rule}: its jobs differ beyond their wildcards, so it cannot be "
+                             "one foreach stage; make its inputs depend only on the wildcards")
+        keys = [stage_name(rule, j.wildcards).split("@", 1)[1] for j in rule_jobs]
+        foreach = keys if single else {k: dict(j.wildcards) for k, j in zip(keys, rule_jobs)}
+        stages[rule] = {"foreach": foreach, "do": bodies[0]}
+    stages[GUARD_STAGE] = guard_stage(written)
+    document: dict = {"stages": stages}
+    # top-level plots take no ${item}, so they name every expanded stage's plot file
+    plots = sorted({entry_path(p) for body in expand_stages(document).values()
+                    for p in body.get("plots", [])})
+    if plots:
+        document["plots"] = [{p: {"x": "error_m", "y": "fraction"}} for p in plots]
+    return document
+
+
+def guard_stage(written: dict) -> dict:
+    """The guard's deps: whatever sets the session list, so that DVC runs the check when it changes.
+
+    The twin's list is `twin.sessions` (the whole config.yaml while that key is left to its
+    default: writing it changes the file); recorded sessions are the folders under the raw dir.
+    """
+    resolved = visrssi_config.validate(written)
+    body: dict = {"cmd": GUARD_CMD}
+    if resolved["source"] == "recorded":
+        body["deps"] = [f"{resolved['raw_dir']}/sessions"]
+    elif _is_written(written, ["twin", "sessions"]):
+        body["params"] = [{CONFIG_FILE: ["twin.sessions"]}]
+    else:
+        body["deps"] = [CONFIG_FILE]
+    return body
+
+
+def render(document: dict) -> str:
+    return HEADER + yaml.safe_dump(document, sort_keys=False, width=100)
+
+
+def stage_name(rule: str, wildcards: dict[str, str]) -> str:
+    """The DVC stage name of a job: the rule, plus `@` and the wildcard values for foreach stages."""
+    if not wildcards:
+        return rule
+    return f"{rule}@" + "-".join(wildcards[n] for n in sorted(wildcards))
+
+
+def expand_stages(document: dict) -> dict[str, dict]:
+    """Expanded stage name (e.g. parse@s01) -> its body with `${item}` resolved."""
+    expanded = {}
+    for name, body in document["stages"].items():
+        if "foreach" not in body:
+            expanded[name] = body
+            continue
+        items = body["foreach"]
+        pairs = items.items() if isinstance(items, dict) else ((i, i) for i in items)
+        for key, item in pairs:
+            text = yaml.safe_dump(body["do"])
+            for k, v in (item.items() if isinstance(item, dict) else [(None, item)]):
+                text = text.replace("${item.%s}" % k if k else "${item}", v)
+            expanded[f"{name}@{key}"] = yaml.safe_load(text)
+    return expanded
+
+
+def entry_path(entry: str | dict) -> str:
+    """The path of a dvc.yaml deps/outs entry, written as a plain path or as {path: options}."""
+    return entry if isinstance(entry, str) else next(iter(entry))
+
+
+def stage_outputs(body: dict) -> list[str]:
+    return [entry_path(e) for key in ("outs", "metrics", "plots") for e in body.get(key, [])]
+
+
+def stage_files(body: dict) -> list[str]:
+    return body.get("deps", []) + stage_outputs(body)

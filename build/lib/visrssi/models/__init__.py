@@ -1,0 +1,1 @@
+"""Localisation models: sequence windows, the baselines, the networks, training and evaluation."""

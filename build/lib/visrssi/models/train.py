@@ -1,0 +1,140 @@
+"""Mini-batch training with early stopping on the validation error, deterministic from the seed."""
+
+from __future__ import annotations
+
+import copy
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from visrssi.models.evaluate import euclidean_errors
+from visrssi.models.sequences import Windows
+
+INFERENCE_BATCH = 4096
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    seed: int
+    max_epochs: int
+    time_budget_s: float
+    batch_size: int
+    lr: float
+    lr_halve_every: int
+    patience: int
+
+    @classmethod
+    def from_config(cls, train: Mapping[str, Any], model: Mapping[str, Any]) -> "TrainSettings":
+        """The `train` section, with the model's own `lr` (each model entry carries one)."""
+        return cls(seed=train["seed"], max_epochs=train["max_epochs"],
+                   time_budget_s=train["time_budget_s"], batch_size=train["batch_size"],
+                   lr=model["lr"], lr_halve_every=train["lr_halve_every"], patience=train["patience"])
+
+
+@dataclass
+class TrainResult:
+    epochs: int
+    best_epoch: int
+    best_val_error_m: float
+    stopped_by: str  # "max_epochs", "patience" or "time_budget"
+    seconds: float
+    history: list[dict] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        return {"epochs": self.epochs, "best_epoch": self.best_epoch,
+                "best_val_mean_m": round(self.best_val_error_m, 4), "stopped_by": self.stopped_by,
+                "seconds": round(self.seconds, 2),
+                "seconds_per_epoch": round(self.seconds / max(self.epochs, 1), 4)}
+
+
+class Localiser(nn.Module):
+    """A network that regresses standardised (x, y), with the label scaling to give metres."""
+
+    def __init__(self, net: nn.Module, target_mean: np.ndarray, target_std: np.ndarray):
+        super().__init__()
+        self.net = net
+        self.register_buffer("target_mean", torch.as_tensor(target_mean, dtype=torch.float32))
+        self.register_buffer("target_std", torch.as_tensor(target_std, dtype=torch.float32))
+
+    def standardise(self, positions: torch.Tensor) -> torch.Tensor:
+        return (positions - self.target_mean) / self.target_std
+
+    def forward(self, window: torch.Tensor) -> torch.Tensor:
+        return self.net(window) * self.target_std + self.target_mean
+
+
+def make_deterministic(seed: int, threads: int) -> None:
+    """Same seed and thread count => the same weights, batches and therefore the same metrics."""
+    torch.manual_seed(seed)
+    torch.use_deterministic_algorithms(True)
+    torch.set_num_threads(threads)
+
+
+@torch.no_grad()
+def predict(localiser: Localiser, windows: Windows) -> np.ndarray:
+    localiser.eval()
+    features = torch.from_numpy(windows.features)
+    chunks = [localiser(features[i : i + INFERENCE_BATCH]) for i in range(0, len(windows), INFERENCE_BATCH)]
+    return torch.cat(chunks).numpy() if chunks else np.zeros((0, 2), np.float32)
+
+
+def _train_epoch(localiser, optimiser, features, targets, batch_size, generator) -> float:
+    localiser.train()
+    order = torch.randperm(len(features), generator=generator)
+    total = 0.0
+    for start in range(0, len(order), batch_size):
+        batch = order[start : start + batch_size]
+        loss = nn.functional.smooth_l1_loss(localiser.net(features[batch]), targets[batch])
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+        total += loss.item() * len(batch)
+    return total / len(order)
+
+
+def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSettings,
+        desc: str = "train") -> TrainResult:
+    """Train until max_epochs, `patience` epochs without a better val error, or the time budget.
+
+    The weights of the best validation epoch are restored before returning. Stopping by the time
+    budget depends on the machine's speed, so only the other two stops are reproducible; the
+    result says which one ended the run.
+    """
+    if len(train) == 0 or len(val) == 0:
+        raise ValueError(f"{desc}: the train split has {len(train)} samples and val {len(val)}; "
+                         "both must be non-empty (lengthen the sessions or change split.fractions)")
+    generator = torch.Generator().manual_seed(settings.seed)
+    features = torch.from_numpy(train.features)
+    targets = localiser.standardise(torch.tensor(train.labels))
+    optimiser = torch.optim.Adam(localiser.net.parameters(), lr=settings.lr)
+    schedule = torch.optim.lr_scheduler.StepLR(optimiser, step_size=settings.lr_halve_every, gamma=0.5)
+    best_error, best_epoch, best_state = math.inf, 0, copy.deepcopy(localiser.state_dict())
+    history: list[dict] = []
+    stopped_by = "max_epochs"
+    started = time.perf_counter()
+    progress = tqdm(range(1, settings.max_epochs + 1), desc=desc, file=sys.stderr, mininterval=1.0)
+    for epoch in progress:
+        loss = _train_epoch(localiser, optimiser, features, targets, settings.batch_size, generator)
+        schedule.step()
+        val_error = float(euclidean_errors(predict(localiser, val), val.labels).mean())
+        history.append({"epoch": epoch, "loss": round(loss, 6), "val_mean_m": round(val_error, 4)})
+        progress.set_postfix(loss=f"{loss:.4f}", val_m=f"{val_error:.3f}", best_m=f"{min(best_error, val_error):.3f}")
+        if val_error < best_error:
+            best_error, best_epoch, best_state = val_error, epoch, copy.deepcopy(localiser.state_dict())
+        if epoch - best_epoch >= settings.patience:
+            stopped_by = "patience"
+            break
+        if time.perf_counter() - started > settings.time_budget_s:
+            stopped_by = "time_budget"
+            break
+    progress.close()
+    localiser.load_state_dict(best_state)
+    return TrainResult(epochs=len(history), best_epoch=best_epoch, best_val_error_m=best_error,
+                       stopped_by=stopped_by, seconds=time.perf_counter() - started, history=history)

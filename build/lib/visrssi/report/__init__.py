@@ -1,0 +1,1 @@
+"""Comparison tables and plots over the trained models."""

@@ -1,0 +1,41 @@
+"""REC curves of all models in one figure, and the ablation's error against training size."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import pandas as pd  # noqa: E402
+
+from visrssi.models.catalogue import display_name  # noqa: E402
+
+# Fixed metadata keeps the PNG bytes identical across runs with the same inputs.
+PNG_METADATA = {"Software": None}
+
+
+def rec_figure(rec_paths: dict[str, Path | str], out: Path | str) -> None:
+    figure, axes = plt.subplots(figsize=(7, 4.5))
+    for name, path in rec_paths.items():
+        curve = pd.read_csv(path)
+        axes.step(curve["error_m"], curve["fraction"], where="post", label=display_name(name))
+    axes.set(xlabel="error threshold (m)", ylabel="fraction of test samples within",
+             title="REC curves (test split)", ylim=(0, 1.01), xlim=(0, None))
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=8, loc="lower right")
+    figure.tight_layout()
+    figure.savefig(out, dpi=110, metadata=PNG_METADATA)
+    plt.close(figure)
+
+
+def ablation_figure(table: pd.DataFrame, model: str, out: Path | str) -> None:
+    figure, axes = plt.subplots(figsize=(5, 3.5))
+    axes.errorbar(table["train_percent"], table["mean_m"], yerr=table["std_m"], marker="o", capsize=3)
+    axes.set(xlabel="share of the training data (%)", ylabel="test error (m), mean ± std",
+             title=f"{display_name(model)}: training-size ablation")
+    axes.grid(alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(out, dpi=110, metadata=PNG_METADATA)
+    plt.close(figure)

@@ -1,0 +1,237 @@
+"""Step 4: map the keyframes and reference images into a sparse model, keep the largest one.
+
+Incremental mapping (COLMAP) by default; global mapping (GLOMAP) above `sfm.global_above`
+keyframes with `sfm.mapper: auto`, where incremental mapping grows super-linearly (see docs/sfm.md
+for the measurement). Where the camera faces close or plain walls, an incremental model can grow
+across a weak joint into parts at different scales, or bend; global mapping, which places all
+images at once, often gets such a session right while it bends others (docs/sfm.md). So with
+`sfm.fallback` an incremental model is judged by the alignment step's own check
+(`align.align_model`); when it does not align whole, in one part, a global model is mapped too,
+and kept when it aligns at least as many keyframes with more reference images agreeing (or as
+many, in fewer parts). With `keyframes.others: register` the other images are then registered
+into the kept model with its keyframe poses held fixed.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import pandas as pd
+import pycolmap
+from tqdm import tqdm
+
+from visrssi.sfm.align import AlignmentError, align_model, read_locations
+from visrssi.sfm.names import SfmError, database_images, in_database, is_reference
+
+log = logging.getLogger(__name__)
+
+# Global bundle adjustment once the model has grown by this ratio (COLMAP: 1.1): faster at the
+# same accuracy (docs/sfm.md, DESIGN.md section 6).
+INCREMENTAL = {"ba_global_frames_ratio": 1.3, "ba_global_points_ratio": 1.3, "extract_colors": False}
+# A robot turning in place sees new walls from one spot, with no parallax to triangulate them. So
+# register images from fewer 2D-3D inliers (COLMAP: 30) and keep points from smaller triangulation
+# angles (COLMAP: 1.5 deg): the default twin's sessions then form one model instead of 2-3 (docs/sfm.md).
+INCREMENTAL_MAPPER = {"abs_pose_min_num_inliers": 15, "filter_min_tri_angle": 1.0}
+INCREMENTAL_TRIANGULATION = {"min_angle": 1.0}
+
+SETTINGS_TO_TRY = ("sfm.matcher: exhaustive", "a larger sfm.overlap", "a smaller keyframes.interval_s "
+                   "(or keyframes.select: all)", "a larger sfm.max_num_features",
+                   "sfm.mapper: incremental or global")
+
+
+def choose_mapper(settings: Mapping[str, Any], num_keyframes: int) -> str:
+    mapper = settings["sfm.mapper"]
+    if mapper == "auto":
+        return "global" if num_keyframes > settings["sfm.global_above"] else "incremental"
+    return mapper
+
+
+def _camera_is_known(database: Path | str) -> bool:
+    """site.json intrinsics were given (features.py), so mapping keeps them fixed."""
+    db = pycolmap.Database.open(database)
+    try:
+        return all(camera.has_prior_focal_length for camera in db.read_all_cameras())
+    finally:
+        db.close()
+
+
+def incremental_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: bool,
+                        image_names: list[str]) -> pycolmap.IncrementalPipelineOptions:
+    options = pycolmap.IncrementalPipelineOptions(num_threads=num_threads, random_seed=settings["sfm.seed"],
+                                                  image_names=image_names, **INCREMENTAL)
+    for key, value in INCREMENTAL_MAPPER.items():
+        setattr(options.mapper, key, value)
+    for key, value in INCREMENTAL_TRIANGULATION.items():
+        setattr(options.triangulation, key, value)
+    if fixed_camera:
+        options.ba_refine_focal_length = options.ba_refine_extra_params = False
+        options.mapper.abs_pose_refine_focal_length = options.mapper.abs_pose_refine_extra_params = False
+    return options
+
+
+def global_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: bool,
+                   image_names: list[str]) -> pycolmap.GlobalPipelineOptions:
+    options = pycolmap.GlobalPipelineOptions(num_threads=num_threads, random_seed=settings["sfm.seed"],
+                                             image_names=image_names)
+    if fixed_camera:
+        ba = options.mapper.bundle_adjustment
+        ba.refine_focal_length = ba.refine_extra_params = False
+    return options
+
+
+def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, settings: Mapping[str, Any],
+               num_threads: int, image_names: list[str]) -> dict[int, pycolmap.Reconstruction]:
+    """All models pycolmap finds among `image_names`, written under `work_dir/<index>/`."""
+    fixed_camera = _camera_is_known(database)
+    log.info("%s mapping of %d images (%d threads, camera %s)", mapper, len(image_names), num_threads,
+             "fixed from site.json" if fixed_camera else "estimated")
+    if mapper == "global":
+        return pycolmap.global_mapping(database, image_root, work_dir,
+                                       global_options(settings, num_threads, fixed_camera, image_names))
+    with tqdm(total=len(image_names), desc="register images", unit="image", mininterval=2) as progress:
+        return pycolmap.incremental_mapping(
+            database, image_root, work_dir, incremental_options(settings, num_threads, fixed_camera, image_names),
+            next_image_callback=lambda: progress.update())
+
+
+def register_others(model_dir: Path, database: Path, image_root: Path, work_dir: Path,
+                    settings: Mapping[str, Any], num_threads: int,
+                    image_names: list[str]) -> pycolmap.Reconstruction:
+    """Register more images into a model while its existing poses stay fixed."""
+    options = incremental_options(settings, num_threads, _camera_is_known(database), image_names)
+    options.fix_existing_frames = True
+    models = pycolmap.incremental_mapping(database, image_root, work_dir, options, input_path=model_dir)
+    return largest(models)[1]
+
+
+def _counts(rec: pycolmap.Reconstruction, keyframe_names: set[str]) -> dict:
+    names = [rec.image(image_id).name for image_id in rec.reg_image_ids()]
+    return {"images": len(names), "keyframes": sum(n in keyframe_names for n in names),
+            "references": sum(is_reference(n) for n in names), "points3D": rec.num_points3D()}
+
+
+def largest(models: dict[int, pycolmap.Reconstruction]) -> tuple[int | None, pycolmap.Reconstruction | None]:
+    """The index and the model with the most registered images; (None, None) without any."""
+    return max(models.items(), key=lambda item: item[1].num_reg_images()) if models else (None, None)
+
+
+def judge(mapper: str, rec: pycolmap.Reconstruction | None, locations: dict, keyframes: pd.DataFrame,
+          session: str, settings: Mapping[str, Any]) -> dict:
+    """How many keyframes of a model the alignment keeps on a confirmed part of the track (0 when
+    the alignment fails), in how many parts, how many references agree (inliers), and the RMSE."""
+    if rec is None:
+        return {"mapper": mapper, "aligned_keyframes": 0, "error": "no model"}
+    log.info("judging the %s model by the alignment", mapper)
+    try:
+        report = align_model(rec, locations, keyframes, session, settings)[2]
+    except AlignmentError as error:
+        log.info("the %s model does not align: %s", mapper, error)
+        return {"mapper": mapper, "aligned_keyframes": 0, "error": str(error)}
+    return {"mapper": mapper, "aligned_keyframes": report["kept_keyframes"], "parts": len(report["parts"]),
+            "inliers": len(report["inliers"]), "rmse_m": report["rmse_m"]}
+
+
+def better_aligned(candidate: dict, kept: dict) -> bool:
+    """Whether `candidate` aligns at least as many keyframes as `kept` with more reference images
+    agreeing with it, or as many in fewer parts (one rigid model over one with a joint). The
+    references are the only evidence that does not come from the model itself: a bent global
+    model can align more keyframes while it fits fewer references (default twin s03, docs/sfm.md)."""
+    evidence = lambda verdict: (verdict.get("inliers", 0), -verdict.get("parts", 0))  # noqa: E731
+    return candidate["aligned_keyframes"] >= kept["aligned_keyframes"] and evidence(candidate) > evidence(kept)
+
+
+def with_global_fallback(models: dict[int, pycolmap.Reconstruction],
+                         map_globally: Callable[[], dict[int, pycolmap.Reconstruction]], locations: dict,
+                         keyframes: pd.DataFrame, num_keyframes: int, session: str,
+                         settings: Mapping[str, Any]) -> tuple[str, dict[int, pycolmap.Reconstruction], list[dict]]:
+    """The mapper and models to keep, and the verdicts: the incremental models unless they do not
+    align whole (in one part) and the global ones align better."""
+    verdicts = [judge("incremental", largest(models)[1], locations, keyframes, session, settings)]
+    if verdicts[0]["aligned_keyframes"] == num_keyframes and verdicts[0].get("parts") == 1:
+        return "incremental", models, verdicts
+    log.warning("session %s: the incremental model aligns %d of %d keyframes in %d part(s); mapping globally too",
+                session, verdicts[0]["aligned_keyframes"], num_keyframes, verdicts[0].get("parts", 0))
+    global_models = map_globally()
+    verdicts.append(judge("global", largest(global_models)[1], locations, keyframes, session, settings))
+    if better_aligned(verdicts[1], verdicts[0]):
+        return "global", global_models, verdicts
+    return "incremental", models, verdicts
+
+
+def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Path | str,
+                locations_path: Path | str, session: str, sparse_dir: Path | str, report_path: Path | str,
+                settings: Mapping[str, Any], num_threads: int) -> dict:
+    """Map the session, write the largest model to `sparse_dir` and a report of all models."""
+    database, image_root, sparse_dir = Path(database), Path(image_root), Path(sparse_dir)
+    started = time.perf_counter()
+    keyframes = pd.read_parquet(keyframes_path)
+    keyframe_names = [in_database(session, i) for i in keyframes.loc[keyframes["keyframe"], "image"]]
+    other_names = [in_database(session, i) for i in keyframes.loc[keyframes["usable"] & ~keyframes["keyframe"], "image"]]
+    mapper = choose_mapper(settings, len(keyframe_names))
+    sparse_dir.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=sparse_dir.parent, prefix="mapping-") as work:
+        work = Path(work)
+        (work / "registered").mkdir()
+        # Opening a COLMAP database writes to it (SQLite's change counter), and this one is the
+        # match step's output: map reads a copy, so that output keeps the bytes match wrote.
+        database = Path(shutil.copyfile(database, work / "database.db"))
+        references = [name for name in database_images(database) if is_reference(name)]
+        names = keyframe_names + references
+
+        def map_with(name: str) -> dict[int, pycolmap.Reconstruction]:
+            (work / name).mkdir()
+            return run_mapper(name, database, image_root, work / name, settings, num_threads, names)
+
+        models = map_with(mapper)
+        candidates = []
+        if settings["sfm.fallback"] and mapper == "incremental":
+            mapper, models, candidates = with_global_fallback(
+                models, lambda: map_with("global"), read_locations(locations_path), keyframes,
+                len(keyframe_names), session, settings)
+        report = {"session": session, "mapper": mapper, "keyframes": len(keyframe_names),
+                  "references": len(references),
+                  "models": [_counts(rec, set(keyframe_names)) for rec in models.values()],
+                  "candidates": candidates}
+        if not models:
+            raise SfmError(_failure(session, report, None))
+        kept_index, kept = largest(models)
+        kept_counts = _counts(kept, set(keyframe_names))
+        if kept_counts["keyframes"] < settings["sfm.min_registered_fraction"] * len(keyframe_names):
+            raise SfmError(_failure(session, report, kept_counts, settings["sfm.min_registered_fraction"]))
+        if settings["keyframes.others"] == "register" and other_names:
+            log.info("registering the %d other images into the model", len(other_names))
+            kept = register_others(work / mapper / str(kept_index), database, image_root, work / "registered",
+                                   settings, num_threads, names + other_names)
+        if sparse_dir.exists():
+            shutil.rmtree(sparse_dir)
+        sparse_dir.mkdir()
+        kept.write(sparse_dir)
+    report["kept"] = _counts(kept, set(keyframe_names))
+    report["others_registered"] = report["kept"]["images"] - report["kept"]["keyframes"] - report["kept"]["references"]
+    report["others"] = len(other_names)
+    report["seconds"] = round(time.perf_counter() - started, 2)
+    if len(models) > 1:
+        log.warning("%d models found; kept the largest (%d images), dropped: %s", len(models),
+                    report["kept"]["images"], [m["images"] for m in report["models"]])
+    Path(report_path).write_text(json.dumps(report, indent=2) + "\n")
+    log.info("mapping: %s", report)
+    return report
+
+
+def _failure(session: str, report: dict, kept: dict | None, min_fraction: float | None = None) -> str:
+    if kept is None:
+        found = "no model at all"
+    else:
+        found = (f"only {kept['keyframes']} of {report['keyframes']} keyframes (and {kept['references']} "
+                 f"of {report['references']} reference images) in its largest model, below "
+                 f"sfm.min_registered_fraction={min_fraction}")
+    sizes = [m["images"] for m in report["models"]]
+    return (f"session {session} does not reconstruct with {report['mapper']} mapping: {found}; "
+            f"models found (images each): {sizes}. Settings to try: {'; '.join(SETTINGS_TO_TRY)}. "
+            f"If the images are blurred or show plain walls, the session may need re-recording.")

@@ -1,0 +1,87 @@
+"""Step 6: one pose row per image of a session, in world metres (floor plane x, y).
+
+A registered image's position is its camera centre in the aligned model, -R^T t of its
+cam_from_world pose (`source` "sfm"). Every other image (not a keyframe, not registered, or
+unusable) is interpolated linearly in time between the registered images around it, when they
+are at most `poses.max_gap_s` apart (`source` "interpolated"); otherwise its position stays NaN
+(`source` "none"). With `poses.source: truth` the twin's true image poses are used instead
+(`source` "truth"), for ablations and paper-scale runs without rendering.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+import pycolmap
+
+from visrssi.sfm.names import in_session
+
+log = logging.getLogger(__name__)
+
+POSES_SCHEMA = {"image": "string", "t": "int64", "x": "float64", "y": "float64", "z": "float64",
+                "registered": "bool", "source": "string"}
+XYZ = ["x", "y", "z"]
+
+
+def camera_centres(rec: pycolmap.Reconstruction, session: str) -> pd.DataFrame:
+    """World position (-R^T t) of each registered image of the session: image, x, y, z."""
+    rows = []
+    for image_id in rec.reg_image_ids():
+        image = rec.image(image_id)
+        name = in_session(session, image.name)
+        if name is not None:
+            rows.append((name, *image.projection_center()))
+    return pd.DataFrame(rows, columns=["image", *XYZ])
+
+
+def interpolate_by_time(t: np.ndarray, known: np.ndarray, xyz: np.ndarray, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Fill the rows of `xyz` that are not `known` linearly in `t` (sorted) between the known
+    rows around them, where those are at most `max_gap_s` apart. Returns (xyz, filled)."""
+    known_t = t[known]
+    if len(known_t) == 0:
+        return xyz, np.zeros(len(t), dtype=bool)
+    after = np.searchsorted(known_t, t)
+    inside = (after > 0) & (after < len(known_t))
+    gap = np.full(len(t), np.inf)
+    gap[inside] = (known_t[after[inside]] - known_t[after[inside] - 1]) / 1e9
+    filled = ~known & inside & (gap <= max_gap_s)
+    out = xyz.copy()
+    for axis in range(3):
+        out[filled, axis] = np.interp(t[filled], known_t, xyz[known, axis])
+    return out, filled
+
+
+def sfm_poses(aligned_dir: Path | str, keyframes_path: Path | str, session: str,
+              settings: Mapping[str, Any]) -> pd.DataFrame:
+    images = pd.read_parquet(keyframes_path)[["image", "t"]].sort_values(["t", "image"], ignore_index=True)
+    centres = camera_centres(pycolmap.Reconstruction(aligned_dir), session)
+    table = images.merge(centres, on="image", how="left")
+    registered = table["x"].notna().to_numpy()
+    xyz, filled = interpolate_by_time(table["t"].to_numpy(), registered, table[XYZ].to_numpy(),
+                                      settings["poses.max_gap_s"])
+    table[XYZ] = xyz
+    table["registered"] = registered
+    table["source"] = np.select([registered, filled], ["sfm", "interpolated"], "none")
+    log.info("%s poses: %s", session, table["source"].value_counts().to_dict())
+    return table.astype(POSES_SCHEMA)
+
+
+def truth_poses(truth_path: Path | str, images_path: Path | str) -> pd.DataFrame:
+    """The twin's true image positions, at the same image times as SfM poses would have."""
+    truth = pd.read_parquet(truth_path)
+    truth = truth.loc[truth["kind"] == "image", ["image", *XYZ]]
+    table = pd.read_parquet(images_path)[["image", "t"]].merge(truth, on="image", how="left")
+    known = table["x"].notna()
+    table["registered"] = known
+    table["source"] = np.where(known, "truth", "none")
+    return table.sort_values(["t", "image"], ignore_index=True).astype(POSES_SCHEMA)
+
+
+def write_poses(table: pd.DataFrame, output: Path | str) -> None:
+    if table["registered"].sum() == 0:
+        raise ValueError(f"{output}: no image has a pose; nothing to label the readings with")
+    table.to_parquet(output, index=False)

@@ -1,0 +1,251 @@
+"""Write the twin as the raw-data contract (docs/data-format.md), without Snakemake.
+
+    write_site(config, raw_dir)                       site.json, reference images, locations.txt
+    write_session(config, "s01", raw_dir, threads=2)  session.json, payloads.jsonl, images/, truth
+    write_dataset(config, raw_dir, threads=2)         all of it, for every configured session
+
+`config` is the whole validated pipeline config (only its `twin` section is read). A session's
+content depends only on the seed, the session id and the other twin keys, never on how many
+sessions there are.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import multiprocessing
+import re
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Mapping
+
+import cv2
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from visrssi.sessions import twin_session_ids
+from visrssi.twin.degrade import Degrader, FrameMotion, session_exposure
+from visrssi.twin.payloads import payload_lines
+from visrssi.twin.radio import Receptions, SiteRadio, Uploads, simulate, site_radio
+from visrssi.twin.render import Camera, Renderer
+from visrssi.twin.trajectory import Trajectory, walk
+from visrssi.twin.world import World, world_from_config
+
+log = logging.getLogger(__name__)
+
+FIRST_SESSION_START = np.datetime64("2026-12-01T09:00:00", "ns")
+STILL = FrameMotion(0.0, 0.0, 0.0, (1.0, 1.0, 1.0))
+
+
+def twin_config(settings: Mapping[str, Any]) -> dict:
+    """Rebuild {"twin": {...}} from a rule's dotted `settings` (the twin keys that rule reads)."""
+    return {"twin": {key.split(".", 1)[1]: value for key, value in settings.items()}}
+
+
+class Twin:
+    """The site-level parts of the twin, built lazily from the config's `twin` section."""
+
+    def __init__(self, config: Mapping[str, Any]):
+        self.cfg = config["twin"]
+        self.seed = int(self.cfg["seed"])
+
+    @cached_property
+    def world(self) -> World:
+        return world_from_config(self.cfg)
+
+    @cached_property
+    def camera(self) -> Camera:
+        return Camera.from_config(self.cfg["camera"])
+
+    @cached_property
+    def renderer(self) -> Renderer:
+        return Renderer(self.world, self.camera, self.seed, self.cfg["camera"]["texels_per_m"])
+
+    @cached_property
+    def degrader(self) -> Degrader:
+        return Degrader(self.camera, self.cfg["degrade"])
+
+    @cached_property
+    def radio(self) -> SiteRadio:
+        return site_radio(self.world, self.cfg["radio"], self.seed)
+
+    def frame_jpeg(self, pose, motion: FrameMotion = STILL, rng: np.random.Generator | None = None) -> bytes:
+        """One degraded JPEG frame for a camera pose (x, y, z, yaw in radians)."""
+        rgb = self.renderer.render(*pose)
+        return self.degrader.encode(self.degrader.apply(rgb, motion, rng or np.random.default_rng(0)))
+
+    def site_json(self) -> dict:
+        w = self.world
+        return {
+            "site": w.name,
+            "gateways": [{"mac": g.mac, "name": g.name, "position": [float(v) for v in g.position]}
+                         for g in w.gateways],
+            "beacons": [{"mac": b.mac, "role": b.role, "advertising_interval_ms": b.advertising_interval_ms}
+                        for b in w.beacons],
+            "camera": self.camera.site_json(self.cfg["degrade"]["radial_k1"] if self.cfg["degrade"]["enabled"]
+                                            else 0.0),
+            "floor_plan": w.floor_plan().as_json(),
+        }
+
+
+@dataclass(frozen=True)
+class SessionPlan:
+    """What happens in a session, before any file is written; times in seconds from its start."""
+
+    session: str
+    start_ns: int
+    duration_s: float
+    trajectory: Trajectory
+    receptions: Receptions
+    uploads: Uploads
+    frame_times_s: np.ndarray
+    image_names: list[str]
+
+    def frame_poses(self, camera_height: float) -> np.ndarray:
+        x, y, yaw = self.trajectory.camera_at(self.frame_times_s)
+        return np.column_stack([x, y, np.full(len(x), camera_height), yaw])
+
+
+def _session_streams(seed: int, session: str) -> list[np.random.Generator]:
+    """Independent generators for the robot, the radio, the start time and the camera drift."""
+    root = np.random.SeedSequence([seed, *session.encode()])
+    return [np.random.default_rng(s) for s in root.spawn(4)]
+
+
+def capture_times(received_at: np.ndarray, duration_s: float, camera_hz: float) -> np.ndarray:
+    """When the collector takes pictures: at the first POST after each camera tick, as the
+    original Raspberry Pi did, so an image's time is the `received_at` of the first POST naming it.
+    A tick with no POST before the next one takes no picture."""
+    ticks = np.arange(int(np.floor(duration_s * camera_hz + 1e-9))) / camera_hz
+    first = np.searchsorted(received_at, ticks)
+    taken = first < len(received_at)
+    taken[taken] &= received_at[first[taken]] < ticks[taken] + 1.0 / camera_hz
+    return received_at[first[taken]]
+
+
+def plan_session(twin: Twin, session: str) -> SessionPlan:
+    """A session's walk, everything its gateways upload and when the camera fires; no files."""
+    if not re.fullmatch(r"s\d+", session):
+        raise ValueError(f"twin session ids look like s01, s02, ...; got {session!r}")
+    robot_rng, radio_rng, start_rng, _ = _session_streams(twin.seed, session)
+    duration = float(twin.cfg["duration_s"])
+    start = (FIRST_SESSION_START + np.timedelta64(int(session[1:]) - 1, "D")
+             + np.timedelta64(int(start_rng.integers(0, 120)), "m"))
+    trajectory = walk(twin.world, duration, twin.cfg["robot"], robot_rng, twin.seed)
+    receptions, uploads = simulate(twin.world, twin.radio, twin.cfg["radio"], trajectory, duration, radio_rng)
+    frames = capture_times(uploads.received_at, duration, twin.cfg["camera_hz"])
+    return SessionPlan(session, int(start.astype(np.int64)), duration, trajectory, receptions, uploads,
+                       frames, [f"images/{k + 1:06d}.jpg" for k in range(len(frames))])
+
+
+def _iso(ns: int) -> str:
+    return str(np.datetime64(ns, "ns").astype("datetime64[s]")) + "Z"
+
+
+# Rendering workers inherit the twin (its texture atlas) by fork instead of rebuilding it.
+_WORKER_TWIN: Twin | None = None
+
+
+def _render_task(task) -> None:
+    path, pose, motion, seed_words = task
+    rng = np.random.default_rng(np.random.SeedSequence(seed_words))
+    Path(path).write_bytes(_WORKER_TWIN.frame_jpeg(pose, motion, rng))
+
+
+def render_frames(twin: Twin, tasks: list, threads: int, desc: str) -> None:
+    """Render (path, pose, motion, seed words) tasks, in `threads` processes, with progress."""
+    global _WORKER_TWIN
+    _WORKER_TWIN = twin
+    _ = twin.renderer  # build the atlas once, before forking
+    cv2.setNumThreads(1)
+    progress = dict(total=len(tasks), desc=desc, unit="frame", mininterval=2.0)
+    if threads <= 1 or len(tasks) < 2:
+        for task in tqdm(tasks, **progress):
+            _render_task(task)
+        return
+    with multiprocessing.get_context("fork").Pool(threads) as pool:
+        for _ in tqdm(pool.imap_unordered(_render_task, tasks, chunksize=2), **progress):
+            pass
+
+
+def write_site(config: Mapping[str, Any], raw_dir: str | Path, threads: int = 1) -> None:
+    twin = Twin(config)
+    raw = Path(raw_dir)
+    images = raw / "reference" / "images"
+    images.mkdir(parents=True, exist_ok=True)
+    (raw / "site.json").write_text(json.dumps(twin.site_json(), indent=2) + "\n")
+    poses = twin.world.reference_poses.copy()
+    poses[:, 3] = np.radians(poses[:, 3])
+    names = [f"ref{i + 1:02d}.jpg" for i in range(len(poses))]
+    tasks = [(images / name, tuple(pose), STILL, [twin.seed, 0xEEF, i]) for i, (name, pose) in
+             enumerate(zip(names, poses))]
+    render_frames(twin, tasks, threads, "reference images")
+    (raw / "reference" / "locations.txt").write_text(
+        "".join(f"{n} {p[0]:.4f} {p[1]:.4f} {p[2]:.4f}\n" for n, p in zip(names, poses)))
+
+
+def truth_table(plan: SessionPlan, camera_height: float) -> pd.DataFrame:
+    seconds = np.arange(0, int(np.floor(plan.duration_s)) + 1, dtype=float)
+    fx, fy, fyaw = plan.trajectory.camera_at(plan.frame_times_s)
+    sx, sy, syaw = plan.trajectory.camera_at(seconds)
+    times = np.concatenate([plan.frame_times_s, seconds])
+    n_img = len(plan.frame_times_s)
+    return pd.DataFrame({
+        "kind": ["image"] * n_img + ["second"] * len(seconds),
+        "t": plan.start_ns + np.round(times * 1e9).astype(np.int64),
+        "image": pd.array(plan.image_names + [None] * len(seconds), dtype="string"),
+        "x": np.concatenate([fx, sx]), "y": np.concatenate([fy, sy]),
+        "z": np.full(len(times), camera_height), "yaw": np.concatenate([fyaw, syaw]),
+    })
+
+
+def write_session(config: Mapping[str, Any], session: str, raw_dir: str | Path, threads: int = 1) -> None:
+    twin = Twin(config)
+    raw = Path(raw_dir)
+    plan = plan_session(twin, session)
+    camera_rng = _session_streams(twin.seed, session)[3]
+    folder = raw / "sessions" / session
+    images = folder / "images"
+    images.mkdir(parents=True, exist_ok=True)
+    for stale in images.glob("*.jpg"):  # frames of an earlier, longer run would contradict the payloads
+        stale.unlink()
+
+    lines = payload_lines(twin.world, twin.radio, plan.receptions, plan.uploads, plan.start_ns,
+                          plan.image_names, plan.frame_times_s)
+    (folder / "payloads.jsonl").write_text("".join(line + "\n" for line in lines))
+    log.info("%s: %d uploads, %d readings, %d frames", session, len(lines), len(plan.receptions.rssi),
+             len(plan.image_names))
+
+    truth = raw / "truth"
+    truth.mkdir(parents=True, exist_ok=True)
+    truth_table(plan, twin.world.camera_height).to_parquet(truth / f"{session}.parquet", index=False)
+
+    end_ns = plan.start_ns + int(round(plan.duration_s * 1e9))
+    meta = {
+        "session": session, "start_time": _iso(plan.start_ns), "end_time": _iso(end_ns),
+        "camera": twin.site_json()["camera"],
+        "notes": f"synthetic twin of {twin.world.name}, seed {twin.seed}"
+                 + ("" if twin.cfg["render"] else "; rendering off, so images/ is empty"),
+        "twin": {"seed": twin.seed, "world": twin.world.name, "camera_hz": twin.cfg["camera_hz"],
+                 "rendered": bool(twin.cfg["render"]), "frames": len(plan.image_names)},
+    }
+    (folder / "session.json").write_text(json.dumps(meta, indent=2) + "\n")
+    if not twin.cfg["render"]:
+        return
+    ev, wb = session_exposure(camera_rng, plan.frame_times_s, twin.cfg["degrade"])
+    speed, yaw_rate = plan.trajectory.motion_at(plan.frame_times_s)
+    poses = plan.frame_poses(twin.world.camera_height)
+    tasks = [(folder / name, tuple(poses[k]), FrameMotion(speed[k], yaw_rate[k], ev[k], tuple(wb[k])),
+              [twin.seed, *session.encode(), 0xF4A3, k]) for k, name in enumerate(plan.image_names)]
+    render_frames(twin, tasks, threads, f"{session} frames")
+
+
+def write_dataset(config: Mapping[str, Any], raw_dir: str | Path, threads: int = 1) -> list[str]:
+    """The whole raw dataset for `config["twin"]["sessions"]` sessions; returns the session ids."""
+    write_site(config, raw_dir, threads)
+    sessions = twin_session_ids(config["twin"]["sessions"])
+    for session in sessions:
+        write_session(config, session, raw_dir, threads)
+    return sessions

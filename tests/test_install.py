@@ -1,0 +1,45 @@
+"""A plain (non-editable) `pip install .` runs the workflow: what the package reads ships inside it."""
+
+import shutil
+import subprocess
+import sys
+import sysconfig
+import venv
+from pathlib import Path
+
+import yaml
+
+from conftest import REPO_ROOT, project_copy, run
+
+
+def plain_install(dest: Path) -> Path:
+    """A fresh venv with this checkout installed non-editable (fast and offline: the dependencies
+    and the build backend come from the test's own site-packages, named by a plain path in a .pth,
+    so that the editable install there is not read)."""
+    venv.create(dest)
+    python = dest / "bin" / "python"
+    purelib = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                             capture_output=True, text=True, check=True).stdout.strip()
+    Path(purelib, "test-dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
+    run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
+         "--no-build-isolation", "--no-index", str(REPO_ROOT)], dest)
+    return python
+
+
+def test_a_plain_install_runs_the_workflow(tmp_path):
+    python = plain_install(tmp_path / "venv")
+    imported = run([str(python), "-c", "import visrssi; print(visrssi.__file__)"], tmp_path).stdout
+    assert Path(imported.strip()).is_relative_to(tmp_path / "venv"), imported
+    root = project_copy(tmp_path / "project")
+    dry = run([str(python), "-m", "snakemake", "-n", "all"], root)
+    assert "twin_session" in dry.stdout and "train" in dry.stdout
+    # the checkout's src/ is what an edit changes, so dvc.yaml is the same as with an editable install
+    run([str(tmp_path / "venv" / "bin" / "visrssi"), "dvc-sync", "--check"], root)
+    # without a source tree the package, its schema and its data all come from the install
+    shutil.rmtree(root / "src")
+    dry = run([str(python), "-m", "snakemake", "-n", "--forceall", "results/windows/s01.parquet"], root)
+    assert "window" in dry.stdout
+    run([str(tmp_path / "venv" / "bin" / "visrssi"), "dvc-sync"], root)
+    window = next(d for d in yaml.safe_load((root / "dvc.yaml").read_text())["stages"]["window"]["do"]["deps"]
+                  if d.endswith("dataset/window.py"))
+    assert Path(window).is_relative_to(tmp_path / "venv"), window
