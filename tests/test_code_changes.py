@@ -1,0 +1,75 @@
+"""A change to a package module reruns exactly the jobs that ran it, in Snakemake and in DVC alike.
+
+Which jobs ran a module is derived from the DAG (each job's `code` input), never listed by hand;
+which jobs ran is read from the benchmark files Snakemake writes for every job.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from visrssi.dvc_yaml import stage_name
+
+from conftest import built_copy, run
+from test_incremental import NOTHING_TO_DO, dag, dvc_is_clean, ran, with_downstream
+
+pytestmark = pytest.mark.e2e
+
+
+def edit(root: Path, module: str) -> None:
+    """What a developer does to a module: change its text (a comment keeps the artifacts the same)."""
+    path = root / module
+    path.write_text(path.read_text() + "# edited by tests/test_code_changes.py\n")
+
+
+def changed_by_snakemake(root: Path) -> set[str]:
+    """The jobs `snakemake -n` reruns for a change of their own (not only for a rerun upstream)."""
+    names = set()
+    dry_run = run(["snakemake", "-n", "all"], root).stdout
+    for rule, body in re.findall(r"^(?:local)?rule (\w+):\n((?:    .*\n?)*)", dry_run, re.M):
+        fields = dict(re.findall(r"^    (\w+): (.*)$", body, re.M))
+        if fields["reason"].startswith("Input files updated by another job"):
+            continue
+        wildcards = dict(p.split("=", 1) for p in fields["wildcards"].split(", ")) \
+            if "wildcards" in fields else {}
+        names.add(stage_name(rule, wildcards))
+    return names
+
+
+def changed_by_dvc(root: Path) -> set[str]:
+    return set(json.loads(run(["dvc", "status", "--json"], root).stdout))
+
+
+def ran_module(jobs, module: str) -> set:
+    return {j for j in jobs if module in j.inputs}
+
+
+def stage_names(jobs) -> set[str]:
+    return {stage_name(j.rule, {"session": j.session} if j.session else {}) for j in jobs}
+
+
+@pytest.fixture(scope="module")
+def project(tiny_run, tmp_path_factory) -> Path:
+    return built_copy(tiny_run, tmp_path_factory.mktemp("code") / "project")
+
+
+@pytest.mark.parametrize("module, tool", [("src/visrssi/sfm/audit.py", "snakemake"),
+                                          ("src/visrssi/report/tables.py", "dvc")])
+def test_an_edited_module_reruns_the_jobs_that_ran_it_in_both_tools(project, module, tool):
+    jobs = dag(project)
+    seeds = ran_module(jobs, module)
+    # the check means something: some jobs ran the module, and most did not
+    assert seeds and len(seeds) < len(jobs) / 2
+    edit(project, module)
+
+    assert changed_by_snakemake(project) == changed_by_dvc(project) == stage_names(seeds)
+    command = ["snakemake", "--cores", "2", "all"] if tool == "snakemake" else ["dvc", "repro"]
+    # a comment leaves the outputs the same, so DVC stops at the seeds; Snakemake reruns downstream
+    expected = with_downstream(jobs, seeds) if tool == "snakemake" else seeds
+    assert ran(project, command) == {j.benchmark for j in expected}
+    assert NOTHING_TO_DO in run(["snakemake", "-n", "all"], project).stdout
+    assert dvc_is_clean(project)
