@@ -6,6 +6,8 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
+import venv
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +32,18 @@ def run(command: list[str], cwd: Path, check: bool = True) -> subprocess.Complet
         raise AssertionError(f"{' '.join(command)} failed ({result.returncode}):\n"
                              f"{result.stdout[-4000:]}\n{result.stderr[-6000:]}")
     return result
+
+
+def layered_venv(dest: Path) -> Path:
+    """A new venv that sees the test's own site-packages under its own (a plain path in a .pth, so
+    that the editable install there is not read): what is installed into it comes first, the rest
+    is shared. Returns its python."""
+    venv.create(dest)
+    python = dest / "bin" / "python"
+    purelib = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                             capture_output=True, text=True, check=True).stdout.strip()
+    Path(purelib, "test-dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
+    return python
 
 
 def project_copy(dest: Path, config: Path = TINY_CONFIG) -> Path:

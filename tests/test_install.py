@@ -1,26 +1,18 @@
 """A plain (non-editable) `pip install .` runs the workflow: what the package reads ships inside it."""
 
 import shutil
-import subprocess
 import sys
-import sysconfig
-import venv
 from pathlib import Path
 
 import yaml
 
-from conftest import REPO_ROOT, project_copy, run
+from conftest import REPO_ROOT, layered_venv, project_copy, run
 
 
 def plain_install(dest: Path) -> Path:
     """A fresh venv with this checkout installed non-editable (fast and offline: the dependencies
-    and the build backend come from the test's own site-packages, named by a plain path in a .pth,
-    so that the editable install there is not read)."""
-    venv.create(dest)
-    python = dest / "bin" / "python"
-    purelib = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
-                             capture_output=True, text=True, check=True).stdout.strip()
-    Path(purelib, "test-dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
+    and the build backend come from the test's own site-packages)."""
+    python = layered_venv(dest)
     run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
          "--no-build-isolation", "--no-index", str(REPO_ROOT)], dest)
     return python

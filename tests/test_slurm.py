@@ -1,0 +1,78 @@
+"""The tiny twin through `snakemake --profile profiles/slurm` on a real SLURM cluster (.ci/slurm).
+
+Behind the `slurm` marker, because it starts daemons as root: `python -m pytest -m slurm`.
+The fixture installs and starts the cluster if it is not up, and stops it again if it started it.
+The executor plugin goes into a venv of its own, layered over the test's: installed in the main
+venv, it would ask `scontrol` for the cluster's settings on every `snakemake` start.
+"""
+
+from __future__ import annotations
+
+import filecmp
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO_ROOT, layered_venv, project_copy, run
+
+pytestmark = pytest.mark.slurm
+CLUSTER = str(REPO_ROOT / ".ci" / "slurm")
+# The local cluster's account and partition (.ci/slurm); the profile leaves them to the site.
+LOCAL_CLUSTER = ["--default-resources", "slurm_account=visrssi", "slurm_partition=debug",
+                 # jobs here take seconds: poll every 5 s instead of the plugin's 40
+                 "--slurm-init-seconds-before-status-checks", "5"]
+# Files whose content is when and how long a job ran, not what it made
+NOT_ARTIFACTS = ("results/logs", "results/benchmarks")
+
+
+def is_up() -> bool:
+    probe = subprocess.run([CLUSTER, "run", "sinfo", "-h"], capture_output=True)
+    return probe.returncode == 0
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    started = not is_up()
+    if started:
+        run([CLUSTER, "up"], REPO_ROOT)
+    yield
+    if started:
+        run([CLUSTER, "down"], REPO_ROOT)
+
+
+@pytest.fixture(scope="module")
+def slurm_python(tmp_path_factory) -> str:
+    """A python whose snakemake has the SLURM executor plugin, pinned as pyproject.toml's extra."""
+    pins = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"]["slurm"]
+    python = layered_venv(tmp_path_factory.mktemp("slurm") / "venv")
+    run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", *pins], REPO_ROOT)
+    return str(python)
+
+
+def artifacts(root: Path) -> list[str]:
+    return sorted(str(p.relative_to(root)) for top in ("data", "results") for p in (root / top).rglob("*")
+                  if p.is_file() and not str(p.relative_to(root)).startswith(NOT_ARTIFACTS))
+
+
+def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, slurm_python, tiny_run,
+                                                               tmp_path):
+    root = project_copy(tmp_path / "project")
+    run([CLUSTER, "run", slurm_python, "-m", "snakemake", "--profile", "profiles/slurm", *LOCAL_CLUSTER,
+         "all"], root)
+    # every job went through sbatch: the accounting database saw one SLURM job per Snakemake job
+    jobs = run([CLUSTER, "run", "sacct", "-X", "-n", "-P", "-o", "WorkDir,State", "-S", "now-2hours"],
+               root).stdout.splitlines()
+    done = [line for line in jobs if line.startswith(f"{root}|") and line.endswith("|COMPLETED")]
+    benchmarks = list((root / "results" / "benchmarks").rglob("*.tsv"))
+    assert benchmarks and len(done) == len(benchmarks)
+
+    built, local = artifacts(root), artifacts(tiny_run.root)
+    assert built == local and len(built) > 20
+    _, mismatch, errors = filecmp.cmpfiles(root, tiny_run.root, built, shallow=False)
+    assert not mismatch and not errors, mismatch + errors
+    assert "Nothing to be done" in run(["snakemake", "-n", "all"], root).stdout
+    assert "up to date" in run(["dvc", "status"], root).stdout
