@@ -35,14 +35,14 @@ def run(command: list[str], cwd: Path, check: bool = True) -> subprocess.Complet
 
 
 def layered_venv(dest: Path) -> Path:
-    """A new venv that sees the test's own site-packages under its own (a plain path in a .pth, so
-    that the editable install there is not read): what is installed into it comes first, the rest
-    is shared. Returns its python."""
+    """A new venv that sees the test's own site-packages (this checkout's editable install included)
+    after its own: what is installed into it comes first, the rest is shared. Returns its python."""
     venv.create(dest)
     python = dest / "bin" / "python"
     purelib = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
                              capture_output=True, text=True, check=True).stdout.strip()
-    Path(purelib, "test-dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
+    shared = sysconfig.get_path("purelib")
+    Path(purelib, "test-dependencies.pth").write_text(f"import site; site.addsitedir({shared!r})\n")
     return python
 
 
