@@ -31,8 +31,8 @@ def recorded(tiny_run, tmp_path_factory) -> tuple[Path, Path]:
         copy(raw / name, root / "data/raw" / name)
     shutil.copytree(raw / "sessions/s02", base / "incoming" / "s02")
     (root / "config.yaml").write_text(yaml.safe_dump(RECORDED))
+    run(["visrssi", "dvc-sync"], root)  # the twin's stages, which wrote these files, go
     run(["dvc", "add", "data/raw/site.json", "data/raw/reference", "data/raw/sessions/s01"], root)
-    run(["visrssi", "dvc-sync"], root)
     return root, base / "incoming" / "s02"
 
 
