@@ -24,8 +24,10 @@ CLUSTER = str(REPO_ROOT / ".ci" / "slurm")
 LOCAL_CLUSTER = ["--default-resources", "slurm_account=visrssi", "slurm_partition=debug",
                  # jobs here take seconds: poll every 5 s instead of the plugin's 40
                  "--slurm-init-seconds-before-status-checks", "5"]
-# Files whose content is when and how long a job ran, not what it made
+# Files whose content is when and how long a job ran, not what it made: logs, benchmarks, and the
+# models' timing.json (their fit and scoring seconds)
 NOT_ARTIFACTS = ("results/logs", "results/benchmarks")
+TIMINGS = "timing.json"
 
 
 def is_up() -> bool:
@@ -55,7 +57,8 @@ def slurm_python(tmp_path_factory) -> str:
 
 def artifacts(root: Path) -> list[str]:
     return sorted(str(p.relative_to(root)) for top in ("data", "results") for p in (root / top).rglob("*")
-                  if p.is_file() and not str(p.relative_to(root)).startswith(NOT_ARTIFACTS))
+                  if p.is_file() and p.name != TIMINGS
+                  and not str(p.relative_to(root)).startswith(NOT_ARTIFACTS))
 
 
 def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, slurm_python, tiny_run,
