@@ -19,6 +19,7 @@ stages:
       - results/dataset/test.parquet
       - results/dataset/train.parquet
       - results/dataset/val.parquet
+      - workflow/scripts/models_train.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
@@ -32,7 +33,6 @@ stages:
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
       - src/visrssi/site.py
-      - workflow/scripts/models_train.py
       params:
       - config.yaml:
         - models.per_gateway_lstm
@@ -61,13 +61,13 @@ stages:
       - data/raw/reference/locations.txt
       - results/sfm/${item}/keyframes.parquet
       - results/sfm/${item}/sparse
+      - workflow/scripts/sfm_align.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/track.py
-      - workflow/scripts/sfm_align.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -90,11 +90,11 @@ stages:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
       - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_audit.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/audit.py
-      - workflow/scripts/sfm_audit.py
       outs:
       - results/sfm/${item}/audit.json:
           persist: true
@@ -109,6 +109,7 @@ stages:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
+    - workflow/scripts/dataset_plots.py
     - src/visrssi/__init__.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/columns.py
@@ -117,7 +118,6 @@ stages:
     - src/visrssi/dataset/split.py
     - src/visrssi/logs.py
     - src/visrssi/site.py
-    - workflow/scripts/dataset_plots.py
     outs:
     - results/dataset/split_histograms.png:
         persist: true
@@ -134,6 +134,7 @@ stages:
     - results/interpolate/s02.json
     - results/poses/s01.parquet
     - results/poses/s02.parquet
+    - workflow/scripts/dataset_export.py
     - src/visrssi/__init__.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/columns.py
@@ -141,7 +142,6 @@ stages:
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/split.py
     - src/visrssi/logs.py
-    - workflow/scripts/dataset_export.py
     params:
     - config.yaml:
       - window.seconds
@@ -166,6 +166,7 @@ stages:
       - data/raw/sessions/${item}/images
       - data/raw/site.json
       - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_features.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
@@ -173,7 +174,6 @@ stages:
       - src/visrssi/sfm/keyframes.py
       - src/visrssi/sfm/names.py
       - src/visrssi/site.py
-      - workflow/scripts/sfm_features.py
       params:
       - config.yaml:
         - keyframes.others
@@ -192,13 +192,13 @@ stages:
         results/interpolate/${item}.json  # deps c6b6851fc906'
       deps:
       - results/windows/${item}.parquet
+      - workflow/scripts/dataset_interpolate.py
       - src/visrssi/__init__.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/columns.py
       - src/visrssi/dataset/interpolate.py
       - src/visrssi/dataset/io.py
       - src/visrssi/logs.py
-      - workflow/scripts/dataset_interpolate.py
       params:
       - config.yaml:
         - interpolate.max_gap_s
@@ -218,12 +218,12 @@ stages:
       - data/raw/sessions/${item}/images
       - data/raw/site.json
       - results/images/${item}.parquet
+      - workflow/scripts/sfm_keyframes.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/keyframes.py
       - src/visrssi/site.py
-      - workflow/scripts/sfm_keyframes.py
       params:
       - config.yaml:
         - keyframes.interval_s
@@ -243,6 +243,7 @@ stages:
       - data/raw/site.json
       - results/sfm/${item}/database.db
       - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_map.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
@@ -250,7 +251,6 @@ stages:
       - src/visrssi/sfm/mapping.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/track.py
-      - workflow/scripts/sfm_map.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -276,12 +276,12 @@ stages:
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_match.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/matching.py
       - src/visrssi/sfm/names.py
-      - workflow/scripts/sfm_match.py
       params:
       - config.yaml:
         - keyframes.others
@@ -300,6 +300,7 @@ stages:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
+    - workflow/scripts/dataset_normalize.py
     - src/visrssi/__init__.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/columns.py
@@ -308,7 +309,6 @@ stages:
     - src/visrssi/dataset/normalize.py
     - src/visrssi/dataset/split.py
     - src/visrssi/logs.py
-    - workflow/scripts/dataset_normalize.py
     outs:
     - results/dataset/train.parquet:
         persist: true
@@ -330,11 +330,11 @@ stages:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
       - data/raw/site.json
+      - workflow/scripts/parse.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/parse.py
       - src/visrssi/site.py
-      - workflow/scripts/parse.py
       params:
       - config.yaml:
         - parse
@@ -357,12 +357,12 @@ stages:
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
+      - workflow/scripts/sfm_poses.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
-      - workflow/scripts/sfm_poses.py
       params:
       - config.yaml:
         - poses.max_gap_s
@@ -378,6 +378,7 @@ stages:
     - results/ablation/train_50/metrics.json
     - results/ablation/train_75/metrics.json
     - results/models/per_gateway_lstm/metrics.json
+    - workflow/scripts/report_ablation.py
     - src/visrssi/__init__.py
     - src/visrssi/logs.py
     - src/visrssi/models/__init__.py
@@ -385,7 +386,6 @@ stages:
     - src/visrssi/report/__init__.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
-    - workflow/scripts/report_ablation.py
     outs:
     - results/report/ablation.csv:
         persist: true
@@ -417,6 +417,7 @@ stages:
     - results/models/rnn/rec.csv
     - results/models/transformer/metrics.json
     - results/models/transformer/rec.csv
+    - workflow/scripts/report_models.py
     - src/visrssi/__init__.py
     - src/visrssi/logs.py
     - src/visrssi/models/__init__.py
@@ -424,7 +425,6 @@ stages:
     - src/visrssi/report/__init__.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
-    - workflow/scripts/report_models.py
     params:
     - config.yaml:
       - models
@@ -442,12 +442,12 @@ stages:
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
+    - workflow/scripts/dataset_split.py
     - src/visrssi/__init__.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/split.py
     - src/visrssi/logs.py
-    - workflow/scripts/dataset_split.py
     params:
     - config.yaml:
       - split
@@ -482,6 +482,7 @@ stages:
       - results/dataset/test.parquet
       - results/dataset/train.parquet
       - results/dataset/val.parquet
+      - workflow/scripts/models_train.py
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
@@ -495,7 +496,6 @@ stages:
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
       - src/visrssi/site.py
-      - workflow/scripts/models_train.py
       params:
       - config.yaml:
         - models.${item}
@@ -522,6 +522,7 @@ stages:
         data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet  #
         deps 9c7abfe5146f'
       deps:
+      - workflow/scripts/twin_session.py
       - src/visrssi/__init__.py
       - src/visrssi/config.py
       - src/visrssi/logs.py
@@ -538,7 +539,6 @@ stages:
       - src/visrssi/twin/trajectory.py
       - src/visrssi/twin/world.py
       - src/visrssi/twin/writer.py
-      - workflow/scripts/twin_session.py
       params:
       - config.yaml:
         - twin.camera_hz
@@ -559,6 +559,7 @@ stages:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
       data/raw/reference/locations.txt  # deps 3a0f3181803f'
     deps:
+    - workflow/scripts/twin_site.py
     - src/visrssi/__init__.py
     - src/visrssi/config.py
     - src/visrssi/logs.py
@@ -575,7 +576,6 @@ stages:
     - src/visrssi/twin/trajectory.py
     - src/visrssi/twin/world.py
     - src/visrssi/twin/writer.py
-    - workflow/scripts/twin_site.py
     params:
     - config.yaml:
       - twin.seed
@@ -598,6 +598,7 @@ stages:
       - data/raw/site.json
       - results/poses/${item}.parquet
       - results/readings/${item}.parquet
+      - workflow/scripts/dataset_window.py
       - src/visrssi/__init__.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/columns.py
@@ -605,7 +606,6 @@ stages:
       - src/visrssi/dataset/window.py
       - src/visrssi/logs.py
       - src/visrssi/site.py
-      - workflow/scripts/dataset_window.py
       params:
       - config.yaml:
         - interpolate.max_gap_s

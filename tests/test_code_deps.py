@@ -32,4 +32,4 @@ def test_every_rule_script_gets_its_modules_as_the_code_input():
     for job in jobs:
         modules = module_deps(REPO_ROOT / job.script, REPO_ROOT / "src" / "visrssi")
         expected = {str(p.relative_to(REPO_ROOT)) for p in modules}
-        assert expected and expected <= set(job.inputs), job.rule
+        assert expected and expected == set(job.code), job.rule

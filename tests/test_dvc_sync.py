@@ -24,7 +24,7 @@ def test_every_rule_is_a_stage_with_the_rule_outputs_and_params():
         stage = stages[dvc_yaml.stage_name(job.rule, job.wildcards)]
         assert sorted(dvc_yaml.stage_outputs(stage)) == sorted(job.outputs)
         assert set(job.inputs) <= set(stage["deps"])
-        assert job.script in stage["deps"]
+        assert job.script in stage["deps"] and job.code and set(job.code) <= set(stage["deps"])
         params = [p for entry in stage.get("params", []) for p in entry["config.yaml"]]
         assert params in (dvc_yaml.tracked_params(job, written),
                           dvc_yaml.tracked_params(job, written, coarse=True))
@@ -53,6 +53,14 @@ def test_wildcard_values_are_templated_only_as_whole_names():
     assert dvc_yaml.stage_outputs(body["do"]) == ["results/models/${item}/model.pt",
                                                   "results/models/${item}/metrics.json"]
     assert body["do"]["params"] == [{"config.yaml": ["models.${item}", "train"]}]
+
+
+def test_code_paths_stay_whole_when_a_wildcard_value_names_a_package_folder():
+    jobs = [dag.Job(rule="parse", wildcards={"session": s}, inputs=[f"raw/{s}.jsonl"],
+                    outputs=[f"out/{s}.parquet"], directories=set(), params=[], script="x.py",
+                    code=["src/visrssi/models/run.py"]) for s in ("models", "s02")]
+    deps = dvc_yaml.build_dvc_yaml(jobs)["stages"]["parse"]["do"]["deps"]
+    assert deps == ["raw/${item}.jsonl", "x.py", "src/visrssi/models/run.py"]
 
 
 def test_jobs_that_differ_beyond_their_wildcards_are_refused():

@@ -3,8 +3,8 @@
 Snakemake tracks a rule's script but not what the script imports; DVC tracks only the deps
 dvc.yaml lists. `add_code_inputs` gives every rule with a script a named input `code`: the
 `visrssi` modules the script imports, followed transitively. Snakemake then reruns the job when one
-of them changes, and `visrssi dvc-sync` lists the same files as the stage's deps, since it copies
-each job's inputs.
+of them changes, and `visrssi dvc-sync` lists the same files, read from that input, as the stage's
+deps. Imports made by name at run time (`importlib.import_module`) are not seen.
 """
 
 from __future__ import annotations
