@@ -9,6 +9,7 @@ import sys
 # Each module defines `register(subparsers)`, which adds its sub-command and sets `func`.
 COMMAND_MODULES = [
     "visrssi.dvc_sync",
+    "visrssi.session_folders",
     "visrssi.lineage",
     "visrssi.collector.server",
     "visrssi.collector.replay",

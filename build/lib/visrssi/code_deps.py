@@ -3,14 +3,15 @@
 Snakemake tracks a rule's script but not what the script imports; DVC tracks only the deps
 dvc.yaml lists. `add_code_inputs` gives every rule with a script a named input `code`: the
 `visrssi` modules the script imports, followed transitively. Snakemake then reruns the job when one
-of them changes, and `visrssi dvc-sync` lists the same files as the stage's deps, since it copies
-each job's inputs.
+of them changes, and `visrssi dvc-sync` lists the same files, read from that input, as the stage's
+deps. Imports made by name at run time (`importlib.import_module`) are not seen.
 """
 
 from __future__ import annotations
 
-import ast
 import os
+import re
+from functools import cache
 from pathlib import Path
 
 from visrssi.paths import PACKAGE_DIR
@@ -29,27 +30,42 @@ def package_source(project: Path) -> Path:
     return PACKAGE_DIR
 
 
+# `from visrssi.x import a, b` (parenthesised over lines, or not) and `import visrssi.x, visrssi.y`.
+# A regex rather than `ast`: parsing the package's modules cost about 0.25 s on every Snakemake start.
+# A match inside a string only adds a dependency, which can cost a rerun but never skip one.
+_FROM = re.compile(r"^[ \t]*from[ \t]+(visrssi(?:\.\w+)*)[ \t]+import[ \t]+(\([^)]*\)|[^\n]*)", re.M)
+_IMPORT = re.compile(r"^[ \t]*import[ \t]+([^\n]*)", re.M)
+
+
+@cache
+def _imports(module: Path, package_dir: Path) -> frozenset[Path]:
+    """The package files `module` imports directly (read once per file, however many rules use it)."""
+    text = module.read_text()
+    names = []
+    for source, imported in _FROM.findall(text):
+        names.append(source)
+        names += [f"{source}.{n.split()[0]}" for n in imported.split("#")[0].strip("()").split(",")
+                  if n.split()]
+    for line in _IMPORT.findall(text):
+        names += [n.split()[0] for n in line.split("#")[0].split(",") if n.split()]
+    found = set()
+    for name in names:
+        parts = name.split(".")
+        if parts[0] != PACKAGE:
+            continue
+        base = package_dir.joinpath(*parts[1:])
+        found.update(c for c in (base.with_suffix(".py"), base / "__init__.py") if c.is_file())
+    return frozenset(found)
+
+
 def module_deps(script: Path, package_dir: Path) -> list[Path]:
     """The package modules `script` imports, followed transitively, with their packages' __init__."""
     found: set[Path] = set()
     pending = [Path(script)]
     while pending:
-        tree = ast.parse(pending.pop().read_text())
-        for node in ast.walk(tree):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
-            for name in names:
-                parts = name.split(".")
-                if parts[0] != PACKAGE:
-                    continue
-                base = package_dir.joinpath(*parts[1:])
-                for candidate in (base.with_suffix(".py"), base / "__init__.py"):
-                    if candidate.is_file() and candidate not in found:
-                        found.add(candidate)
-                        pending.append(candidate)
+        for module in _imports(pending.pop(), package_dir) - found:
+            found.add(module)
+            pending.append(module)
     # importing a module runs its package's __init__ too
     inits = {p.parent / "__init__.py" for p in found if (p.parent / "__init__.py").is_file()}
     return sorted(found | inits)

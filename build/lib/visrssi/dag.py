@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import os
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+
+from visrssi.code_deps import CODE_INPUT
 
 
 @dataclass
@@ -23,6 +25,8 @@ class Job:
     directories: set[str]
     params: list[str]
     script: str | None
+    # the package modules its script runs (visrssi.code_deps), apart from its data inputs
+    code: list[str] = field(default_factory=list)
 
 
 @contextmanager
@@ -68,13 +72,15 @@ def snakemake_jobs(workdir: Path, configfiles: list[Path] | None = None,
                 script = os.path.relpath(
                     Path(job.rule.basedir.get_path_or_uri(secret_free=True)) / script, workdir)
             settings_param = dict(job.params.items()).get("settings", {})
+            code = [str(f) for f in getattr(job.input, CODE_INPUT, [])]
             jobs.append(Job(
                 rule=job.rule.name,
                 wildcards=dict(job.wildcards_dict),
-                inputs=sorted(set(map(str, job.input))),
+                inputs=sorted(set(map(str, job.input)) - set(code)),
                 outputs=[str(f) for f in job.output],
                 directories={str(f) for f in job.output if is_flagged(f, "directory")},
                 params=sorted(settings_param),
                 script=script,
+                code=code,
             ))
     return sorted(jobs, key=lambda j: (j.rule, sorted(j.wildcards.items())))

@@ -2,8 +2,7 @@
 
 Each Snakemake rule becomes one DVC stage; a rule with wildcards becomes a `foreach` stage over the
 wildcard values. A stage's `cmd` asks Snakemake for exactly that job's outputs, its `deps` are the
-job's inputs (the package modules its script imports among them, see visrssi.code_deps) plus the
-rule script, and its `params` are the dotted config keys the rule declares through
+job's inputs, the rule script and the package modules it imports (visrssi.code_deps), and its `params` are the dotted config keys the rule declares through
 `params: settings=settings(...)`. One more stage, GUARD_STAGE, exists only in DVC: it stops
 `dvc repro` when dvc.yaml has fallen out of step with the session list.
 """
@@ -74,7 +73,8 @@ def tracked_params(job: Job, written: dict, coarse: bool = False) -> list[str]:
 def _stage_body(job: Job, single: bool, written: dict, coarse: bool = False) -> dict:
     t = lambda s: _template(s, job.wildcards, single) if job.wildcards else s  # noqa: E731
     targets = " ".join(t(o) for o in job.outputs)
-    deps = [t(d) for d in job.inputs] + ([job.script] if job.script else [])
+    # code paths are not templated: a wildcard value may also name a package folder (`models`)
+    deps = [t(d) for d in job.inputs] + ([job.script] if job.script else []) + job.code
     digest = hashlib.md5("\n".join(sorted(deps)).encode()).hexdigest()[:12]
     body: dict = {"cmd": f"{SNAKEMAKE_CMD.format(rule=job.rule)} {targets}  # deps {digest}",
                   "deps": deps}
