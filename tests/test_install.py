@@ -6,23 +6,24 @@ from pathlib import Path
 
 import yaml
 
-from conftest import REPO_ROOT, layered_venv, project_copy, run
+from conftest import layered_venv, project_copy, run
 
 
-def plain_install(dest: Path) -> Path:
-    """A fresh venv with this checkout installed non-editable (fast and offline: the dependencies
-    and the build backend come from the test's own site-packages)."""
+def plain_install(source: Path, dest: Path) -> Path:
+    """A fresh venv with the project at `source` installed non-editable (fast and offline: the
+    dependencies and the build backend come from the test's own site-packages)."""
     python = layered_venv(dest)
     run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
-         "--no-build-isolation", "--no-index", str(REPO_ROOT)], dest)
+         "--no-build-isolation", "--no-index", str(source)], dest)
     return python
 
 
 def test_a_plain_install_runs_the_workflow(tmp_path):
-    python = plain_install(tmp_path / "venv")
+    root = project_copy(tmp_path / "project")
+    # from a copy, so that the build leaves nothing in the checkout
+    python = plain_install(root, tmp_path / "venv")
     imported = run([str(python), "-c", "import visrssi; print(visrssi.__file__)"], tmp_path).stdout
     assert Path(imported.strip()).is_relative_to(tmp_path / "venv"), imported
-    root = project_copy(tmp_path / "project")
     dry = run([str(python), "-m", "snakemake", "-n", "all"], root)
     assert "twin_session" in dry.stdout and "train" in dry.stdout
     # the checkout's src/ is what an edit changes, so dvc.yaml is the same as with an editable install

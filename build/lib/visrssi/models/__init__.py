@@ -1,1 +1,0 @@
-"""Localisation models: sequence windows, the baselines, the networks, training and evaluation."""

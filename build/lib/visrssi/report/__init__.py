@@ -1,1 +1,0 @@
-"""Comparison tables and plots over the trained models."""
