@@ -8,7 +8,7 @@ venv, it would ask `scontrol` for the cluster's settings on every `snakemake` st
 
 from __future__ import annotations
 
-import filecmp
+import json
 import subprocess
 import sys
 import tomllib
@@ -25,9 +25,25 @@ LOCAL_CLUSTER = ["--default-resources", "slurm_account=visrssi", "slurm_partitio
                  # jobs here take seconds: poll every 5 s instead of the plugin's 40
                  "--slurm-init-seconds-before-status-checks", "5"]
 # Files whose content is when and how long a job ran, not what it made: logs, benchmarks, and the
-# models' timing.json (their fit and scoring seconds)
+# models' timing.json (their fit and scoring seconds). Reports such as map.json carry a `seconds`
+# key beside their content, which is compared without it.
 NOT_ARTIFACTS = ("results/logs", "results/benchmarks")
 TIMINGS = "timing.json"
+
+
+def without_seconds(node):
+    if isinstance(node, dict):
+        return {k: without_seconds(v) for k, v in node.items() if "seconds" not in k}
+    if isinstance(node, list):
+        return [without_seconds(v) for v in node]
+    return node
+
+
+def same_artifact(a: Path, b: Path) -> bool:
+    if a.read_bytes() == b.read_bytes():
+        return True
+    return a.suffix == ".json" and \
+        without_seconds(json.loads(a.read_text())) == without_seconds(json.loads(b.read_text()))
 
 
 def is_up() -> bool:
@@ -75,7 +91,7 @@ def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, slurm_p
 
     built, local = artifacts(root), artifacts(tiny_run.root)
     assert built == local and len(built) > 20
-    _, mismatch, errors = filecmp.cmpfiles(root, tiny_run.root, built, shallow=False)
-    assert not mismatch and not errors, mismatch + errors
+    differ = [name for name in built if not same_artifact(root / name, tiny_run.root / name)]
+    assert not differ, differ
     assert "Nothing to be done" in run(["snakemake", "-n", "all"], root).stdout
     assert "up to date" in run(["dvc", "status"], root).stdout
