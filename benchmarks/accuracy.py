@@ -22,7 +22,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from visrssi.paths import REPO_ROOT
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 TARGETS = ["results/report/models.csv", "results/report/ablation.csv"]
 

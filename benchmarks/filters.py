@@ -12,7 +12,7 @@ The data are sized here (sessions, duration); the models' and stages' settings s
 defaults of config.yaml. Usage:
 
     .venv/bin/python benchmarks/filters.py [--sessions 4] [--duration-s 300] [--models knn,mlp]
-        [--real /work/shared/data/kolakowski2021-calibration] [--cores 2]
+        [--real ../shared/data/kolakowski2021-calibration] [--cores 2]
 """
 
 from __future__ import annotations
@@ -32,12 +32,13 @@ import yaml
 from visrssi import config as visrssi_config
 from visrssi.dataset.filters import METHODS, apply_filter
 from visrssi.models.catalogue import MODELS
-from visrssi.paths import REPO_ROOT
 from visrssi.report import filters as compare
 from visrssi.site import load_site
 
 sys.path.insert(0, str(Path(__file__).parent))
 from interleaved import fastest_per_call  # noqa: E402
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 COST_BASELINE = "moving_average (causal)"
 

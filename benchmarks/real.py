@@ -34,9 +34,10 @@ import yaml
 from visrssi import config
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.search import searched_keys
-from visrssi.paths import REPO_ROOT
 
-DATA = Path("/work/shared/data/kolakowski2021-calibration")
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+DATA = REPO_ROOT.parent / "shared" / "data" / "kolakowski2021-calibration"  # ../shared beside the project
 SITE = "kolakowski2021"
 # How the table maps to the raw contract (SOURCE.md): ns times, blank = not heard, runs split at
 # pauses longer than a minute, the receivers' positions and the flat's walls.

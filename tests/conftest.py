@@ -6,15 +6,18 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
+import venv
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 from visrssi import dvc_sync
-from visrssi.paths import REPO_ROOT
 
-TINY_CONFIG = Path(__file__).parent / "configs" / "tiny.yaml"
+REPO_ROOT = Path(__file__).resolve().parents[1]
+PROJECT_CONFIG = REPO_ROOT / "config.yaml"
+TINY_CONFIG = REPO_ROOT / "tests" / "configs" / "tiny.yaml"
 VENV_BIN = str(Path(sys.executable).parent)
 
 
@@ -29,6 +32,18 @@ def run(command: list[str], cwd: Path, check: bool = True) -> subprocess.Complet
         raise AssertionError(f"{' '.join(command)} failed ({result.returncode}):\n"
                              f"{result.stdout[-4000:]}\n{result.stderr[-6000:]}")
     return result
+
+
+def layered_venv(dest: Path) -> Path:
+    """A new venv that sees the test's own site-packages (this checkout's editable install included)
+    after its own: what is installed into it comes first, the rest is shared. Returns its python."""
+    venv.create(dest)
+    python = dest / "bin" / "python"
+    purelib = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                             capture_output=True, text=True, check=True).stdout.strip()
+    shared = sysconfig.get_path("purelib")
+    Path(purelib, "test-dependencies.pth").write_text(f"import site; site.addsitedir({shared!r})\n")
+    return python
 
 
 def project_copy(dest: Path, config: Path = TINY_CONFIG) -> Path:

@@ -13,7 +13,7 @@ from visrssi import config as visrssi_config
 from visrssi import dvc_sync
 from visrssi.dataset import filters
 from visrssi.parse import parse_session
-from visrssi.paths import REPO_ROOT
+from conftest import REPO_ROOT
 from visrssi.report.filters import _approaching, _lag_s, with_truth
 from visrssi.twin.writer import Twin, TwinSessionSettings, write_session
 
