@@ -31,10 +31,9 @@ from visrssi.collector.replay import load_posts, replay
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.twin import writer
 
+REPO_ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT / "tests"))
 from service_process import READY_MARK, ServiceProcess  # noqa: E402  (the tests' child-process runner)
-
-REPO_ROOT = Path(__file__).resolve().parents[1]
 
 OUT = Path(__file__).resolve().parent / "out" / "collector"
 

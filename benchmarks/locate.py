@@ -35,11 +35,14 @@ import yaml
 
 from visrssi import config as pipeline_config
 from visrssi.collector import settings as collector_settings
-from visrssi.collector.process import ServiceProcess
 from visrssi.collector.replay import load_posts, replay
 from visrssi.locate.client import stream_events
 from visrssi.locate.recorded import FILE as SETTINGS_FILE
 from visrssi.twin import writer
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO_ROOT / "tests"))
+from service_process import ServiceProcess  # noqa: E402  (the tests' child-process runner)
 
 OUT = Path(__file__).resolve().parent / "out" / "locate"
 READER_TOKEN = secrets.token_urlsafe(24)

@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from collector_fixtures import write_camera_session, write_settings
+from service_process import ServiceProcess
 from visrssi import config as pipeline_config
 from visrssi.collector import settings as collector_settings
-from visrssi.collector.process import ServiceProcess
 from visrssi.collector.replay import load_posts, replay
 from visrssi.locate.live import LiveLocator
 from visrssi.locate.model import LocatingModel

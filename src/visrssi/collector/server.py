@@ -81,10 +81,10 @@ class Collector:
         self._saved: SavedImage | None = None  # the newest frame given to a payload
         self._meta_task: asyncio.Task | None = None
         self.live = None
-        if settings["positions"]["model"]:
+        if settings.positions["model"]:
             from visrssi.locate.web import LivePositions  # torch and the model load only when asked for
 
-            self.live = LivePositions(settings["positions"], self.folder.session)
+            self.live = LivePositions(settings.positions, self.folder.session)
 
     # --- HTTP ---------------------------------------------------------------------------------
     def app(self) -> web.Application:

@@ -33,6 +33,7 @@ class CollectorSettings(StepSettings):
     limits: Mapping[str, Any]
     camera: Mapping[str, Any]
     session_json_every_s: float
+    positions: Mapping[str, Any]
 
 
 def validate(settings: dict[str, Any], source: str = "collector settings") -> dict[str, Any]:
