@@ -12,7 +12,7 @@ The data are sized here (sessions, duration); the models' and stages' settings s
 defaults of config.yaml. Usage:
 
     .venv/bin/python benchmarks/filters.py [--sessions 4] [--duration-s 300] [--models knn,mlp]
-        [--real /work/shared/data/kolakowski2021-calibration] [--cores 2]
+        [--real /work/shared/data/kolakowski2021-calibration] [--signal-only] [--cores 2]
 """
 
 from __future__ import annotations
@@ -113,6 +113,8 @@ def twin_run(args, models: list[str], filter_config: dict, max_gap_s: float) -> 
           f"{COST_BASELINE}; the machine was shared)\n")
     print(signal.to_string(index=False), flush=True)
     signal.to_csv(args.workdir / "twin_signal.csv", index=False)
+    if args.signal_only:
+        return
     ratios = model_ratios(workdir, [bench], models, args.cores, args.methods, args.workdir / "twin_models.csv")
     print("\n## Twin, model test error per filter (ratio to unfiltered)\n")
     print(ratios.to_string(index=False))
@@ -150,6 +152,7 @@ def main(argv=None) -> int:
     parser.add_argument("--methods", default=",".join(METHODS), help="filter methods to train with")
     parser.add_argument("--real", type=Path, default=None, help="folder of the real recording (SOURCE.md)")
     parser.add_argument("--skip-twin", action="store_true")
+    parser.add_argument("--signal-only", action="store_true", help="part 1 only: no models")
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--workdir", type=Path, default=REPO_ROOT / "benchmarks" / "out" / "filters")
     args = parser.parse_args(argv)
