@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 8e69a78ed361'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 245f371a58a9'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -21,6 +21,7 @@ stages:
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
       - src/visrssi/__init__.py
+      - src/visrssi/config.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
@@ -38,6 +39,8 @@ stages:
       - src/visrssi/models/sequences.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
+      - src/visrssi/paths.py
+      - src/visrssi/settings.py
       - src/visrssi/site.py
       params:
       - config.yaml:
@@ -97,14 +100,17 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
-        results/sfm/${item}/audit.parquet  # deps c6c09c553863'
+        results/sfm/${item}/audit.parquet  # deps b99cdbfcc866'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_audit.py
       - src/visrssi/__init__.py
+      - src/visrssi/config.py
       - src/visrssi/logs.py
+      - src/visrssi/paths.py
+      - src/visrssi/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/audit.py
       - src/visrssi/sfm/names.py
@@ -370,18 +376,21 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
         results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps 5bc6f213d087'
+        deps 4c9a6121b680'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
       - data/raw/site.json
       - workflow/scripts/parse.py
       - src/visrssi/__init__.py
+      - src/visrssi/config.py
       - src/visrssi/logs.py
       - src/visrssi/parse/__init__.py
       - src/visrssi/parse/checks.py
       - src/visrssi/parse/decode.py
       - src/visrssi/parse/reasons.py
+      - src/visrssi/paths.py
+      - src/visrssi/settings.py
       - src/visrssi/site.py
       params:
       - config.yaml:
@@ -401,13 +410,16 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps aed977190a65'
+        deps 7c433d49c867'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_poses.py
       - src/visrssi/__init__.py
+      - src/visrssi/config.py
       - src/visrssi/logs.py
+      - src/visrssi/paths.py
+      - src/visrssi/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
@@ -660,7 +672,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 8e69a78ed361'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 245f371a58a9'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -669,6 +681,7 @@ stages:
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
       - src/visrssi/__init__.py
+      - src/visrssi/config.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
@@ -686,6 +699,8 @@ stages:
       - src/visrssi/models/sequences.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
+      - src/visrssi/paths.py
+      - src/visrssi/settings.py
       - src/visrssi/site.py
       params:
       - config.yaml:

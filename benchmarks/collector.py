@@ -141,7 +141,8 @@ def main() -> int:
     stored_seqs = {line["seq"] for line in lines}
     acknowledged = soak.acknowledged
     lost = sum(1 for o in acknowledged if o.seq not in stored_seqs)
-    unbounded = ParseSettings(session_slack_s=1e9)  # replayed bodies keep the twin's timestamps
+    # replayed bodies keep the twin's timestamps
+    unbounded = ParseSettings.from_config(pipeline_config.load(overrides={"parse": {"session_slack_s": 1e9}}))
     stored = parse_session(session / "payloads.jsonl", session / "session.json", session.parent.parent / "site.json",
                            unbounded)
     source = parse_session(twin / "sessions/s01/payloads.jsonl", twin / "sessions/s01/session.json",

@@ -89,7 +89,7 @@ def chain_session(raw: Path, work: Path, session: str, settings: dict) -> dict:
     folder = raw / "sessions" / session
     clock = time.perf_counter()
     result = parse_session(folder / "payloads.jsonl", folder / "session.json", raw / "site.json",
-                           ParseSettings(**settings["parse"]), session=session)
+                           ParseSettings.from_config(settings), session=session)
     write_result(result, paths["readings"], paths["quarantine"], paths["images"], paths["report"])
     times["parse"] = time.perf_counter() - clock
     clock = time.perf_counter()

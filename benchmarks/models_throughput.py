@@ -82,7 +82,7 @@ def fused_against_separate(settings: dict, batches: list[int], seconds: float) -
     return pd.DataFrame(rows)
 
 
-def seconds_per_epoch(models_config: dict, train_config: dict, samples: int) -> pd.DataFrame:
+def seconds_per_epoch(models_config: dict, train: TrainSettings, samples: int) -> pd.DataFrame:
     rng = np.random.default_rng(0)
     rows = []
     for name in NEURAL:
@@ -91,12 +91,11 @@ def seconds_per_epoch(models_config: dict, train_config: dict, samples: int) -> 
         windows = Windows(rng.normal(size=(samples, steps, GATEWAYS)).astype(np.float32),
                           rng.uniform(0, 10, size=(samples, 2)).astype(np.float32), pd.DataFrame())
         localiser = Localiser(nets.build_net(name, settings, steps, GATEWAYS), np.full(2, 5.0), np.ones(2))
-        train = TrainSettings.from_config(train_config, settings)
-        optimiser = torch.optim.Adam(localiser.parameters(), lr=train.lr)
+        optimiser = torch.optim.Adam(localiser.parameters(), lr=settings["lr"])
         targets = localiser.standardise(torch.from_numpy(windows.labels))
         started = time.perf_counter()
         _train_epoch(localiser, optimiser, torch.from_numpy(windows.features), targets, train.batch_size,
-                     torch.Generator().manual_seed(0))
+                     train.augmentation(step_s=1.0), torch.ones(GATEWAYS), torch.Generator().manual_seed(0))
         rows.append({"model": name, "window_s": settings["window_s"],
                      "parameters": sum(p.numel() for p in localiser.parameters()),
                      "s_per_epoch": round(time.perf_counter() - started, 2)})
@@ -117,7 +116,7 @@ def main(argv=None) -> None:
     print(fused_against_separate(defaults["models"]["per_gateway_lstm"], args.batches, args.seconds)
           .to_string(index=False))
     print(f"\nSeconds per training epoch at {args.samples} samples, batch {defaults['train']['batch_size']}")
-    print(seconds_per_epoch(defaults["models"], defaults["train"], args.samples).to_string(index=False))
+    print(seconds_per_epoch(defaults["models"], TrainSettings.from_config(defaults), args.samples).to_string(index=False))
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from interleaved import fastest  # benchmarks/interleaved.py, beside this script
+from visrssi import config
 from visrssi.parse import ParseSettings, parse_lines
 from visrssi.site import Beacon, Gateway, Site
 
@@ -83,12 +84,13 @@ def main() -> None:
     sessions = [make_lines(site, seconds, rng) for _ in range(args.sessions)]
     span = (START.value, (START + pd.Timedelta(seconds=seconds)).value)
     posts = sum(map(len, sessions))
+    settings = ParseSettings.from_config(config.load())
 
     timings = fastest(
         args.repeats,
         decode=lambda: sum(decode_only(lines) for lines in sessions),
         paused=lambda: sum(decode_gc_paused(lines) for lines in sessions),
-        parse=lambda: sum(len(parse_lines(lines, f"s{i:02d}", site, span, ParseSettings()).readings)
+        parse=lambda: sum(len(parse_lines(lines, f"s{i:02d}", site, span, settings).readings)
                           for i, lines in enumerate(sessions)))
     (readings, decode_s), (_, paused_s), (parsed, parse_s) = (timings[k] for k in ("decode", "paused", "parse"))
     assert parsed == readings, (parsed, readings)

@@ -32,7 +32,7 @@ import pandas as pd
 import pycolmap
 
 from visrssi import config
-from visrssi.parse import parse_session
+from visrssi.parse import ParseSettings, parse_session
 from visrssi.sfm import align, features, keyframes, mapping, matching, poses
 from visrssi.sfm.names import database_images, in_database, is_reference
 from visrssi.twin import writer
@@ -64,7 +64,8 @@ def twin_data(name: str, overrides: dict) -> tuple[dict, Path, Path]:
         writer.write_site(twin, raw, threads=THREADS)
         writer.write_session(twin, "s01", raw, threads=THREADS)
         session = raw / "sessions" / "s01"
-        result = parse_session(session / "payloads.jsonl", session / "session.json", raw / "site.json")
+        result = parse_session(session / "payloads.jsonl", session / "session.json", raw / "site.json",
+                               ParseSettings.from_config(cfg))
         result.images.to_parquet(images, index=False)
     return cfg, raw, images
 

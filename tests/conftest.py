@@ -11,11 +11,16 @@ from pathlib import Path
 
 import pytest
 
-from visrssi import dvc_sync
+from visrssi import config, dvc_sync
 from visrssi.paths import REPO_ROOT
 
 TINY_CONFIG = Path(__file__).parent / "configs" / "tiny.yaml"
 VENV_BIN = str(Path(sys.executable).parent)
+
+
+def defaults(cls, **section):
+    """A step's settings from the schema's defaults, with `section` overriding keys of its section."""
+    return cls.from_config(config.validate({cls.section: section}))
 
 
 def tool_env() -> dict:

@@ -15,6 +15,7 @@ import cv2
 import pytest
 
 from collector_fixtures import GATEWAYS, collector_settings_for, minew_body, write_settings
+from conftest import defaults
 from service_process import ServiceProcess
 from visrssi.collector.replay import Post, load_posts, replay
 from visrssi import config as pipeline_config
@@ -41,7 +42,7 @@ def parse_unbounded(raw_dir: Path, session: str = "s01"):
     """Parse with the session-span check off: replayed bodies keep their original timestamps."""
     folder = raw_dir / "sessions" / session
     return parse_session(folder / "payloads.jsonl", folder / "session.json", raw_dir / "site.json",
-                         ParseSettings(session_slack_s=1e9))
+                         defaults(ParseSettings, session_slack_s=1e9))
 
 
 def test_posts_are_attributed_by_gateway_element_then_by_sender(tmp_path):

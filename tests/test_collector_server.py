@@ -13,10 +13,11 @@ import pytest
 from aiohttp.test_utils import TestClient, TestServer
 
 from collector_fixtures import GATEWAYS, STATIC, collector_settings_for, minew_body
+from conftest import defaults
 from visrssi.collector.camera import Camera, CameraError
 from visrssi.collector.server import Collector
 from visrssi.collector.settings import CollectorSettings
-from visrssi.parse import parse_session
+from visrssi.parse import ParseSettings, parse_session
 
 TOKEN1, TOKEN2 = GATEWAYS[0]["token"], GATEWAYS[1]["token"]
 MAC1 = GATEWAYS[0]["mac"]
@@ -94,7 +95,8 @@ def test_stored_session_parses_with_the_pipeline_parser(tmp_path):
 
     run_with_client(settings, scenario)
     session = Path(settings["raw_dir"]) / "sessions/s01"
-    result = parse_session(session / "payloads.jsonl", session / "session.json", Path(settings["raw_dir"]) / "site.json")
+    result = parse_session(session / "payloads.jsonl", session / "session.json", Path(settings["raw_dir"]) / "site.json",
+                           defaults(ParseSettings))
     assert result.readings["rssi"].tolist() == [-61, -72]
     assert result.readings["beacon"].tolist() == [STATIC, STATIC]
     assert result.report["lines"]["by_reason"]["body_not_json"] == 1

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from visrssi import config
+from conftest import defaults
 from visrssi.dataset import export, normalize, split
 from visrssi.dataset.contract import SPLITS
 from visrssi.dataset.io import write_table
@@ -22,11 +22,6 @@ SITE = Site(name="test", gateways=tuple(Gateway(mac=f"AC233FC0000{i}", name=n) f
             beacons=(Beacon(mac="AC233FA00001", role="target"), Beacon(mac="AC233FA00002", role="static")))
 GW1, GW2 = (g.mac for g in SITE.gateways)
 TARGET, STATIC = (b.mac for b in SITE.beacons)
-
-
-def defaults(cls, **section):
-    """A step's settings from the schema's defaults, with `section` overriding keys of its section."""
-    return cls.from_config(config.validate({cls.section: section}))
 
 
 def readings(rows):

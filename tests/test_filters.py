@@ -12,12 +12,12 @@ import pytest
 from visrssi import config as visrssi_config
 from visrssi import dvc_sync
 from visrssi.dataset import filters
-from visrssi.parse import parse_session
+from visrssi.parse import ParseSettings, parse_session
 from visrssi.paths import REPO_ROOT
 from visrssi.report.filters import _approaching, _lag_s, with_truth
 from visrssi.twin.writer import Twin, TwinSessionSettings, write_session
 
-from conftest import built_copy, run
+from conftest import built_copy, defaults, run
 
 DEFAULTS = visrssi_config.load()["filter"]
 CAUSAL = [("kalman", True), ("moving_average", True), ("fourier", True), ("particle", True), ("grey", True)]
@@ -256,7 +256,7 @@ def test_the_twin_truth_names_every_reading_and_only_measurement_reads_it(tmp_pa
     (raw / "site.json").write_text(json.dumps(Twin(twin).site_json()))
     write_session(twin, "s01", raw)
     readings = parse_session(raw / "sessions/s01/payloads.jsonl", raw / "sessions/s01/session.json",
-                             raw / "site.json").readings
+                             raw / "site.json", defaults(ParseSettings)).readings
     # With method none the window step reads exactly the table parse wrote.
     readings.to_parquet(tmp_path / "readings.parquet", index=False)
     filters.main(tmp_path / "readings.parquet", tmp_path / "filtered.parquet",

@@ -6,9 +6,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import defaults
 from visrssi.cli import main
 from visrssi.import_table import Columns, TableError, import_table
-from visrssi.parse import parse_session
+from visrssi.parse import ParseSettings, parse_session
 from visrssi.site import load_site
 from visrssi.trajectory.io import read_trajectory
 
@@ -47,7 +48,7 @@ def test_every_heard_cell_becomes_one_reading_that_parses_back(tmp_path, receive
     assert site.gateway_names == ["1", "2"] and site.gateways[0].position == (5.48, 2.41, 2.08)
     assert len(site.target_beacons) == 1
 
-    result = parse_session(folder / "payloads.jsonl", folder / "session.json", raw / "site.json")
+    result = parse_session(folder / "payloads.jsonl", folder / "session.json", raw / "site.json", defaults(ParseSettings))
     assert result.report["reconciles"] and result.report["readings"]["quarantined"] == 0
     readings = result.readings.assign(gateway=result.readings["gateway"].map({g.mac: g.name for g in site.gateways}))
     # The heard cells, rounded to whole dBm, at their rows' times; blanks and the sentinel are not readings.

@@ -76,7 +76,7 @@ def test_on_a_session_never_trained_on_locate_matches_the_pipelines_own_chain(ti
     raw = tmp_path / "raw"
     writer.write_session(writer.TwinSessionSettings.from_config(config), "s03", raw)
     parsed = parse_session(raw / "sessions/s03/payloads.jsonl", raw / "sessions/s03/session.json",
-                           tiny_run.path("data/raw/site.json"), ParseSettings(**config["parse"]))
+                           tiny_run.path("data/raw/site.json"), ParseSettings.from_config(config))
     out = {k: tmp_path / f"{k}.parquet" for k in ("readings", "quarantine", "images")}
     write_result(parsed, **out, report=tmp_path / "parse.json")
     truth_poses(raw / "truth/s03.parquet", out["images"]).to_parquet(tmp_path / "poses.parquet", index=False)

@@ -6,6 +6,7 @@ import pytest
 import torch
 from torch import nn
 
+from conftest import defaults
 from models_toy import GATEWAYS, rssi_dbm, walk
 from visrssi import config
 from visrssi.models import fused_lstm, nets, separate_lstms
@@ -184,9 +185,9 @@ def train_small(seed=0, patience=50):
     train, val = small_windows(1), small_windows(2, 32)
     localiser = Localiser(nets.build_net("mlp", DEFAULTS["models"]["mlp"], 4, 5),
                           train.labels.mean(0), train.labels.std(0))
-    settings = TrainSettings(seed=seed, max_epochs=15, time_budget_s=600, batch_size=16, lr=1e-3,
-                             lr_halve_every=100, patience=patience)
-    return localiser, fit(localiser, train, val, settings), val
+    settings = defaults(TrainSettings, seed=seed, max_epochs=15, time_budget_s=600, batch_size=16,
+                        lr_halve_every=100, patience=patience)
+    return localiser, fit(localiser, train, val, settings, DEFAULTS["models"]["mlp"]), val
 
 
 def test_training_is_deterministic_and_keeps_the_best_epoch():

@@ -10,9 +10,10 @@ import torch
 from models_toy import write_toy_dataset
 from visrssi import config
 from visrssi.models.catalogue import MODEL_FILES, MODELS
+from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import load_localiser, train_and_evaluate
 from visrssi.models.sequences import build_windows
-from visrssi.models.train import predict
+from visrssi.models.train import TrainSettings, predict
 
 DEFAULTS = config.validate({"train": {"max_epochs": 2}})
 
@@ -24,8 +25,8 @@ def dataset(tmp_path_factory):
 
 def run(name, dataset, folder, **kwargs):
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
-    metrics = train_and_evaluate(name, DEFAULTS["models"][name], DEFAULTS["train"], 0.05, dataset, outputs,
-                                 **kwargs)
+    metrics = train_and_evaluate(name, DEFAULTS["models"][name], TrainSettings.from_config(DEFAULTS),
+                                 EvaluateSettings.from_config(DEFAULTS), dataset, outputs, **kwargs)
     return metrics, outputs
 
 

@@ -13,8 +13,9 @@ from models_toy import write_toy_dataset
 from visrssi import config
 from visrssi.models import search
 from visrssi.models.catalogue import MODEL_FILES
+from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import train_and_evaluate
-from visrssi.models.train import Augment, augmented
+from visrssi.models.train import Augment, TrainSettings, augmented
 
 SEARCH = {"train": {"max_epochs": 2, "search": {"enabled": True, "trials": 3}}}
 
@@ -27,7 +28,8 @@ def dataset(tmp_path_factory):
 def run(name, dataset, folder, overrides=SEARCH):
     settings = config.validate(overrides)
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
-    metrics = train_and_evaluate(name, settings["models"][name], settings["train"], 0.05, dataset, outputs)
+    metrics = train_and_evaluate(name, settings["models"][name], TrainSettings.from_config(settings),
+                                 EvaluateSettings.from_config(settings), dataset, outputs)
     return metrics, outputs
 
 
@@ -70,7 +72,8 @@ def test_the_same_seed_gives_the_same_selection(dataset, tmp_path):
 
 def test_a_search_past_its_time_cap_returns_the_best_trial_so_far():
     settings = config.validate({})["models"]["mlp"]
-    train_config = config.validate({"train": {"search": {"enabled": True, "trials": 10, "time_cap_s": 0.5}}})["train"]
+    training = TrainSettings.from_config(config.validate({"train": {"search": {"enabled": True, "trials": 10,
+                                                                           "time_cap_s": 0.5}}}))
     calls = []
 
     def train(candidate):
@@ -79,7 +82,7 @@ def test_a_search_past_its_time_cap_returns_the_best_trial_so_far():
             time.sleep(1.0)  # the second trial runs past the cap: no third one starts
         return (2.0 if len(calls) == 1 else 1.0), f"model {len(calls)}"
 
-    selection = search.select("mlp", settings, train_config, train)
+    selection = search.select("mlp", settings, training, train)
     assert len(calls) == 2
     assert selection.stopped_by == "time_cap"
     assert selection.trained == "model 2" and selection.val_mean_m == 1.0

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import defaults
 from visrssi import parse
 from visrssi.parse import ParseSettings, parse_lines, parse_session
 from visrssi.site import SiteError, load_site
@@ -40,7 +41,7 @@ def site():
 
 
 def run(lines, site, **settings):
-    return parse_lines(lines, "fixture", site, SPAN, ParseSettings(**settings))
+    return parse_lines(lines, "fixture", site, SPAN, defaults(ParseSettings, **settings))
 
 
 def test_real_minew_bodies_parse_with_vendor_fields_and_mac_spellings(tmp_path):
@@ -49,7 +50,7 @@ def test_real_minew_bodies_parse_with_vendor_fields_and_mac_spellings(tmp_path):
     (session_dir / "images").mkdir()
     (session_dir / "images" / "000001.jpg").write_bytes(b"\xff\xd8" + b"\0" * 10 + b"\xff\xd9")
     result = parse_session(session_dir / "payloads.jsonl", session_dir / "session.json",
-                           session_dir / "site.json")
+                           session_dir / "site.json", defaults(ParseSettings))
     r = result.readings
     assert list(r.columns) == list(parse.READINGS_SCHEMA)
     assert len(r) == 4 and result.quarantine.empty
@@ -224,7 +225,7 @@ def test_end_time_missing_uses_last_arrival(tmp_path, site):
     start, end = parse.load_session_span(tmp_path / "session.json")
     assert end is None
     late = [line(1, [gateway(), ibeacon(ts="2026-12-01T10:30:00Z")], received_at="2026-12-01T10:30:00.5Z")]
-    assert len(parse_lines(late, "x", site, (start, end)).readings) == 1
+    assert len(parse_lines(late, "x", site, (start, end), defaults(ParseSettings)).readings) == 1
 
 
 @pytest.mark.parametrize("content, message", [

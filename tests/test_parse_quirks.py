@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 from test_parse import GW1, GW2, SPAN, STATIC, TARGET, site  # noqa: F401 (site is a fixture)
+from conftest import defaults
 from visrssi import parse
 from visrssi.parse import ParseSettings, parse_lines
 
@@ -36,7 +37,7 @@ def line(seq, body, authenticated=None, received_at="2026-12-01T10:00:21.400Z"):
 
 
 def run(lines, site):  # noqa: F811
-    return parse_lines(lines, "quirks", site, SPAN, ParseSettings())
+    return parse_lines(lines, "quirks", site, SPAN, defaults(ParseSettings))
 
 
 def test_a_gateway_element_last_or_in_the_middle_is_the_gateway_and_its_readings_are_kept(site):  # noqa: F811

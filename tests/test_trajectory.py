@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from visrssi.trajectory.io import TrajectoryError, find_trajectory, read_trajectory
-from visrssi.trajectory.labels import beacon_track, trajectory_poses
+from visrssi.trajectory.labels import TrajectoryLabelSettings, TrajectorySettings, beacon_track, trajectory_poses
 
 T0_S = 1_765_533_600  # 2025-12-12T10:00:00Z
 
@@ -58,7 +58,7 @@ def test_labels_at_window_centres_are_linear_and_none_across_a_long_gap(tmp_path
     path = write(tmp_path / "trajectory.csv", t=t, x=t - T0_S, y=np.zeros(len(t)))
     settings = {"poses.trajectory": {"beacon_offset_m": [0, 0, 0], "clock_offset_s": 0.0},
                 "poses.max_gap_s": 5, "window.seconds": 1}
-    poses = trajectory_poses(path, settings)
+    poses = trajectory_poses(path, TrajectoryLabelSettings.from_selected(settings))
     # Every window from the first pose's to the last pose's; the last centre lies past the last pose.
     assert poses["t"].tolist() == [(T0_S + k) * 10**9 + 500_000_000 for k in range(16)]
     labelled = poses["source"] == "trajectory"
@@ -90,7 +90,7 @@ def test_sfm_labels_are_audited_against_the_trajectory_with_evo_ape(tmp_path):
     pd.DataFrame({"image": images, "usable": True, "keyframe": True}).to_parquet(tmp_path / "keyframes.parquet")
     settings = {"poses.trajectory": {"beacon_offset_m": [0, 0, 0], "clock_offset_s": 0.1}, "poses.max_gap_s": 5}
 
-    reference = reference_at_images(tmp_path / "trajectory.csv", poses, settings)
+    reference = reference_at_images(tmp_path / "trajectory.csv", poses, TrajectorySettings.from_selected(settings))
     summary = audit(tmp_path / "poses.parquet", reference, tmp_path / "keyframes.parquet", "s01",
                     tmp_path / "audit.json", tmp_path / "audit.parquet", reference="trajectory")
     assert json.loads((tmp_path / "audit.json").read_text()) == summary

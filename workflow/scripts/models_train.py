@@ -1,7 +1,9 @@
 from visrssi.locate.recorded import inputs_from_rule
 from visrssi.logs import to_log_file
 from visrssi.models.catalogue import MODEL_FILES
+from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import train_and_evaluate
+from visrssi.models.train import TrainSettings
 
 with to_log_file(snakemake.log[0]):
     settings = snakemake.params.settings
@@ -9,8 +11,8 @@ with to_log_file(snakemake.log[0]):
     train_and_evaluate(
         name=name,
         settings=settings[f"models.{name}"],
-        train_config=settings["train"],
-        rec_step_m=settings["evaluate.rec_step_m"],
+        training=TrainSettings.from_selected(settings),
+        evaluation=EvaluateSettings.from_selected(settings),
         dataset={key: snakemake.input[key] for key in ("train", "val", "test", "norm", "site")},
         outputs={key: snakemake.output[key] for key in MODEL_FILES},
         threads=snakemake.threads,

@@ -3,10 +3,10 @@ from visrssi.parse import ParseSettings, parse_session, write_result
 
 with to_log_file(snakemake.log[0]):
     result = parse_session(
-        snakemake.input.payloads,
-        snakemake.input.session,
-        snakemake.input.site,
-        ParseSettings(**snakemake.params.settings["parse"]),
+        payloads=snakemake.input.payloads,
+        session_json=snakemake.input.session,
+        site_json=snakemake.input.site,
+        settings=ParseSettings.from_selected(snakemake.params.settings),
         session=snakemake.wildcards.session,
     )
     write_result(result, **snakemake.output)

@@ -55,7 +55,7 @@ class LocatingModel:
             raise ModelFolderError(f"{self.folder}: model.pt reads {self.checkpoint['gateways']} but settings.json's "
                                    f"norm has {columns}; the folder mixes two trainings, retrain it")
         self.columns = columns
-        self.parse_settings = ParseSettings(**self.recorded.inputs["parse"])
+        self.parse_settings = ParseSettings.from_config(self.recorded.inputs)
         self.window_settings = WindowSettings.from_config(self.recorded.inputs)
         self.interpolate_settings = InterpolateSettings.from_config(self.recorded.inputs)
         self.max_gap_s = self.interpolate_settings.max_gap_s

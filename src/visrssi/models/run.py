@@ -21,7 +21,7 @@ import torch
 
 from visrssi.locate import recorded
 from visrssi.models import nets, search
-from visrssi.models.evaluate import error_metrics, euclidean_errors, predictions_table, rec_curve
+from visrssi.models.evaluate import EvaluateSettings, error_metrics, euclidean_errors, predictions_table, rec_curve
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.models.sequences import Windows, build_windows, gateway_columns, step_seconds, time_prefix
 from visrssi.models.train import Localiser, TrainResult, TrainSettings, fit, make_deterministic, predict
@@ -106,34 +106,34 @@ def fit_geometric(splits: Splits, settings: Mapping[str, Any], site_path: Path |
     return Fitted(test, predicted_test, details, {"gateway_xyz": torch.from_numpy(localiser.gateway_xyz)}, {})
 
 
-def _train_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_config: Mapping[str, Any],
+def _train_neural(name: str, splits: Splits, settings: Mapping[str, Any], training: TrainSettings,
                   threads: int, rssi_std_db: np.ndarray | None) -> tuple[Localiser, TrainResult, Windows, int]:
     """One seeded training of model `name` on train, stopped and picked on val; never reads test."""
-    train, val = (build_windows(t, settings["window_s"], step_seconds(splits.train)) for t in (splits.train, splits.val))
-    make_deterministic(train_config["seed"], threads)
+    step_s = step_seconds(splits.train)
+    train, val = (build_windows(t, settings["window_s"], step_s) for t in (splits.train, splits.val))
+    make_deterministic(training.seed, threads)
     steps, gateways = train.features.shape[1:]
     net = nets.build_net(name, settings, steps, gateways)
     localiser = Localiser(net, train.labels.mean(axis=0), train.labels.std(axis=0) + 1e-6)
-    train_settings = TrainSettings.from_config(train_config, settings, step_seconds(splits.train))
-    result = fit(localiser, train, val, train_settings, desc=name, rssi_std_db=rssi_std_db)
+    result = fit(localiser, train, val, training, settings, step_s, desc=name, rssi_std_db=rssi_std_db)
     log.info("%s: %s", name, result.summary())
     return localiser, result, train, steps
 
 
-def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_config: Mapping[str, Any],
+def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], training: TrainSettings,
                threads: int, rssi_std_db: np.ndarray | None = None) -> Fitted:
     """Train (after an Optuna search on val when train.search.enabled), then predict test."""
     selection = None
-    if train_config["search"]["enabled"]:
+    if training.search["enabled"]:
         def candidate(chosen: Mapping[str, Any]) -> tuple[float, tuple]:
-            trained = _train_neural(name, splits, chosen, train_config, threads, rssi_std_db)
+            trained = _train_neural(name, splits, chosen, training, threads, rssi_std_db)
             return trained[1].best_val_error_m, trained
 
-        selection = search.select(name, settings, train_config, candidate)
+        selection = search.select(name, settings, training, candidate)
         settings = selection.settings
         localiser, result, train, steps = selection.trained
     else:
-        localiser, result, train, steps = _train_neural(name, splits, settings, train_config, threads, rssi_std_db)
+        localiser, result, train, steps = _train_neural(name, splits, settings, training, threads, rssi_std_db)
     test = build_windows(splits.test, settings["window_s"], step_seconds(splits.train))
     checkpoint = {"steps": steps, "state_dict": localiser.state_dict(), "history": result.history,
                   "settings": dict(settings)}
@@ -151,8 +151,8 @@ def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], train_con
     return Fitted(test, predict(localiser, test), details, checkpoint, timing)
 
 
-def train_and_evaluate(name: str, settings: Mapping[str, Any], train_config: Mapping[str, Any],
-                       rec_step_m: float, dataset: Mapping[str, Path | str],
+def train_and_evaluate(name: str, settings: Mapping[str, Any], training: TrainSettings,
+                       evaluation: EvaluateSettings, dataset: Mapping[str, Path | str],
                        outputs: Mapping[str, Path | str], threads: int = 1, train_percent: float = 100,
                        input_settings: Mapping[str, Any] | None = None) -> dict:
     """Fit model `name` and write outputs["model"], ["metrics"], ["timing"], ["predictions"], ["rec"],
@@ -166,7 +166,7 @@ def train_and_evaluate(name: str, settings: Mapping[str, Any], train_config: Map
     else:
         norm = json.loads(Path(dataset["norm"]).read_text())
         rssi_std_db = np.array([norm["std"][c] for c in gateway_columns(splits.train)])
-        fitted = fit_neural(name, splits, settings, train_config, threads, rssi_std_db)
+        fitted = fit_neural(name, splits, settings, training, threads, rssi_std_db)
     errors = euclidean_errors(fitted.predicted, fitted.test.labels)
     metrics = {"model": name, "train_percent": train_percent, "test": error_metrics(errors), **fitted.details}
     timing = {**fitted.timing, "job_seconds": round(time.perf_counter() - started, 3)}
@@ -179,7 +179,7 @@ def train_and_evaluate(name: str, settings: Mapping[str, Any], train_config: Map
     Path(outputs["timing"]).write_text(json.dumps(timing, indent=2, sort_keys=True) + "\n")
     predictions_table(fitted.test.keys, fitted.test.labels, fitted.predicted).to_parquet(
         outputs["predictions"], index=False)
-    rec_curve(errors, rec_step_m).to_csv(outputs["rec"], index=False)
+    rec_curve(errors, evaluation.rec_step_m).to_csv(outputs["rec"], index=False)
     if "settings" in outputs:
         recorded.write(recorded.model_settings(name, settings, input_settings or {}, step_seconds(splits.train),
                                                dataset["norm"], dataset["site"]), outputs["settings"])

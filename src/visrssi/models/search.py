@@ -16,6 +16,8 @@ from typing import Any, Callable, Mapping
 
 import optuna
 
+from visrssi.models.train import TrainSettings
+
 log = logging.getLogger(__name__)
 
 LR_RANGE = (1.0e-4, 3.0e-3)
@@ -69,11 +71,11 @@ class Selection:
                 "trials": self.trials}
 
 
-def select(name: str, settings: Mapping[str, Any], train_config: Mapping[str, Any],
+def select(name: str, settings: Mapping[str, Any], training: TrainSettings,
            train: Callable[[dict], tuple[float, Any]]) -> Selection:
     """Search `train.search.trials` candidates of model `name`; `train(settings)` -> (val error, artefacts)."""
-    search = train_config["search"]
-    sampler = optuna.samplers.TPESampler(seed=train_config["seed"], n_startup_trials=min(5, search["trials"]))
+    search = training.search
+    sampler = optuna.samplers.TPESampler(seed=training.seed, n_startup_trials=min(5, search["trials"]))
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(direction="minimize", sampler=sampler)
     searched = searched_keys(name)

@@ -12,7 +12,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 import torch
@@ -21,6 +21,7 @@ from tqdm import tqdm
 
 from visrssi.models.evaluate import euclidean_errors
 from visrssi.models.sequences import Windows
+from visrssi.settings import StepSettings
 
 INFERENCE_BATCH = 4096
 
@@ -39,28 +40,23 @@ class Augment:
 
 
 @dataclass(frozen=True)
-class TrainSettings:
+class TrainSettings(StepSettings):
+    """The `train` section; each model's own `lr` and `weight_decay` are in its `models` entry."""
+
+    section: ClassVar[str] = "train"
     seed: int
     max_epochs: int
     time_budget_s: float
     batch_size: int
-    lr: float
     lr_halve_every: int
     patience: int
-    weight_decay: float = 0.0
-    augment: Augment = Augment()
+    augment: Mapping[str, float]
+    search: Mapping[str, Any]
 
-    @classmethod
-    def from_config(cls, train: Mapping[str, Any], model: Mapping[str, Any],
-                    step_s: float = 1.0) -> "TrainSettings":
-        """The `train` section, with the model's own `lr` and `weight_decay` (each model entry carries them)."""
-        augment = train["augment"]
-        return cls(seed=train["seed"], max_epochs=train["max_epochs"],
-                   time_budget_s=train["time_budget_s"], batch_size=train["batch_size"],
-                   lr=model["lr"], lr_halve_every=train["lr_halve_every"], patience=train["patience"],
-                   weight_decay=model["weight_decay"],
-                   augment=Augment(augment["receiver_dropout"], augment["rssi_jitter_db"],
-                                   int(round(augment["time_shift_s"] / step_s))))
+    def augmentation(self, step_s: float) -> Augment:
+        """The augmentations, with the time shift in steps of the training table."""
+        return Augment(self.augment["receiver_dropout"], self.augment["rssi_jitter_db"],
+                       int(round(self.augment["time_shift_s"] / step_s)))
 
 
 @dataclass
@@ -131,15 +127,15 @@ def augmented(window: torch.Tensor, augment: Augment, rssi_std_db: torch.Tensor,
     return window
 
 
-def _train_epoch(localiser, optimiser, features, targets, settings, rssi_std_db, generator) -> float:
+def _train_epoch(localiser, optimiser, features, targets, batch_size, augment, rssi_std_db, generator) -> float:
     localiser.train()
     order = torch.randperm(len(features), generator=generator)
     total = 0.0
-    for start in range(0, len(order), settings.batch_size):
-        batch = order[start : start + settings.batch_size]
+    for start in range(0, len(order), batch_size):
+        batch = order[start : start + batch_size]
         window = features[batch]
-        if settings.augment.active:
-            window = augmented(window, settings.augment, rssi_std_db, generator)
+        if augment.active:
+            window = augmented(window, augment, rssi_std_db, generator)
         loss = nn.functional.smooth_l1_loss(localiser.net(window), targets[batch])
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
@@ -148,9 +144,11 @@ def _train_epoch(localiser, optimiser, features, targets, settings, rssi_std_db,
     return total / len(order)
 
 
-def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSettings,
-        desc: str = "train", rssi_std_db: np.ndarray | None = None) -> TrainResult:
+def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSettings, model: Mapping[str, Any],
+        step_s: float = 1.0, desc: str = "train", rssi_std_db: np.ndarray | None = None) -> TrainResult:
     """Train until max_epochs or `patience` epochs without a better val error (both deterministic).
+
+    `model` is the model's entry (its `lr` and `weight_decay`); `step_s` the windows' time step.
 
     `time_budget_s` is only a safety cap: a stop by it depends on the machine's speed, so the result
     says which stop ended the run (`stopped_by`) and the caller reports it. The weights of the best
@@ -165,7 +163,8 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
     targets = localiser.standardise(torch.tensor(train.labels))
     std_db = torch.tensor(rssi_std_db if rssi_std_db is not None else np.ones(features.shape[2]),
                           dtype=torch.float32)
-    optimiser = torch.optim.Adam(localiser.net.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
+    augment = settings.augmentation(step_s)
+    optimiser = torch.optim.Adam(localiser.net.parameters(), lr=model["lr"], weight_decay=model["weight_decay"])
     schedule = torch.optim.lr_scheduler.StepLR(optimiser, step_size=settings.lr_halve_every, gamma=0.5)
     best_error, best_epoch, best_state = math.inf, 0, copy.deepcopy(localiser.state_dict())
     history: list[dict] = []
@@ -173,7 +172,7 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
     started = time.perf_counter()
     progress = tqdm(range(1, settings.max_epochs + 1), desc=desc, file=sys.stderr, mininterval=1.0)
     for epoch in progress:
-        loss = _train_epoch(localiser, optimiser, features, targets, settings, std_db, generator)
+        loss = _train_epoch(localiser, optimiser, features, targets, settings.batch_size, augment, std_db, generator)
         schedule.step()
         val_error = float(euclidean_errors(predict(localiser, val), val.labels).mean())
         history.append({"epoch": epoch, "loss": round(loss, 6), "val_mean_m": round(val_error, 4)})

@@ -12,6 +12,7 @@ import json
 import logging
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
@@ -23,6 +24,7 @@ from visrssi.parse.reasons import (BAD_MAC, BAD_TIMESTAMP, DUPLICATE_POST, DUPLI
                                    LINE_BAD_FIELDS, LINE_REASONS, MISSING_FIELD, MISTYPED_FIELD,
                                    NO_GATEWAY_ELEMENT, OUTSIDE_SESSION, READING_NOT_OBJECT, READING_REASONS,
                                    RSSI_OUT_OF_RANGE, UNKNOWN_BEACON, UNKNOWN_GATEWAY)
+from visrssi.settings import StepSettings
 from visrssi.site import MAC, Site, load_site, normalise_mac, read_metadata
 
 log = logging.getLogger(__name__)
@@ -42,10 +44,11 @@ class SessionError(ValueError):
 
 
 @dataclass(frozen=True)
-class ParseSettings:
-    rssi_min_dbm: int = -110
-    rssi_max_dbm: int = 0
-    session_slack_s: float = 5.0
+class ParseSettings(StepSettings):
+    section: ClassVar[str] = "parse"
+    rssi_min_dbm: int
+    rssi_max_dbm: int
+    session_slack_s: float
 
 
 @dataclass
@@ -248,7 +251,7 @@ def _gc_paused():
 
 
 def parse_lines(lines: list[str], session: str, site: Site, session_span: tuple[int, int | None],
-                settings: ParseSettings = ParseSettings(), session_dir: Path | None = None) -> ParseResult:
+                settings: ParseSettings, session_dir: Path | None = None) -> ParseResult:
     """Parse the text lines of one payloads.jsonl. `session_dir` enables the image checks."""
     with _gc_paused():
         return _parse_lines(lines, session, site, session_span, settings, session_dir)
@@ -349,7 +352,7 @@ def _parse_lines(lines, session, site, session_span, settings, session_dir) -> P
 
 
 def parse_session(payloads: Path | str, session_json: Path | str, site_json: Path | str,
-                  settings: ParseSettings = ParseSettings(), session: str | None = None) -> ParseResult:
+                  settings: ParseSettings, session: str | None = None) -> ParseResult:
     payloads = Path(payloads)
     site = load_site(site_json)
     span = load_session_span(session_json)

@@ -11,18 +11,37 @@ between the two trajectory poses around each window centre, when those are at mo
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
+from visrssi.settings import StepSettings, config_key
 from visrssi.sfm.poses import POSES_SCHEMA, XYZ
 from visrssi.trajectory.io import TrajectoryError, read_trajectory
 
 log = logging.getLogger(__name__)
 
 TRAJECTORY = "trajectory"
+
+
+@dataclass(frozen=True)
+class TrajectorySettings(StepSettings):
+    """How a trajectory maps to the beacon's position, and the longest gap a position bridges."""
+
+    section: ClassVar[str] = "poses.trajectory"
+    beacon_offset_m: tuple[float, float, float]
+    clock_offset_s: float
+    max_gap_s: float = config_key("poses.max_gap_s")
+
+
+@dataclass(frozen=True)
+class TrajectoryLabelSettings(TrajectorySettings):
+    """Also the window width, for labels at the window centres."""
+
+    window_s: float = config_key("window.seconds")
 
 
 def beacon_track(trajectory: pd.DataFrame, beacon_offset_m: tuple[float, float, float],
@@ -65,14 +84,13 @@ def window_centres(start_ns: int, end_ns: int, window_s: float) -> np.ndarray:
     return np.arange(first, last + 1, dtype=np.int64) * width + width // 2
 
 
-def trajectory_poses(trajectory_path: Path | str, settings: Mapping[str, Any]) -> pd.DataFrame:
+def trajectory_poses(trajectory_path: Path | str, settings: TrajectoryLabelSettings) -> pd.DataFrame:
     """The poses table of a session labelled by its trajectory: one row per window centre over the
     trajectory's span (`image` null), `source` "trajectory", or "none" where a gap leaves no label."""
-    options = settings["poses.trajectory"]
-    track = beacon_track(read_trajectory(trajectory_path), options["beacon_offset_m"],
-                         options["clock_offset_s"], where=str(trajectory_path))
-    times = window_centres(int(track["t"].iloc[0]), int(track["t"].iloc[-1]), settings["window.seconds"])
-    xyz = track_at(track, times, settings["poses.max_gap_s"])
+    track = beacon_track(read_trajectory(trajectory_path), settings.beacon_offset_m, settings.clock_offset_s,
+                         where=str(trajectory_path))
+    times = window_centres(int(track["t"].iloc[0]), int(track["t"].iloc[-1]), settings.window_s)
+    xyz = track_at(track, times, settings.max_gap_s)
     labelled = ~np.isnan(xyz[:, 0])
     table = pd.DataFrame({"image": pd.Series([None] * len(times), dtype="string"), "t": times,
                           "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "registered": labelled,
@@ -82,12 +100,12 @@ def trajectory_poses(trajectory_path: Path | str, settings: Mapping[str, Any]) -
     return table.astype(POSES_SCHEMA)
 
 
-def reference_at_images(trajectory_path: Path | str, poses: pd.DataFrame, settings: Mapping[str, Any]) -> pd.DataFrame:
+def reference_at_images(trajectory_path: Path | str, poses: pd.DataFrame,
+                        settings: TrajectorySettings) -> pd.DataFrame:
     """The trajectory's beacon position at each image's time, shaped like the twin's truth
     (kind "image"), so SfM labels are audited against it as against truth."""
-    options = settings["poses.trajectory"]
-    track = beacon_track(read_trajectory(trajectory_path), options["beacon_offset_m"],
-                         options["clock_offset_s"], where=str(trajectory_path))
-    xyz = track_at(track, poses["t"].to_numpy(dtype=np.int64), settings["poses.max_gap_s"])
+    track = beacon_track(read_trajectory(trajectory_path), settings.beacon_offset_m, settings.clock_offset_s,
+                         where=str(trajectory_path))
+    xyz = track_at(track, poses["t"].to_numpy(dtype=np.int64), settings.max_gap_s)
     return pd.DataFrame({"kind": "image", "image": poses["image"].to_numpy(), "x": xyz[:, 0], "y": xyz[:, 1],
                          "z": xyz[:, 2]})
