@@ -13,12 +13,17 @@ from pathlib import Path
 
 import pytest
 
-from visrssi import dvc_sync
+from visrssi import config, dvc_sync
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 PROJECT_CONFIG = REPO_ROOT / "config.yaml"
 TINY_CONFIG = REPO_ROOT / "tests" / "configs" / "tiny.yaml"
 VENV_BIN = str(Path(sys.executable).parent)
+
+
+def defaults(cls, **section):
+    """A step's settings from the schema's defaults, with `section` overriding keys of its section."""
+    return cls.from_config(config.validate({cls.section: section}))
 
 
 def tool_env() -> dict:
