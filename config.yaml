@@ -28,6 +28,9 @@ sfm:
   first_octave: 0
   matcher: sequential
   overlap: 10
+  reference_pairs: 40
+  loop_pairs: 2
+  vocabulary_words: 4096
   mapper: auto
   global_above: 1000
   deterministic: true
@@ -37,6 +40,7 @@ align:
   max_error_m: 0.25
   max_outlier_fraction: 0.2
   max_speed_m_s: 1.0   # the recording platform's top speed: faster jumps split the track (docs/sfm.md)
+  planar_prior: true   # a ground robot: the camera centres' plane is the floor (docs/sfm.md)
 
 poses:
   source: sfm

@@ -16,6 +16,8 @@ OTHER_WORLD_FROM_MODEL = pycolmap.Sim3d(10.0, pycolmap.Rotation3d(), np.array([-
 # The session: 12 images one second apart, driving east at 0.4 m/s.
 TRACK = np.array([[1.0 + 0.4 * i, 4.0, 1.2] for i in range(12)])
 POINTS_PER_PAIR = 5
+# cam_from_world rotation of a level camera looking along world +y: image x is world x, image down world -z.
+LEVEL_CAMERA = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 # write_model arguments for a model in two parts: images 6-11 and the references they see (r3, r5,
 # r6) grew on at OTHER_WORLD_FROM_MODEL's scale, images 0-5 with r1, r2, r4 at WORLD_FROM_MODEL's.
 TWO_PARTS = {
@@ -29,11 +31,13 @@ def session_image(i: int) -> str:
     return f"images/{i:06d}.jpg"
 
 
-def write_model(folder, references, survey=SURVEY, world_from_model=None, track_world=TRACK, shared=None):
+def write_model(folder, references, survey=SURVEY, world_from_model=None, track_world=TRACK, shared=None,
+                level=False):
     """A model whose cameras sit where their world-from-model Sim3 (WORLD_FROM_MODEL unless
     `world_from_model` names another, by reference or track index) maps them onto their world
     centres, with 3-D points that each reference shares with track images (`shared`, by default
-    each with all of them)."""
+    each with all of them). The cameras look along the model's axes, or with `level` as a ground
+    robot's do: horizontally, image down along the world's -z."""
     world_from_model = world_from_model or {}
     shared = shared or {r: list(range(len(track_world))) for r in references}
     rec = pycolmap.Reconstruction()
@@ -44,10 +48,10 @@ def write_model(folder, references, survey=SURVEY, world_from_model=None, track_
     points_per_image = POINTS_PER_PAIR * (len(references) + len(track_world))
     for image_id, (name, world_centre, sim3) in enumerate(cameras, start=1):
         centre = sim3.inverse() * np.asarray(world_centre, dtype=float)
-        # Identity rotation: the centre -R^T t is then simply -t.
+        rotation = LEVEL_CAMERA @ sim3.rotation.matrix() if level else np.eye(3)
         points2D = pycolmap.Point2DList([pycolmap.Point2D(np.array([320.0, 240.0])) for _ in range(points_per_image)])
         rec.add_image_with_trivial_frame(pycolmap.Image(name=name, points2D=points2D, camera_id=1, image_id=image_id),
-                                         pycolmap.Rigid3d(pycolmap.Rotation3d(), -centre))
+                                         pycolmap.Rigid3d(pycolmap.Rotation3d(rotation), -rotation @ centre))
     used: dict[int, int] = {}  # point2D slots taken per image
     for r_index, reference in enumerate(references, start=1):
         for i in shared.get(reference, []):

@@ -12,7 +12,7 @@ from sfm_toy import (FOUR, OTHER_WORLD_FROM_MODEL, SURVEY, TRACK, TWO_PARTS, ses
 from visrssi.sfm.align import AlignmentError, align
 
 SETTINGS = {"align.min_common_images": 3, "align.max_error_m": 0.25, "align.max_outlier_fraction": 0.2,
-            "align.max_speed_m_s": 1.0, "align.min_kept_fraction": 0.5}
+            "align.max_speed_m_s": 1.0, "align.min_kept_fraction": 0.5, "align.planar_prior": True}
 
 
 def run_align(tmp_path, references, survey=SURVEY, settings=SETTINGS, **model):

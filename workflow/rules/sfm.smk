@@ -71,7 +71,14 @@ rule match:
         pairs=f"{SFM}/pairs.txt",
     params:
         settings=settings(
-            "sfm.matcher", "sfm.overlap", "sfm.seed", "sfm.deterministic", "keyframes.others"
+            "sfm.matcher",
+            "sfm.overlap",
+            "sfm.reference_pairs",
+            "sfm.loop_pairs",
+            "sfm.vocabulary_words",
+            "sfm.seed",
+            "sfm.deterministic",
+            "keyframes.others",
         ),
     log:
         "results/logs/match/{session}.log",
@@ -111,6 +118,7 @@ rule map:
             "align.max_outlier_fraction",
             "align.max_speed_m_s",
             "align.min_kept_fraction",
+            "align.planar_prior",
         ),
     log:
         "results/logs/map/{session}.log",
@@ -141,6 +149,7 @@ rule align:
             "align.max_outlier_fraction",
             "align.max_speed_m_s",
             "align.min_kept_fraction",
+            "align.planar_prior",
         ),
     log:
         "results/logs/align/{session}.log",

@@ -169,8 +169,11 @@ properties:
     properties:
       max_num_features: {type: integer, minimum: 64, maximum: 65536, default: 2048, description: "SIFT features per image"}
       first_octave: {type: integer, minimum: -1, maximum: 4, default: 0, description: "SIFT first octave; -1 upsamples the image first (slower, more small features)"}
-      matcher: {enum: [sequential, exhaustive], default: sequential, description: "sequential: each keyframe with the next `overlap` ones in time, plus every reference image with every keyframe; exhaustive: all pairs"}
+      matcher: {enum: [sequential, exhaustive], default: sequential, description: "sequential: each keyframe with the next `overlap` ones in time, each reference image with the keyframes most like it (reference_pairs), and loop closures (loop_pairs); exhaustive: all pairs"}
       overlap: {type: integer, minimum: 1, maximum: 1000, default: 10, description: "Keyframes ahead in time that each keyframe is matched with (matcher: sequential)"}
+      reference_pairs: {type: integer, minimum: 0, default: 40, description: "Keyframes each reference image is matched with: those most like it by image retrieval on the session's own SIFT vocabulary (docs/sfm.md); 0 matches it with every keyframe, as do sessions with no more keyframes than this"}
+      loop_pairs: {type: integer, minimum: 0, default: 2, description: "Loop closures: each keyframe is also matched with this many of the keyframes most like it further than `overlap` away in time (0: none)"}
+      vocabulary_words: {type: integer, minimum: 16, default: 4096, description: "Visual words of the session's retrieval vocabulary (pycolmap.VisualIndex), trained on 200,000 of its own descriptors"}
       mapper: {enum: [auto, incremental, global], default: auto, description: "auto: incremental up to global_above keyframes, global (GLOMAP) above"}
       global_above: {type: integer, minimum: 0, default: 1000, description: "With mapper: auto, sessions with more keyframes use global mapping. Measured (benchmarks/sfm.py, docs/sfm.md): incremental takes less CPU time up to 1000 keyframes (341 s against 514 s), global at 1400 (756 s against 2072 s); between 1000 and 1400 is not measured"}
       min_registered_fraction: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "The map step fails, naming the session, when its largest model holds fewer of the keyframes (the others are interpolated or left unlabelled; the audit reports the fraction)"}
@@ -184,11 +187,12 @@ properties:
     additionalProperties: false
     description: Sim3 from the reference images' surveyed centres (docs/sfm.md).
     properties:
-      min_common_images: {type: integer, minimum: 3, default: 3, description: "Registered reference images needed; fewer fails the session, naming them"}
+      min_common_images: {type: integer, minimum: 2, default: 3, description: "Registered reference images needed; fewer fails the session, naming them. 2 are enough with planar_prior"}
       max_error_m: {type: number, exclusiveMinimum: 0, default: 0.25, description: "RANSAC inlier threshold, and the largest RMSE of the kept reference images after alignment"}
       max_outlier_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.2, description: "Share of the registered reference images (rounded down) whose worst residuals may be left out of the RMSE as registered in the wrong place; each one is listed in align/<s>.json"}
       max_speed_m_s: {type: number, exclusiveMinimum: 0, default: 1.0, description: "Fastest the camera can move; where the aligned camera centres jump faster (plus align.max_error_m), the track is split, and a piece that no reference image confirms is left unregistered (docs/sfm.md)"}
       min_kept_fraction: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "Share of the keyframes that must lie on a confirmed part of the track; fewer fails the session, listing the images left out"}
+      planar_prior: {type: boolean, default: true, description: "When the registered reference images are fewer than 3 or stand in a line (a corridor), take the vertical from the plane of the camera centres (a ground robot's camera keeps its height) and fit the similarity in that floor plane; false fails such a session, saying so (docs/sfm.md)"}
 
   poses:
     type: object

@@ -35,6 +35,7 @@ import pandas as pd
 import pycolmap
 
 from visrssi.sfm.names import SfmError, in_session, reference_name
+from visrssi.sfm.planar import PlanarPriorError, level_rotation, line_spread, robust_floor_sim3
 from visrssi.sfm.track import drivable_pieces, runs
 
 log = logging.getLogger(__name__)
@@ -138,15 +139,39 @@ def residual_m(rec: pycolmap.Reconstruction, sim3: pycolmap.Sim3d, locations: Ma
             for n in names}
 
 
+def fit_sim3(rec: pycolmap.Reconstruction, track: pd.DataFrame, candidates: list[str],
+             locations: Mapping[str, np.ndarray], settings: Mapping[str, Any]) -> pycolmap.Sim3d | None:
+    """The Sim3 that most `candidates` agree with: a 3-D one (pycolmap, RANSAC) when they do not
+    stand in a line, otherwise one in the floor plane of the camera centres (`planar.py`) when
+    `align.planar_prior` allows it. None when no Sim3 has `align.min_common_images` inliers;
+    AlignmentError when the references and the track cannot fix one."""
+    survey = np.array([locations[n] for n in candidates])
+    max_error, minimum = settings["align.max_error_m"], settings["align.min_common_images"]
+    if len(candidates) >= 3 and line_spread(survey) > max_error:
+        return pycolmap.align_reconstruction_to_locations(rec, candidates, survey, minimum, ransac_options(settings))
+    in_line = (f"the {len(candidates)} registered reference images ({', '.join(candidates)}) stand in a line "
+               f"(their surveyed centres are {line_spread(survey):.2f} m from it on average, within "
+               f"align.max_error_m={max_error} m), which leaves a 3-D Sim3 free to turn about that line")
+    if not settings["align.planar_prior"]:
+        raise AlignmentError(f"{in_line}: survey a reference image away from that line, or set "
+                             "align.planar_prior: true to take the vertical from the plane the camera moves in")
+    down = np.array([rec.image(i).cam_from_world().rotation.matrix()[1] for i in track["image_id"]])
+    try:
+        level = level_rotation(track[["cx", "cy", "cz"]].to_numpy(), down)
+    except PlanarPriorError as error:
+        raise AlignmentError(f"{in_line}, and the planar prior cannot fix it: {error}. Survey a reference "
+                             "image away from that line") from None
+    model = np.array([rec.find_image_with_name(n).projection_center() for n in candidates])
+    return robust_floor_sim3(level, model, survey, max_error, minimum)
+
+
 def find_part(rec: pycolmap.Reconstruction, track: pd.DataFrame, free: np.ndarray, candidates: list[str],
               locations: Mapping[str, np.ndarray], shared: Mapping[str, Counter],
               settings: Mapping[str, Any]) -> Part | None:
     """The Sim3 that most `candidates` agree with, and the drivable pieces of the `free` track rows
     that its inlier references are attached to; None when there is no such Sim3 or piece."""
     max_error = settings["align.max_error_m"]
-    sim3 = pycolmap.align_reconstruction_to_locations(
-        rec, candidates, np.array([locations[n] for n in candidates]), settings["align.min_common_images"],
-        ransac_options(settings))
+    sim3 = fit_sim3(rec, track, candidates, locations, settings)
     if sim3 is None:
         return None
     rows = np.nonzero(free)[0]
@@ -176,7 +201,12 @@ def find_parts(rec: pycolmap.Reconstruction, track: pd.DataFrame, registered: li
     free = np.ones(len(track), dtype=bool)
     candidates, parts = registered, []
     while len(candidates) >= settings["align.min_common_images"]:
-        part = find_part(rec, track, free, candidates, locations, shared, settings)
+        try:
+            part = find_part(rec, track, free, candidates, locations, shared, settings)
+        except AlignmentError as error:
+            if not parts:
+                raise AlignmentError(f"session {session}: {error}") from None
+            break  # the references left after the first part may stand in a line: they confirm no more
         if part is None:
             break
         parts.append(part)
