@@ -30,9 +30,11 @@ sfm:
   overlap: 10
   reference_pairs: 40
   loop_pairs: 2
-  vocabulary_words: 4096
+  vocabulary_words: 1024
   mapper: auto
   global_above: 1000
+  chunk_images: 300
+  chunk_overlap: 50
   deterministic: true
 
 align:

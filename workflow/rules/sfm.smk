@@ -108,6 +108,8 @@ rule map:
         settings=settings(
             "sfm.mapper",
             "sfm.global_above",
+            "sfm.chunk_images",
+            "sfm.chunk_overlap",
             "sfm.min_registered_fraction",
             "sfm.seed",
             "sfm.deterministic",

@@ -2,5 +2,7 @@ from visrssi.logs import to_log_file
 from visrssi.sfm.align import align
 
 with to_log_file(snakemake.log[0]):
-    align(snakemake.input.sparse, snakemake.input.locations, snakemake.input.keyframes, snakemake.wildcards.session,
-          snakemake.output.aligned, snakemake.output.report, snakemake.params.settings)
+    align(sparse_dir=snakemake.input.sparse, locations_path=snakemake.input.locations,
+          keyframes_path=snakemake.input.keyframes, session=snakemake.wildcards.session,
+          aligned_dir=snakemake.output.aligned, report_path=snakemake.output.report,
+          settings=snakemake.params.settings)

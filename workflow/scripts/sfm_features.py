@@ -4,5 +4,6 @@ from visrssi.logs import to_log_file
 from visrssi.sfm.features import extract
 
 with to_log_file(snakemake.log[0]):
-    extract(Path(snakemake.input.site).parent, snakemake.wildcards.session, snakemake.input.keyframes,
-            snakemake.output.database, snakemake.params.settings, snakemake.threads)
+    extract(raw_dir=Path(snakemake.input.site).parent, session=snakemake.wildcards.session,
+            keyframes_path=snakemake.input.keyframes, database=snakemake.output.database,
+            settings=snakemake.params.settings, num_threads=snakemake.threads)

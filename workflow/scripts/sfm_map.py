@@ -4,6 +4,8 @@ from visrssi.logs import to_log_file
 from visrssi.sfm.mapping import reconstruct
 
 with to_log_file(snakemake.log[0]):
-    reconstruct(snakemake.input.database, Path(snakemake.input.site).parent, snakemake.input.keyframes,
-                snakemake.input.locations, snakemake.wildcards.session, snakemake.output.sparse,
-                snakemake.output.report, snakemake.params.settings, snakemake.threads)
+    reconstruct(database=snakemake.input.database, image_root=Path(snakemake.input.site).parent,
+                keyframes_path=snakemake.input.keyframes, locations_path=snakemake.input.locations,
+                session=snakemake.wildcards.session, sparse_dir=snakemake.output.sparse,
+                report_path=snakemake.output.report, settings=snakemake.params.settings,
+                num_threads=snakemake.threads)

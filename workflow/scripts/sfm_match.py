@@ -2,5 +2,6 @@ from visrssi.logs import to_log_file
 from visrssi.sfm.matching import match
 
 with to_log_file(snakemake.log[0]):
-    match(snakemake.input.features, snakemake.input.keyframes, snakemake.wildcards.session,
-          snakemake.output.database, snakemake.output.pairs, snakemake.params.settings, snakemake.threads)
+    match(features_db=snakemake.input.features, keyframes_path=snakemake.input.keyframes,
+          session=snakemake.wildcards.session, database=snakemake.output.database,
+          pairs_path=snakemake.output.pairs, settings=snakemake.params.settings, num_threads=snakemake.threads)

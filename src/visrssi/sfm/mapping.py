@@ -85,6 +85,26 @@ def global_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: 
     return options
 
 
+def hierarchical_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: bool, image_root: Path,
+                         image_names: list[str]) -> pycolmap.HierarchicalPipelineOptions:
+    """COLMAP's hierarchical mapper: overlapping chunks of `sfm.chunk_images` images (sharing
+    `sfm.chunk_overlap`), each mapped incrementally with our incremental settings, then merged."""
+    options = pycolmap.HierarchicalPipelineOptions(
+        num_workers=num_threads, num_threads=num_threads, image_path=image_root,
+        incremental_options=incremental_options(settings, 1, fixed_camera, image_names))
+    options.clustering_options.leaf_max_num_images = settings["sfm.chunk_images"]
+    options.clustering_options.image_overlap = settings["sfm.chunk_overlap"]
+    return options
+
+
+def refine(rec: pycolmap.Reconstruction, fixed_camera: bool, num_threads: int) -> None:
+    """One bundle adjustment of the whole merged model (the chunks were adjusted one by one)."""
+    options = pycolmap.BundleAdjustmentOptions(refine_focal_length=not fixed_camera,
+                                               refine_extra_params=not fixed_camera, print_summary=False)
+    options.ceres.solver_options.num_threads = num_threads
+    pycolmap.bundle_adjustment(rec, options)
+
+
 def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, settings: Mapping[str, Any],
                num_threads: int, image_names: list[str]) -> dict[int, pycolmap.Reconstruction]:
     """All models pycolmap finds among `image_names`, written under `work_dir/<index>/`."""
@@ -94,6 +114,16 @@ def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, se
     if mapper == "global":
         return pycolmap.global_mapping(database, image_root, work_dir,
                                        global_options(settings, num_threads, fixed_camera, image_names))
+    if mapper == "hierarchical":
+        models = pycolmap.hierarchical_mapping(
+            database, image_root, work_dir,
+            hierarchical_options(settings, num_threads, fixed_camera, image_root, image_names))
+        for index, rec in models.items():
+            log.info("bundle adjustment of merged model %d (%d images)", index, rec.num_reg_images())
+            refine(rec, fixed_camera, num_threads)
+            (work_dir / str(index)).mkdir(exist_ok=True)
+            rec.write(work_dir / str(index))
+        return models
     with tqdm(total=len(image_names), desc="register images", unit="image", mininterval=2) as progress:
         return pycolmap.incremental_mapping(
             database, image_root, work_dir, incremental_options(settings, num_threads, fixed_camera, image_names),

@@ -22,6 +22,10 @@ log = logging.getLogger(__name__)
 TRAINING_DESCRIPTORS = 200_000
 # Hamming-embedding length of COLMAP's vocabulary trees.
 EMBEDDING_DIM = 64
+# k-means of the visual words: one round of 10 iterations (pycolmap: 3 of 100). On a tiny twin
+# session this trained 1024 words in 6.4 CPU s instead of 231 s for 4096 words at pycolmap's, and
+# ranked the keyframes that verify with each reference image as well (docs/sfm.md, "Retrieval").
+KMEANS = {"num_iterations": 10, "num_rounds": 1}
 
 
 def build_vocabulary(database: Path | str, path: Path | str, num_words: int, num_threads: int) -> None:
@@ -38,10 +42,10 @@ def build_vocabulary(database: Path | str, path: Path | str, num_words: int, num
     finally:
         db.close()
     sample = np.concatenate(sample).astype(np.float32)
-    num_words = min(num_words, len(sample) // 4)
+    num_words = min(num_words, len(sample) // 39)  # faiss wants at least 39 points per word
     log.info("training a %d-word vocabulary on %d descriptors", num_words, len(sample))
     index = pycolmap.VisualIndex.create(sample.shape[1], EMBEDDING_DIM)
-    options = pycolmap.VisualIndex.BuildOptions(num_visual_words=num_words, num_threads=num_threads)
+    options = pycolmap.VisualIndex.BuildOptions(num_visual_words=num_words, num_threads=num_threads, **KMEANS)
     index.build(options, pycolmap.FeatureDescriptorsFloat(pycolmap.FeatureExtractorType.SIFT, sample))
     index.write(path)
 

@@ -1,0 +1,159 @@
+"""Paper-scale benchmark: SfM labels at the original's session length and camera rate (issue 13).
+
+Runs the real workflow in its own work folders on the rendered twin (degradations on, 1 Hz
+keyframes, defaults otherwise) and prints, per run: the wall time, the CPU seconds per stage (from
+Snakemake's benchmark files), the peak RSS of any job, and per session the registered keyframe
+fraction and the label error (median, p95, max) against the twin's truth.
+
+1. `--scaling 300 900 1800`: one session at each length through SfM to its audit; prints the
+   exponent of SfM CPU time (features, match, map, align) against keyframes (goal <= 1.1).
+2. `--full`: 7 sessions x 30 min through the whole pipeline to the model table (goal <= 1 h).
+3. `--full-rate`: one session at `twin.camera_hz: 5` (one image per POST): every image labelled,
+   registered or interpolated, and the audit covering every image.
+
+    .venv/bin/python benchmarks/paper_scale.py [--scaling 300 900 1800] [--full] [--full-rate]
+        [--sessions 7] [--duration-s 1800] [--full-rate-duration-s 1800] [--cores 2]
+
+Each run's work folder (benchmarks/out/paper_scale/<run>/) is kept, so a rerun only rebuilds
+what changed. The 2 cores are usually shared: the exponent compares CPU seconds, which another
+job's load inflates far less than wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from visrssi.paths import REPO_ROOT
+
+OUT = REPO_ROOT / "benchmarks" / "out" / "paper_scale"
+SFM_STAGES = ("features", "match", "map", "align")
+MODEL_TABLE = "results/report/models.csv"
+
+
+def run_workflow(name: str, overrides: dict, targets: list[str], cores: int) -> tuple[Path, float]:
+    """The workflow in OUT/<name> with `overrides` over config.yaml, to `targets`; its wall seconds."""
+    workdir = OUT / name
+    workdir.mkdir(parents=True, exist_ok=True)
+    config_path = workdir / "bench.yaml"
+    config_path.write_text(yaml.safe_dump({"raw_dir": "data/raw", **overrides}))
+    command = [sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "-d", str(workdir),
+               "--configfile", str(REPO_ROOT / "config.yaml"), str(config_path), "--cores", str(cores),
+               "--quiet", "progress", "--", *targets]
+    started = time.perf_counter()
+    done = subprocess.run(command)
+    wall = time.perf_counter() - started
+    if done.returncode:
+        raise SystemExit(f"{name}: the workflow failed (exit {done.returncode}); logs under {workdir}/results/logs/")
+    return workdir, wall
+
+
+def stage_table(workdir: Path) -> pd.DataFrame:
+    """CPU seconds, wall seconds and peak RSS (MB) per rule, summed over its jobs (max for RSS)."""
+    rows = []
+    for tsv in sorted((workdir / "results" / "benchmarks").glob("*/*.tsv")):
+        record = pd.read_csv(tsv, sep="\t").iloc[-1]
+        rows.append({"stage": tsv.parent.name, "job": tsv.stem, "wall_s": float(record["s"]),
+                     "cpu_s": float(record["cpu_time"]), "max_rss_mb": float(pd.to_numeric(record["max_rss"],
+                                                                                          errors="coerce"))})
+    table = pd.DataFrame(rows)
+    return table.groupby("stage").agg(jobs=("job", "count"), wall_s=("wall_s", "sum"), cpu_s=("cpu_s", "sum"),
+                                      max_rss_mb=("max_rss_mb", "max"))
+
+
+def session_table(workdir: Path) -> pd.DataFrame:
+    rows = []
+    for path in sorted((workdir / "results" / "sfm").glob("*/audit.json")):
+        audit = json.loads(path.read_text())
+        mapping = json.loads((path.parent / "map.json").read_text())
+        error = audit["error_2d"]
+        rows.append({"session": audit["session"], "mapper": mapping["mapper"], "images": audit["images"],
+                     "keyframes": audit["keyframes"], "registered": audit["registered_keyframe_fraction"],
+                     "labelled": audit["labelled_fraction"], "median_mm": 1000 * error.get("median_m", np.nan),
+                     "p95_mm": 1000 * error.get("p95_m", np.nan), "max_mm": 1000 * error.get("max_m", np.nan),
+                     "goals": session_goals(audit)})
+    return pd.DataFrame(rows)
+
+
+def session_goals(audit: dict) -> str:
+    error = audit["error_2d"]
+    met = (audit["registered_keyframe_fraction"] >= 0.98 and error.get("median_m", np.inf) <= 0.05
+           and error.get("p95_m", np.inf) <= 0.15 and error.get("max_m", np.inf) <= 0.5)
+    return "met" if met else "MISSED"
+
+
+def print_run(name: str, workdir: Path, wall: float) -> pd.DataFrame:
+    stages = stage_table(workdir)
+    print(f"\n## {name}: wall {wall:.0f} s, CPU {stages['cpu_s'].sum():.0f} s, "
+          f"peak job RSS {stages['max_rss_mb'].max():.0f} MB, load (1/5/15 min) "
+          f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
+    print(stages.round(1).to_string())
+    sessions = session_table(workdir)
+    if len(sessions):
+        print(sessions.round(3).to_string(index=False))
+    return stages
+
+
+def twin(sessions: int, duration_s: float, camera_hz: float = 1.0) -> dict:
+    return {"source": "twin", "twin": {"sessions": sessions, "duration_s": float(duration_s), "camera_hz": camera_hz}}
+
+
+def scaling(durations: list[float], cores: int) -> None:
+    keyframes, cpu = [], []
+    for duration in durations:
+        name = f"scaling-{duration:.0f}s"
+        workdir, wall = run_workflow(name, twin(1, duration), ["results/sfm/s01/audit.json"], cores)
+        stages = print_run(name, workdir, wall)
+        keyframes.append(json.loads((workdir / "results/sfm/s01/audit.json").read_text())["keyframes"])
+        cpu.append(stages.loc[[s for s in SFM_STAGES if s in stages.index], "cpu_s"].sum())
+    print("\n| keyframes | SfM CPU s | CPU s per keyframe |\n|---|---|---|")
+    for count, seconds in zip(keyframes, cpu):
+        print(f"| {count} | {seconds:.0f} | {seconds / count:.3f} |")
+    if len(durations) > 1:
+        exponent = np.polyfit(np.log(keyframes), np.log(cpu), 1)[0]
+        print(f"\nSfM CPU time ~ keyframes^{exponent:.2f} over {keyframes[0]}-{keyframes[-1]} keyframes "
+              f"({'met' if exponent <= 1.1 else 'MISSED'}: goal <= 1.1)")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scaling", type=float, nargs="*", default=[], metavar="SECONDS")
+    parser.add_argument("--full", action="store_true", help="7 x 30 min to the model table")
+    parser.add_argument("--full-rate", action="store_true", help="one session at 5 Hz")
+    parser.add_argument("--sessions", type=int, default=7)
+    parser.add_argument("--duration-s", type=float, default=1800)
+    parser.add_argument("--full-rate-duration-s", type=float, default=1800)
+    parser.add_argument("--cores", type=int, default=2)
+    args = parser.parse_args(argv)
+    if args.scaling:
+        scaling(args.scaling, args.cores)
+    if args.full:
+        name = f"full-{args.sessions}x{args.duration_s:.0f}s"
+        workdir, wall = run_workflow(name, twin(args.sessions, args.duration_s), [MODEL_TABLE], args.cores)
+        print_run(name, workdir, wall)
+        print(f"\n{args.sessions} x {args.duration_s:.0f} s, raw payloads to the model table: {wall:.0f} s "
+              f"({'met' if wall <= 3600 else 'MISSED'}: goal <= 3600 s on 2 cores)")
+    if args.full_rate:
+        name = f"full-rate-{args.full_rate_duration_s:.0f}s"
+        workdir, wall = run_workflow(name, twin(1, args.full_rate_duration_s, camera_hz=5.0),
+                                     ["results/sfm/s01/audit.json"], args.cores)
+        print_run(name, workdir, wall)
+        audit = json.loads((workdir / "results/sfm/s01/audit.json").read_text())
+        by_source = {k: v["count"] for k, v in audit["error_2d_by_source"].items()}
+        print(f"\n5 Hz: {audit['images']} images, labelled {audit['labelled_fraction']:.4f}, by source {by_source}")
+    if not (args.scaling or args.full or args.full_rate):
+        parser.error("nothing to run: give --scaling, --full and/or --full-rate")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
