@@ -7,11 +7,14 @@ fraction and the label error (median, p95, max) against the twin's truth.
 
 1. `--scaling 300 900 1800`: one session at each length through SfM to its audit; prints the
    exponent of SfM CPU time (features, match, map, align) against keyframes (goal <= 1.1).
+   With `--compare-mappers`, the longest of those sessions is also mapped by each of pycolmap's
+   mappers (incremental, global, hierarchical: chunked, merged and bundle-adjusted) from the same
+   database, each without the fallback, and aligned and audited the same way.
 2. `--full`: 7 sessions x 30 min through the whole pipeline to the model table (goal <= 1 h).
 3. `--full-rate`: one session at `twin.camera_hz: 5` (one image per POST): every image labelled,
    registered or interpolated, and the audit covering every image.
 
-    .venv/bin/python benchmarks/paper_scale.py [--scaling 300 900 1800] [--full] [--full-rate]
+    .venv/bin/python benchmarks/paper_scale.py [--scaling 300 900 1800 [--compare-mappers]] [--full] [--full-rate]
         [--sessions 7] [--duration-s 1800] [--full-rate-duration-s 1800] [--cores 2]
 
 Each run's work folder (benchmarks/out/paper_scale/<run>/) is kept, so a rerun only rebuilds
@@ -33,7 +36,9 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from visrssi import config
 from visrssi.paths import REPO_ROOT
+from visrssi.sfm import align, audit, mapping, poses
 
 OUT = REPO_ROOT / "benchmarks" / "out" / "paper_scale"
 SFM_STAGES = ("features", "match", "map", "align")
@@ -107,7 +112,7 @@ def twin(sessions: int, duration_s: float, camera_hz: float = 1.0) -> dict:
     return {"source": "twin", "twin": {"sessions": sessions, "duration_s": float(duration_s), "camera_hz": camera_hz}}
 
 
-def scaling(durations: list[float], cores: int) -> None:
+def scaling(durations: list[float], cores: int) -> Path:
     keyframes, cpu = [], []
     for duration in durations:
         name = f"scaling-{duration:.0f}s"
@@ -122,11 +127,46 @@ def scaling(durations: list[float], cores: int) -> None:
         exponent = np.polyfit(np.log(keyframes), np.log(cpu), 1)[0]
         print(f"\nSfM CPU time ~ keyframes^{exponent:.2f} over {keyframes[0]}-{keyframes[-1]} keyframes "
               f"({'met' if exponent <= 1.1 else 'MISSED'}: goal <= 1.1)")
+    return workdir
+
+
+def compare_mappers(workdir: Path, mappers: list[str]) -> None:
+    """Each mapper on the session's own database, with the settings the workflow ran with."""
+    cfg = config.load(REPO_ROOT / "config.yaml", overrides=yaml.safe_load((workdir / "bench.yaml").read_text()))
+    settings = {f"{section}.{key}": value for section in ("sfm", "align", "keyframes", "poses")
+                for key, value in cfg[section].items()}
+    sfm, raw = workdir / "results/sfm/s01", workdir / "data/raw"
+    print(f"\n| mapper | map CPU s | wall s | keyframes registered | references | median mm | p95 mm | max mm |\n"
+          "|---|---|---|---|---|---|---|---|")
+    for mapper in mappers:
+        out = workdir / "mappers" / mapper
+        out.mkdir(parents=True, exist_ok=True)
+        chosen = dict(settings, **{"sfm.mapper": mapper, "sfm.fallback": False})
+        wall, cpu = time.perf_counter(), time.process_time()
+        report = mapping.reconstruct(sfm / "database.db", raw, sfm / "keyframes.parquet", raw / "reference/locations.txt",
+                                     "s01", out / "sparse", out / "map.json", chosen, 2)
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        try:
+            align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
+                        out / "aligned", out / "align.json", chosen)
+            poses.write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
+                              out / "poses.parquet")
+            summary = audit.audit(out / "poses.parquet", raw / "truth/s01.parquet", sfm / "keyframes.parquet", "s01",
+                                  out / "audit.json", out / "audit.parquet")
+            error = summary["error_2d"]
+            labels = (f"{summary['registered_keyframe_fraction']:.3f} | {report['kept']['references']} | "
+                      f"{1000 * error['median_m']:.1f} | {1000 * error['p95_m']:.1f} | {1000 * error['max_m']:.0f}")
+        except align.AlignmentError as failure:
+            labels = f"{report['kept']['keyframes'] / report['keyframes']:.3f} | {report['kept']['references']} | " \
+                     f"does not align: {str(failure)[:80]} | | "
+        print(f"| {mapper} | {cpu:.0f} | {wall:.0f} | {labels} |", flush=True)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scaling", type=float, nargs="*", default=[], metavar="SECONDS")
+    parser.add_argument("--compare-mappers", nargs="*", default=None, metavar="MAPPER",
+                        help="map the longest --scaling session with each (default: incremental global hierarchical)")
     parser.add_argument("--full", action="store_true", help="7 x 30 min to the model table")
     parser.add_argument("--full-rate", action="store_true", help="one session at 5 Hz")
     parser.add_argument("--sessions", type=int, default=7)
@@ -135,7 +175,9 @@ def main(argv=None) -> int:
     parser.add_argument("--cores", type=int, default=2)
     args = parser.parse_args(argv)
     if args.scaling:
-        scaling(args.scaling, args.cores)
+        longest = scaling(sorted(args.scaling), args.cores)
+        if args.compare_mappers is not None:
+            compare_mappers(longest, args.compare_mappers or ["incremental", "global", "hierarchical"])
     if args.full:
         name = f"full-{args.sessions}x{args.duration_s:.0f}s"
         workdir, wall = run_workflow(name, twin(args.sessions, args.duration_s), [MODEL_TABLE], args.cores)

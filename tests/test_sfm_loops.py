@@ -38,26 +38,28 @@ def verified_pairs(database) -> dict[frozenset, int]:
             for pair_id, count in zip(pair_ids, inliers) if count > 0}
 
 
+def revisits(truth: pd.DataFrame, names: list[str], min_apart: int) -> set[frozenset]:
+    """Keyframe pairs (database names) more than `min_apart` keyframes apart whose true cameras stand
+    within 1 m of each other and face within 30 degrees: the same place, seen again."""
+    true = truth.loc[truth["kind"] == "image"].set_index("image")
+    xy = true.loc[[in_session("s01", n) for n in names], ["x", "y"]].to_numpy()
+    yaw = true.loc[[in_session("s01", n) for n in names], "yaw"].to_numpy()
+    return {frozenset((names[i], names[j])) for i in range(len(names)) for j in range(i + min_apart + 1, len(names))
+            if np.hypot(*(xy[i] - xy[j])) < 1.0 and abs(np.angle(np.exp(1j * (yaw[i] - yaw[j])))) < np.radians(30)}
+
+
 @pytest.mark.e2e
 def test_retrieval_finds_a_verified_loop_closure_where_the_walk_comes_back(corridor_run):
-    cfg = config.load(corridor_run / "config.yaml")
+    overlap = config.load(corridor_run / "config.yaml")["sfm"]["overlap"]
     sfm = corridor_run / "results/sfm/s01"
     keyframes = pd.read_parquet(sfm / "keyframes.parquet")
-    order = {f"sessions/s01/{image}": i for i, image in enumerate(keyframes.loc[keyframes["keyframe"], "image"])}
-    truth = pd.read_parquet(corridor_run / "data/raw/truth/s01.parquet").set_index("image")
+    names = [f"sessions/s01/{image}" for image in keyframes.loc[keyframes["keyframe"], "image"]]
+    same_place = revisits(pd.read_parquet(corridor_run / "data/raw/truth/s01.parquet"), names, overlap)
+    assert same_place, "the twin's walk no longer comes back to a place: the test needs one"
+    proposed = {frozenset(line.split()) for line in (sfm / "pairs.txt").read_text().splitlines()}
     verified = verified_pairs(sfm / "database.db")
-    loops = []
-    for line in (sfm / "pairs.txt").read_text().splitlines():
-        a, b = line.split()
-        if a in order and b in order and abs(order[a] - order[b]) > cfg["sfm"]["overlap"]:
-            loops.append((a, b))
-    assert loops, "no loop-closure pair was proposed"
-    closed = [(a, b) for a, b in loops if verified.get(frozenset((a, b)), 0) >= 30]
-    assert closed, "no proposed loop-closure pair verified"
-    # A verified loop closure joins two visits of the same place: their true camera centres are close.
-    distance = [np.hypot(*(truth.loc[in_session("s01", a), ["x", "y"]].to_numpy(float)
-                           - truth.loc[in_session("s01", b), ["x", "y"]].to_numpy(float))) for a, b in closed]
-    assert np.median(distance) < 2.0
+    closed = [pair for pair in same_place & proposed if verified.get(pair, 0) >= 30]
+    assert closed, "no loop-closure pair between two visits of the same place was matched and verified"
 
 
 @pytest.mark.e2e

@@ -22,12 +22,14 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+import numpy as np
 import pandas as pd
 import pycolmap
 from tqdm import tqdm
 
 from visrssi.sfm.align import AlignmentError, align_model, read_locations
-from visrssi.sfm.names import SfmError, database_images, in_database, is_reference
+from visrssi.sfm.names import SfmError, database_images, in_database, in_session, is_reference
+from visrssi.sfm.track import runs
 
 log = logging.getLogger(__name__)
 
@@ -232,6 +234,10 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
             raise SfmError(_failure(session, report, None))
         kept_index, kept = largest(models)
         kept_counts = _counts(kept, set(keyframe_names))
+        report["unregistered_keyframes"] = unregistered_runs(kept, keyframe_names, session)
+        if report["unregistered_keyframes"]:
+            log.warning("session %s: keyframes not in the kept model (first and last of each run): %s", session,
+                        report["unregistered_keyframes"])
         if kept_counts["keyframes"] < settings["sfm.min_registered_fraction"] * len(keyframe_names):
             raise SfmError(_failure(session, report, kept_counts, settings["sfm.min_registered_fraction"]))
         if settings["keyframes.others"] == "register" and other_names:
@@ -254,13 +260,22 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
     return report
 
 
+def unregistered_runs(rec: pycolmap.Reconstruction, keyframe_names: list[str], session: str) -> list[list[str]]:
+    """The runs of consecutive keyframes (in time order) without a pose in `rec`, as [first, last]
+    session image names: a chunk or stretch that did not register, for the report and the error."""
+    registered = {rec.image(image_id).name for image_id in rec.reg_image_ids()}
+    return runs([in_session(session, name) for name in keyframe_names],
+                np.array([name not in registered for name in keyframe_names]))
+
+
 def _failure(session: str, report: dict, kept: dict | None, min_fraction: float | None = None) -> str:
     if kept is None:
         found = "no model at all"
     else:
         found = (f"only {kept['keyframes']} of {report['keyframes']} keyframes (and {kept['references']} "
                  f"of {report['references']} reference images) in its largest model, below "
-                 f"sfm.min_registered_fraction={min_fraction}")
+                 f"sfm.min_registered_fraction={min_fraction}; keyframes not in it (first and last of each run): "
+                 f"{report['unregistered_keyframes']}")
     sizes = [m["images"] for m in report["models"]]
     return (f"session {session} does not reconstruct with {report['mapper']} mapping: {found}; "
             f"models found (images each): {sizes}. Settings to try: {'; '.join(SETTINGS_TO_TRY)}. "

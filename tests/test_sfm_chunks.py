@@ -1,0 +1,65 @@
+"""Chunked (hierarchical) mapping against the single-model path on the tiny twin's own database,
+and a stretch of keyframes that cannot register, named by its range."""
+
+import shutil
+import sqlite3
+
+import numpy as np
+import pandas as pd
+import pycolmap
+import pytest
+
+from visrssi import config
+from visrssi.sfm import align, mapping, poses
+
+# Small chunks, so that the tiny session's 60 keyframes are mapped in 3 overlapping chunks.
+CHUNKS = {"sfm.mapper": "hierarchical", "sfm.chunk_images": 25, "sfm.chunk_overlap": 10}
+
+
+def sfm_settings(run) -> dict:
+    cfg = config.load(run.path("config.yaml"))
+    return {f"{section}.{key}": value for section in ("sfm", "align", "keyframes", "poses")
+            for key, value in cfg[section].items()}
+
+
+def map_session(run, database, out, settings) -> dict:
+    raw, sfm = run.path("data/raw"), run.path("results/sfm/s01")
+    return mapping.reconstruct(database, raw, sfm / "keyframes.parquet", raw / "reference/locations.txt", "s01",
+                               out / "sparse", out / "map.json", settings, 1)
+
+
+@pytest.mark.e2e
+def test_chunked_labels_agree_with_the_single_model_within_a_centimetre(tiny_run, tmp_path):
+    raw, sfm = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01")
+    settings = dict(sfm_settings(tiny_run), **CHUNKS)
+    report = map_session(tiny_run, sfm / "database.db", tmp_path, settings)
+    assert report["mapper"] == "hierarchical"
+    align.align(tmp_path / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
+                tmp_path / "aligned", tmp_path / "align.json", settings)
+    chunked = poses.sfm_poses(tmp_path / "aligned", sfm / "keyframes.parquet", "s01", settings)
+    single = pd.read_parquet(tiny_run.path("results/poses/s01.parquet"))
+    both = chunked.merge(single, on="image", suffixes=("_chunked", "_single"))
+    both = both.loc[both["registered_chunked"] & both["registered_single"]]
+    assert len(both) >= 0.9 * len(single)
+    apart = np.hypot(both["x_chunked"] - both["x_single"], both["y_chunked"] - both["y_single"])
+    assert np.median(apart) <= 0.01
+    assert np.quantile(apart, 0.9) <= 0.02
+
+
+@pytest.mark.e2e
+def test_a_stretch_that_does_not_register_is_named_by_its_keyframe_range(tiny_run, tmp_path):
+    # Cut the last 10 keyframes off from every other image, as a chunk that found no match would be.
+    database = shutil.copyfile(tiny_run.path("results/sfm/s01/database.db"), tmp_path / "database.db")
+    db = pycolmap.Database.open(database)
+    ids = {image.name: image.image_id for image in db.read_all_images()}
+    db.close()
+    keyframes = pd.read_parquet(tiny_run.path("results/sfm/s01/keyframes.parquet"))
+    cut = [f"sessions/s01/{image}" for image in keyframes.loc[keyframes["keyframe"], "image"].iloc[-10:]]
+    pair_ids = [pycolmap.image_pair_to_pair_id(ids[a], ids[b]) for a in cut for b in ids if a != b]
+    db = sqlite3.connect(database)
+    with db:
+        db.executemany("DELETE FROM two_view_geometries WHERE pair_id = ?", [(int(p),) for p in pair_ids])
+    db.close()  # closing folds SQLite's write-ahead log into the file that mapping copies
+    report = map_session(tiny_run, database, tmp_path, dict(sfm_settings(tiny_run), **CHUNKS))
+    first, last = cut[0].removeprefix("sessions/s01/"), cut[-1].removeprefix("sessions/s01/")
+    assert [first, last] in report["unregistered_keyframes"]
