@@ -56,7 +56,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules align -- results/sfm/${item}/aligned
-        results/align/${item}.json  # deps d9b6340f7a40'
+        results/align/${item}.json  # deps 289d0401f86e'
       deps:
       - data/raw/reference/locations.txt
       - results/sfm/${item}/keyframes.parquet
@@ -67,6 +67,7 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/planar.py
       - src/visrssi/sfm/track.py
       params:
       - config.yaml:
@@ -74,6 +75,7 @@ stages:
         - align.max_outlier_fraction
         - align.max_speed_m_s
         - align.min_common_images
+        - align.planar_prior
       outs:
       - results/sfm/${item}/aligned:
           persist: true
@@ -237,7 +239,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules map -- results/sfm/${item}/sparse
-        results/sfm/${item}/map.json  # deps 2edcda274c33'
+        results/sfm/${item}/map.json  # deps 62cc20999ad2'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
@@ -250,6 +252,7 @@ stages:
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/mapping.py
       - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/planar.py
       - src/visrssi/sfm/track.py
       params:
       - config.yaml:
@@ -257,7 +260,10 @@ stages:
         - align.max_outlier_fraction
         - align.max_speed_m_s
         - align.min_common_images
+        - align.planar_prior
         - keyframes.others
+        - sfm.chunk_images
+        - sfm.chunk_overlap
         - sfm.deterministic
         - sfm.global_above
         - sfm.mapper
@@ -272,7 +278,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules match -- results/sfm/${item}/database.db
-        results/sfm/${item}/pairs.txt  # deps 05585a3d7f64'
+        results/sfm/${item}/pairs.txt  # deps 88dc045de6a9'
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
@@ -282,12 +288,16 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/matching.py
       - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/retrieval.py
       params:
       - config.yaml:
         - keyframes.others
         - sfm.deterministic
+        - sfm.loop_pairs
         - sfm.matcher
         - sfm.overlap
+        - sfm.reference_pairs
+        - sfm.vocabulary_words
       outs:
       - results/sfm/${item}/database.db:
           persist: true
