@@ -143,8 +143,8 @@ def compare_mappers(workdir: Path, mappers: list[str]) -> None:
         out.mkdir(parents=True, exist_ok=True)
         chosen = dict(settings, **{"sfm.mapper": mapper, "sfm.fallback": False})
         wall, cpu = time.perf_counter(), time.process_time()
-        report = mapping.reconstruct(sfm / "database.db", raw, sfm / "keyframes.parquet", raw / "reference/locations.txt",
-                                     "s01", out / "sparse", out / "map.json", chosen, 2)
+        report = mapping.reconstruct(sfm / "database.db", raw, sfm / "keyframes.parquet",
+                                     raw / "reference/locations.txt", "s01", out / "sparse", out / "map.json", chosen, 2)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         try:
             align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",

@@ -68,8 +68,10 @@ def twin_data(name: str, overrides: dict) -> tuple[dict, Path, Path]:
     return cfg, raw, images
 
 
+MATCH_KEYS = ("sfm.matcher", "sfm.overlap", "sfm.reference_pairs", "sfm.loop_pairs", "sfm.vocabulary_words",
+              "sfm.seed", "keyframes.others")
 ALIGN_KEYS = ("align.min_common_images", "align.max_error_m", "align.max_outlier_fraction", "align.max_speed_m_s",
-              "align.min_kept_fraction")
+              "align.min_kept_fraction", "align.planar_prior")
 
 
 def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path, threads: int = THREADS) -> Stopwatch:
@@ -84,11 +86,11 @@ def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path, threads: int 
     watch.run("features", features.extract, raw, "s01", kf, work / "features.db",
               sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), threads)
     watch.run("match", matching.match, work / "features.db", kf, "s01", work / "database.db", work / "pairs.txt",
-              sel("sfm.matcher", "sfm.overlap", "sfm.seed", "keyframes.others"), threads)
+              sel(*MATCH_KEYS), threads)
     watch.run("map", mapping.reconstruct, work / "database.db", raw, kf, raw / "reference/locations.txt", "s01",
               work / "sparse", work / "map.json",
-              sel("sfm.mapper", "sfm.global_above", "sfm.min_registered_fraction", "sfm.seed", "sfm.fallback",
-                  "keyframes.others", *ALIGN_KEYS), threads)
+              sel("sfm.mapper", "sfm.global_above", "sfm.chunk_images", "sfm.chunk_overlap",
+                  "sfm.min_registered_fraction", "sfm.seed", "sfm.fallback", "keyframes.others", *ALIGN_KEYS), threads)
     watch.run("align", align.align, work / "sparse", raw / "reference/locations.txt", kf, "s01", work / "aligned",
               work / "align.json", sel(*ALIGN_KEYS))
     watch.run("poses", lambda: poses.write_poses(
@@ -202,7 +204,7 @@ def mapper_comparison(sizes: list[int], time_limit: float, mappers: list[str]) -
         watch.run("features", features.extract, raw, "s01", kf_path, work / "features.db",
                   sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), THREADS)
         watch.run("match", matching.match, work / "features.db", kf_path, "s01", work / "database.db",
-                  work / "pairs.txt", sel("sfm.matcher", "sfm.overlap", "sfm.seed", "keyframes.others"), THREADS)
+                  work / "pairs.txt", sel(*MATCH_KEYS), THREADS)
         print("long session, features and matching once (wall/cpu s): "
               + ", ".join(f"{k} {wall:.1f}/{cpu:.1f}" for k, (wall, cpu) in watch.items()))
     kf = pd.read_parquet(kf_path)

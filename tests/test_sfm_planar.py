@@ -39,8 +39,9 @@ def test_two_references_are_enough_with_the_prior(tmp_path):
 
 
 def test_references_in_a_line_without_the_prior_say_so_instead_of_blaming_locations(tmp_path):
-    with pytest.raises(AlignmentError, match=r"session s01: the 3 registered reference images .*stand in a line"
-                                             r".*survey a reference image away from that line.*align\.planar_prior: true") as error:
+    expected = (r"session s01: the 3 registered reference images .*stand in a line.*survey a reference image away "
+                r"from that line.*align\.planar_prior: true")
+    with pytest.raises(AlignmentError, match=expected) as error:
         run_align(tmp_path, CORNER, NO_PRIOR)
     assert "locations.txt" not in str(error.value)
 

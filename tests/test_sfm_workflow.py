@@ -15,6 +15,8 @@ from visrssi import config
 from visrssi.paths import DEFAULT_CONFIG, REPO_ROOT
 from visrssi.sfm import features, mapping, matching
 
+MATCH_KEYS = ("sfm.matcher", "sfm.overlap", "sfm.reference_pairs", "sfm.loop_pairs", "sfm.vocabulary_words",
+              "sfm.seed", "keyframes.others")
 SFM_RULES = {"keyframes", "features", "match", "map", "align"}
 
 
@@ -55,13 +57,14 @@ def test_deterministic_sfm_repeats_the_workflow_to_the_byte(tiny_run, tmp_path):
                      sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), 1)
     assert filecmp.cmp(tmp_path / "features.db", built / "features.db", shallow=False)
     matching.match(tmp_path / "features.db", built / "keyframes.parquet", "s01", tmp_path / "database.db",
-                   tmp_path / "pairs.txt", sel("sfm.matcher", "sfm.overlap", "sfm.seed", "keyframes.others"), 1)
+                   tmp_path / "pairs.txt", sel(*MATCH_KEYS), 1)
     assert filecmp.cmp(tmp_path / "database.db", built / "database.db", shallow=False)
     mapping.reconstruct(tmp_path / "database.db", raw, built / "keyframes.parquet", raw / "reference/locations.txt",
                         "s01", tmp_path / "sparse", tmp_path / "map.json",
                         sel("sfm.mapper", "sfm.global_above", "sfm.min_registered_fraction", "sfm.seed",
                             "sfm.fallback", "keyframes.others", "align.min_common_images", "align.max_error_m",
-                            "align.max_outlier_fraction", "align.max_speed_m_s", "align.min_kept_fraction"), 1)
+                            "align.max_outlier_fraction", "align.max_speed_m_s", "align.min_kept_fraction",
+                            "align.planar_prior", "sfm.chunk_images", "sfm.chunk_overlap"), 1)
     again, before = pycolmap.Reconstruction(tmp_path / "sparse"), pycolmap.Reconstruction(built / "sparse")
     centres = lambda rec: {image.name: image.projection_center() for image in rec.images.values()  # noqa: E731
                            if image.has_pose}

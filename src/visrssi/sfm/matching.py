@@ -96,7 +96,7 @@ def retrieve(database: Path, key_names: list[str], references: list[str], settin
     num_images = int(np.ceil(wanted * per_keyframe)) + len(references)
     with tempfile.TemporaryDirectory(dir=database.parent, prefix="vocabulary-") as work:
         vocabulary = Path(work) / "vocabulary.bin"
-        build_vocabulary(database, vocabulary, settings["sfm.vocabulary_words"], num_threads)
+        build_vocabulary(database, vocabulary, settings["sfm.vocabulary_words"], settings["sfm.seed"], num_threads)
         log.info("ranking the %d images most like each of %d images", num_images, len(queries))
         return most_similar(database, vocabulary, queries, num_images, num_threads)
 

@@ -28,8 +28,10 @@ EMBEDDING_DIM = 64
 KMEANS = {"num_iterations": 10, "num_rounds": 1}
 
 
-def build_vocabulary(database: Path | str, path: Path | str, num_words: int, num_threads: int) -> None:
-    """Train a vocabulary of `num_words` visual words on the database's descriptors; write it to `path`."""
+def build_vocabulary(database: Path | str, path: Path | str, num_words: int, seed: int, num_threads: int) -> None:
+    """Train a vocabulary of `num_words` visual words on the database's descriptors; write it to `path`.
+    k-means draws from COLMAP's process-wide generator, so without seeding it a second build in one
+    process gave other words (and other pairs) than the first."""
     db = pycolmap.Database.open(database)
     try:
         image_ids = sorted(image.image_id for image in db.read_all_images())
@@ -44,6 +46,7 @@ def build_vocabulary(database: Path | str, path: Path | str, num_words: int, num
     sample = np.concatenate(sample).astype(np.float32)
     num_words = min(num_words, len(sample) // 39)  # faiss wants at least 39 points per word
     log.info("training a %d-word vocabulary on %d descriptors", num_words, len(sample))
+    pycolmap.set_random_seed(seed)
     index = pycolmap.VisualIndex.create(sample.shape[1], EMBEDDING_DIM)
     options = pycolmap.VisualIndex.BuildOptions(num_visual_words=num_words, num_threads=num_threads, **KMEANS)
     index.build(options, pycolmap.FeatureDescriptorsFloat(pycolmap.FeatureExtractorType.SIFT, sample))
