@@ -9,12 +9,14 @@ fraction and the label error (median, p95, max) against the twin's truth.
    exponent of SfM CPU time (features, match, map, align) against keyframes (goal <= 1.1).
    With `--compare-mappers`, the longest of those sessions is also mapped by each of pycolmap's
    mappers (incremental, global, hierarchical: chunked, merged and bundle-adjusted) from the same
-   database, each without the fallback, and aligned and audited the same way.
+   database, each without the fallback, and aligned and audited the same way. With
+   `--compare-loops` it is matched and mapped again without loop-closure pairs, and the label
+   error of both is printed by the time since the robot last saw a reference image.
 2. `--full`: 7 sessions x 30 min through the whole pipeline to the model table (goal <= 1 h).
 3. `--full-rate`: one session at `twin.camera_hz: 5` (one image per POST): every image labelled,
    registered or interpolated, and the audit covering every image.
 
-    .venv/bin/python benchmarks/paper_scale.py [--scaling 300 900 1800 [--compare-mappers]] [--full] [--full-rate]
+    .venv/bin/python benchmarks/paper_scale.py [--scaling 300 900 1800 [--compare-mappers] [--compare-loops]] [--full] [--full-rate]
         [--sessions 7] [--duration-s 1800] [--full-rate-duration-s 1800] [--cores 2]
 
 Each run's work folder (benchmarks/out/paper_scale/<run>/) is kept, so a rerun only rebuilds
@@ -34,11 +36,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pycolmap
 import yaml
 
 from visrssi import config
 from visrssi.paths import REPO_ROOT
-from visrssi.sfm import align, audit, mapping, poses
+from visrssi.sfm import align, audit, mapping, matching, poses
+from visrssi.sfm.names import in_session, is_reference
 
 OUT = REPO_ROOT / "benchmarks" / "out" / "paper_scale"
 SFM_STAGES = ("features", "match", "map", "align")
@@ -130,11 +134,69 @@ def scaling(durations: list[float], cores: int) -> Path:
     return workdir
 
 
+def run_settings(workdir: Path) -> dict:
+    """The dotted SfM settings the workflow in `workdir` ran with."""
+    cfg = config.load(REPO_ROOT / "config.yaml", overrides=yaml.safe_load((workdir / "bench.yaml").read_text()))
+    return {f"{section}.{key}": value for section in ("sfm", "align", "keyframes", "poses")
+            for key, value in cfg[section].items()}
+
+
+def since_reference_s(database: Path, keyframes: pd.DataFrame) -> pd.Series:
+    """Per keyframe image, seconds since the last keyframe with a verified match to a reference image."""
+    db = pycolmap.Database.open(database)
+    try:
+        names = {image.image_id: image.name for image in db.read_all_images()}
+        pair_ids, inliers = db.read_two_view_geometry_num_inliers()
+    finally:
+        db.close()
+    seeing = set()
+    for pair_id, count in zip(pair_ids, inliers):
+        pair = [names[i] for i in pycolmap.pair_id_to_image_pair(pair_id)]
+        if count > 0 and any(is_reference(n) for n in pair):
+            seeing.update(in_session("s01", n) for n in pair if not is_reference(n))
+    table = keyframes.loc[keyframes["keyframe"]].sort_values("t")
+    last = table["t"].where(table["image"].isin(seeing)).ffill()
+    return pd.Series(((table["t"] - last) / 1e9).to_numpy(), index=table["image"])
+
+
+def compare_loops(workdir: Path) -> None:
+    """Label error with and without loop-closure pairs (sfm.loop_pairs: 0), by the time since the
+    robot last saw a reference image."""
+    settings, sfm, raw = run_settings(workdir), workdir / "results/sfm/s01", workdir / "data/raw"
+    keyframes = pd.read_parquet(sfm / "keyframes.parquet")
+    bins = [0, 10, 30, 60, 120, np.inf]
+    print("\n| loop closures | since a reference, s | keyframes | median mm | p95 mm | max mm |\n|---|---|---|---|---|---|")
+    for label, loop_pairs in (("with", settings["sfm.loop_pairs"]), ("without", 0)):
+        out = workdir / "loops" / label
+        out.mkdir(parents=True, exist_ok=True)
+        chosen = dict(settings, **{"sfm.loop_pairs": loop_pairs})
+        database = sfm / "database.db"
+        if loop_pairs != settings["sfm.loop_pairs"]:
+            database = out / "database.db"
+            matching.match(sfm / "features.db", sfm / "keyframes.parquet", "s01", database, out / "pairs.txt", chosen, 2)
+            mapping.reconstruct(database, raw, sfm / "keyframes.parquet", raw / "reference/locations.txt", "s01",
+                                out / "sparse", out / "map.json", chosen, 2)
+            align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
+                        out / "aligned", out / "align.json", chosen)
+            poses.write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
+                              out / "poses.parquet")
+            audit.audit(out / "poses.parquet", raw / "truth/s01.parquet", sfm / "keyframes.parquet", "s01",
+                        out / "audit.json", out / "audit.parquet")
+            errors = pd.read_parquet(out / "audit.parquet")
+        else:
+            errors = pd.read_parquet(sfm / "audit.parquet")
+        errors = errors.loc[errors["keyframe"].fillna(False).astype(bool)].set_index("image")
+        since = since_reference_s(database, keyframes).reindex(errors.index)
+        for low, high in zip(bins[:-1], bins[1:]):
+            chosen_rows = errors.loc[(since >= low) & (since < high), "error_2d_m"].dropna()
+            if len(chosen_rows):
+                print(f"| {label} | {low:.0f}-{high:.0f} | {len(chosen_rows)} | {1000 * chosen_rows.median():.1f} | "
+                      f"{1000 * chosen_rows.quantile(0.95):.1f} | {1000 * chosen_rows.max():.0f} |", flush=True)
+
+
 def compare_mappers(workdir: Path, mappers: list[str]) -> None:
     """Each mapper on the session's own database, with the settings the workflow ran with."""
-    cfg = config.load(REPO_ROOT / "config.yaml", overrides=yaml.safe_load((workdir / "bench.yaml").read_text()))
-    settings = {f"{section}.{key}": value for section in ("sfm", "align", "keyframes", "poses")
-                for key, value in cfg[section].items()}
+    settings = run_settings(workdir)
     sfm, raw = workdir / "results/sfm/s01", workdir / "data/raw"
     print(f"\n| mapper | map CPU s | wall s | keyframes registered | references | median mm | p95 mm | max mm |\n"
           "|---|---|---|---|---|---|---|---|")
@@ -167,6 +229,8 @@ def main(argv=None) -> int:
     parser.add_argument("--scaling", type=float, nargs="*", default=[], metavar="SECONDS")
     parser.add_argument("--compare-mappers", nargs="*", default=None, metavar="MAPPER",
                         help="map the longest --scaling session with each (default: incremental global hierarchical)")
+    parser.add_argument("--compare-loops", action="store_true",
+                        help="the longest --scaling session again without loop-closure pairs")
     parser.add_argument("--full", action="store_true", help="7 x 30 min to the model table")
     parser.add_argument("--full-rate", action="store_true", help="one session at 5 Hz")
     parser.add_argument("--sessions", type=int, default=7)
@@ -178,6 +242,8 @@ def main(argv=None) -> int:
         longest = scaling(sorted(args.scaling), args.cores)
         if args.compare_mappers is not None:
             compare_mappers(longest, args.compare_mappers or ["incremental", "global", "hierarchical"])
+        if args.compare_loops:
+            compare_loops(longest)
     if args.full:
         name = f"full-{args.sessions}x{args.duration_s:.0f}s"
         workdir, wall = run_workflow(name, twin(args.sessions, args.duration_s), [MODEL_TABLE], args.cores)
