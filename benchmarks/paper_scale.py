@@ -16,7 +16,8 @@ fraction and the label error (median, p95, max) against the twin's truth.
 3. `--full-rate`: one session at `twin.camera_hz: 5` (one image per POST): every image labelled,
    registered or interpolated, and the audit covering every image.
 
-    .venv/bin/python benchmarks/paper_scale.py [--scaling 300 900 1800 [--compare-mappers] [--compare-loops]] [--full] [--full-rate]
+    .venv/bin/python benchmarks/paper_scale.py [--scaling 300 900 1800 [--compare-mappers] [--compare-loops]]
+        [--full] [--full-rate]
         [--sessions 7] [--duration-s 1800] [--full-rate-duration-s 1800] [--cores 2]
 
 Each run's work folder (benchmarks/out/paper_scale/<run>/) is kept, so a rerun only rebuilds
@@ -165,7 +166,8 @@ def compare_loops(workdir: Path) -> None:
     settings, sfm, raw = run_settings(workdir), workdir / "results/sfm/s01", workdir / "data/raw"
     keyframes = pd.read_parquet(sfm / "keyframes.parquet")
     bins = [0, 10, 30, 60, 120, np.inf]
-    print("\n| loop closures | since a reference, s | keyframes | median mm | p95 mm | max mm |\n|---|---|---|---|---|---|")
+    print("\n| loop closures | since a reference, s | keyframes | median mm | p95 mm | max mm |\n"
+          "|---|---|---|---|---|---|")
     for label, loop_pairs in (("with", settings["sfm.loop_pairs"]), ("without", 0)):
         out = workdir / "loops" / label
         out.mkdir(parents=True, exist_ok=True)
@@ -173,7 +175,8 @@ def compare_loops(workdir: Path) -> None:
         database = sfm / "database.db"
         if loop_pairs != settings["sfm.loop_pairs"]:
             database = out / "database.db"
-            matching.match(sfm / "features.db", sfm / "keyframes.parquet", "s01", database, out / "pairs.txt", chosen, 2)
+            matching.match(sfm / "features.db", sfm / "keyframes.parquet", "s01", database, out / "pairs.txt",
+                           chosen, 2)
             mapping.reconstruct(database, raw, sfm / "keyframes.parquet", raw / "reference/locations.txt", "s01",
                                 out / "sparse", out / "map.json", chosen, 2)
             align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
@@ -206,7 +209,8 @@ def compare_mappers(workdir: Path, mappers: list[str]) -> None:
         chosen = dict(settings, **{"sfm.mapper": mapper, "sfm.fallback": False})
         wall, cpu = time.perf_counter(), time.process_time()
         report = mapping.reconstruct(sfm / "database.db", raw, sfm / "keyframes.parquet",
-                                     raw / "reference/locations.txt", "s01", out / "sparse", out / "map.json", chosen, 2)
+                                     raw / "reference/locations.txt", "s01", out / "sparse", out / "map.json",
+                                     chosen, 2)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         try:
             align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
