@@ -65,7 +65,8 @@ def reference_partners(reference: str, key_names: list[str], similar: Mapping[st
     wanted = settings["sfm.reference_pairs"]
     if wanted == 0 or wanted >= len(key_names):
         return key_names
-    chosen = set([name for name in similar[reference] if name in set(key_names)][:wanted])
+    keyframes = set(key_names)
+    chosen = set([name for name in similar[reference] if name in keyframes][:wanted])
     return [name for name in key_names if name in chosen]
 
 
