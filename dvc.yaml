@@ -71,7 +71,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules align -- results/sfm/${item}/aligned
-        results/align/${item}.json  # deps d9b6340f7a40'
+        results/align/${item}.json  # deps 289d0401f86e'
       deps:
       - data/raw/reference/locations.txt
       - results/sfm/${item}/keyframes.parquet
@@ -82,6 +82,7 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/planar.py
       - src/visrssi/sfm/track.py
       params:
       - config.yaml:
@@ -89,6 +90,7 @@ stages:
         - align.max_outlier_fraction
         - align.max_speed_m_s
         - align.min_common_images
+        - align.planar_prior
       outs:
       - results/sfm/${item}/aligned:
           persist: true
@@ -290,7 +292,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules map -- results/sfm/${item}/sparse
-        results/sfm/${item}/map.json  # deps 2edcda274c33'
+        results/sfm/${item}/map.json  # deps 62cc20999ad2'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
@@ -303,6 +305,7 @@ stages:
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/mapping.py
       - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/planar.py
       - src/visrssi/sfm/track.py
       params:
       - config.yaml:
@@ -310,7 +313,10 @@ stages:
         - align.max_outlier_fraction
         - align.max_speed_m_s
         - align.min_common_images
+        - align.planar_prior
         - keyframes.others
+        - sfm.chunk_images
+        - sfm.chunk_overlap
         - sfm.deterministic
         - sfm.global_above
         - sfm.mapper
@@ -325,7 +331,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules match -- results/sfm/${item}/database.db
-        results/sfm/${item}/pairs.txt  # deps 05585a3d7f64'
+        results/sfm/${item}/pairs.txt  # deps 88dc045de6a9'
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
@@ -335,12 +341,16 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/matching.py
       - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/retrieval.py
       params:
       - config.yaml:
         - keyframes.others
         - sfm.deterministic
+        - sfm.loop_pairs
         - sfm.matcher
         - sfm.overlap
+        - sfm.reference_pairs
+        - sfm.vocabulary_words
       outs:
       - results/sfm/${item}/database.db:
           persist: true
@@ -466,7 +476,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_audit -- results/report/audit/${item}.png  #
-        deps 0d9ed6abf759'
+        deps 899a049391bc'
       deps:
       - results/sfm/${item}/audit.json
       - results/sfm/${item}/audit.parquet
@@ -485,6 +495,7 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/planar.py
       - src/visrssi/sfm/track.py
       - src/visrssi/site.py
       outs:
@@ -602,7 +613,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_trajectory -- results/report/trajectories/${item}.png  #
-        deps f44d5901c41e'
+        deps e47a7c95cc1f'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
@@ -623,6 +634,7 @@ stages:
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/planar.py
       - src/visrssi/sfm/track.py
       - src/visrssi/site.py
       outs:

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from visrssi import config as visrssi_config
-from visrssi import dvc_sync
+from visrssi import dag
 from visrssi.dataset import filters
 from visrssi.parse import ParseSettings, parse_session
 from conftest import REPO_ROOT
@@ -198,7 +198,7 @@ def test_bad_settings_are_refused_naming_the_key():
 # --- the stage in the workflow ----------------------------------------------------------------------
 
 def test_the_filter_stage_declares_only_the_chosen_method():
-    jobs = dvc_sync.snakemake_jobs(REPO_ROOT, config={"filter": {"method": "kalman"}})
+    jobs = dag.snakemake_jobs(REPO_ROOT, config={"filter": {"method": "kalman"}})
     job = next(j for j in jobs if j.rule == "filter")
     assert job.params == ["filter.causal", "filter.kalman", "filter.method", "interpolate.max_gap_s"]
     assert job.outputs == [f"results/filtered/{job.wildcards['session']}.parquet"]
@@ -270,7 +270,7 @@ def test_the_twin_truth_names_every_reading_and_only_measurement_reads_it(tmp_pa
     assert 2.0 < np.sqrt(np.mean((joined["rssi"] - joined["shadowed_dbm"]) ** 2)) < 10.0
     assert "mean_dbm" not in (raw / "sessions/s01/payloads.jsonl").read_text()
 
-    jobs = dvc_sync.snakemake_jobs(REPO_ROOT)
+    jobs = dag.snakemake_jobs(REPO_ROOT)
     readers = {j.rule for j in jobs if any("/truth/rssi/" in i for i in j.inputs)}
     assert readers == {"report_filters"}
 

@@ -22,12 +22,14 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+import numpy as np
 import pandas as pd
 import pycolmap
 from tqdm import tqdm
 
 from visrssi.sfm.align import AlignmentError, align_model, read_locations
-from visrssi.sfm.names import SfmError, database_images, in_database, is_reference
+from visrssi.sfm.names import SfmError, database_images, in_database, in_session, is_reference
+from visrssi.sfm.track import runs
 
 log = logging.getLogger(__name__)
 
@@ -85,6 +87,26 @@ def global_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: 
     return options
 
 
+def hierarchical_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: bool, image_root: Path,
+                         image_names: list[str]) -> pycolmap.HierarchicalPipelineOptions:
+    """COLMAP's hierarchical mapper: overlapping chunks of `sfm.chunk_images` images (sharing
+    `sfm.chunk_overlap`), each mapped incrementally with our incremental settings, then merged."""
+    options = pycolmap.HierarchicalPipelineOptions(
+        num_workers=num_threads, num_threads=num_threads, image_path=image_root,
+        incremental_options=incremental_options(settings, 1, fixed_camera, image_names))
+    options.clustering_options.leaf_max_num_images = settings["sfm.chunk_images"]
+    options.clustering_options.image_overlap = settings["sfm.chunk_overlap"]
+    return options
+
+
+def refine(rec: pycolmap.Reconstruction, fixed_camera: bool, num_threads: int) -> None:
+    """One bundle adjustment of the whole merged model (the chunks were adjusted one by one)."""
+    options = pycolmap.BundleAdjustmentOptions(refine_focal_length=not fixed_camera,
+                                               refine_extra_params=not fixed_camera, print_summary=False)
+    options.ceres.solver_options.num_threads = num_threads
+    pycolmap.bundle_adjustment(rec, options)
+
+
 def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, settings: Mapping[str, Any],
                num_threads: int, image_names: list[str]) -> dict[int, pycolmap.Reconstruction]:
     """All models pycolmap finds among `image_names`, written under `work_dir/<index>/`."""
@@ -94,6 +116,16 @@ def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, se
     if mapper == "global":
         return pycolmap.global_mapping(database, image_root, work_dir,
                                        global_options(settings, num_threads, fixed_camera, image_names))
+    if mapper == "hierarchical":
+        models = pycolmap.hierarchical_mapping(
+            database, image_root, work_dir,
+            hierarchical_options(settings, num_threads, fixed_camera, image_root, image_names))
+        for index, rec in models.items():
+            log.info("bundle adjustment of merged model %d (%d images)", index, rec.num_reg_images())
+            refine(rec, fixed_camera, num_threads)
+            (work_dir / str(index)).mkdir(exist_ok=True)
+            rec.write(work_dir / str(index))
+        return models
     with tqdm(total=len(image_names), desc="register images", unit="image", mininterval=2) as progress:
         return pycolmap.incremental_mapping(
             database, image_root, work_dir, incremental_options(settings, num_threads, fixed_camera, image_names),
@@ -202,6 +234,10 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
             raise SfmError(_failure(session, report, None))
         kept_index, kept = largest(models)
         kept_counts = _counts(kept, set(keyframe_names))
+        report["unregistered_keyframes"] = unregistered_runs(kept, keyframe_names, session)
+        if report["unregistered_keyframes"]:
+            log.warning("session %s: keyframes not in the kept model (first and last of each run): %s", session,
+                        report["unregistered_keyframes"])
         if kept_counts["keyframes"] < settings["sfm.min_registered_fraction"] * len(keyframe_names):
             raise SfmError(_failure(session, report, kept_counts, settings["sfm.min_registered_fraction"]))
         if settings["keyframes.others"] == "register" and other_names:
@@ -224,13 +260,22 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
     return report
 
 
+def unregistered_runs(rec: pycolmap.Reconstruction, keyframe_names: list[str], session: str) -> list[list[str]]:
+    """The runs of consecutive keyframes (in time order) without a pose in `rec`, as [first, last]
+    session image names: a chunk or stretch that did not register, for the report and the error."""
+    registered = {rec.image(image_id).name for image_id in rec.reg_image_ids()}
+    return runs([in_session(session, name) for name in keyframe_names],
+                np.array([name not in registered for name in keyframe_names]))
+
+
 def _failure(session: str, report: dict, kept: dict | None, min_fraction: float | None = None) -> str:
     if kept is None:
         found = "no model at all"
     else:
         found = (f"only {kept['keyframes']} of {report['keyframes']} keyframes (and {kept['references']} "
                  f"of {report['references']} reference images) in its largest model, below "
-                 f"sfm.min_registered_fraction={min_fraction}")
+                 f"sfm.min_registered_fraction={min_fraction}; keyframes not in it (first and last of each run): "
+                 f"{report['unregistered_keyframes']}")
     sizes = [m["images"] for m in report["models"]]
     return (f"session {session} does not reconstruct with {report['mapper']} mapping: {found}; "
             f"models found (images each): {sizes}. Settings to try: {'; '.join(SETTINGS_TO_TRY)}. "
