@@ -41,10 +41,11 @@ import pycolmap
 import yaml
 
 from visrssi import config
-from visrssi.paths import REPO_ROOT
 from visrssi.sfm import align, audit, mapping, matching, poses
+from visrssi.sfm.matching import verified_pairs
 from visrssi.sfm.names import in_session, is_reference
 
+REPO_ROOT = Path(__file__).resolve().parents[1]
 OUT = REPO_ROOT / "benchmarks" / "out" / "paper_scale"
 SFM_STAGES = ("features", "match", "map", "align")
 MODEL_TABLE = "results/report/models.csv"
@@ -144,16 +145,9 @@ def run_settings(workdir: Path) -> dict:
 
 def since_reference_s(database: Path, keyframes: pd.DataFrame) -> pd.Series:
     """Per keyframe image, seconds since the last keyframe with a verified match to a reference image."""
-    db = pycolmap.Database.open(database)
-    try:
-        names = {image.image_id: image.name for image in db.read_all_images()}
-        pair_ids, inliers = db.read_two_view_geometry_num_inliers()
-    finally:
-        db.close()
     seeing = set()
-    for pair_id, count in zip(pair_ids, inliers):
-        pair = [names[i] for i in pycolmap.pair_id_to_image_pair(pair_id)]
-        if count > 0 and any(is_reference(n) for n in pair):
+    for pair in verified_pairs(database)[1]:
+        if any(is_reference(n) for n in pair):
             seeing.update(in_session("s01", n) for n in pair if not is_reference(n))
     table = keyframes.loc[keyframes["keyframe"]].sort_values("t")
     last = table["t"].where(table["image"].isin(seeing)).ffill()

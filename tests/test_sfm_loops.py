@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pycolmap
 import pytest
-from conftest import project_copy, run
+from conftest import REPO_ROOT, project_copy, run
 
 from visrssi import config
-from visrssi.paths import REPO_ROOT
 from visrssi.sfm.align import AlignmentError, align_model, read_locations
+from visrssi.sfm.matching import verified_pairs
 from visrssi.sfm.names import in_session
 
 CORRIDOR_CONFIG = REPO_ROOT / "tests" / "configs" / "corridor.yaml"
@@ -25,17 +25,6 @@ def corridor_run(tmp_path_factory):
     root = project_copy(tmp_path_factory.mktemp("corridor"), CORRIDOR_CONFIG)
     run(["snakemake", "--cores", "2", "results/sfm/s01/audit.json"], root)
     return root
-
-
-def verified_pairs(database) -> dict[frozenset, int]:
-    db = pycolmap.Database.open(database)
-    try:
-        names = {image.image_id: image.name for image in db.read_all_images()}
-        pair_ids, inliers = db.read_two_view_geometry_num_inliers()
-    finally:
-        db.close()
-    return {frozenset(names[i] for i in pycolmap.pair_id_to_image_pair(pair_id)): count
-            for pair_id, count in zip(pair_ids, inliers) if count > 0}
 
 
 def revisits(truth: pd.DataFrame, names: list[str], min_apart: int) -> set[frozenset]:

@@ -144,25 +144,29 @@ def match(features_db: Path | str, keyframes_path: Path | str, session: str, dat
     return _summary(database, references)
 
 
-def _summary(database: Path | str, references: list[str]) -> dict:
-    """Verified pairs in all, and per reference image (one without any will not register)."""
+def verified_pairs(database: Path | str) -> tuple[list[str], dict[frozenset[str], int]]:
+    """Every image name in a COLMAP database, and the name pairs with a verified two-view geometry
+    (pair -> inliers)."""
     db = pycolmap.Database.open(database)
     try:
         names = {image.image_id: image.name for image in db.read_all_images()}
         pair_ids, inliers = db.read_two_view_geometry_num_inliers()
     finally:
         db.close()
-    verified = Counter()
-    for pair_id, count in zip(pair_ids, inliers):
-        if count > 0:
-            for image_id in pycolmap.pair_id_to_image_pair(pair_id):
-                verified[names[image_id]] += 1
+    return list(names.values()), {frozenset(names[i] for i in pycolmap.pair_id_to_image_pair(pair_id)): int(count)
+                                  for pair_id, count in zip(pair_ids, inliers) if count > 0}
+
+
+def _summary(database: Path | str, references: list[str]) -> dict:
+    """Verified pairs in all, and per reference image (one without any will not register)."""
+    images, pairs = verified_pairs(database)
+    verified = Counter(name for pair in pairs for name in pair)
     per_reference = {ref: verified[ref] for ref in references}
     for ref, count in per_reference.items():
         if count == 0:
             log.warning("reference image %s has no verified match: it cannot register", ref)
-    summary = {"verified_pairs": sum(1 for n in inliers if n > 0),
-               "images_without_verified_pair": sorted(set(names.values()) - set(verified)),
+    summary = {"verified_pairs": len(pairs),
+               "images_without_verified_pair": sorted(set(images) - set(verified)),
                "verified_pairs_per_reference": per_reference}
     log.info("matching: %s", summary)
     return summary
