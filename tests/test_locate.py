@@ -80,10 +80,11 @@ def test_on_a_session_never_trained_on_locate_matches_the_pipelines_own_chain(ti
     out = {k: tmp_path / f"{k}.parquet" for k in ("readings", "quarantine", "images")}
     write_result(parsed, **out, report=tmp_path / "parse.json")
     truth_poses(raw / "truth/s03.parquet", out["images"]).to_parquet(tmp_path / "poses.parquet", index=False)
-    window.main(str(out["readings"]), str(tmp_path / "poses.parquet"), str(tiny_run.path("data/raw/site.json")),
-                str(tmp_path / "windows.parquet"), "s03", config["window"], config["interpolate"]["max_gap_s"])
-    interpolate.main(str(tmp_path / "windows.parquet"), str(tmp_path / "filled.parquet"), str(tmp_path / "fill.json"),
-                     config["interpolate"]["max_gap_s"])
+    window.main(readings=str(out["readings"]), poses=str(tmp_path / "poses.parquet"),
+                site=str(tiny_run.path("data/raw/site.json")), output=str(tmp_path / "windows.parquet"),
+                session="s03", settings=window.WindowSettings.from_config(config))
+    interpolate.main(windows=str(tmp_path / "windows.parquet"), output=str(tmp_path / "filled.parquet"),
+                     report=str(tmp_path / "fill.json"), settings=interpolate.InterpolateSettings.from_config(config))
     norm = json.loads(tiny_run.path("results/dataset/norm.json").read_text())
     table = normalize.apply(pd.read_parquet(tmp_path / "filled.parquet"), norm)
 
@@ -159,10 +160,11 @@ def test_a_model_trained_on_filtered_rssi_is_fed_filtered_rssi(tiny_run, tmp_pat
     filters.main(str(readings), str(tmp_path / "filtered.parquet"),
                  {"filter.method": "kalman", "filter.causal": True, "filter.kalman": defaults["filter"]["kalman"],
                   "interpolate.max_gap_s": max_gap_s})
-    window.main(str(tmp_path / "filtered.parquet"), str(poses), str(tiny_run.path("data/raw/site.json")),
-                str(tmp_path / "windows.parquet"), "s01", defaults["window"], max_gap_s)
-    interpolate.main(str(tmp_path / "windows.parquet"), str(tmp_path / "filled.parquet"), str(tmp_path / "fill.json"),
-                     max_gap_s)
+    window.main(readings=str(tmp_path / "filtered.parquet"), poses=str(poses),
+                site=str(tiny_run.path("data/raw/site.json")), output=str(tmp_path / "windows.parquet"),
+                session="s01", settings=window.WindowSettings.from_config(defaults))
+    interpolate.main(windows=str(tmp_path / "windows.parquet"), output=str(tmp_path / "filled.parquet"),
+                     report=str(tmp_path / "fill.json"), settings=interpolate.InterpolateSettings.from_config(defaults))
     pd.testing.assert_frame_equal(rows, normalize.apply(pd.read_parquet(tmp_path / "filled.parquet"), model.recorded.norm))
     unfiltered = LocatingModel(tiny_run.path("results/models/knn")).input_rows(
         pd.read_parquet(readings), "s01", pd.read_parquet(poses)).table

@@ -1,14 +1,16 @@
 """Live positions: a trained model on the collector's stream, its token, and the page in Chromium.
 
 The browser test drives Debian's headless Chromium through selenium and the Debian chromedriver
-(CI installs both: .ci/run). It replays a twin session the model never saw through the real
-collector and checks that the page's dots sit where the model's positions say, and move.
+(installed from Debian's packages on first use when missing). It replays a twin session the model
+never saw through the real collector and checks that the page's dots sit where the model's
+positions say, and move.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import subprocess
 import threading
 import time
 from pathlib import Path
@@ -101,8 +103,12 @@ def _browser():
     from selenium.webdriver.chrome.service import Service
 
     if not (CHROMIUM.exists() and CHROMEDRIVER.exists()):
-        pytest.fail("the browser test needs Debian's chromium and chromium-driver (apt-get install -y "
-                    "chromium chromium-driver; .ci/run installs them)")
+        # A fresh machine (CI's, or a new developer's, as root) gets them from Debian's packages.
+        installed = subprocess.run("apt-get update -q && apt-get install -y -q chromium chromium-driver",
+                                   shell=True, capture_output=True, text=True)
+        if installed.returncode != 0:
+            pytest.fail("the browser test needs Debian's chromium and chromium-driver, and installing them "
+                        f"failed (run as root: apt-get install -y chromium chromium-driver):\n{installed.stderr[-2000:]}")
     options = webdriver.ChromeOptions()
     options.binary_location = str(CHROMIUM)
     for flag in CHROMIUM_FLAGS:
