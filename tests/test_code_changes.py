@@ -32,7 +32,8 @@ def changed_by_snakemake(root: Path) -> set[str]:
     dry_run = run(["snakemake", "-n", "all"], root).stdout
     for rule, body in re.findall(r"^(?:local)?rule (\w+):\n((?:    .*\n?)*)", dry_run, re.M):
         fields = dict(re.findall(r"^    (\w+): (.*)$", body, re.M))
-        if fields["reason"].startswith("Input files updated by another job"):
+        # Snakemake joins a job's reasons with "; ": skip only jobs rerun for nothing of their own
+        if all(reason.startswith("Input files updated by another job") for reason in fields["reason"].split("; ")):
             continue
         wildcards = dict(p.split("=", 1) for p in fields["wildcards"].split(", ")) \
             if "wildcards" in fields else {}

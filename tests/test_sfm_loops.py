@@ -46,7 +46,7 @@ def test_retrieval_finds_a_verified_loop_closure_where_the_walk_comes_back(corri
     same_place = revisits(pd.read_parquet(corridor_run / "data/raw/truth/s01.parquet"), names, overlap)
     assert same_place, "the twin's walk no longer comes back to a place: the test needs one"
     proposed = {frozenset(line.split()) for line in (sfm / "pairs.txt").read_text().splitlines()}
-    verified = verified_pairs(sfm / "database.db")
+    verified = verified_pairs(sfm / "database.db")[1]
     closed = [pair for pair in same_place & proposed if verified.get(pair, 0) >= 30]
     assert closed, "no loop-closure pair between two visits of the same place was matched and verified"
 
