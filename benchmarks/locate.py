@@ -125,7 +125,7 @@ def main() -> int:
     payloads, camera = make_twin(args.config, args.duration_s)
     site = json.loads((folders[0] / SETTINGS_FILE).read_text())["site"]
     baseline_file = collector_file("baseline", site, camera, None)
-    gateways = collector_settings.load(baseline_file)["gateways"]
+    gateways = collector_settings.load(baseline_file).gateways
     tokens = {g["name"]: g["token"] for g in gateways}
     posts, _ = load_posts(payloads, gateways)
     print(f"{len(posts)} POSTs of {len(gateways)} gateways over {args.duration_s:.0f} s, 1 core; "

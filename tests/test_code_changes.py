@@ -26,14 +26,17 @@ def edit(root: Path, module: str) -> None:
     path.write_text(path.read_text() + "# edited by tests/test_code_changes.py\n")
 
 
-def changed_by_snakemake(root: Path) -> set[str]:
-    """The jobs `snakemake -n` reruns for a change of their own (not only for a rerun upstream)."""
+def planned_by_snakemake(root: Path) -> set[str]:
+    """The jobs `snakemake -n` would run (those with a benchmark: every rule's job but `all`).
+
+    Its `reason:` names one cause only, so a job that ran the module and also sits downstream of
+    another job that did reads "Input files updated by another job"; the plan as a whole is compared.
+    """
     names = set()
     dry_run = run(["snakemake", "-n", "all"], root).stdout
     for rule, body in re.findall(r"^(?:local)?rule (\w+):\n((?:    .*\n?)*)", dry_run, re.M):
         fields = dict(re.findall(r"^    (\w+): (.*)$", body, re.M))
-        # Snakemake joins a job's reasons with "; ": skip only jobs rerun for nothing of their own
-        if all(reason.startswith("Input files updated by another job") for reason in fields["reason"].split("; ")):
+        if "benchmark" not in fields:
             continue
         wildcards = dict(p.split("=", 1) for p in fields["wildcards"].split(", ")) \
             if "wildcards" in fields else {}
@@ -67,7 +70,11 @@ def test_an_edited_module_reruns_the_jobs_that_ran_it_in_both_tools(project, mod
     assert seeds and len(seeds) < len(jobs) / 2
     edit(project, module)
 
-    assert changed_by_snakemake(project) == changed_by_dvc(project) == stage_names(seeds)
+    # Both tools name every job that ran the module. Snakemake plans their downstream too (mtimes);
+    # DVC, which compares hashes, names the seeds alone until their outputs change.
+    planned = planned_by_snakemake(project)
+    assert stage_names(seeds) <= planned == stage_names(with_downstream(jobs, seeds))
+    assert changed_by_dvc(project) == stage_names(seeds)
     command = ["snakemake", "--cores", "2", "all"] if tool == "snakemake" else ["dvc", "repro"]
     # a comment leaves the outputs the same, so DVC stops at the seeds; Snakemake reruns downstream
     expected = with_downstream(jobs, seeds) if tool == "snakemake" else seeds
