@@ -33,32 +33,32 @@ GATEWAYS = 5
 BENCH_TRAIN_SAMPLES = 8820
 
 
-def product_flops(batch: int, hidden: int) -> int:
+def product_flops(batch: int, width: int) -> int:
     """FLOPs of one step's recurrent product for all gateways: (batch, H) x (H, 4H) each."""
-    return 2 * GATEWAYS * batch * hidden * 4 * hidden
+    return 2 * GATEWAYS * batch * width * 4 * width
 
 
-def bare_product_gflop_s(batch: int, hidden: int, seconds: float) -> float:
+def bare_product_gflop_s(batch: int, width: int, seconds: float) -> float:
     """GFLOP/s of one batched (gateways, batch, H) x (gateways, H, 4H) product, repeated."""
-    states, weights = torch.randn(GATEWAYS, batch, hidden), torch.randn(GATEWAYS, hidden, 4 * hidden)
-    out = torch.empty(GATEWAYS, batch, 4 * hidden)
+    states, weights = torch.randn(GATEWAYS, batch, width), torch.randn(GATEWAYS, width, 4 * width)
+    out = torch.empty(GATEWAYS, batch, 4 * width)
     per_call = fastest_per_call(seconds, bmm=lambda: torch.bmm(states, weights, out=out))["bmm"]
-    return product_flops(batch, hidden) / per_call / 1e9
+    return product_flops(batch, width) / per_call / 1e9
 
 
 def fused_against_separate(settings: dict, batches: list[int], seconds: float) -> pd.DataFrame:
-    steps, hidden = int(settings["window_s"]), settings["hidden"]
+    steps, width = int(settings["window_s"]), settings["hidden"]
     rows = []
     for batch in batches:
         window, target = torch.randn(batch, steps, GATEWAYS), torch.randn(batch, 2)
-        separate = separate_lstms.SeparatePerGatewayLSTM(GATEWAYS, hidden, settings["fc_layers"], settings["fc_hidden"])
-        fused = nets.PerGatewayLSTM(GATEWAYS, hidden, settings["fc_layers"], settings["fc_hidden"])
+        separate = separate_lstms.SeparatePerGatewayLSTM(GATEWAYS, width, settings["fc_layers"], settings["fc_hidden"])
+        fused = nets.PerGatewayLSTM(GATEWAYS, width, settings["fc_layers"], settings["fc_hidden"])
         fused.lstms.load_separate(list(separate.lstms))
         fused.head.load_state_dict(separate.head.state_dict())
         for mode in ("train", "inference"):
             step_functions = {}
             for name, model in (("separate", separate), ("fused", fused)):
-                optimiser = torch.optim.Adam(model.parameters(), lr=1e-4)
+                optimiser = torch.optim.Adam(model.parameters(), settings["lr"])
 
                 def train_step(model=model, optimiser=optimiser):
                     loss = nn.functional.smooth_l1_loss(model(window), target)
@@ -73,12 +73,12 @@ def fused_against_separate(settings: dict, batches: list[int], seconds: float) -
                 step_functions[name] = train_step if mode == "train" else infer_step
             per_call = fastest_per_call(seconds, **step_functions)
             # No product at the first step (h = 0); training adds two per step to the forward's.
-            products = (steps - 1) * product_flops(batch, hidden) * (3 if mode == "train" else 1)
+            products = (steps - 1) * product_flops(batch, width) * (3 if mode == "train" else 1)
             rows.append({"batch": batch, "mode": mode, "separate_samples_s": round(batch / per_call["separate"]),
                          "fused_samples_s": round(batch / per_call["fused"]),
                          "fused_x": round(per_call["separate"] / per_call["fused"], 2),
                          "products_gflop_s": round(products / per_call["fused"] / 1e9, 1),
-                         "bare_product_gflop_s": round(bare_product_gflop_s(batch, hidden, seconds / 4), 1)})
+                         "bare_product_gflop_s": round(bare_product_gflop_s(batch, width, seconds / 4), 1)})
     return pd.DataFrame(rows)
 
 
@@ -91,7 +91,7 @@ def seconds_per_epoch(models_config: dict, train: TrainSettings, samples: int) -
         windows = Windows(rng.normal(size=(samples, steps, GATEWAYS)).astype(np.float32),
                           rng.uniform(0, 10, size=(samples, 2)).astype(np.float32), pd.DataFrame())
         localiser = Localiser(nets.build_net(name, settings, steps, GATEWAYS), np.full(2, 5.0), np.ones(2))
-        optimiser = torch.optim.Adam(localiser.parameters(), lr=settings["lr"])
+        optimiser = torch.optim.Adam(localiser.parameters(), settings["lr"])
         targets = localiser.standardise(torch.from_numpy(windows.labels))
         started = time.perf_counter()
         _train_epoch(localiser, optimiser, torch.from_numpy(windows.features), targets, train.batch_size,
