@@ -33,7 +33,7 @@ OUT = Path(__file__).resolve().parent / "out" / "dataset"
 
 
 def twin_config(sessions: int, minutes: float) -> dict:
-    from visrssi import config
+    from visrssi.core import config
 
     return config.load(overrides={"twin": {"sessions": sessions, "duration_s": minutes * 60, "render": False},
                                   "poses": {"source": "truth"}})
@@ -41,7 +41,7 @@ def twin_config(sessions: int, minutes: float) -> dict:
 
 def generate(raw: Path, sessions: int, minutes: float, workers: int) -> None:
     """The twin's raw data, reused when a previous run made the same size."""
-    from visrssi.sessions import twin_session_ids
+    from visrssi.contract.sessions import twin_session_ids
     from visrssi.twin.writer import TwinSessionSettings, write_session, write_site
 
     marker = raw / "benchmark.json"
@@ -108,7 +108,7 @@ def chain_session(raw: Path, work: Path, session: str, settings: dict) -> dict:
 
 def measure(raw: Path, sessions: int, minutes: float, workers: int, method: str) -> None:
     from visrssi.dataset import normalize, split
-    from visrssi.sessions import twin_session_ids
+    from visrssi.contract.sessions import twin_session_ids
 
     config = twin_config(sessions, minutes)
     config["split"]["method"] = method

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import yaml
 
-from visrssi.config import merge
+from visrssi.core.config import merge
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from conftest import TINY_CONFIG, project_copy, run  # noqa: E402  (the tests' project copy)

@@ -33,11 +33,11 @@ import aiohttp
 import numpy as np
 import yaml
 
-from visrssi import config as pipeline_config
+from visrssi.core import config as pipeline_config
 from visrssi.collector import settings as collector_settings
 from visrssi.collector.replay import load_posts, replay
 from visrssi.locate.client import stream_events
-from visrssi.locate.recorded import FILE as SETTINGS_FILE
+from visrssi.models.folder import FILE as SETTINGS_FILE
 from visrssi.twin import writer
 
 REPO_ROOT = Path(__file__).resolve().parents[1]

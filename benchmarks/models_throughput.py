@@ -22,7 +22,7 @@ import torch
 from torch import nn
 
 from interleaved import fastest_per_call  # benchmarks/interleaved.py, beside this script
-from visrssi import config
+from visrssi.core import config
 from visrssi.models import nets, separate_lstms
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.sequences import Windows

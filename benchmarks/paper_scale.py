@@ -40,7 +40,7 @@ import pandas as pd
 import pycolmap
 import yaml
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.sfm import align, audit, mapping, matching, poses
 from visrssi.sfm.matching import verified_pairs
 from visrssi.sfm.names import in_session, is_reference

@@ -31,7 +31,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.search import searched_keys
 

@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.sfm import align, features, keyframes, mapping, matching, poses
 from visrssi.sfm.names import database_images, in_database, is_reference

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.twin import writer
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import yaml
 
 from visrssi.collector import settings as collector_settings
-from visrssi.config import merge
+from visrssi.core.config import merge
 
 GATEWAYS = [
     {"name": "gw1", "mac": "AC233FC001EA", "token": "tok-gw1-0123456789abcdef"},

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from visrssi import config, dvc_sync
+from visrssi.core import config
+from visrssi.provenance import dvc_sync
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 PROJECT_CONFIG = REPO_ROOT / "config.yaml"

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from visrssi.dvc_yaml import stage_name
+from visrssi.provenance.dvc_yaml import stage_name
 
 from conftest import built_copy, run
 from test_incremental import NOTHING_TO_DO, dag, dvc_is_clean, ran, with_downstream

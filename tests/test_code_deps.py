@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
-from visrssi.code_deps import module_deps
-from visrssi.dag import snakemake_jobs
+from visrssi.provenance.code_deps import module_deps
+from visrssi.provenance.dag import snakemake_jobs
 
 from conftest import REPO_ROOT
 

@@ -6,7 +6,7 @@ import sys
 import pytest
 import yaml
 
-from visrssi import config
+from visrssi.core import config
 
 from conftest import PROJECT_CONFIG, REPO_ROOT
 

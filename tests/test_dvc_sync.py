@@ -5,7 +5,7 @@ import shutil
 import pytest
 import yaml
 
-from visrssi import dag, dvc_sync, dvc_yaml
+from visrssi.provenance import dag, dvc_sync, dvc_yaml
 
 from conftest import REPO_ROOT, project_copy, run
 

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from visrssi import config as visrssi_config
-from visrssi import dag
+from visrssi.core import config as visrssi_config
+from visrssi.provenance import dag
 from visrssi.dataset import filters
 from visrssi.parse import ParseSettings, parse_session
 from conftest import REPO_ROOT

@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from visrssi.dag import loaded_workflow
-from visrssi.config import merge
+from visrssi.provenance.dag import loaded_workflow
+from visrssi.core.config import merge
 from visrssi.models.catalogue import MODELS
 
 from conftest import built_copy, run

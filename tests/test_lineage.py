@@ -6,7 +6,7 @@ import shutil
 import pytest
 import yaml
 
-from visrssi import lineage
+from visrssi.provenance import lineage
 
 from conftest import built_copy, run
 

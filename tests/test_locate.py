@@ -12,11 +12,11 @@ import pytest
 import yaml
 
 from conftest import built_copy, run
-from visrssi import config as pipeline_config
+from visrssi.core import config as pipeline_config
 from visrssi.dataset import filters, interpolate, normalize, window
 from visrssi.locate.model import LocatingModel
 from visrssi.locate.offline import locate, read_metadata, sha256
-from visrssi.locate.recorded import ModelFolderError
+from visrssi.models.folder import ModelFolderError
 from visrssi.models.evaluate import euclidean_errors
 from visrssi.models.sequences import build_windows
 from visrssi.models.train import predict

@@ -7,10 +7,10 @@ import pandas as pd
 import pytest
 
 from models_toy import write_toy_dataset
-from visrssi import config
+from visrssi.core import config
 from visrssi.locate.export import INPUT, export_onnx
 from visrssi.locate.model import LocatingModel
-from visrssi.locate.recorded import ModelFolderError, input_keys, inputs_from_rule
+from visrssi.models.folder import ModelFolderError, input_keys, inputs_from_rule
 from visrssi.models.catalogue import MODEL_FILES, NEURAL
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import _rssi_dbm, train_and_evaluate

@@ -21,7 +21,7 @@ import pytest
 
 from collector_fixtures import write_camera_session, write_settings
 from service_process import ServiceProcess
-from visrssi import config as pipeline_config
+from visrssi.core import config as pipeline_config
 from visrssi.collector import settings as collector_settings
 from visrssi.collector.replay import load_posts, replay
 from visrssi.locate.live import LiveLocator

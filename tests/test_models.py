@@ -8,7 +8,7 @@ from torch import nn
 
 from conftest import defaults
 from models_toy import GATEWAYS, rssi_dbm, walk
-from visrssi import config
+from visrssi.core import config
 from visrssi.models import fused_lstm, nets, separate_lstms
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.neighbours import KNNRegressor

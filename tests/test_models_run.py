@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from models_toy import write_toy_dataset
-from visrssi import config
+from visrssi.core import config
 from visrssi.models.catalogue import MODEL_FILES, MODELS
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import load_localiser, train_and_evaluate

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from models_toy import write_toy_dataset
-from visrssi import config
+from visrssi.core import config
 from visrssi.models import search
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.evaluate import EvaluateSettings

@@ -3,7 +3,7 @@
 import pytest
 
 from conftest import run
-from visrssi.sessions import twin_session_ids
+from visrssi.contract.sessions import twin_session_ids
 
 pytestmark = pytest.mark.e2e
 

@@ -4,7 +4,7 @@ import pytest
 import yaml
 from snakemake.cli import get_argument_parser
 
-from visrssi import dag
+from visrssi.provenance import dag
 
 from conftest import REPO_ROOT
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from visrssi.session_folders import SessionError, add_session, remove_session
+from visrssi.provenance.session_folders import SessionError, add_session, remove_session
 
 from conftest import project_copy, run
 

@@ -5,10 +5,10 @@ from typing import ClassVar
 
 import pytest
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.dataset.split import SplitSettings
 from visrssi.dataset.window import WindowSettings
-from visrssi.settings import StepSettings, config_key
+from visrssi.core.settings import StepSettings, config_key
 from visrssi.twin.writer import TwinSessionSettings, TwinSiteSettings
 
 DEFAULTS = config.validate({})

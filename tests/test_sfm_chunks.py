@@ -9,7 +9,7 @@ import pandas as pd
 import pycolmap
 import pytest
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.sfm import align, mapping, poses
 
 # Small chunks, so that the tiny session's 60 keyframes are mapped in 3 overlapping chunks.

@@ -10,7 +10,7 @@ import pycolmap
 import pytest
 from conftest import REPO_ROOT, project_copy, run
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.sfm.align import AlignmentError, align_model, read_locations
 from visrssi.sfm.matching import verified_pairs
 from visrssi.sfm.names import in_session

@@ -11,7 +11,7 @@ import pycolmap
 import pytest
 import yaml
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.sfm import features, mapping, matching
 
 from conftest import PROJECT_CONFIG, REPO_ROOT

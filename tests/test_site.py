@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from visrssi.site import SiteError, load_site
+from visrssi.contract.site import SiteError, load_site
 from visrssi.twin.world import load_world
 
 GATEWAY = {"mac": "AC:23:3F:C0:01:EA", "name": "gw1"}

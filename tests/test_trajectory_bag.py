@@ -7,7 +7,7 @@ from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from visrssi.cli import main
-from visrssi.trajectory.bag import read_bag
+from visrssi.imports.bag import read_bag
 from visrssi.trajectory.io import TrajectoryError, read_trajectory
 
 T0 = 1_765_533_600 * 10**9

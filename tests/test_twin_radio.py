@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.twin import writer
 
 # Switch off everything but the part under test, so a check measures that part alone. The

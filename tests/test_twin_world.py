@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from visrssi import config
+from visrssi.core import config
 
 from visrssi.twin.trajectory import FloorPlan, coverage, explore, patrol_waypoints, walk
 from visrssi.twin.world import WorldError, load_world

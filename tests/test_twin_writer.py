@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from visrssi import config
+from visrssi.core import config
 from visrssi.twin import writer
 
 ISO_MS = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z$")

@@ -8,15 +8,15 @@ import sys
 
 # Each module defines `register(subparsers)`, which adds its sub-command and sets `func`.
 COMMAND_MODULES = [
-    "visrssi.dvc_sync",
-    "visrssi.session_folders",
-    "visrssi.lineage",
+    "visrssi.provenance.dvc_sync",
+    "visrssi.provenance.session_folders",
+    "visrssi.provenance.lineage",
     "visrssi.collector.server",
     "visrssi.collector.replay",
     "visrssi.locate.offline",
     "visrssi.locate.export",
-    "visrssi.import_table",
-    "visrssi.trajectory.bag",
+    "visrssi.imports.table",
+    "visrssi.imports.bag",
 ]
 
 

@@ -6,10 +6,10 @@ from functools import partial
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
 
-from visrssi import config as visrssi_config
-from visrssi import dvc_lock, dvc_sync
-from visrssi.code_deps import add_code_inputs
-from visrssi.sessions import SESSION_ID, session_ids
+from visrssi.core import config as visrssi_config
+from visrssi.provenance import dvc_lock, dvc_sync
+from visrssi.provenance.code_deps import add_code_inputs
+from visrssi.contract.sessions import SESSION_ID, session_ids
 
 min_version("9.27")
 

@@ -1,7 +1,7 @@
 # Localisation models (docs/models.md): fit each on the dataset splits, score it on test, and
 # train the ablation model on growing shares of the training data.
 
-from visrssi.locate.recorded import input_keys
+from visrssi.models.folder import input_keys
 from visrssi.models.catalogue import MODEL_FILES, MODELS
 
 ABLATION_MODEL = config["evaluate"]["ablation_model"]

@@ -1,5 +1,5 @@
-from visrssi.locate.recorded import inputs_from_rule
-from visrssi.logs import to_log_file
+from visrssi.models.folder import inputs_from_rule
+from visrssi.core.logs import to_log_file
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import train_and_evaluate

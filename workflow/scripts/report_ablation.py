@@ -1,4 +1,4 @@
-from visrssi.logs import to_log_file
+from visrssi.core.logs import to_log_file
 from visrssi.report.plots import ablation_figure
 from visrssi.report.tables import AblationSettings, write_ablation_table
 

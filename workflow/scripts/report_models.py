@@ -1,6 +1,6 @@
 from pathlib import Path
 
-from visrssi.logs import to_log_file
+from visrssi.core.logs import to_log_file
 from visrssi.report.plots import rec_figure
 from visrssi.report.tables import ModelTableSettings, write_model_table
 

@@ -1,4 +1,4 @@
-from visrssi.logs import to_log_file
+from visrssi.core.logs import to_log_file
 from visrssi.report.tables import AblationSettings
 from visrssi.report.training_size import write_training_size_note
 

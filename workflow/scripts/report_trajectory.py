@@ -1,4 +1,4 @@
-from visrssi.logs import to_log_file
+from visrssi.core.logs import to_log_file
 from visrssi.report.labels import trajectory_figure
 
 with to_log_file(snakemake.log[0]):

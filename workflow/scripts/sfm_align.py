@@ -1,4 +1,4 @@
-from visrssi.logs import to_log_file
+from visrssi.core.logs import to_log_file
 from visrssi.sfm.align import align
 
 with to_log_file(snakemake.log[0]):

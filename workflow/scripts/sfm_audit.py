@@ -1,6 +1,6 @@
 import pandas as pd
 
-from visrssi.logs import to_log_file
+from visrssi.core.logs import to_log_file
 from visrssi.sfm.audit import audit
 from visrssi.trajectory.labels import TrajectorySettings, reference_at_images
 

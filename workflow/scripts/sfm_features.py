@@ -1,6 +1,6 @@
 from pathlib import Path
 
-from visrssi.logs import to_log_file
+from visrssi.core.logs import to_log_file
 from visrssi.sfm.features import extract
 
 with to_log_file(snakemake.log[0]):

@@ -1,4 +1,4 @@
-from visrssi.logs import to_log_file
+from visrssi.core.logs import to_log_file
 from visrssi.sfm.poses import sfm_poses, truth_poses, write_poses
 from visrssi.trajectory.labels import TrajectoryLabelSettings, trajectory_poses
 

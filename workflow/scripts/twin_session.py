@@ -1,6 +1,6 @@
 from pathlib import Path
 
-from visrssi.logs import to_log_file
+from visrssi.core.logs import to_log_file
 from visrssi.twin.writer import TwinSessionSettings, write_session
 
 with to_log_file(snakemake.log[0]):

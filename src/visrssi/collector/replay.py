@@ -24,7 +24,7 @@ import aiohttp
 import numpy as np
 
 from visrssi.collector import settings as collector_settings
-from visrssi.site import normalise_mac
+from visrssi.contract.site import normalise_mac
 
 log = logging.getLogger(__name__)
 

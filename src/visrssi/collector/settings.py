@@ -10,8 +10,8 @@ from typing import Any
 
 import yaml
 
-from visrssi import config as visrssi_config
-from visrssi.settings import StepSettings
+from visrssi.core import config as visrssi_config
+from visrssi.core.settings import StepSettings
 
 SCHEMA = Path(__file__).with_name("settings.schema.yaml")
 

@@ -25,7 +25,7 @@ import pandas as pd
 
 from visrssi.dataset.contract import SPLITS
 from visrssi.dataset.io import write_json, write_table
-from visrssi.settings import StepSettings
+from visrssi.core.settings import StepSettings
 
 log = logging.getLogger(__name__)
 

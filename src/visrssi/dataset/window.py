@@ -19,8 +19,8 @@ import pandas as pd
 
 from visrssi.dataset.contract import count_columns, rssi_columns
 from visrssi.dataset.io import write_table
-from visrssi.settings import StepSettings, config_key
-from visrssi.site import Site, load_site
+from visrssi.core.settings import StepSettings, config_key
+from visrssi.contract.site import Site, load_site
 
 log = logging.getLogger(__name__)
 

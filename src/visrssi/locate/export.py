@@ -20,7 +20,7 @@ import torch
 from torch import nn
 
 from visrssi.locate.model import LocatingModel
-from visrssi.locate.recorded import ModelFolderError
+from visrssi.models.folder import ModelFolderError
 from visrssi.models import nets
 from visrssi.models.separate_lstms import SeparatePerGatewayLSTM
 from visrssi.models.catalogue import NEURAL

@@ -18,14 +18,14 @@ from visrssi.dataset import normalize
 from visrssi.dataset.filters import apply_filter
 from visrssi.dataset.interpolate import InterpolateSettings, fill_session
 from visrssi.dataset.window import WindowSettings, window_session
-from visrssi.locate import recorded
-from visrssi.locate.recorded import ModelFolderError
+from visrssi.models import folder as recorded
+from visrssi.models.folder import ModelFolderError
 from visrssi.models.run import _rssi_dbm, load_localiser
 from visrssi.models.sequences import Windows, build_windows
 from visrssi.models.train import predict
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.parse import ParseSettings
-from visrssi.site import Site, site_from_json
+from visrssi.contract.site import Site, site_from_json
 
 log = logging.getLogger(__name__)
 

@@ -19,10 +19,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from visrssi.locate.model import LocatingModel
-from visrssi.locate.recorded import ModelFolderError
+from visrssi.models.folder import ModelFolderError
 from visrssi.models.evaluate import predictions_table
 from visrssi.parse import SessionError, load_session_span, parse_lines, read_lines
-from visrssi.site import SiteError
+from visrssi.contract.site import SiteError
 
 log = logging.getLogger(__name__)
 

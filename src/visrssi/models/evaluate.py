@@ -8,7 +8,7 @@ from typing import ClassVar
 import numpy as np
 import pandas as pd
 
-from visrssi.settings import StepSettings
+from visrssi.core.settings import StepSettings
 
 
 @dataclass(frozen=True)

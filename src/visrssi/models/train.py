@@ -21,7 +21,7 @@ from tqdm import tqdm
 
 from visrssi.models.evaluate import euclidean_errors
 from visrssi.models.sequences import Windows
-from visrssi.settings import StepSettings
+from visrssi.core.settings import StepSettings
 
 INFERENCE_BATCH = 4096
 

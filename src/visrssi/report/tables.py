@@ -10,7 +10,7 @@ from typing import Any, Iterable, Mapping
 import pandas as pd
 
 from visrssi.models.catalogue import display_name, original_error_m
-from visrssi.settings import StepSettings, config_key
+from visrssi.core.settings import StepSettings, config_key
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import pycolmap
 
 from visrssi.sfm.images import check_image
 from visrssi.sfm.names import REFERENCE_DIR, in_database
-from visrssi.site import load_site
+from visrssi.contract.site import load_site
 
 log = logging.getLogger(__name__)
 

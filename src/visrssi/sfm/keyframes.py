@@ -21,7 +21,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from visrssi.sfm.images import check_image
-from visrssi.site import load_site
+from visrssi.contract.site import load_site
 
 log = logging.getLogger(__name__)
 

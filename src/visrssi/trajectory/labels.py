@@ -18,7 +18,7 @@ from typing import ClassVar
 import numpy as np
 import pandas as pd
 
-from visrssi.settings import StepSettings, config_key
+from visrssi.core.settings import StepSettings, config_key
 from visrssi.sfm.poses import POSES_SCHEMA, XYZ
 from visrssi.trajectory.io import TrajectoryError, read_trajectory
 

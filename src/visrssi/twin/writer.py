@@ -26,8 +26,8 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from visrssi.sessions import twin_session_ids
-from visrssi.settings import StepSettings
+from visrssi.contract.sessions import twin_session_ids
+from visrssi.core.settings import StepSettings
 from visrssi.twin.degrade import Degrader, FrameMotion, session_exposure
 from visrssi.twin.payloads import payload_lines
 from visrssi.twin.radio import Receptions, SiteRadio, Uploads, simulate, site_radio

@@ -11,7 +11,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from visrssi.code_deps import CODE_INPUT
+from visrssi.provenance.code_deps import CODE_INPUT
 
 
 @dataclass
@@ -25,7 +25,7 @@ class Job:
     directories: set[str]
     params: list[str]
     script: str | None
-    # the package modules its script runs (visrssi.code_deps), apart from its data inputs
+    # the package modules its script runs (visrssi.provenance.code_deps), apart from its data inputs
     code: list[str] = field(default_factory=list)
 
 

@@ -1,7 +1,7 @@
 """`visrssi dvc-sync`: regenerate dvc.yaml from the Snakemake DAG and drop what dvc.lock no longer needs.
 
-The Snakefile is the source of truth: visrssi.dag reads its jobs, visrssi.dvc_yaml turns them into
-stages, visrssi.dvc_lock keeps the lock in step.
+The Snakefile is the source of truth: visrssi.provenance.dag reads its jobs, visrssi.provenance.dvc_yaml turns them into
+stages, visrssi.provenance.dvc_lock keeps the lock in step.
 """
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from visrssi.dag import snakemake_jobs
-from visrssi.dvc_lock import prune_lock
-from visrssi.dvc_yaml import build_dvc_yaml, expand_stages, render
+from visrssi.provenance.dag import snakemake_jobs
+from visrssi.provenance.dvc_lock import prune_lock
+from visrssi.provenance.dvc_yaml import build_dvc_yaml, expand_stages, render
 
 OUT_OF_STEP = ("dvc.yaml is out of step with the Snakefile (sessions added or removed, or a config "
                "key written for the first time, since the last sync): run `visrssi dvc-sync`, then "

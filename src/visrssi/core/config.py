@@ -10,7 +10,7 @@ from typing import Any
 import jsonschema
 import yaml
 
-from visrssi.paths import CONFIG_SCHEMA, DEFAULT_CONFIG
+from visrssi.core.paths import CONFIG_SCHEMA, DEFAULT_CONFIG
 
 
 class ConfigError(ValueError):

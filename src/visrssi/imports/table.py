@@ -26,8 +26,8 @@ import numpy as np
 import pandas as pd
 
 from visrssi.collector.storage import write_json_atomically
-from visrssi.sessions import SESSION_ID
-from visrssi.site import MAC, SiteError, load_site, normalise_mac
+from visrssi.contract.sessions import SESSION_ID
+from visrssi.contract.site import MAC, SiteError, load_site, normalise_mac
 from visrssi.trajectory.io import TIME_UNITS, TrajectoryError, to_epoch_ns, write_trajectory
 
 log = logging.getLogger(__name__)

@@ -2,7 +2,7 @@
 
 Each Snakemake rule becomes one DVC stage; a rule with wildcards becomes a `foreach` stage over the
 wildcard values. A stage's `cmd` asks Snakemake for exactly that job's outputs, its `deps` are the
-job's inputs, the rule script and the package modules it imports (visrssi.code_deps), and its `params` are the dotted config keys the rule declares through
+job's inputs, the rule script and the package modules it imports (visrssi.provenance.code_deps), and its `params` are the dotted config keys the rule declares through
 `params: settings=settings(...)`. One more stage, GUARD_STAGE, exists only in DVC: it stops
 `dvc repro` when dvc.yaml has fallen out of step with the session list.
 """
@@ -15,8 +15,8 @@ from pathlib import Path
 
 import yaml
 
-from visrssi import config as visrssi_config
-from visrssi.dag import Job
+from visrssi.core import config as visrssi_config
+from visrssi.provenance.dag import Job
 
 CONFIG_FILE = "config.yaml"
 HEADER = ("# Generated from the Snakefile by `visrssi dvc-sync`; do not edit by hand.\n"

@@ -7,6 +7,6 @@ files (config.yaml, the Snakefile, dvc.yaml) are the working directory's, as for
 
 from pathlib import Path
 
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
 CONFIG_SCHEMA = PACKAGE_DIR / "config.schema.yaml"
 DEFAULT_CONFIG = Path("config.yaml")

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 # Deps under these folders are the code a stage ran (its rule script and the package modules it
-# imports, as listed by visrssi.code_deps); every other dep is data.
+# imports, as listed by visrssi.provenance.code_deps); every other dep is data.
 CODE_PREFIXES = ("workflow/scripts/", "src/")
 
 

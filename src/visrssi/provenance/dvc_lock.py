@@ -7,7 +7,7 @@ from pathlib import Path
 
 import yaml
 
-from visrssi.dvc_yaml import GUARD_STAGE, expand_stages, stage_files, stage_name
+from visrssi.provenance.dvc_yaml import GUARD_STAGE, expand_stages, stage_files, stage_name
 
 
 def commit_built(dag_jobs, root: Path = Path(".")) -> None:

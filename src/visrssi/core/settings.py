@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
 
-from visrssi.config import select
+from visrssi.core.config import select
 
 
 def config_key(dotted: str) -> Any:

@@ -14,7 +14,7 @@ import re
 from functools import cache
 from pathlib import Path
 
-from visrssi.paths import PACKAGE_DIR
+from visrssi.core.paths import PACKAGE_DIR
 
 PACKAGE = "visrssi"
 CODE_INPUT = "code"

@@ -1,0 +1,1 @@
+"""What every step shares: the validated config, the settings objects built from it, paths, logs."""
