@@ -40,6 +40,7 @@ import pandas as pd
 import pycolmap
 import yaml
 
+from visrssi.contract.poses import write_poses
 from visrssi.core import config
 from visrssi.sfm import align, audit, mapping, matching, poses
 from visrssi.sfm.matching import verified_pairs
@@ -175,7 +176,7 @@ def compare_loops(workdir: Path) -> None:
                                 out / "sparse", out / "map.json", chosen, 2)
             align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
                         out / "aligned", out / "align.json", chosen)
-            poses.write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
+            write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
                               out / "poses.parquet")
             audit.audit(out / "poses.parquet", raw / "truth/s01.parquet", sfm / "keyframes.parquet", "s01",
                         out / "audit.json", out / "audit.parquet")
@@ -209,7 +210,7 @@ def compare_mappers(workdir: Path, mappers: list[str]) -> None:
         try:
             align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
                         out / "aligned", out / "align.json", chosen)
-            poses.write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
+            write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
                               out / "poses.parquet")
             summary = audit.audit(out / "poses.parquet", raw / "truth/s01.parquet", sfm / "keyframes.parquet", "s01",
                                   out / "audit.json", out / "audit.parquet")

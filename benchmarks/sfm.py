@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
+from visrssi.contract.poses import write_poses
 from visrssi.core import config
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.sfm import align, features, keyframes, mapping, matching, poses
@@ -95,7 +96,7 @@ def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path, threads: int 
                   "sfm.min_registered_fraction", "sfm.seed", "sfm.fallback", "keyframes.others", *ALIGN_KEYS), threads)
     watch.run("align", align.align, work / "sparse", raw / "reference/locations.txt", kf, "s01", work / "aligned",
               work / "align.json", sel(*ALIGN_KEYS))
-    watch.run("poses", lambda: poses.write_poses(
+    watch.run("poses", lambda: write_poses(
         poses.sfm_poses(work / "aligned", kf, "s01", sel("poses.max_gap_s")), work / "poses.parquet"))
     return watch
 

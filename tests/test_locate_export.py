@@ -8,12 +8,13 @@ import pytest
 
 from models_toy import write_toy_dataset
 from visrssi.core import config
+from visrssi.dataset import normalize
 from visrssi.locate.export import INPUT, export_onnx
 from visrssi.locate.model import LocatingModel
 from visrssi.models.folder import ModelFolderError, input_keys, inputs_from_rule
 from visrssi.models.catalogue import MODEL_FILES, NEURAL
 from visrssi.models.evaluate import EvaluateSettings
-from visrssi.models.run import _rssi_dbm, train_and_evaluate
+from visrssi.models.run import train_and_evaluate
 from visrssi.models.train import TrainSettings
 
 DEFAULTS = config.validate({"train": {"max_epochs": 1}})
@@ -39,7 +40,7 @@ def test_onnxruntime_gives_torchs_positions_from_raw_dbm(name, dataset, tmp_path
     expected = model.predict(windows)
     path = export_onnx(model, tmp_path / "model.onnx")
     session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    raw = _rssi_dbm(windows.features, model.columns, model.recorded.norm).astype(np.float32)
+    raw = normalize.to_dbm(windows.features, model.columns, model.recorded.norm).astype(np.float32)
     got = session.run(None, {INPUT: raw})[0]
     assert got.shape == expected.shape == (len(windows), 2)
     assert np.abs(got - expected).max() <= 1e-5

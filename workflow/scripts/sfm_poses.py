@@ -1,5 +1,6 @@
 from visrssi.core.logs import to_log_file
-from visrssi.sfm.poses import sfm_poses, truth_poses, write_poses
+from visrssi.contract.poses import write_poses
+from visrssi.sfm.poses import sfm_poses, truth_poses
 from visrssi.trajectory.labels import TrajectoryLabelSettings, trajectory_poses
 
 with to_log_file(snakemake.log[0]):

@@ -35,11 +35,14 @@ def fit(train: pd.DataFrame) -> dict:
             "std": dict(zip(columns, std.round(9).tolist()))}
 
 
+def _statistics(norm: Mapping, columns: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    return np.array([norm["mean"][c] for c in columns]), np.array([norm["std"][c] for c in columns])
+
+
 def apply(table: pd.DataFrame, norm: dict, split: str = "table") -> pd.DataFrame:
     """A copy of `table` with the norm's columns z-scored as float32; refuses to emit NaN."""
     columns = norm["columns"]
-    mean = np.array([norm["mean"][c] for c in columns])
-    std = np.array([norm["std"][c] for c in columns])
+    mean, std = _statistics(norm, columns)
     z = (table[columns].to_numpy(dtype=np.float64) - mean) / std
     if np.isnan(z).any():
         bad = [c for c, has in zip(columns, np.isnan(z).any(axis=0)) if has]
@@ -47,6 +50,12 @@ def apply(table: pd.DataFrame, norm: dict, split: str = "table") -> pd.DataFrame
     out = table.copy()
     out[columns] = z.astype(np.float32)
     return out
+
+
+def to_dbm(zscores: np.ndarray, columns: list[str], norm: Mapping) -> np.ndarray:
+    """Undo `apply` on RSSI values: z-scores of `columns` (last axis) back to dBm."""
+    mean, std = _statistics(norm, columns)
+    return zscores.astype(np.float64) * std + mean
 
 
 def main(inputs: Mapping[str, str], outputs: Mapping[str, str], norm_path: str) -> None:

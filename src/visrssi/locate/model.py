@@ -20,7 +20,7 @@ from visrssi.dataset.interpolate import InterpolateSettings, fill_session
 from visrssi.dataset.window import WindowSettings, window_session
 from visrssi.models import folder as recorded
 from visrssi.models.folder import ModelFolderError
-from visrssi.models.run import _rssi_dbm, load_localiser
+from visrssi.models.run import load_localiser
 from visrssi.models.sequences import Windows, build_windows
 from visrssi.models.train import predict
 from visrssi.models.trilateration import GeometricLocaliser
@@ -94,7 +94,7 @@ class LocatingModel:
             localiser = GeometricLocaliser(checkpoint["gateway_xyz"].numpy(), settings["rssi_at_1m_dbm"],
                                            settings["path_loss_exponent"], settings["beacon_height_m"],
                                            settings["method"])
-            return lambda w: localiser.predict(_rssi_dbm(w.features[:, -1], self.columns, self.recorded.norm))
+            return lambda w: localiser.predict(normalize.to_dbm(w.features[:, -1], self.columns, self.recorded.norm))
         self.localiser = load_localiser(self.folder / "model.pt")
         return lambda w: predict(self.localiser, w)
 

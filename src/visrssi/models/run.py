@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from visrssi.dataset import normalize
 from visrssi.models import folder as recorded
 from visrssi.models import nets, search
 from visrssi.models.evaluate import EvaluateSettings, error_metrics, euclidean_errors, predictions_table, rec_curve
@@ -79,13 +80,6 @@ def fit_knn(splits: Splits, settings: Mapping[str, Any]) -> Fitted:
     return Fitted(test, knn.predict(_flat(test)), details, checkpoint, {})
 
 
-def _rssi_dbm(zscores: np.ndarray, columns: list[str], norm: Mapping[str, Any]) -> np.ndarray:
-    """Undo the z-score of the RSSI columns with the training statistics in norm.json."""
-    mean = np.array([norm["mean"][c] for c in columns])
-    std = np.array([norm["std"][c] for c in columns])
-    return zscores.astype(np.float64) * std + mean
-
-
 def fit_geometric(splits: Splits, settings: Mapping[str, Any], site_path: Path | str,
                   norm_path: Path | str) -> Fitted:
     site = load_site(site_path)
@@ -100,7 +94,7 @@ def fit_geometric(splits: Splits, settings: Mapping[str, Any], site_path: Path |
     columns = gateway_columns(splits.train)
     # One row per sample (window of one step), in the same sample order as every other model.
     val, test = (build_windows(t, window_s=1, step_s=1) for t in (splits.val, splits.test))
-    predicted_val, predicted_test = (localiser.predict(_rssi_dbm(w.features[:, -1], columns, norm))
+    predicted_val, predicted_test = (localiser.predict(normalize.to_dbm(w.features[:, -1], columns, norm))
                                      for w in (val, test))
     details = {"val_mean_m": round(float(euclidean_errors(predicted_val, val.labels).mean()), 4)}
     return Fitted(test, predicted_test, details, {"gateway_xyz": torch.from_numpy(localiser.gateway_xyz)}, {})

@@ -18,14 +18,10 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
+from visrssi.contract.poses import POSES_SCHEMA, XYZ
 from visrssi.sfm.names import in_session
 
 log = logging.getLogger(__name__)
-
-POSES_SCHEMA = {"image": "string", "t": "int64", "x": "float64", "y": "float64", "z": "float64",
-                "registered": "bool", "source": "string"}
-XYZ = ["x", "y", "z"]
-
 
 def camera_centres(rec: pycolmap.Reconstruction, session: str) -> pd.DataFrame:
     """World position (-R^T t) of each registered image of the session: image, x, y, z."""
@@ -79,9 +75,3 @@ def truth_poses(truth_path: Path | str, images_path: Path | str) -> pd.DataFrame
     table["registered"] = known
     table["source"] = np.where(known, "truth", "none")
     return table.sort_values(["t", "image"], ignore_index=True).astype(POSES_SCHEMA)
-
-
-def write_poses(table: pd.DataFrame, output: Path | str) -> None:
-    if table["registered"].sum() == 0:
-        raise ValueError(f"{output}: no image has a pose; nothing to label the readings with")
-    table.to_parquet(output, index=False)

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from visrssi.core.settings import StepSettings, config_key
-from visrssi.sfm.poses import POSES_SCHEMA, XYZ
+from visrssi.contract.poses import POSES_SCHEMA, XYZ
 from visrssi.trajectory.io import TrajectoryError, read_trajectory
 
 log = logging.getLogger(__name__)
