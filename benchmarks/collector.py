@@ -25,9 +25,9 @@ from pathlib import Path
 import yaml
 from aiohttp import web
 
-from visrssi.core import config as pipeline_config
 from visrssi.collector import settings as collector_settings
 from visrssi.collector.replay import load_posts, replay
+from visrssi.core import config as pipeline_config
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.twin import writer
 

@@ -29,11 +29,11 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from visrssi.contract.site import load_site
 from visrssi.core import config as visrssi_config
 from visrssi.dataset.filters import METHODS, apply_filter
 from visrssi.models.catalogue import MODELS
 from visrssi.report import filters as compare
-from visrssi.contract.site import load_site
 
 sys.path.insert(0, str(Path(__file__).parent))
 from interleaved import fastest_per_call  # noqa: E402

@@ -33,9 +33,9 @@ import aiohttp
 import numpy as np
 import yaml
 
-from visrssi.core import config as pipeline_config
 from visrssi.collector import settings as collector_settings
 from visrssi.collector.replay import load_posts, replay
+from visrssi.core import config as pipeline_config
 from visrssi.locate.client import stream_events
 from visrssi.models.folder import FILE as SETTINGS_FILE
 from visrssi.twin import writer

@@ -33,6 +33,7 @@ import os
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,7 @@ from visrssi.core import config
 from visrssi.sfm import align, audit, mapping, matching, poses
 from visrssi.sfm.matching import verified_pairs
 from visrssi.sfm.names import in_session, is_reference
+from visrssi.sfm.settings import AlignSettings, MapSettings, MatchSettings, PoseSettings
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 OUT = REPO_ROOT / "benchmarks" / "out" / "paper_scale"
@@ -137,11 +139,29 @@ def scaling(durations: list[float], cores: int) -> Path:
     return workdir
 
 
-def run_settings(workdir: Path) -> dict:
-    """The dotted SfM settings the workflow in `workdir` ran with."""
-    cfg = config.load(REPO_ROOT / "config.yaml", overrides=yaml.safe_load((workdir / "bench.yaml").read_text()))
-    return {f"{section}.{key}": value for section in ("sfm", "align", "keyframes", "poses")
-            for key, value in cfg[section].items()}
+def run_config(workdir: Path) -> dict:
+    """The config the workflow in `workdir` ran with."""
+    return config.load(REPO_ROOT / "config.yaml", overrides=yaml.safe_load((workdir / "bench.yaml").read_text()))
+
+
+def poses_and_audit(out: Path, sfm: Path, raw: Path, max_gap_s: float) -> dict:
+    """The poses and audit steps on the aligned model in `out`, as the workflow runs them."""
+    write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", max_gap_s), out / "poses.parquet")
+    return audit.audit(out / "poses.parquet", pd.read_parquet(raw / "truth/s01.parquet"), sfm / "keyframes.parquet",
+                       "s01", out / "audit.json", out / "audit.parquet")
+
+
+def align_step(out: Path, sfm: Path, raw: Path, settings: AlignSettings) -> None:
+    align.main(sparse_dir=out / "sparse", locations_path=raw / "reference/locations.txt",
+               keyframes_path=sfm / "keyframes.parquet", session="s01", aligned_dir=out / "aligned",
+               report_path=out / "align.json", settings=settings)
+
+
+def map_and_align(database: Path, out: Path, sfm: Path, raw: Path, settings: MapSettings) -> None:
+    mapping.main(database=database, image_root=raw, keyframes_path=sfm / "keyframes.parquet",
+                 locations_path=raw / "reference/locations.txt", session="s01", sparse_dir=out / "sparse",
+                 report_path=out / "map.json", settings=settings, num_threads=2)
+    align_step(out, sfm, raw, settings.align)
 
 
 def since_reference_s(database: Path, keyframes: pd.DataFrame) -> pd.Series:
@@ -158,28 +178,23 @@ def since_reference_s(database: Path, keyframes: pd.DataFrame) -> pd.Series:
 def compare_loops(workdir: Path) -> None:
     """Label error with and without loop-closure pairs (sfm.loop_pairs: 0), by the time since the
     robot last saw a reference image."""
-    settings, sfm, raw = run_settings(workdir), workdir / "results/sfm/s01", workdir / "data/raw"
+    cfg, sfm, raw = run_config(workdir), workdir / "results/sfm/s01", workdir / "data/raw"
+    settings, map_settings = MatchSettings.from_config(cfg), MapSettings.from_config(cfg)
     keyframes = pd.read_parquet(sfm / "keyframes.parquet")
     bins = [0, 10, 30, 60, 120, np.inf]
     print("\n| loop closures | since a reference, s | keyframes | median mm | p95 mm | max mm |\n"
           "|---|---|---|---|---|---|")
-    for label, loop_pairs in (("with", settings["sfm.loop_pairs"]), ("without", 0)):
+    for label, loop_pairs in (("with", settings.loop_pairs), ("without", 0)):
         out = workdir / "loops" / label
         out.mkdir(parents=True, exist_ok=True)
-        chosen = dict(settings, **{"sfm.loop_pairs": loop_pairs})
         database = sfm / "database.db"
-        if loop_pairs != settings["sfm.loop_pairs"]:
+        if loop_pairs != settings.loop_pairs:
             database = out / "database.db"
-            matching.match(sfm / "features.db", sfm / "keyframes.parquet", "s01", database, out / "pairs.txt",
-                           chosen, 2)
-            mapping.reconstruct(database, raw, sfm / "keyframes.parquet", raw / "reference/locations.txt", "s01",
-                                out / "sparse", out / "map.json", chosen, 2)
-            align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
-                        out / "aligned", out / "align.json", chosen)
-            write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
-                              out / "poses.parquet")
-            audit.audit(out / "poses.parquet", raw / "truth/s01.parquet", sfm / "keyframes.parquet", "s01",
-                        out / "audit.json", out / "audit.parquet")
+            matching.main(features_db=sfm / "features.db", keyframes_path=sfm / "keyframes.parquet", session="s01",
+                          database=database, pairs_path=out / "pairs.txt",
+                          settings=replace(settings, loop_pairs=loop_pairs), num_threads=2)
+            map_and_align(database, out, sfm, raw, map_settings)
+            poses_and_audit(out, sfm, raw, PoseSettings.from_config(cfg).max_gap_s)
             errors = pd.read_parquet(out / "audit.parquet")
         else:
             errors = pd.read_parquet(sfm / "audit.parquet")
@@ -194,26 +209,22 @@ def compare_loops(workdir: Path) -> None:
 
 def compare_mappers(workdir: Path, mappers: list[str]) -> None:
     """Each mapper on the session's own database, with the settings the workflow ran with."""
-    settings = run_settings(workdir)
+    cfg = run_config(workdir)
     sfm, raw = workdir / "results/sfm/s01", workdir / "data/raw"
     print(f"\n| mapper | map CPU s | wall s | keyframes registered | references | median mm | p95 mm | max mm |\n"
           "|---|---|---|---|---|---|---|---|")
     for mapper in mappers:
         out = workdir / "mappers" / mapper
         out.mkdir(parents=True, exist_ok=True)
-        chosen = dict(settings, **{"sfm.mapper": mapper, "sfm.fallback": False})
+        chosen = replace(MapSettings.from_config(cfg), mapper=mapper, fallback=False)
         wall, cpu = time.perf_counter(), time.process_time()
-        report = mapping.reconstruct(sfm / "database.db", raw, sfm / "keyframes.parquet",
-                                     raw / "reference/locations.txt", "s01", out / "sparse", out / "map.json",
-                                     chosen, 2)
+        report = mapping.main(database=sfm / "database.db", image_root=raw, keyframes_path=sfm / "keyframes.parquet",
+                              locations_path=raw / "reference/locations.txt", session="s01",
+                              sparse_dir=out / "sparse", report_path=out / "map.json", settings=chosen, num_threads=2)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         try:
-            align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
-                        out / "aligned", out / "align.json", chosen)
-            write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
-                              out / "poses.parquet")
-            summary = audit.audit(out / "poses.parquet", raw / "truth/s01.parquet", sfm / "keyframes.parquet", "s01",
-                                  out / "audit.json", out / "audit.parquet")
+            align_step(out, sfm, raw, chosen.align)
+            summary = poses_and_audit(out, sfm, raw, PoseSettings.from_config(cfg).max_gap_s)
             error = summary["error_2d"]
             labels = (f"{summary['registered_keyframe_fraction']:.3f} | {report['kept']['references']} | "
                       f"{1000 * error['median_m']:.1f} | {1000 * error['p95_m']:.1f} | {1000 * error['max_m']:.0f}")

@@ -31,11 +31,12 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
-from visrssi.contract.poses import write_poses
 from visrssi.core import config
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.sfm import align, features, keyframes, mapping, matching, poses
 from visrssi.sfm.names import database_images, in_database, is_reference
+from visrssi.sfm.settings import (AlignSettings, FeatureSettings, KeyframeSettings, MapSettings, MatchSettings,
+                                  PoseSettings)
 from visrssi.twin import writer
 
 OUT = Path(__file__).parent / "out" / "sfm"
@@ -71,39 +72,39 @@ def twin_data(name: str, overrides: dict) -> tuple[dict, Path, Path]:
     return cfg, raw, images
 
 
-MATCH_KEYS = ("sfm.matcher", "sfm.overlap", "sfm.reference_pairs", "sfm.loop_pairs", "sfm.vocabulary_words",
-              "sfm.seed", "keyframes.others")
-ALIGN_KEYS = ("align.min_common_images", "align.max_error_m", "align.max_outlier_fraction", "align.max_speed_m_s",
-              "align.min_kept_fraction", "align.planar_prior")
+def matched(cfg: dict, raw: Path, images: Path, work: Path, threads: int) -> Stopwatch:
+    """The keyframes, features and match steps into `work`, as the rules call them."""
+    kf = work / "keyframes.parquet"
+    watch = Stopwatch()
+    watch.run("keyframes", keyframes.main, images_table=images, session_dir=raw / "sessions/s01",
+              site_path=raw / "site.json", output=kf, settings=KeyframeSettings.from_config(cfg))
+    watch.run("features", features.main, raw_dir=raw, session="s01", keyframes_path=kf,
+              database=work / "features.db", settings=FeatureSettings.from_config(cfg), num_threads=threads)
+    watch.run("match", matching.main, features_db=work / "features.db", keyframes_path=kf, session="s01",
+              database=work / "database.db", pairs_path=work / "pairs.txt", settings=MatchSettings.from_config(cfg),
+              num_threads=threads)
+    return watch
 
 
 def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path, threads: int = THREADS) -> Stopwatch:
-    """The SfM steps exactly as the rules call them."""
-    sel = lambda *keys: config.select(cfg, *keys)  # noqa: E731
+    """The SfM steps exactly as the rules call them, with the settings objects the rules build."""
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
     kf = work / "keyframes.parquet"
-    watch = Stopwatch()
-    watch.run("keyframes", keyframes.write_keyframes, images, raw / "sessions/s01", raw / "site.json", kf,
-              sel("keyframes.select", "keyframes.interval_s", "keyframes.min_flow_px", "keyframes.max_interval_s"))
-    watch.run("features", features.extract, raw, "s01", kf, work / "features.db",
-              sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), threads)
-    watch.run("match", matching.match, work / "features.db", kf, "s01", work / "database.db", work / "pairs.txt",
-              sel(*MATCH_KEYS), threads)
-    watch.run("map", mapping.reconstruct, work / "database.db", raw, kf, raw / "reference/locations.txt", "s01",
-              work / "sparse", work / "map.json",
-              sel("sfm.mapper", "sfm.global_above", "sfm.chunk_images", "sfm.chunk_overlap",
-                  "sfm.min_registered_fraction", "sfm.seed", "sfm.fallback", "keyframes.others", *ALIGN_KEYS), threads)
-    watch.run("align", align.align, work / "sparse", raw / "reference/locations.txt", kf, "s01", work / "aligned",
-              work / "align.json", sel(*ALIGN_KEYS))
-    watch.run("poses", lambda: write_poses(
-        poses.sfm_poses(work / "aligned", kf, "s01", sel("poses.max_gap_s")), work / "poses.parquet"))
+    watch = matched(cfg, raw, images, work, threads)
+    watch.run("map", mapping.main, database=work / "database.db", image_root=raw, keyframes_path=kf,
+              locations_path=raw / "reference/locations.txt", session="s01", sparse_dir=work / "sparse",
+              report_path=work / "map.json", settings=MapSettings.from_config(cfg), num_threads=threads)
+    watch.run("align", align.main, sparse_dir=work / "sparse", locations_path=raw / "reference/locations.txt",
+              keyframes_path=kf, session="s01", aligned_dir=work / "aligned", report_path=work / "align.json",
+              settings=AlignSettings.from_config(cfg))
+    watch.run("poses", poses.main, output=work / "poses.parquet", session="s01",
+              settings=PoseSettings.from_config(cfg), aligned=work / "aligned", keyframes=kf)
     return watch
 
 
 def bare_pycolmap(cfg: dict, raw: Path, names: list[str], pairs: Path, work: Path) -> Stopwatch:
     """The same pycolmap work with the same settings, and nothing else."""
-    sel = lambda *keys: config.select(cfg, *keys)  # noqa: E731
     shutil.rmtree(work, ignore_errors=True)
     (work / "models").mkdir(parents=True)
     database = work / "database.db"
@@ -117,14 +118,14 @@ def bare_pycolmap(cfg: dict, raw: Path, names: list[str], pairs: Path, work: Pat
         pycolmap.extract_features(database, raw, image_names=names, camera_mode=pycolmap.CameraMode.SINGLE,
                                   reader_options=features.reader_options(camera),
                                   extraction_options=features.extraction_options(
-                                      sel("sfm.max_num_features", "sfm.first_octave"), THREADS),
+                                      FeatureSettings.from_config(cfg), THREADS),
                                   device=pycolmap.Device.cpu)
 
     watch.run("features", extract)
     watch.run("match", pycolmap.match_image_pairs, database, matching_options=matching.matching_options(THREADS),
               pairing_options=pycolmap.ImportedPairingOptions(match_list_path=pairs),
               verification_options=matching.verification_options(cfg["sfm"]["seed"]), device=pycolmap.Device.cpu)
-    options = mapping.incremental_options(sel("sfm.seed"), THREADS, camera is not None, names)
+    options = mapping.incremental_options(MapSettings.from_config(cfg), THREADS, camera is not None, names)
     models = watch.run("map", pycolmap.incremental_mapping, database, raw, work / "models", options)
     rec = mapping.largest(models)[1]
     locations = align.read_locations(raw / "reference/locations.txt")
@@ -133,7 +134,7 @@ def bare_pycolmap(cfg: dict, raw: Path, names: list[str], pairs: Path, work: Pat
         registered = [n for n in locations if rec.find_image_with_name(n) is not None]
         sim3 = pycolmap.align_reconstruction_to_locations(
             rec, registered, np.array([locations[n] for n in registered]), cfg["align"]["min_common_images"],
-            align.ransac_options(sel("align.max_error_m")))
+            align.ransac_options(AlignSettings.from_config(cfg)))
         rec.transform(sim3)
         (work / "aligned").mkdir()
         rec.write(work / "aligned")
@@ -161,7 +162,7 @@ def default_session() -> None:
     ours = workflow_steps(cfg, raw, images, OUT / "default" / "workflow")
     work = OUT / "default" / "workflow"
     kf = pd.read_parquet(work / "keyframes.parquet")
-    names = features.session_images(kf, "s01", config.select(cfg, "keyframes.others"))
+    names = features.session_images(kf, "s01", FeatureSettings.from_config(cfg))
     names += features.reference_images(raw, (cfg["twin"]["camera"]["width"], cfg["twin"]["camera"]["height"]))
     bare = bare_pycolmap(cfg, raw, names, work / "pairs.txt", OUT / "default" / "bare")
     report = json.loads((work / "map.json").read_text())
@@ -197,24 +198,17 @@ def mapper_comparison(sizes: list[int], time_limit: float, mappers: list[str]) -
     name = f"long{longest}"
     cfg, raw, images = twin_data(name, {"twin": {"duration_s": float(longest + 5)}})
     work = OUT / name / "workflow"
-    sel = lambda *keys: config.select(cfg, *keys)  # noqa: E731
     kf_path = work / "keyframes.parquet"
     if not (work / "database.db").exists():
         work.mkdir(parents=True, exist_ok=True)
-        watch = Stopwatch()
-        watch.run("keyframes", keyframes.write_keyframes, images, raw / "sessions/s01", raw / "site.json", kf_path,
-                  sel("keyframes.select", "keyframes.interval_s", "keyframes.min_flow_px", "keyframes.max_interval_s"))
-        watch.run("features", features.extract, raw, "s01", kf_path, work / "features.db",
-                  sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), THREADS)
-        watch.run("match", matching.match, work / "features.db", kf_path, "s01", work / "database.db",
-                  work / "pairs.txt", sel(*MATCH_KEYS), THREADS)
+        watch = matched(cfg, raw, images, work, THREADS)
         print("long session, features and matching once (wall/cpu s): "
               + ", ".join(f"{k} {wall:.1f}/{cpu:.1f}" for k, (wall, cpu) in watch.items()))
     kf = pd.read_parquet(kf_path)
     key_names = [in_database("s01", i) for i in kf.loc[kf["keyframe"]].sort_values("t")["image"]]
     references = [n for n in database_images(work / "database.db") if is_reference(n)]
     locations = align.read_locations(raw / "reference/locations.txt")
-    settings = sel("sfm.seed")
+    settings, gate = MapSettings.from_config(cfg), AlignSettings.from_config(cfg)
     print(f"\n{'keyframes':>9} {'mapper':<12} {'wall s':>8} {'cpu s':>8} {'registered':>10} {'ref RMSE m':>10}")
     for size in sizes:
         names = key_names[:size] + references
@@ -236,12 +230,11 @@ def mapper_comparison(sizes: list[int], time_limit: float, mappers: list[str]) -
             registered = sum(rec.find_image_with_name(n) is not None for n in key_names[:size]) if rec else 0
             rmse = "-"
             if rec is not None:
-                gate = sel("align.min_common_images", "align.max_error_m")
                 try:
                     registered = align.registered_references(rec, locations, gate, "s01")
                     sim3 = pycolmap.align_reconstruction_to_locations(
                         rec, registered, np.array([locations[n] for n in registered]),
-                        gate["align.min_common_images"], align.ransac_options(gate))
+                        gate.min_common_images, align.ransac_options(gate))
                     errors = list(align.residual_m(rec, sim3, locations, registered).values()) if sim3 else []
                     rmse = f"{(sum(e * e for e in errors) / len(errors)) ** 0.5:.3f}" if errors else "failed"
                 except align.AlignmentError:

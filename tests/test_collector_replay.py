@@ -18,8 +18,8 @@ from collector_fixtures import GATEWAYS, collector_settings_for, minew_body, wri
 from conftest import defaults
 from service_process import ServiceProcess
 from visrssi.collector.replay import Post, load_posts, replay
-from visrssi.core import config as pipeline_config
 from visrssi.collector.settings import validate
+from visrssi.core import config as pipeline_config
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.twin import writer
 

@@ -10,9 +10,9 @@ import pandas as pd
 import pytest
 
 from visrssi.core import config as visrssi_config
-from visrssi.provenance import dag
 from visrssi.dataset import filters
 from visrssi.parse import ParseSettings, parse_session
+from visrssi.provenance import dag
 from conftest import REPO_ROOT
 from visrssi.report.filters import _approaching, _lag_s, with_truth
 from visrssi.twin.writer import Twin, TwinSessionSettings, write_session

@@ -16,9 +16,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from visrssi.provenance.dag import loaded_workflow
 from visrssi.core.config import merge
 from visrssi.models.catalogue import MODELS
+from visrssi.provenance.dag import loaded_workflow
 
 from conftest import built_copy, run
 

@@ -16,8 +16,8 @@ from visrssi.core import config as pipeline_config
 from visrssi.dataset import filters, interpolate, normalize, window
 from visrssi.locate.model import LocatingModel
 from visrssi.locate.offline import locate, read_metadata, sha256
-from visrssi.models.folder import ModelFolderError
 from visrssi.models.evaluate import euclidean_errors
+from visrssi.models.folder import ModelFolderError
 from visrssi.models.sequences import build_windows
 from visrssi.models.train import predict
 from visrssi.parse import ParseSettings, parse_session, write_result

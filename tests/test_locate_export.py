@@ -11,9 +11,9 @@ from visrssi.core import config
 from visrssi.dataset import normalize
 from visrssi.locate.export import INPUT, export_onnx
 from visrssi.locate.model import LocatingModel
-from visrssi.models.folder import ModelFolderError, input_keys, inputs_from_rule
 from visrssi.models.catalogue import MODEL_FILES, NEURAL
 from visrssi.models.evaluate import EvaluateSettings
+from visrssi.models.folder import ModelFolderError, input_keys, inputs_from_rule
 from visrssi.models.run import train_and_evaluate
 from visrssi.models.train import TrainSettings
 

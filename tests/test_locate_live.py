@@ -21,9 +21,9 @@ import pytest
 
 from collector_fixtures import write_camera_session, write_settings
 from service_process import ServiceProcess
-from visrssi.core import config as pipeline_config
 from visrssi.collector import settings as collector_settings
 from visrssi.collector.replay import load_posts, replay
+from visrssi.core import config as pipeline_config
 from visrssi.locate.live import LiveLocator
 from visrssi.locate.model import LocatingModel
 from visrssi.locate.offline import locate

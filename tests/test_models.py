@@ -13,8 +13,8 @@ from visrssi.models import fused_lstm, nets, separate_lstms
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.neighbours import KNNRegressor
 from visrssi.models.sequences import Windows, build_windows, time_prefix
-from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.models.train import Localiser, TrainSettings, fit, make_deterministic, predict
+from visrssi.models.trilateration import GeometricLocaliser
 
 DEFAULTS = config.validate({})
 

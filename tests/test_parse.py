@@ -10,8 +10,8 @@ import pytest
 
 from conftest import defaults
 from visrssi import parse
-from visrssi.parse import ParseSettings, parse_lines, parse_session
 from visrssi.contract.site import SiteError, load_site
+from visrssi.parse import ParseSettings, parse_lines, parse_session
 
 FIXTURE = Path(__file__).parent / "fixtures" / "minew"
 GW1, GW2 = "AC233FC001EA", "AC233FC001EB"

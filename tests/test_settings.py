@@ -6,9 +6,10 @@ from typing import ClassVar
 import pytest
 
 from visrssi.core import config
+from visrssi.core.settings import StepSettings, config_key
 from visrssi.dataset.split import SplitSettings
 from visrssi.dataset.window import WindowSettings
-from visrssi.core.settings import StepSettings, config_key
+from visrssi.sfm.settings import AlignSettings, MapSettings, PoseSettings
 from visrssi.twin.writer import TwinSessionSettings, TwinSiteSettings
 
 DEFAULTS = config.validate({})
@@ -61,3 +62,16 @@ def test_one_class_can_serve_sections_of_one_shape():
     selected = config.select(DEFAULTS, "models.gru", "models.lstm")
     assert Recurrent.from_selected(selected, section="models.gru") == Recurrent(window_s=15, hidden=64)
     assert Recurrent.from_config(DEFAULTS, section="models.lstm") == Recurrent(window_s=20, hidden=64)
+
+
+def test_a_nested_step_is_read_from_its_own_keys_and_listed_once():
+    keys = MapSettings.config_keys()
+    assert keys[-len(AlignSettings.config_keys()):] == AlignSettings.config_keys()
+    settings = MapSettings.from_selected(config.select(DEFAULTS, *keys))
+    assert settings.align == AlignSettings.from_config(DEFAULTS)
+    with pytest.raises(KeyError, match="align.planar_prior"):
+        MapSettings.from_selected(config.select(DEFAULTS, *keys[:-1]))
+    # poses.max_gap_s is read by both the poses step and its trajectory labels: one key, one value
+    assert PoseSettings.config_keys().count("poses.max_gap_s") == 1
+    poses = PoseSettings.from_config(config.validate({"poses": {"max_gap_s": 2}}))
+    assert poses.max_gap_s == poses.trajectory.max_gap_s == 2

@@ -9,17 +9,20 @@ import pytest
 from sfm_toy import (FOUR, OTHER_WORLD_FROM_MODEL, SURVEY, TRACK, TWO_PARTS, session_image, write_keyframes,
                      write_locations, write_model)
 
-from visrssi.sfm.align import AlignmentError, align
+from visrssi.sfm import align
+from visrssi.sfm.align import AlignmentError
+from visrssi.sfm.settings import AlignSettings
 
-SETTINGS = {"align.min_common_images": 3, "align.max_error_m": 0.25, "align.max_outlier_fraction": 0.2,
-            "align.max_speed_m_s": 1.0, "align.min_kept_fraction": 0.5, "align.planar_prior": True}
+SETTINGS = AlignSettings(min_common_images=3, max_error_m=0.25, max_outlier_fraction=0.2, max_speed_m_s=1.0,
+                         min_kept_fraction=0.5, planar_prior=True)
 
 
 def run_align(tmp_path, references, survey=SURVEY, settings=SETTINGS, **model):
     sparse = write_model(tmp_path / "sparse", references, **model)
     locations = write_locations(tmp_path / "locations.txt", survey)
     keyframes = write_keyframes(tmp_path / "keyframes.parquet")
-    return align(sparse, locations, keyframes, "s01", tmp_path / "aligned", tmp_path / "align.json", settings)
+    return align.main(sparse_dir=sparse, locations_path=locations, keyframes_path=keyframes, session="s01",
+                      aligned_dir=tmp_path / "aligned", report_path=tmp_path / "align.json", settings=settings)
 
 
 def aligned_centres(tmp_path) -> dict[int, np.ndarray]:

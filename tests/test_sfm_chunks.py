@@ -2,6 +2,7 @@
 and a stretch of keyframes that cannot register, named by its range."""
 
 import shutil
+from dataclasses import replace
 import sqlite3
 
 import numpy as np
@@ -11,32 +12,34 @@ import pytest
 
 from visrssi.core import config
 from visrssi.sfm import align, mapping, poses
+from visrssi.sfm.settings import MapSettings, PoseSettings
 
 # Small chunks, so that the tiny session's 60 keyframes are mapped in 3 overlapping chunks.
-CHUNKS = {"sfm.mapper": "hierarchical", "sfm.chunk_images": 25, "sfm.chunk_overlap": 10}
+CHUNKS = {"mapper": "hierarchical", "chunk_images": 25, "chunk_overlap": 10}
 
 
-def sfm_settings(run) -> dict:
-    cfg = config.load(run.path("config.yaml"))
-    return {f"{section}.{key}": value for section in ("sfm", "align", "keyframes", "poses")
-            for key, value in cfg[section].items()}
+def chunked_settings(run) -> MapSettings:
+    return replace(MapSettings.from_config(config.load(run.path("config.yaml"))), **CHUNKS)
 
 
 def map_session(run, database, out, settings) -> dict:
     raw, sfm = run.path("data/raw"), run.path("results/sfm/s01")
-    return mapping.reconstruct(database, raw, sfm / "keyframes.parquet", raw / "reference/locations.txt", "s01",
-                               out / "sparse", out / "map.json", settings, 1)
+    return mapping.main(database=database, image_root=raw, keyframes_path=sfm / "keyframes.parquet",
+                        locations_path=raw / "reference/locations.txt", session="s01", sparse_dir=out / "sparse",
+                        report_path=out / "map.json", settings=settings, num_threads=1)
 
 
 @pytest.mark.e2e
 def test_chunked_labels_agree_with_the_single_model_within_a_centimetre(tiny_run, tmp_path):
     raw, sfm = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01")
-    settings = dict(sfm_settings(tiny_run), **CHUNKS)
+    settings = chunked_settings(tiny_run)
     report = map_session(tiny_run, sfm / "database.db", tmp_path, settings)
     assert report["mapper"] == "hierarchical"
-    align.align(tmp_path / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
-                tmp_path / "aligned", tmp_path / "align.json", settings)
-    chunked = poses.sfm_poses(tmp_path / "aligned", sfm / "keyframes.parquet", "s01", settings)
+    align.main(sparse_dir=tmp_path / "sparse", locations_path=raw / "reference/locations.txt",
+               keyframes_path=sfm / "keyframes.parquet", session="s01", aligned_dir=tmp_path / "aligned",
+               report_path=tmp_path / "align.json", settings=settings.align)
+    max_gap_s = PoseSettings.from_config(config.load(tiny_run.path("config.yaml"))).max_gap_s
+    chunked = poses.sfm_poses(tmp_path / "aligned", sfm / "keyframes.parquet", "s01", max_gap_s)
     single = pd.read_parquet(tiny_run.path("results/poses/s01.parquet"))
     both = chunked.merge(single, on="image", suffixes=("_chunked", "_single"))
     both = both.loc[both["registered_chunked"] & both["registered_single"]]
@@ -60,6 +63,6 @@ def test_a_stretch_that_does_not_register_is_named_by_its_keyframe_range(tiny_ru
     with db:
         db.executemany("DELETE FROM two_view_geometries WHERE pair_id = ?", [(int(p),) for p in pair_ids])
     db.close()  # closing folds SQLite's write-ahead log into the file that mapping copies
-    report = map_session(tiny_run, database, tmp_path, dict(sfm_settings(tiny_run), **CHUNKS))
+    report = map_session(tiny_run, database, tmp_path, chunked_settings(tiny_run))
     first, last = cut[0].removeprefix("sessions/s01/"), cut[-1].removeprefix("sessions/s01/")
     assert [first, last] in report["unregistered_keyframes"]

@@ -1,15 +1,17 @@
 """Keyframe selection and the image checks that skip bad images with a reason."""
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pandas as pd
 import pytest
 
 from visrssi.sfm.keyframes import nearest_to_grid, select_keyframes
+from visrssi.sfm.settings import KeyframeSettings
 
 S = 1_000_000_000
-SETTINGS = {"keyframes.select": "time", "keyframes.interval_s": 1.0, "keyframes.min_flow_px": 12,
-            "keyframes.max_interval_s": 10.0}
+SETTINGS = KeyframeSettings(select="time", interval_s=1.0, min_flow_px=12, max_interval_s=10.0)
 
 
 def test_time_grid_picks_the_image_nearest_each_interval_despite_jitter():
@@ -45,7 +47,7 @@ def test_bad_images_are_skipped_with_a_reason_and_never_become_keyframes(tmp_pat
     (tmp_path / "images/000001.jpg").write_bytes(b"\xff\xd8 not a jpeg \xff\xd9")
     (tmp_path / "images/000003.jpg").unlink()
     cv2.imwrite(str(tmp_path / "images/000004.jpg"), texture[:60, :80])
-    table = select_keyframes(images, tmp_path, dict(SETTINGS, **{"keyframes.select": "all"}), (160, 120))
+    table = select_keyframes(images, tmp_path, replace(SETTINGS, select="all"), (160, 120))
     reasons = dict(zip(table["image"], table["reason"]))
     assert reasons["images/000001.jpg"].startswith("unreadable")
     assert reasons["images/000003.jpg"].startswith("missing")
@@ -58,12 +60,12 @@ def test_motion_selection_adds_a_keyframe_once_the_view_has_moved_enough(tmp_pat
     # The camera pans 5 px per image; with min_flow_px 12 every third image is a keyframe.
     frames = [texture[40:160, i * 5:i * 5 + 200] for i in range(10)]
     images = write_session(tmp_path, frames)
-    table = select_keyframes(images, tmp_path, dict(SETTINGS, **{"keyframes.select": "motion"}))
+    table = select_keyframes(images, tmp_path, replace(SETTINGS, select="motion"))
     assert np.flatnonzero(table["keyframe"]).tolist() == [0, 3, 6, 9]
 
 
 def test_motion_selection_still_adds_keyframes_when_the_robot_stands_still(tmp_path, texture):
     images = write_session(tmp_path, [texture[:120, :160]] * 12)  # 5 Hz for 2.2 s
-    settings = dict(SETTINGS, **{"keyframes.select": "motion", "keyframes.max_interval_s": 1.0})
+    settings = replace(SETTINGS, select="motion", max_interval_s=1.0)
     table = select_keyframes(images, tmp_path, settings)
     assert np.flatnonzero(table["keyframe"]).tolist() == [0, 5, 10]

@@ -3,6 +3,7 @@ corridor survey): retrieval finds loop-closure pairs, and the planar prior align
 3-D Sim3 cannot."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -14,10 +15,9 @@ from visrssi.core import config
 from visrssi.sfm.align import AlignmentError, align_model, read_locations
 from visrssi.sfm.matching import verified_pairs
 from visrssi.sfm.names import in_session
+from visrssi.sfm.settings import AlignSettings
 
 CORRIDOR_CONFIG = REPO_ROOT / "tests" / "configs" / "corridor.yaml"
-ALIGN_KEYS = ("align.min_common_images", "align.max_error_m", "align.max_outlier_fraction", "align.max_speed_m_s",
-              "align.min_kept_fraction", "align.planar_prior")
 
 
 @pytest.fixture(scope="module")
@@ -54,8 +54,8 @@ def test_retrieval_finds_a_verified_loop_closure_where_the_walk_comes_back(corri
 @pytest.mark.e2e
 def test_references_in_a_line_align_with_the_planar_prior_and_fail_clearly_without(corridor_run):
     cfg = config.load(corridor_run / "config.yaml")
-    settings = config.select(cfg, *ALIGN_KEYS)
-    assert settings["align.planar_prior"]
+    settings = AlignSettings.from_config(cfg)
+    assert settings.planar_prior
     audit = json.loads((corridor_run / "results/sfm/s01/audit.json").read_text())
     assert audit["registered_keyframe_fraction"] >= 0.75
     assert audit["error_2d"]["median_m"] <= 0.15
@@ -63,4 +63,4 @@ def test_references_in_a_line_align_with_the_planar_prior_and_fail_clearly_witho
     locations = read_locations(corridor_run / "data/raw/reference/locations.txt")
     keyframes = pd.read_parquet(corridor_run / "results/sfm/s01/keyframes.parquet")
     with pytest.raises(AlignmentError, match=r"stand in a line.*align\.planar_prior: true"):
-        align_model(rec, locations, keyframes, "s01", dict(settings, **{"align.planar_prior": False}))
+        align_model(rec, locations, keyframes, "s01", replace(settings, planar_prior=False))

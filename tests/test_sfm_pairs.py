@@ -1,13 +1,18 @@
 """The pair list: references matched with the keyframes most like them, loop closures outside the
 sequential overlap, and the old every-keyframe pairs where the session is short."""
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 
+from visrssi.core import config
 from visrssi.sfm.matching import image_pairs, keyframe_names
+from visrssi.sfm.settings import MatchSettings
 
 REFS = ["reference/images/r1.jpg", "reference/images/r2.jpg"]
-SETTINGS = {"sfm.overlap": 3, "sfm.reference_pairs": 2, "sfm.loop_pairs": 1, "keyframes.others": "interpolate"}
+SETTINGS = replace(MatchSettings.from_config(config.validate({})), overlap=3, reference_pairs=2, loop_pairs=1,
+                   others="interpolate")
 
 
 def keyframes(count: int) -> pd.DataFrame:
@@ -36,5 +41,5 @@ def test_references_and_loops_follow_the_ranking():
 def test_a_short_session_matches_each_reference_with_every_keyframe():
     table = keyframes(2)
     names = keyframe_names(table, "s01")
-    pairs = image_pairs(table, "s01", REFS, dict(SETTINGS, **{"sfm.loop_pairs": 0}), {})
+    pairs = image_pairs(table, "s01", REFS, replace(SETTINGS, loop_pairs=0), {})
     assert [(a, b) for a, b in pairs if a == REFS[1]] == [(REFS[1], names[0]), (REFS[1], names[1])]

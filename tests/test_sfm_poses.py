@@ -1,11 +1,15 @@
 """Pose maths of the SfM chain against hand-computed values: camera centres, Sim3, interpolation."""
 
+from dataclasses import replace
+
 import numpy as np
 import pycolmap
 import pytest
 
+from visrssi.core import config
 from visrssi.sfm.mapping import choose_mapper
 from visrssi.sfm.poses import camera_centres, interpolate_by_time
+from visrssi.sfm.settings import MapSettings
 
 # 90 degrees about z: R = [[0, -1, 0], [1, 0, 0], [0, 0, 1]], so R (x, y, z) = (-y, x, z).
 QUARTER_TURN_Z = pycolmap.Rotation3d(np.array([0.0, 0.0, np.sqrt(0.5), np.sqrt(0.5)]))
@@ -65,4 +69,5 @@ def test_interpolation_with_nothing_registered_fills_nothing():
     ("auto", 1000, "incremental"), ("auto", 1001, "global"), ("incremental", 5000, "incremental"),
     ("global", 10, "global")])
 def test_auto_mapper_switches_to_global_above_the_threshold(mapper, keyframes, expected):
-    assert choose_mapper({"sfm.mapper": mapper, "sfm.global_above": 1000}, keyframes) == expected
+    settings = replace(MapSettings.from_config(config.validate({})), mapper=mapper, global_above=1000)
+    assert choose_mapper(settings, keyframes) == expected

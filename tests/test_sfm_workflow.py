@@ -13,11 +13,10 @@ import yaml
 
 from visrssi.core import config
 from visrssi.sfm import features, mapping, matching
+from visrssi.sfm.settings import FeatureSettings, MapSettings, MatchSettings
 
 from conftest import PROJECT_CONFIG, REPO_ROOT
 
-MATCH_KEYS = ("sfm.matcher", "sfm.overlap", "sfm.reference_pairs", "sfm.loop_pairs", "sfm.vocabulary_words",
-              "sfm.seed", "keyframes.others")
 SFM_RULES = {"keyframes", "features", "match", "map", "align"}
 
 
@@ -52,20 +51,17 @@ def test_deterministic_sfm_repeats_the_workflow_to_the_byte(tiny_run, tmp_path):
     # on one thread must give the same database bytes and the same model, pose for pose.
     cfg = config.load(tiny_run.path("config.yaml"))
     assert cfg["sfm"]["deterministic"]
-    sel = lambda *keys: config.select(cfg, *keys)  # noqa: E731
     raw, built = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01")
-    features.extract(raw, "s01", built / "keyframes.parquet", tmp_path / "features.db",
-                     sel("sfm.max_num_features", "sfm.first_octave", "keyframes.others"), 1)
+    features.main(raw_dir=raw, session="s01", keyframes_path=built / "keyframes.parquet",
+                  database=tmp_path / "features.db", settings=FeatureSettings.from_config(cfg), num_threads=1)
     assert filecmp.cmp(tmp_path / "features.db", built / "features.db", shallow=False)
-    matching.match(tmp_path / "features.db", built / "keyframes.parquet", "s01", tmp_path / "database.db",
-                   tmp_path / "pairs.txt", sel(*MATCH_KEYS), 1)
+    matching.main(features_db=tmp_path / "features.db", keyframes_path=built / "keyframes.parquet", session="s01",
+                  database=tmp_path / "database.db", pairs_path=tmp_path / "pairs.txt",
+                  settings=MatchSettings.from_config(cfg), num_threads=1)
     assert filecmp.cmp(tmp_path / "database.db", built / "database.db", shallow=False)
-    mapping.reconstruct(tmp_path / "database.db", raw, built / "keyframes.parquet", raw / "reference/locations.txt",
-                        "s01", tmp_path / "sparse", tmp_path / "map.json",
-                        sel("sfm.mapper", "sfm.global_above", "sfm.min_registered_fraction", "sfm.seed",
-                            "sfm.fallback", "keyframes.others", "align.min_common_images", "align.max_error_m",
-                            "align.max_outlier_fraction", "align.max_speed_m_s", "align.min_kept_fraction",
-                            "align.planar_prior", "sfm.chunk_images", "sfm.chunk_overlap"), 1)
+    mapping.main(database=tmp_path / "database.db", image_root=raw, keyframes_path=built / "keyframes.parquet",
+                 locations_path=raw / "reference/locations.txt", session="s01", sparse_dir=tmp_path / "sparse",
+                 report_path=tmp_path / "map.json", settings=MapSettings.from_config(cfg), num_threads=1)
     again, before = pycolmap.Reconstruction(tmp_path / "sparse"), pycolmap.Reconstruction(built / "sparse")
     centres = lambda rec: {image.name: image.projection_center() for image in rec.images.values()  # noqa: E731
                            if image.has_pose}

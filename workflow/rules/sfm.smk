@@ -2,6 +2,10 @@
 # twin's truth. Each session is reconstructed together with the reference images, on its own, so
 # adding a session never recomputes another. See docs/sfm.md.
 
+from visrssi.sfm.settings import (AlignSettings, FeatureSettings, KeyframeSettings, MapSettings, MatchSettings,
+                                  PoseSettings)
+from visrssi.trajectory.labels import TrajectorySettings
+
 SFM = "results/sfm/{session}"
 # pycolmap threads of features, match and map. One thread makes them reproducible to the byte
 # (sfm.deterministic); Snakemake then runs two sessions side by side instead.
@@ -16,12 +20,7 @@ rule keyframes:
     output:
         keyframes=f"{SFM}/keyframes.parquet",
     params:
-        settings=settings(
-            "keyframes.select",
-            "keyframes.interval_s",
-            "keyframes.min_flow_px",
-            "keyframes.max_interval_s",
-        ),
+        settings=settings(*KeyframeSettings.config_keys()),
     log:
         "results/logs/keyframes/{session}.log",
     benchmark:
@@ -45,9 +44,7 @@ rule features:
     output:
         database=f"{SFM}/features.db",
     params:
-        settings=settings(
-            "sfm.max_num_features", "sfm.first_octave", "sfm.deterministic", "keyframes.others"
-        ),
+        settings=settings(*FeatureSettings.config_keys()),
     log:
         "results/logs/features/{session}.log",
     benchmark:
@@ -70,16 +67,7 @@ rule match:
         database=f"{SFM}/database.db",
         pairs=f"{SFM}/pairs.txt",
     params:
-        settings=settings(
-            "sfm.matcher",
-            "sfm.overlap",
-            "sfm.reference_pairs",
-            "sfm.loop_pairs",
-            "sfm.vocabulary_words",
-            "sfm.seed",
-            "sfm.deterministic",
-            "keyframes.others",
-        ),
+        settings=settings(*MatchSettings.config_keys()),
     log:
         "results/logs/match/{session}.log",
     benchmark:
@@ -104,24 +92,7 @@ rule map:
         sparse=directory(f"{SFM}/sparse"),
         report=f"{SFM}/map.json",
     params:
-        # sfm.fallback judges a model by the alignment's check, so map reads its settings too.
-        settings=settings(
-            "sfm.mapper",
-            "sfm.global_above",
-            "sfm.chunk_images",
-            "sfm.chunk_overlap",
-            "sfm.min_registered_fraction",
-            "sfm.seed",
-            "sfm.deterministic",
-            "sfm.fallback",
-            "keyframes.others",
-            "align.min_common_images",
-            "align.max_error_m",
-            "align.max_outlier_fraction",
-            "align.max_speed_m_s",
-            "align.min_kept_fraction",
-            "align.planar_prior",
-        ),
+        settings=settings(*MapSettings.config_keys()),
     log:
         "results/logs/map/{session}.log",
     benchmark:
@@ -145,14 +116,7 @@ rule align:
         aligned=directory(f"{SFM}/aligned"),
         report="results/align/{session}.json",
     params:
-        settings=settings(
-            "align.min_common_images",
-            "align.max_error_m",
-            "align.max_outlier_fraction",
-            "align.max_speed_m_s",
-            "align.min_kept_fraction",
-            "align.planar_prior",
-        ),
+        settings=settings(*AlignSettings.config_keys()),
     log:
         "results/logs/align/{session}.log",
     benchmark:
@@ -178,7 +142,7 @@ rule poses:
     output:
         poses="results/poses/{session}.parquet",
     params:
-        settings=settings("poses.source", "poses.max_gap_s", "poses.trajectory", "window.seconds"),
+        settings=settings(*PoseSettings.config_keys()),
     log:
         "results/logs/poses/{session}.log",
     benchmark:
@@ -202,7 +166,7 @@ rule audit:
         summary=f"{SFM}/audit.json",
         errors=f"{SFM}/audit.parquet",
     params:
-        settings=settings("poses.max_gap_s", "poses.trajectory"),
+        settings=settings(*TrajectorySettings.config_keys()),
     log:
         "results/logs/audit/{session}.log",
     benchmark:

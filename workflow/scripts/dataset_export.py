@@ -1,6 +1,6 @@
+from visrssi.core.logs import to_log_file
 from visrssi.dataset import export
 from visrssi.dataset.contract import SPLITS
-from visrssi.core.logs import to_log_file
 
 with to_log_file(snakemake.log[0]):
     export.main(

@@ -1,5 +1,5 @@
-from visrssi.dataset import interpolate
 from visrssi.core.logs import to_log_file
+from visrssi.dataset import interpolate
 
 with to_log_file(snakemake.log[0]):
     interpolate.main(

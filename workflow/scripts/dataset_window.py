@@ -1,5 +1,5 @@
-from visrssi.dataset import window
 from visrssi.core.logs import to_log_file
+from visrssi.dataset import window
 
 with to_log_file(snakemake.log[0]):
     window.main(

@@ -1,7 +1,7 @@
-from visrssi.models.folder import inputs_from_rule
 from visrssi.core.logs import to_log_file
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.evaluate import EvaluateSettings
+from visrssi.models.folder import inputs_from_rule
 from visrssi.models.run import train_and_evaluate
 from visrssi.models.train import TrainSettings
 

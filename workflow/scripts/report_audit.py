@@ -1,5 +1,5 @@
-from visrssi.dataset.io import read_json
 from visrssi.core.logs import to_log_file
+from visrssi.dataset.io import read_json
 from visrssi.report.labels import audit_figure
 
 with to_log_file(snakemake.log[0]):

@@ -1,17 +1,10 @@
-import pandas as pd
-
 from visrssi.core.logs import to_log_file
-from visrssi.sfm.audit import audit
-from visrssi.trajectory.labels import TrajectorySettings, reference_at_images
+from visrssi.sfm import audit
+from visrssi.trajectory.labels import TrajectorySettings
 
+# The rule's inputs name the reference (labels.smk): the session's trajectory, or the twin's truth.
 with to_log_file(snakemake.log[0]):
-    if "trajectory" in snakemake.input.keys():
-        reference = "trajectory"
-        truth = reference_at_images(trajectory_path=snakemake.input.trajectory,
-                                    poses=pd.read_parquet(snakemake.input.poses),
-                                    settings=TrajectorySettings.from_selected(snakemake.params.settings))
-    else:
-        reference = "truth"
-        truth = pd.read_parquet(snakemake.input.truth)
-    audit(snakemake.input.poses, truth, snakemake.input.keyframes, snakemake.wildcards.session,
-          snakemake.output.summary, snakemake.output.errors, reference)
+    audit.main(poses=snakemake.input.poses, keyframes=snakemake.input.keyframes, session=snakemake.wildcards.session,
+               summary=snakemake.output.summary, errors=snakemake.output.errors,
+               settings=TrajectorySettings.from_selected(snakemake.params.settings),
+               truth=snakemake.input.get("truth"), trajectory=snakemake.input.get("trajectory"))

@@ -1,15 +1,9 @@
 from visrssi.core.logs import to_log_file
-from visrssi.contract.poses import write_poses
-from visrssi.sfm.poses import sfm_poses, truth_poses
-from visrssi.trajectory.labels import TrajectoryLabelSettings, trajectory_poses
+from visrssi.sfm import poses
+from visrssi.sfm.settings import PoseSettings
 
+# The rule's inputs name the label source (labels.smk): trajectory, truth + images, or aligned + keyframes.
 with to_log_file(snakemake.log[0]):
-    if "trajectory" in snakemake.input.keys():
-        table = trajectory_poses(trajectory_path=snakemake.input.trajectory,
-                                 settings=TrajectoryLabelSettings.from_selected(snakemake.params.settings))
-    elif "truth" in snakemake.input.keys():
-        table = truth_poses(snakemake.input.truth, snakemake.input.images)
-    else:
-        table = sfm_poses(snakemake.input.aligned, snakemake.input.keyframes, snakemake.wildcards.session,
-                          snakemake.params.settings)
-    write_poses(table, snakemake.output.poses)
+    poses.main(output=snakemake.output.poses, session=snakemake.wildcards.session,
+               settings=PoseSettings.from_selected(snakemake.params.settings),
+               **{name: snakemake.input.get(name) for name in ("aligned", "keyframes", "truth", "images", "trajectory")})

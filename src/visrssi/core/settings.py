@@ -1,4 +1,4 @@
-"""A step's settings: a frozen dataclass read from the config keys its rule selects (docs/settings.md).
+"""A step's settings: a frozen dataclass read from the config keys its rule selects (docs/config.md).
 
     @dataclass(frozen=True)
     class WindowSettings(StepSettings):
@@ -27,6 +27,12 @@ def config_key(dotted: str) -> Any:
     return field(metadata={"config_key": dotted})
 
 
+def nested(settings_class: type[StepSettings]) -> Any:
+    """A field holding another step's whole settings object, read from that class's own keys
+    (the map step judges a model by the alignment's check, so it holds AlignSettings)."""
+    return field(metadata={"nested": settings_class})
+
+
 def _lookup(selected: Mapping[str, Any], key: str, owner: str) -> Any:
     """The value of dotted `key` inside the selected keys, which may hold it or a section above it."""
     for prefix, value in selected.items():
@@ -53,15 +59,22 @@ class StepSettings:
     def config_keys(cls, section: str | None = None) -> list[str]:
         """The dotted key of each field. `section` replaces the class's own, for a class that
         serves several sections of one shape (`models.<name>`)."""
+        return list(dict.fromkeys(key for keys in cls._field_keys(section).values() for key in keys))
+
+    @classmethod
+    def _field_keys(cls, section: str | None) -> dict[str, list[str]]:
         section = section or cls.section
         prefix = f"{section}." if section else ""
-        return [f.metadata.get("config_key", prefix + f.name) for f in fields(cls)]
+        return {f.name: (f.metadata["nested"].config_keys() if "nested" in f.metadata
+                         else [f.metadata.get("config_key", prefix + f.name)]) for f in fields(cls)}
 
     @classmethod
     def from_selected(cls, selected: Mapping[str, Any], section: str | None = None):
         """From a rule's `settings(...)` param (dotted key -> value); lists become tuples."""
-        return cls(**{f.name: _frozen(_lookup(selected, key, cls.__name__))
-                      for f, key in zip(fields(cls), cls.config_keys(section))})
+        keys = cls._field_keys(section)
+        return cls(**{f.name: (f.metadata["nested"].from_selected(selected) if "nested" in f.metadata
+                               else _frozen(_lookup(selected, keys[f.name][0], cls.__name__)))
+                      for f in fields(cls)})
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any], section: str | None = None):

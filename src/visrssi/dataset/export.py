@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from visrssi.core.settings import StepSettings, config_key
 from visrssi.dataset.contract import LABELS, SPLITS, gateway_names, rssi_columns
 from visrssi.dataset.io import read_json, write_json
-from visrssi.core.settings import StepSettings, config_key
 
 CSV_FLOAT_FORMAT = "%.4f"
 

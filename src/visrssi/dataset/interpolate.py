@@ -16,9 +16,9 @@ from typing import ClassVar
 import numpy as np
 import pandas as pd
 
+from visrssi.core.settings import StepSettings
 from visrssi.dataset.contract import LABELS, flag_columns, gateway_names, rssi_columns
 from visrssi.dataset.io import write_json, write_table
-from visrssi.core.settings import StepSettings
 
 log = logging.getLogger(__name__)
 

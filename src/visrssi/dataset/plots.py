@@ -13,9 +13,9 @@ from matplotlib.patches import Rectangle  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from visrssi.contract.site import FloorPlan, Site, load_site  # noqa: E402
 from visrssi.dataset.contract import flag_columns, gateway_names, rssi_columns  # noqa: E402
 from visrssi.dataset.io import read_json  # noqa: E402
-from visrssi.contract.site import FloorPlan, Site, load_site  # noqa: E402
 
 MAP_CELL_M = 0.5  # fine enough to show walls' shadows, coarse enough to fill from a short walk
 

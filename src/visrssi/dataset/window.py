@@ -17,10 +17,10 @@ from typing import ClassVar
 import numpy as np
 import pandas as pd
 
+from visrssi.contract.site import Site, load_site
+from visrssi.core.settings import StepSettings, config_key
 from visrssi.dataset.contract import count_columns, rssi_columns
 from visrssi.dataset.io import write_table
-from visrssi.core.settings import StepSettings, config_key
-from visrssi.contract.site import Site, load_site
 
 log = logging.getLogger(__name__)
 

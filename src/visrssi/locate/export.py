@@ -20,10 +20,10 @@ import torch
 from torch import nn
 
 from visrssi.locate.model import LocatingModel
-from visrssi.models.folder import ModelFolderError
 from visrssi.models import nets
-from visrssi.models.separate_lstms import SeparatePerGatewayLSTM
 from visrssi.models.catalogue import NEURAL
+from visrssi.models.folder import ModelFolderError
+from visrssi.models.separate_lstms import SeparatePerGatewayLSTM
 from visrssi.models.train import Localiser
 
 log = logging.getLogger(__name__)

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from visrssi.contract.site import Site, site_from_json
 from visrssi.dataset import normalize
 from visrssi.dataset.filters import apply_filter
 from visrssi.dataset.interpolate import InterpolateSettings, fill_session
@@ -25,7 +26,6 @@ from visrssi.models.sequences import Windows, build_windows
 from visrssi.models.train import predict
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.parse import ParseSettings
-from visrssi.contract.site import Site, site_from_json
 
 log = logging.getLogger(__name__)
 

@@ -18,11 +18,11 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from visrssi.locate.model import LocatingModel
-from visrssi.models.folder import ModelFolderError
-from visrssi.models.evaluate import predictions_table
-from visrssi.parse import SessionError, load_session_span, parse_lines, read_lines
 from visrssi.contract.site import SiteError
+from visrssi.locate.model import LocatingModel
+from visrssi.models.evaluate import predictions_table
+from visrssi.models.folder import ModelFolderError
+from visrssi.parse import SessionError, load_session_span, parse_lines, read_lines
 
 log = logging.getLogger(__name__)
 

@@ -19,14 +19,14 @@ import numpy as np
 import pandas as pd
 import torch
 
+from visrssi.contract.site import load_site
 from visrssi.dataset import normalize
 from visrssi.models import folder as recorded
 from visrssi.models import nets, search
 from visrssi.models.evaluate import EvaluateSettings, error_metrics, euclidean_errors, predictions_table, rec_curve
-from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.models.sequences import Windows, build_windows, gateway_columns, step_seconds, time_prefix
 from visrssi.models.train import Localiser, TrainResult, TrainSettings, fit, make_deterministic, predict
-from visrssi.contract.site import load_site
+from visrssi.models.trilateration import GeometricLocaliser
 
 log = logging.getLogger(__name__)
 

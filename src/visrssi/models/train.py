@@ -19,9 +19,9 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+from visrssi.core.settings import StepSettings
 from visrssi.models.evaluate import euclidean_errors
 from visrssi.models.sequences import Windows
-from visrssi.core.settings import StepSettings
 
 INFERENCE_BATCH = 4096
 

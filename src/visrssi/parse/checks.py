@@ -24,8 +24,8 @@ from visrssi.parse.reasons import (BAD_MAC, BAD_TIMESTAMP, DUPLICATE_POST, DUPLI
                                    LINE_BAD_FIELDS, LINE_REASONS, MISSING_FIELD, MISTYPED_FIELD,
                                    NO_GATEWAY_ELEMENT, OUTSIDE_SESSION, READING_NOT_OBJECT, READING_REASONS,
                                    RSSI_OUT_OF_RANGE, UNKNOWN_BEACON, UNKNOWN_GATEWAY)
-from visrssi.core.settings import StepSettings
 from visrssi.contract.site import MAC, Site, load_site, normalise_mac, read_metadata
+from visrssi.core.settings import StepSettings
 
 log = logging.getLogger(__name__)
 

@@ -14,9 +14,9 @@ import shutil
 import sys
 from pathlib import Path
 
+from visrssi.contract.sessions import SESSION_ID
 from visrssi.core import config as visrssi_config
 from visrssi.provenance import dvc_sync
-from visrssi.contract.sessions import SESSION_ID
 
 
 class SessionError(ValueError):

@@ -27,9 +27,9 @@ import pandas as pd  # noqa: E402
 
 from visrssi.dataset.filters import (CAUSAL_ONLY, METHODS, SERIES, apply_filter, segments,  # noqa: E402
                                      settings_from_rule)
+from visrssi.contract.site import load_site  # noqa: E402
 from visrssi.report.plots import PNG_METADATA  # noqa: E402
 from visrssi.report.tables import markdown  # noqa: E402
-from visrssi.contract.site import load_site  # noqa: E402
 
 APPROACH_DB_PER_S = 2.0
 LAG_GRID_S = 0.1

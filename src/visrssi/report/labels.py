@@ -12,10 +12,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from visrssi.contract.site import load_site  # noqa: E402
 from visrssi.dataset.plots import draw_floor_plan  # noqa: E402
 from visrssi.report.plots import PNG_METADATA  # noqa: E402
 from visrssi.sfm.align import read_locations  # noqa: E402
-from visrssi.contract.site import load_site  # noqa: E402
 
 # How each label source is drawn; sources not listed (an unlabelled image: "none") are left out.
 SOURCE_STYLE = {

@@ -9,8 +9,8 @@ from typing import Any, Iterable, Mapping
 
 import pandas as pd
 
-from visrssi.models.catalogue import display_name, original_error_m
 from visrssi.core.settings import StepSettings, config_key
+from visrssi.models.catalogue import display_name, original_error_m
 
 
 @dataclass(frozen=True)

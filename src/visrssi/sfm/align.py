@@ -28,7 +28,7 @@ import shutil
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 import pandas as pd
@@ -36,6 +36,7 @@ import pycolmap
 
 from visrssi.sfm.names import SfmError, in_session, reference_name
 from visrssi.sfm.planar import PlanarPriorError, level_rotation, line_spread, robust_floor_sim3
+from visrssi.sfm.settings import AlignSettings
 from visrssi.sfm.track import drivable_pieces, runs
 
 log = logging.getLogger(__name__)
@@ -82,16 +83,16 @@ def read_locations(path: Path | str) -> dict[str, np.ndarray]:
     return locations
 
 
-def ransac_options(settings: Mapping[str, Any]) -> pycolmap.RANSACOptions:
-    return pycolmap.RANSACOptions(max_error=settings["align.max_error_m"], random_seed=RANSAC_SEED)
+def ransac_options(settings: AlignSettings) -> pycolmap.RANSACOptions:
+    return pycolmap.RANSACOptions(max_error=settings.max_error_m, random_seed=RANSAC_SEED)
 
 
 def registered_references(rec: pycolmap.Reconstruction, locations: Mapping[str, np.ndarray],
-                          settings: Mapping[str, Any], session: str) -> list[str]:
+                          settings: AlignSettings, session: str) -> list[str]:
     """The surveyed references with a pose, or AlignmentError naming those that are not registered."""
     registered = sorted(n for n in locations if (img := rec.find_image_with_name(n)) is not None and img.has_pose)
     missing = sorted(set(locations) - set(registered))
-    minimum = settings["align.min_common_images"]
+    minimum = settings.min_common_images
     if len(registered) < minimum:
         raise AlignmentError(
             f"session {session}: only {len(registered)} reference images are registered "
@@ -140,19 +141,19 @@ def residual_m(rec: pycolmap.Reconstruction, sim3: pycolmap.Sim3d, locations: Ma
 
 
 def fit_sim3(rec: pycolmap.Reconstruction, track: pd.DataFrame, candidates: list[str],
-             locations: Mapping[str, np.ndarray], settings: Mapping[str, Any]) -> pycolmap.Sim3d | None:
+             locations: Mapping[str, np.ndarray], settings: AlignSettings) -> pycolmap.Sim3d | None:
     """The Sim3 that most `candidates` agree with: a 3-D one (pycolmap, RANSAC) when they do not
     stand in a line, otherwise one in the floor plane of the camera centres (`planar.py`) when
     `align.planar_prior` allows it. None when no Sim3 has `align.min_common_images` inliers;
     AlignmentError when the references and the track cannot fix one."""
     survey = np.array([locations[n] for n in candidates])
-    max_error, minimum = settings["align.max_error_m"], settings["align.min_common_images"]
+    max_error, minimum = settings.max_error_m, settings.min_common_images
     if len(candidates) >= 3 and line_spread(survey) > max_error:
         return pycolmap.align_reconstruction_to_locations(rec, candidates, survey, minimum, ransac_options(settings))
     in_line = (f"the {len(candidates)} registered reference images ({', '.join(candidates)}) stand in a line "
                f"(their surveyed centres are {line_spread(survey):.2f} m from it on average, within "
                f"align.max_error_m={max_error} m), which leaves a 3-D Sim3 free to turn about that line")
-    if not settings["align.planar_prior"]:
+    if not settings.planar_prior:
         raise AlignmentError(f"{in_line}: survey a reference image away from that line, or set "
                              "align.planar_prior: true to take the vertical from the plane the camera moves in")
     down = np.array([rec.image(i).cam_from_world().rotation.matrix()[1] for i in track["image_id"]])
@@ -167,16 +168,16 @@ def fit_sim3(rec: pycolmap.Reconstruction, track: pd.DataFrame, candidates: list
 
 def find_part(rec: pycolmap.Reconstruction, track: pd.DataFrame, free: np.ndarray, candidates: list[str],
               locations: Mapping[str, np.ndarray], shared: Mapping[str, Counter],
-              settings: Mapping[str, Any]) -> Part | None:
+              settings: AlignSettings) -> Part | None:
     """The Sim3 that most `candidates` agree with, and the drivable pieces of the `free` track rows
     that its inlier references are attached to; None when there is no such Sim3 or piece."""
-    max_error = settings["align.max_error_m"]
+    max_error = settings.max_error_m
     sim3 = fit_sim3(rec, track, candidates, locations, settings)
     if sim3 is None:
         return None
     rows = np.nonzero(free)[0]
     centres = in_world(sim3, track.loc[rows, ["cx", "cy", "cz"]].to_numpy())
-    pieces = drivable_pieces(track.loc[rows, "t_s"].to_numpy(), centres, settings["align.max_speed_m_s"], max_error)
+    pieces = drivable_pieces(track.loc[rows, "t_s"].to_numpy(), centres, settings.max_speed_m_s, max_error)
     piece_of_image = dict(zip(track.loc[rows, "image_id"], pieces))
     residual = residual_m(rec, sim3, locations, candidates)
     attached = {}
@@ -196,11 +197,11 @@ def find_part(rec: pycolmap.Reconstruction, track: pd.DataFrame, free: np.ndarra
 
 def find_parts(rec: pycolmap.Reconstruction, track: pd.DataFrame, registered: list[str],
                locations: Mapping[str, np.ndarray], shared: Mapping[str, Counter],
-               settings: Mapping[str, Any], session: str) -> list[Part]:
+               settings: AlignSettings, session: str) -> list[Part]:
     """Parts one after the other, each among the references the earlier ones left (see the module)."""
     free = np.ones(len(track), dtype=bool)
     candidates, parts = registered, []
-    while len(candidates) >= settings["align.min_common_images"]:
+    while len(candidates) >= settings.min_common_images:
         try:
             part = find_part(rec, track, free, candidates, locations, shared, settings)
         except AlignmentError as error:
@@ -214,22 +215,22 @@ def find_parts(rec: pycolmap.Reconstruction, track: pd.DataFrame, registered: li
         candidates = [n for n in candidates if n not in part.references]
     if not parts:
         raise AlignmentError(
-            f"session {session}: no Sim3 agrees with {settings['align.min_common_images']} of the registered "
-            f"reference images ({', '.join(registered)}) within align.max_error_m={settings['align.max_error_m']} m "
+            f"session {session}: no Sim3 agrees with {settings.min_common_images} of the registered "
+            f"reference images ({', '.join(registered)}) within align.max_error_m={settings.max_error_m} m "
             "on a drivable part of the track; check locations.txt for swapped or mistyped coordinates")
     return parts
 
 
 def part_rmse(part: Part, track: pd.DataFrame, shared: Mapping[str, Counter],
-              settings: Mapping[str, Any]) -> dict:
+              settings: AlignSettings) -> dict:
     """The part's RMSE over its references, without those at a joint and the worst allowed outliers."""
-    max_error = settings["align.max_error_m"]
+    max_error = settings.max_error_m
     inside = set(track.loc[part.rows, "image_id"])
     outside = set(track["image_id"]) - inside
     errors = part.residual_m
     at_joint = sorted(n for n in part.references if errors[n] > max_error and outside & set(shared[n]))
     counted = sorted((n for n in part.references if n not in at_joint), key=errors.get)
-    may_leave_out = int(settings["align.max_outlier_fraction"] * len(counted))
+    may_leave_out = int(settings.max_outlier_fraction * len(counted))
     left_out = [n for n in counted[len(counted) - may_leave_out:] if errors[n] > max_error]
     kept = [n for n in counted if n not in left_out]
     return {"rmse_m": float(np.sqrt(np.mean(np.square([errors[n] for n in kept])))),
@@ -275,7 +276,7 @@ def write_aligned(rec: pycolmap.Reconstruction, parts: list[Part], track: pd.Dat
 
 
 def align_model(rec: pycolmap.Reconstruction, locations: Mapping[str, np.ndarray], keyframes: pd.DataFrame,
-                session: str, settings: Mapping[str, Any]) -> tuple[list[Part], pd.DataFrame, dict]:
+                session: str, settings: AlignSettings) -> tuple[list[Part], pd.DataFrame, dict]:
     """The kept parts, the session track and the alignment report of a model (left as it is), or
     AlignmentError. The map step also uses it to judge a model."""
     track = session_track(rec, keyframes, session)
@@ -283,14 +284,14 @@ def align_model(rec: pycolmap.Reconstruction, locations: Mapping[str, np.ndarray
     shared = {n: shared_points(rec, rec.find_image_with_name(n).image_id) for n in registered}
     parts = find_parts(rec, track, registered, locations, shared, settings, session)
     rmses = [part_rmse(part, track, shared, settings) for part in parts]
-    max_error = settings["align.max_error_m"]
+    max_error = settings.max_error_m
     if rmses[0]["rmse_m"] > max_error:
         worst = ", ".join(f"{n} {parts[0].residual_m[n]:.3f} m"
                           for n in sorted(parts[0].references, key=parts[0].residual_m.get, reverse=True))
         raise AlignmentError(
             f"session {session}: the reference images' RMSE after alignment is {rmses[0]['rmse_m']:.3f} m, "
             f"above align.max_error_m={max_error} m, leaving out {len(rmses[0]['left_out_references'])} "
-            f"(align.max_outlier_fraction={settings['align.max_outlier_fraction']}) and "
+            f"(align.max_outlier_fraction={settings.max_outlier_fraction}) and "
             f"{len(rmses[0]['references_at_joint'])} at a joint between parts (residuals: {worst}); check the "
             "worst reference's survey in locations.txt, or whether it registered in the wrong place")
     for part, rmse in zip(parts, rmses):
@@ -308,20 +309,20 @@ def align_model(rec: pycolmap.Reconstruction, locations: Mapping[str, np.ndarray
         log.warning("session %s: %d registered images lie on no part of the track that the references "
                     "confirm and are left unregistered (first and last image of each run): %s", session,
                     report["dropped_image_count"], report["dropped_images"])
-    if report["kept_keyframe_fraction"] < settings["align.min_kept_fraction"]:
+    if report["kept_keyframe_fraction"] < settings.min_kept_fraction:
         raise AlignmentError(
             f"session {session}: only {report['kept_keyframes']} of {report['keyframes']} keyframes lie on a "
             f"part of the track that the reference images confirm, below align.min_kept_fraction="
-            f"{settings['align.min_kept_fraction']}; left out (first and last image of each run): "
+            f"{settings.min_kept_fraction}; left out (first and last image of each run): "
             f"{report['dropped_images']}. There the model jumps faster than align.max_speed_m_s="
-            f"{settings['align.max_speed_m_s']} m/s or no reference image confirms it; survey a reference image "
+            f"{settings.max_speed_m_s} m/s or no reference image confirms it; survey a reference image "
             "where those images look, re-record that stretch away from plain or close walls, or lower "
             "align.min_kept_fraction to keep the rest")
     return [part for part, _ in kept], track, report
 
 
-def align(sparse_dir: Path | str, locations_path: Path | str, keyframes_path: Path | str, session: str,
-          aligned_dir: Path | str, report_path: Path | str, settings: Mapping[str, Any]) -> dict:
+def main(sparse_dir: Path | str, locations_path: Path | str, keyframes_path: Path | str, session: str,
+         aligned_dir: Path | str, report_path: Path | str, settings: AlignSettings) -> dict:
     """Write the aligned model and the alignment report, or raise AlignmentError."""
     rec = pycolmap.Reconstruction(sparse_dir)
     parts, track, report = align_model(rec, read_locations(locations_path), pd.read_parquet(keyframes_path),

@@ -16,6 +16,8 @@ import pandas as pd
 from evo.core import metrics
 from evo.core.trajectory import PoseTrajectory3D
 
+from visrssi.trajectory.labels import TrajectorySettings, reference_at_images
+
 # The accuracy the labels must reach on the default twin (issue 4).
 TARGETS = {"registered_keyframes_min": 0.98, "median_2d_m_max": 0.05, "p95_2d_m_max": 0.15}
 
@@ -101,3 +103,12 @@ def audit(poses_path: Path | str, truth: pd.DataFrame, keyframes_path: Path | st
     table.to_parquet(table_path, index=False)
     Path(summary_path).write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def main(poses: Path | str, keyframes: Path | str, session: str, summary: Path | str, errors: Path | str,
+         settings: TrajectorySettings, truth: Path | str | None = None, trajectory: Path | str | None = None) -> dict:
+    """The audit step: against the session's own trajectory where the rule gives one, else the twin's truth."""
+    if trajectory is not None:
+        reference = reference_at_images(trajectory_path=trajectory, poses=pd.read_parquet(poses), settings=settings)
+        return audit(poses, reference, keyframes, session, summary, errors, "trajectory")
+    return audit(poses, pd.read_parquet(truth), keyframes, session, summary, errors, "truth")

@@ -14,9 +14,10 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
+from visrssi.contract.site import load_site
 from visrssi.sfm.images import check_image
 from visrssi.sfm.names import REFERENCE_DIR, in_database
-from visrssi.contract.site import load_site
+from visrssi.sfm.settings import FeatureSettings
 
 log = logging.getLogger(__name__)
 
@@ -32,18 +33,18 @@ def reader_options(camera: Mapping[str, Any] | None) -> pycolmap.ImageReaderOpti
                                        camera_params=",".join(str(p) for p in camera["params"]))
 
 
-def extraction_options(settings: Mapping[str, Any], num_threads: int) -> pycolmap.FeatureExtractionOptions:
+def extraction_options(settings: FeatureSettings, num_threads: int) -> pycolmap.FeatureExtractionOptions:
     options = pycolmap.FeatureExtractionOptions(num_threads=num_threads)
-    options.sift.max_num_features = settings["sfm.max_num_features"]
-    options.sift.first_octave = settings["sfm.first_octave"]
+    options.sift.max_num_features = settings.max_num_features
+    options.sift.first_octave = settings.first_octave
     return options
 
 
-def session_images(keyframes: pd.DataFrame, session: str, settings: Mapping[str, Any]) -> list[str]:
+def session_images(keyframes: pd.DataFrame, session: str, settings: FeatureSettings) -> list[str]:
     """Database names of the session images SfM needs: the keyframes, plus the other usable
     images when they are to be registered into the model."""
     wanted = keyframes["keyframe"]
-    if settings["keyframes.others"] == "register":
+    if settings.others == "register":
         wanted = keyframes["usable"]
     return [in_database(session, image) for image in keyframes.loc[wanted, "image"]]
 
@@ -60,8 +61,8 @@ def reference_images(raw_dir: Path, size: tuple[int, int]) -> list[str]:
     return names
 
 
-def extract(raw_dir: Path | str, session: str, keyframes_path: Path | str, database: Path | str,
-            settings: Mapping[str, Any], num_threads: int) -> dict:
+def main(raw_dir: Path | str, session: str, keyframes_path: Path | str, database: Path | str,
+         settings: FeatureSettings, num_threads: int) -> dict:
     """Write a new COLMAP database with one camera, the images and their SIFT features."""
     raw_dir, database = Path(raw_dir), Path(database)
     camera = load_site(raw_dir / "site.json").camera

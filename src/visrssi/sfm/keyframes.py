@@ -13,15 +13,15 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Any, Mapping
 
 import cv2
 import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from visrssi.sfm.images import check_image
 from visrssi.contract.site import load_site
+from visrssi.sfm.images import check_image
+from visrssi.sfm.settings import KeyframeSettings
 
 log = logging.getLogger(__name__)
 
@@ -71,18 +71,18 @@ class _FlowTracker:
         return float(np.median(np.linalg.norm((moved - self.corners)[tracked].reshape(-1, 2), axis=1)))
 
 
-def select_keyframes(images: pd.DataFrame, session_dir: Path | str, settings: Mapping[str, Any],
+def select_keyframes(images: pd.DataFrame, session_dir: Path | str, settings: KeyframeSettings,
                      expected_size: tuple[int, int] | None = None) -> pd.DataFrame:
     """One row per image of the parse table (`image`, `t`), flagged usable (with a reason if not)
     and keyframe. `settings` holds the `keyframes.*` keys; `expected_size` is the site camera's."""
     session_dir = Path(session_dir)
-    method = settings["keyframes.select"]
+    method = settings.select
     images = images.sort_values(["t", "image"]).reset_index(drop=True)
     reasons: list[str | None] = []
     keyframe = np.zeros(len(images), dtype=bool)
     tracker = _FlowTracker()
     last_keyframe_t = None
-    max_interval_ns = settings["keyframes.max_interval_s"] * 1e9
+    max_interval_ns = settings.max_interval_s * 1e9
     for i, row in enumerate(tqdm(images.itertuples(), total=len(images), desc="check images",
                                  unit="image", mininterval=2)):
         pixels, reason = check_image(session_dir / row.image, expected_size)
@@ -90,7 +90,7 @@ def select_keyframes(images: pd.DataFrame, session_dir: Path | str, settings: Ma
         if reason is not None or method != "motion":
             continue
         if (last_keyframe_t is None or row.t - last_keyframe_t >= max_interval_ns
-                or tracker.flow_px(pixels) >= settings["keyframes.min_flow_px"]):
+                or tracker.flow_px(pixels) >= settings.min_flow_px):
             keyframe[i] = True
             last_keyframe_t = row.t
             tracker.restart(pixels)
@@ -99,7 +99,7 @@ def select_keyframes(images: pd.DataFrame, session_dir: Path | str, settings: Ma
         keyframe = usable.copy()
     elif method == "time":
         usable_idx = np.flatnonzero(usable)
-        interval_ns = int(settings["keyframes.interval_s"] * 1e9)
+        interval_ns = int(settings.interval_s * 1e9)
         keyframe[usable_idx[nearest_to_grid(images["t"].to_numpy()[usable_idx], interval_ns)]] = True
     for image, reason in zip(images["image"], reasons):
         if reason is not None:
@@ -111,8 +111,8 @@ def select_keyframes(images: pd.DataFrame, session_dir: Path | str, settings: Ma
     return table.astype(KEYFRAMES_SCHEMA)
 
 
-def write_keyframes(images_table: Path | str, session_dir: Path | str, site_path: Path | str,
-                    output: Path | str, settings: Mapping[str, Any]) -> pd.DataFrame:
+def main(images_table: Path | str, session_dir: Path | str, site_path: Path | str,
+         output: Path | str, settings: KeyframeSettings) -> pd.DataFrame:
     """The rule's step: read the parse rule's image table, select, write the keyframes table."""
     camera = load_site(site_path).camera
     expected_size = (camera["width"], camera["height"]) if camera else None

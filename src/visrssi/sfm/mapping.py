@@ -20,7 +20,7 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from visrssi.sfm.align import AlignmentError, align_model, read_locations
 from visrssi.sfm.names import SfmError, database_images, in_database, in_session, is_reference
+from visrssi.sfm.settings import AlignSettings, MapSettings
 from visrssi.sfm.track import runs
 
 log = logging.getLogger(__name__)
@@ -47,10 +48,10 @@ SETTINGS_TO_TRY = ("sfm.matcher: exhaustive", "a larger sfm.overlap", "a smaller
                    "sfm.mapper: incremental or global")
 
 
-def choose_mapper(settings: Mapping[str, Any], num_keyframes: int) -> str:
-    mapper = settings["sfm.mapper"]
+def choose_mapper(settings: MapSettings, num_keyframes: int) -> str:
+    mapper = settings.mapper
     if mapper == "auto":
-        return "global" if num_keyframes > settings["sfm.global_above"] else "incremental"
+        return "global" if num_keyframes > settings.global_above else "incremental"
     return mapper
 
 
@@ -63,9 +64,9 @@ def _camera_is_known(database: Path | str) -> bool:
         db.close()
 
 
-def incremental_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: bool,
+def incremental_options(settings: MapSettings, num_threads: int, fixed_camera: bool,
                         image_names: list[str]) -> pycolmap.IncrementalPipelineOptions:
-    options = pycolmap.IncrementalPipelineOptions(num_threads=num_threads, random_seed=settings["sfm.seed"],
+    options = pycolmap.IncrementalPipelineOptions(num_threads=num_threads, random_seed=settings.seed,
                                                   image_names=image_names, **INCREMENTAL)
     for key, value in INCREMENTAL_MAPPER.items():
         setattr(options.mapper, key, value)
@@ -77,9 +78,9 @@ def incremental_options(settings: Mapping[str, Any], num_threads: int, fixed_cam
     return options
 
 
-def global_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: bool,
+def global_options(settings: MapSettings, num_threads: int, fixed_camera: bool,
                    image_names: list[str]) -> pycolmap.GlobalPipelineOptions:
-    options = pycolmap.GlobalPipelineOptions(num_threads=num_threads, random_seed=settings["sfm.seed"],
+    options = pycolmap.GlobalPipelineOptions(num_threads=num_threads, random_seed=settings.seed,
                                              image_names=image_names)
     if fixed_camera:
         ba = options.mapper.bundle_adjustment
@@ -87,15 +88,15 @@ def global_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: 
     return options
 
 
-def hierarchical_options(settings: Mapping[str, Any], num_threads: int, fixed_camera: bool, image_root: Path,
+def hierarchical_options(settings: MapSettings, num_threads: int, fixed_camera: bool, image_root: Path,
                          image_names: list[str]) -> pycolmap.HierarchicalPipelineOptions:
     """COLMAP's hierarchical mapper: overlapping chunks of `sfm.chunk_images` images (sharing
     `sfm.chunk_overlap`), each mapped incrementally with our incremental settings, then merged."""
     options = pycolmap.HierarchicalPipelineOptions(
         num_workers=num_threads, num_threads=num_threads, image_path=image_root,
         incremental_options=incremental_options(settings, 1, fixed_camera, image_names))
-    options.clustering_options.leaf_max_num_images = settings["sfm.chunk_images"]
-    options.clustering_options.image_overlap = settings["sfm.chunk_overlap"]
+    options.clustering_options.leaf_max_num_images = settings.chunk_images
+    options.clustering_options.image_overlap = settings.chunk_overlap
     return options
 
 
@@ -107,7 +108,7 @@ def refine(rec: pycolmap.Reconstruction, fixed_camera: bool, num_threads: int) -
     pycolmap.bundle_adjustment(rec, options)
 
 
-def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, settings: Mapping[str, Any],
+def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, settings: MapSettings,
                num_threads: int, image_names: list[str]) -> dict[int, pycolmap.Reconstruction]:
     """All models pycolmap finds among `image_names`, written under `work_dir/<index>/`."""
     fixed_camera = _camera_is_known(database)
@@ -133,7 +134,7 @@ def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, se
 
 
 def register_others(model_dir: Path, database: Path, image_root: Path, work_dir: Path,
-                    settings: Mapping[str, Any], num_threads: int,
+                    settings: MapSettings, num_threads: int,
                     image_names: list[str]) -> pycolmap.Reconstruction:
     """Register more images into a model while its existing poses stay fixed."""
     options = incremental_options(settings, num_threads, _camera_is_known(database), image_names)
@@ -154,14 +155,14 @@ def largest(models: dict[int, pycolmap.Reconstruction]) -> tuple[int | None, pyc
 
 
 def judge(mapper: str, rec: pycolmap.Reconstruction | None, locations: dict, keyframes: pd.DataFrame,
-          session: str, settings: Mapping[str, Any]) -> dict:
+          session: str, align: AlignSettings) -> dict:
     """How many keyframes of a model the alignment keeps on a confirmed part of the track (0 when
     the alignment fails), in how many parts, how many references agree (inliers), and the RMSE."""
     if rec is None:
         return {"mapper": mapper, "aligned_keyframes": 0, "error": "no model"}
     log.info("judging the %s model by the alignment", mapper)
     try:
-        report = align_model(rec, locations, keyframes, session, settings)[2]
+        report = align_model(rec, locations, keyframes, session, align)[2]
     except AlignmentError as error:
         log.info("the %s model does not align: %s", mapper, error)
         return {"mapper": mapper, "aligned_keyframes": 0, "error": str(error)}
@@ -181,24 +182,24 @@ def better_aligned(candidate: dict, kept: dict) -> bool:
 def with_global_fallback(models: dict[int, pycolmap.Reconstruction],
                          map_globally: Callable[[], dict[int, pycolmap.Reconstruction]], locations: dict,
                          keyframes: pd.DataFrame, num_keyframes: int, session: str,
-                         settings: Mapping[str, Any]) -> tuple[str, dict[int, pycolmap.Reconstruction], list[dict]]:
+                         align: AlignSettings) -> tuple[str, dict[int, pycolmap.Reconstruction], list[dict]]:
     """The mapper and models to keep, and the verdicts: the incremental models unless they do not
     align whole (in one part) and the global ones align better."""
-    verdicts = [judge("incremental", largest(models)[1], locations, keyframes, session, settings)]
+    verdicts = [judge("incremental", largest(models)[1], locations, keyframes, session, align)]
     if verdicts[0]["aligned_keyframes"] == num_keyframes and verdicts[0].get("parts") == 1:
         return "incremental", models, verdicts
     log.warning("session %s: the incremental model aligns %d of %d keyframes in %d part(s); mapping globally too",
                 session, verdicts[0]["aligned_keyframes"], num_keyframes, verdicts[0].get("parts", 0))
     global_models = map_globally()
-    verdicts.append(judge("global", largest(global_models)[1], locations, keyframes, session, settings))
+    verdicts.append(judge("global", largest(global_models)[1], locations, keyframes, session, align))
     if better_aligned(verdicts[1], verdicts[0]):
         return "global", global_models, verdicts
     return "incremental", models, verdicts
 
 
-def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Path | str,
-                locations_path: Path | str, session: str, sparse_dir: Path | str, report_path: Path | str,
-                settings: Mapping[str, Any], num_threads: int) -> dict:
+def main(database: Path | str, image_root: Path | str, keyframes_path: Path | str,
+         locations_path: Path | str, session: str, sparse_dir: Path | str, report_path: Path | str,
+         settings: MapSettings, num_threads: int) -> dict:
     """Map the session, write the largest model to `sparse_dir` and a report of all models."""
     database, image_root, sparse_dir = Path(database), Path(image_root), Path(sparse_dir)
     started = time.perf_counter()
@@ -222,10 +223,10 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
 
         models = map_with(mapper)
         candidates = []
-        if settings["sfm.fallback"] and mapper == "incremental":
+        if settings.fallback and mapper == "incremental":
             mapper, models, candidates = with_global_fallback(
                 models, lambda: map_with("global"), read_locations(locations_path), keyframes,
-                len(keyframe_names), session, settings)
+                len(keyframe_names), session, settings.align)
         report = {"session": session, "mapper": mapper, "keyframes": len(keyframe_names),
                   "references": len(references),
                   "models": [_counts(rec, set(keyframe_names)) for rec in models.values()],
@@ -238,9 +239,9 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
         if report["unregistered_keyframes"]:
             log.warning("session %s: keyframes not in the kept model (first and last of each run): %s", session,
                         report["unregistered_keyframes"])
-        if kept_counts["keyframes"] < settings["sfm.min_registered_fraction"] * len(keyframe_names):
-            raise SfmError(_failure(session, report, kept_counts, settings["sfm.min_registered_fraction"]))
-        if settings["keyframes.others"] == "register" and other_names:
+        if kept_counts["keyframes"] < settings.min_registered_fraction * len(keyframe_names):
+            raise SfmError(_failure(session, report, kept_counts, settings.min_registered_fraction))
+        if settings.others == "register" and other_names:
             log.info("registering the %d other images into the model", len(other_names))
             kept = register_others(work / mapper / str(kept_index), database, image_root, work / "registered",
                                    settings, num_threads, names + other_names)

@@ -16,7 +16,7 @@ import tempfile
 from collections import Counter
 from itertools import combinations
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 import pandas as pd
@@ -24,6 +24,7 @@ import pycolmap
 
 from visrssi.sfm.names import database_images, in_database, is_reference
 from visrssi.sfm.retrieval import build_vocabulary, most_similar
+from visrssi.sfm.settings import MatchSettings
 
 log = logging.getLogger(__name__)
 
@@ -32,18 +33,18 @@ OTHER_IMAGE_NEIGHBOURS = 2
 
 
 def image_pairs(keyframes: pd.DataFrame, session: str, references: list[str],
-                settings: Mapping[str, Any], similar: Mapping[str, list[str]]) -> list[tuple[str, str]]:
+                settings: MatchSettings, similar: Mapping[str, list[str]]) -> list[tuple[str, str]]:
     """The pairs to match, as database names, in a fixed order. `similar` ranks the database
     images that look most like each reference image and keyframe (`retrieval.most_similar`)."""
     table = keyframes.loc[keyframes["usable"]].sort_values(["t", "image"])
     key = table.loc[table["keyframe"]]
     key_names = keyframe_names(keyframes, session)
-    overlap = settings["sfm.overlap"]
+    overlap = settings.overlap
     pairs = [(a, b) for i, a in enumerate(key_names) for b in key_names[i + 1:i + 1 + overlap]]
     pairs += list(combinations(references, 2))
     pairs += [(ref, name) for ref in references for name in reference_partners(ref, key_names, similar, settings)]
     pairs += loop_pairs(key_names, similar, settings)
-    if settings["keyframes.others"] == "register":
+    if settings.others == "register":
         key_t = key["t"].to_numpy()
         for other in table.loc[~table["keyframe"]].itertuples():
             after = int(np.searchsorted(key_t, other.t))
@@ -59,10 +60,10 @@ def keyframe_names(keyframes: pd.DataFrame, session: str) -> list[str]:
 
 
 def reference_partners(reference: str, key_names: list[str], similar: Mapping[str, list[str]],
-                       settings: Mapping[str, Any]) -> list[str]:
+                       settings: MatchSettings) -> list[str]:
     """The keyframes a reference image is matched with: the `sfm.reference_pairs` most like it
     (in time order), or every keyframe when that is 0 or the session has no more."""
-    wanted = settings["sfm.reference_pairs"]
+    wanted = settings.reference_pairs
     if wanted == 0 or wanted >= len(key_names):
         return key_names
     keyframes = set(key_names)
@@ -71,10 +72,10 @@ def reference_partners(reference: str, key_names: list[str], similar: Mapping[st
 
 
 def loop_pairs(key_names: list[str], similar: Mapping[str, list[str]],
-               settings: Mapping[str, Any]) -> list[tuple[str, str]]:
+               settings: MatchSettings) -> list[tuple[str, str]]:
     """Each keyframe with the `sfm.loop_pairs` keyframes most like it that lie further apart in
     time than the sequential overlap, each pair once, earlier keyframe first."""
-    wanted, overlap = settings["sfm.loop_pairs"], settings["sfm.overlap"]
+    wanted, overlap = settings.loop_pairs, settings.overlap
     order = {name: i for i, name in enumerate(key_names)}
     pairs = set()
     for i, name in enumerate(key_names if wanted else []):
@@ -83,21 +84,21 @@ def loop_pairs(key_names: list[str], similar: Mapping[str, list[str]],
     return [(key_names[i], key_names[j]) for i, j in sorted(pairs)]
 
 
-def retrieve(database: Path, key_names: list[str], references: list[str], settings: Mapping[str, Any],
+def retrieve(database: Path, key_names: list[str], references: list[str], settings: MatchSettings,
              num_threads: int) -> dict[str, list[str]]:
     """The most similar images of each reference image and keyframe that the pairs need."""
-    queries = references if 0 < settings["sfm.reference_pairs"] < len(key_names) else []
-    queries = queries + (key_names if settings["sfm.loop_pairs"] else [])
+    queries = references if 0 < settings.reference_pairs < len(key_names) else []
+    queries = queries + (key_names if settings.loop_pairs else [])
     if not queries:
         return {}
     # Enough ranks that, after the references, the other images and a keyframe's own sequential
     # neighbours are passed over, the wanted number of keyframes remains.
     per_keyframe = len(database_images(database)) / len(key_names)
-    wanted = max(settings["sfm.reference_pairs"], settings["sfm.loop_pairs"] + 2 * settings["sfm.overlap"])
+    wanted = max(settings.reference_pairs, settings.loop_pairs + 2 * settings.overlap)
     num_images = int(np.ceil(wanted * per_keyframe)) + len(references)
     with tempfile.TemporaryDirectory(dir=database.parent, prefix="vocabulary-") as work:
         vocabulary = Path(work) / "vocabulary.bin"
-        build_vocabulary(database, vocabulary, settings["sfm.vocabulary_words"], settings["sfm.seed"], num_threads)
+        build_vocabulary(database, vocabulary, settings.vocabulary_words, settings.seed, num_threads)
         log.info("ranking the %d images most like each of %d images", num_images, len(queries))
         return most_similar(database, vocabulary, queries, num_images, num_threads)
 
@@ -118,28 +119,28 @@ def verification_options(seed: int) -> pycolmap.TwoViewGeometryOptions:
     return options
 
 
-def match(features_db: Path | str, keyframes_path: Path | str, session: str, database: Path | str,
-          pairs_path: Path | str, settings: Mapping[str, Any], num_threads: int) -> dict:
+def main(features_db: Path | str, keyframes_path: Path | str, session: str, database: Path | str,
+         pairs_path: Path | str, settings: MatchSettings, num_threads: int) -> dict:
     """Copy the features database to `database` and add the verified matches to it."""
     database = Path(shutil.copyfile(features_db, database))
     references = [name for name in database_images(database) if is_reference(name)]
     keyframes = pd.read_parquet(keyframes_path)
-    if settings["sfm.matcher"] == "exhaustive":
+    if settings.matcher == "exhaustive":
         pairs = list(combinations(database_images(database), 2))
     else:
         similar = retrieve(database, keyframe_names(keyframes, session), references, settings, num_threads)
         pairs = image_pairs(keyframes, session, references, settings, similar)
     write_pairs(pairs, pairs_path)
-    if settings["sfm.matcher"] == "exhaustive":
+    if settings.matcher == "exhaustive":
         log.info("matching all image pairs (%d threads)", num_threads)
         pycolmap.match_exhaustive(database, matching_options=matching_options(num_threads),
-                                  verification_options=verification_options(settings["sfm.seed"]),
+                                  verification_options=verification_options(settings.seed),
                                   device=pycolmap.Device.cpu)
     else:
         log.info("matching %d image pairs from %s (%d threads)", len(pairs), pairs_path, num_threads)
         pycolmap.match_image_pairs(database, matching_options=matching_options(num_threads),
                                    pairing_options=pycolmap.ImportedPairingOptions(match_list_path=pairs_path),
-                                   verification_options=verification_options(settings["sfm.seed"]),
+                                   verification_options=verification_options(settings.seed),
                                    device=pycolmap.Device.cpu)
     return _summary(database, references)
 

@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
 import pycolmap
 
-from visrssi.contract.poses import POSES_SCHEMA, XYZ
+from visrssi.contract.poses import POSES_SCHEMA, XYZ, write_poses
 from visrssi.sfm.names import in_session
+from visrssi.sfm.settings import PoseSettings
+from visrssi.trajectory.labels import trajectory_poses
 
 log = logging.getLogger(__name__)
 
@@ -51,14 +52,13 @@ def interpolate_by_time(t: np.ndarray, known: np.ndarray, xyz: np.ndarray, max_g
     return out, filled
 
 
-def sfm_poses(aligned_dir: Path | str, keyframes_path: Path | str, session: str,
-              settings: Mapping[str, Any]) -> pd.DataFrame:
+def sfm_poses(aligned_dir: Path | str, keyframes_path: Path | str, session: str, max_gap_s: float) -> pd.DataFrame:
     images = pd.read_parquet(keyframes_path)[["image", "t"]].sort_values(["t", "image"], ignore_index=True)
     centres = camera_centres(pycolmap.Reconstruction(aligned_dir), session)
     table = images.merge(centres, on="image", how="left")
     registered = table["x"].notna().to_numpy()
     xyz, filled = interpolate_by_time(table["t"].to_numpy(), registered, table[XYZ].to_numpy(),
-                                      settings["poses.max_gap_s"])
+                                      max_gap_s)
     table[XYZ] = xyz
     table["registered"] = registered
     table["source"] = np.select([registered, filled], ["sfm", "interpolated"], "none")
@@ -75,3 +75,18 @@ def truth_poses(truth_path: Path | str, images_path: Path | str) -> pd.DataFrame
     table["registered"] = known
     table["source"] = np.where(known, "truth", "none")
     return table.sort_values(["t", "image"], ignore_index=True).astype(POSES_SCHEMA)
+
+
+def main(output: Path | str, session: str, settings: PoseSettings, aligned: Path | str | None = None,
+         keyframes: Path | str | None = None, truth: Path | str | None = None, images: Path | str | None = None,
+         trajectory: Path | str | None = None) -> pd.DataFrame:
+    """The poses step: labels from the session's trajectory, the twin's truth or the aligned model,
+    whichever the rule's inputs hold (labels.smk chooses them per session)."""
+    if trajectory is not None:
+        table = trajectory_poses(trajectory_path=trajectory, settings=settings.trajectory)
+    elif truth is not None:
+        table = truth_poses(truth, images)
+    else:
+        table = sfm_poses(aligned, keyframes, session, settings.max_gap_s)
+    write_poses(table, output)
+    return table

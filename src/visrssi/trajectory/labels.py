@@ -18,8 +18,8 @@ from typing import ClassVar
 import numpy as np
 import pandas as pd
 
-from visrssi.core.settings import StepSettings, config_key
 from visrssi.contract.poses import POSES_SCHEMA, XYZ
+from visrssi.core.settings import StepSettings, config_key
 from visrssi.trajectory.io import TrajectoryError, read_trajectory
 
 log = logging.getLogger(__name__)

@@ -15,8 +15,8 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from visrssi.core.config import merge
 from visrssi.contract.site import FloorPlan
+from visrssi.core.config import merge
 
 WORLDS_DIR = Path(__file__).parent / "worlds"
 WALL_CLASSES = ("none", "light", "heavy")
