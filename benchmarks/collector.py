@@ -30,6 +30,7 @@ from visrssi.collector.replay import load_posts, replay
 from visrssi.core import config as pipeline_config
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.twin import writer
+from visrssi.twin.settings import TwinSessionSettings
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT / "tests"))
@@ -67,12 +68,12 @@ def make_twin(out: Path, duration_s: float) -> tuple[Path, Path]:
 
     Missed uploads and drop-outs are off, so every gateway posts once a second: 5 x 3600 POSTs.
     """
-    hour = writer.TwinSessionSettings.from_config(pipeline_config.load(overrides={"twin": {
+    hour = TwinSessionSettings.from_config(pipeline_config.load(overrides={"twin": {
         "duration_s": duration_s, "render": False,
         "radio": {"missed_upload_prob": 0.0, "dropout_rate_per_h": 0.0}}}))
     writer.write_site(hour, out / "twin")
     writer.write_session(hour, "s01", out / "twin")
-    frames = writer.TwinSessionSettings.from_config(
+    frames = TwinSessionSettings.from_config(
         pipeline_config.load(overrides={"twin": {"duration_s": 6, "render": True}}))
     writer.write_session(frames, "s01", out / "camera")
     return out / "twin", out / "camera"

@@ -42,7 +42,8 @@ def twin_config(sessions: int, minutes: float) -> dict:
 def generate(raw: Path, sessions: int, minutes: float, workers: int) -> None:
     """The twin's raw data, reused when a previous run made the same size."""
     from visrssi.contract.sessions import twin_session_ids
-    from visrssi.twin.writer import TwinSessionSettings, write_session, write_site
+    from visrssi.twin.settings import TwinSessionSettings
+    from visrssi.twin.writer import write_session, write_site
 
     marker = raw / "benchmark.json"
     size = {"sessions": sessions, "minutes": minutes}

@@ -39,6 +39,7 @@ from visrssi.core import config as pipeline_config
 from visrssi.locate.client import stream_events
 from visrssi.models.folder import FILE as SETTINGS_FILE
 from visrssi.twin import writer
+from visrssi.twin.settings import TwinSessionSettings
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO_ROOT / "tests"))
@@ -52,9 +53,9 @@ def make_twin(config_path: Path, duration_s: float) -> tuple[Path, Path]:
     """The replayed session (no images) and a short rendered one for the twin camera."""
     steady = {"missed_upload_prob": 0.0, "dropout_rate_per_h": 0.0}
     session = pipeline_config.load(config_path, {"twin": {"duration_s": duration_s, "render": False, "radio": steady}})
-    writer.write_session(writer.TwinSessionSettings.from_config(session), "s90", OUT / "twin")
+    writer.write_session(TwinSessionSettings.from_config(session), "s90", OUT / "twin")
     frames = pipeline_config.load(config_path, {"twin": {"duration_s": 4, "render": True}})
-    writer.write_session(writer.TwinSessionSettings.from_config(frames), "s01", OUT / "camera")
+    writer.write_session(TwinSessionSettings.from_config(frames), "s01", OUT / "camera")
     return OUT / "twin/sessions/s90/payloads.jsonl", OUT / "camera"
 
 

@@ -38,6 +38,7 @@ from visrssi.sfm.names import database_images, in_database, is_reference
 from visrssi.sfm.settings import (AlignSettings, FeatureSettings, KeyframeSettings, MapSettings, MatchSettings,
                                   PoseSettings)
 from visrssi.twin import writer
+from visrssi.twin.settings import TwinSessionSettings
 
 OUT = Path(__file__).parent / "out" / "sfm"
 THREADS = 2
@@ -62,7 +63,7 @@ def twin_data(name: str, overrides: dict) -> tuple[dict, Path, Path]:
     if not images.exists():
         shutil.rmtree(raw, ignore_errors=True)
         print(f"generating twin data in {raw} ...", flush=True)
-        twin = writer.TwinSessionSettings.from_config(cfg)
+        twin = TwinSessionSettings.from_config(cfg)
         writer.write_site(twin, raw, threads=THREADS)
         writer.write_session(twin, "s01", raw, threads=THREADS)
         session = raw / "sessions" / "s01"

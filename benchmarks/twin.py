@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 
 from visrssi.core import config
 from visrssi.twin import writer
+from visrssi.twin.settings import TwinSessionSettings
 
 
 def timed(fn, *args, **kwargs) -> float:
@@ -48,7 +49,7 @@ def fingerprints(twin: writer.Twin, session: str, unheard_dbm: float = -105.0):
 
 
 def knn_difficulty(k: int = 5) -> tuple[float, float]:
-    twin = writer.Twin(writer.TwinSessionSettings.from_config(
+    twin = writer.Twin(TwinSessionSettings.from_config(
         config.load(overrides={"twin": {"duration_s": 1800.0, "render": False}})))
     train_x, train_y = fingerprints(twin, "s01")
     test_x, test_y = fingerprints(twin, "s02")
@@ -65,7 +66,7 @@ def main() -> None:
     args = parser.parse_args()
     cv2.setNumThreads(1)
 
-    twin = writer.Twin(writer.TwinSessionSettings.from_config(config.load()))
+    twin = writer.Twin(TwinSessionSettings.from_config(config.load()))
     atlas_s = timed(lambda: twin.renderer)
     plan = writer.plan_session(twin, "s01")
     poses = plan.frame_poses(twin.world.camera_height)[: args.frames]
@@ -83,7 +84,7 @@ def main() -> None:
           f"{'met' if frame_s <= 0.150 else 'MISSED'})")
 
     with tempfile.TemporaryDirectory() as tmp:
-        paper = writer.TwinSessionSettings.from_config(
+        paper = TwinSessionSettings.from_config(
             config.load(overrides={"twin": {"duration_s": 1800.0, "render": False}}))
         payload_s = timed(writer.write_session, paper, "s01", tmp)
         lines = sum(1 for _ in open(f"{tmp}/sessions/s01/payloads.jsonl"))

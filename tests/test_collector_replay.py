@@ -22,6 +22,7 @@ from visrssi.collector.settings import validate
 from visrssi.core import config as pipeline_config
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.twin import writer
+from visrssi.twin.settings import TwinSessionSettings
 
 TOKENS = {g["name"]: g["token"] for g in GATEWAYS}
 MAC1, MAC2 = GATEWAYS[0]["mac"], GATEWAYS[1]["mac"]
@@ -110,7 +111,7 @@ def test_a_session_replayed_through_the_service_parses_to_the_same_readings(tmp_
 @pytest.mark.e2e
 def test_a_twin_session_replayed_through_the_service_gives_the_twin_readings(tmp_path):
     """Done-when test: twin -> `visrssi replay` -> `visrssi collect` (twin camera) -> parse."""
-    twin = writer.TwinSessionSettings.from_config(
+    twin = TwinSessionSettings.from_config(
         pipeline_config.load(overrides={"twin": {"duration_s": 10, "render": True}}))
     twin_raw, collected = tmp_path / "twin", tmp_path / "collected"
     writer.write_session(twin, "s01", twin_raw)

@@ -15,7 +15,8 @@ from visrssi.parse import ParseSettings, parse_session
 from visrssi.provenance import dag
 from conftest import REPO_ROOT
 from visrssi.report.filters import _approaching, _lag_s, with_truth
-from visrssi.twin.writer import Twin, TwinSessionSettings, write_session
+from visrssi.twin.settings import TwinSessionSettings
+from visrssi.twin.writer import Twin, write_session
 
 from conftest import built_copy, defaults, run
 

@@ -23,6 +23,7 @@ from visrssi.models.train import predict
 from visrssi.parse import ParseSettings, parse_session, write_result
 from visrssi.sfm.poses import truth_poses
 from visrssi.twin import writer
+from visrssi.twin.settings import TwinSessionSettings
 
 # The tiny twin's test segments are shorter than the recurrent models' 15-20 s windows, so no test
 # window of theirs has the full history that locate gives; those are compared on s03 below.
@@ -74,7 +75,7 @@ def test_on_a_session_never_trained_on_locate_matches_the_pipelines_own_chain(ti
     then evaluated, against `visrssi locate` with nothing but the model folder."""
     config = pipeline_config.load(tiny_run.path("config.yaml"), {"twin": {"render": False}})
     raw = tmp_path / "raw"
-    writer.write_session(writer.TwinSessionSettings.from_config(config), "s03", raw)
+    writer.write_session(TwinSessionSettings.from_config(config), "s03", raw)
     parsed = parse_session(raw / "sessions/s03/payloads.jsonl", raw / "sessions/s03/session.json",
                            tiny_run.path("data/raw/site.json"), ParseSettings.from_config(config))
     out = {k: tmp_path / f"{k}.parquet" for k in ("readings", "quarantine", "images")}

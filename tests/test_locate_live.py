@@ -28,6 +28,7 @@ from visrssi.locate.live import LiveLocator
 from visrssi.locate.model import LocatingModel
 from visrssi.locate.offline import locate
 from visrssi.twin import writer
+from visrssi.twin.settings import TwinSessionSettings
 
 pytestmark = pytest.mark.e2e  # every test here shares the collector serving a tiny-twin model
 
@@ -61,7 +62,7 @@ def live(tiny_run, tmp_path_factory):
     tiny twin's two-epoch networks barely leave the room's centre, and the dots must visibly move."""
     root = tmp_path_factory.mktemp("live")
     config = pipeline_config.load(tiny_run.path("config.yaml"), {"twin": {"render": False, "duration_s": SESSION_S}})
-    writer.write_session(writer.TwinSessionSettings.from_config(config), "s03", root / "twin")
+    writer.write_session(TwinSessionSettings.from_config(config), "s03", root / "twin")
     site = json.loads(tiny_run.path("data/raw/site.json").read_text())
     settings = live_settings(root, site, tiny_run.path("results/models/knn"))
     service = ServiceProcess.collector(write_settings(root / "collector.yaml", settings))

@@ -10,7 +10,7 @@ from visrssi.core.settings import StepSettings, config_key
 from visrssi.dataset.split import SplitSettings
 from visrssi.dataset.window import WindowSettings
 from visrssi.sfm.settings import AlignSettings, MapSettings, PoseSettings
-from visrssi.twin.writer import TwinSessionSettings, TwinSiteSettings
+from visrssi.twin.settings import TwinSessionSettings, TwinSiteSettings
 
 DEFAULTS = config.validate({})
 

@@ -6,6 +6,7 @@ from scipy import stats
 
 from visrssi.core import config
 from visrssi.twin import writer
+from visrssi.twin.settings import TwinSessionSettings
 
 # Switch off everything but the part under test, so a check measures that part alone. The
 # gateways' duplicate filter is off too: these checks look at every advertisement heard.
@@ -16,7 +17,7 @@ QUIET = {"shadowing_sigma_db": 0.0, "heading_loss_db": 0.0, "rician_k_db": 20.0,
 def run(radio=None, duration=300.0, session="s01", seed=7):
     cfg = config.load(overrides={"twin": {"seed": seed, "duration_s": duration, "render": False,
                                           "radio": radio or {}}})
-    twin = writer.Twin(writer.TwinSessionSettings.from_config(cfg))
+    twin = writer.Twin(TwinSessionSettings.from_config(cfg))
     plan = writer.plan_session(twin, session)
     rec = plan.receptions
     return twin, plan, rec

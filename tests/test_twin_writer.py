@@ -11,6 +11,7 @@ import pytest
 
 from visrssi.core import config
 from visrssi.twin import writer
+from visrssi.twin.settings import TwinSessionSettings
 
 ISO_MS = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z$")
 ISO_ANY = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d{3})?Z$")
@@ -20,7 +21,7 @@ SIFT_FLOOR = 150
 
 
 def twin_settings(**twin):
-    return writer.TwinSessionSettings.from_config(config.load(overrides={"twin": twin}))
+    return TwinSessionSettings.from_config(config.load(overrides={"twin": twin}))
 
 
 def parse_iso(text):

@@ -2,11 +2,7 @@
 # same files a collector records. With `source: recorded` these rules do not exist and RAW is
 # used as the user provides it.
 
-# Every twin key a session reads, except `twin.sessions`: adding sessions never changes old ones.
-TWIN_SESSION_KEYS = (
-    "twin.seed", "twin.duration_s", "twin.camera_hz", "twin.world", "twin.world_overrides",
-    "twin.render", "twin.camera", "twin.degrade", "twin.robot", "twin.radio",
-)
+from visrssi.twin.settings import TwinSessionSettings, TwinSiteSettings
 
 if config["source"] == "twin":
 
@@ -16,8 +12,7 @@ if config["source"] == "twin":
             reference_images=directory(f"{RAW}/reference/images"),
             locations=f"{RAW}/reference/locations.txt",
         params:
-            settings=settings("twin.seed", "twin.world", "twin.world_overrides", "twin.camera",
-                              "twin.degrade"),
+            settings=settings(*TwinSiteSettings.config_keys()),
         log:
             "results/logs/twin_site/twin_site.log",
         benchmark:
@@ -39,7 +34,7 @@ if config["source"] == "twin":
             truth=f"{RAW}/truth/{{session}}.parquet",
             rssi_truth=f"{RAW}/truth/rssi/{{session}}.parquet",
         params:
-            settings=settings(*TWIN_SESSION_KEYS),
+            settings=settings(*TwinSessionSettings.config_keys()),
         log:
             "results/logs/twin_session/{session}.log",
         benchmark:

@@ -1,7 +1,8 @@
 from pathlib import Path
 
 from visrssi.core.logs import to_log_file
-from visrssi.twin.writer import TwinSessionSettings, write_session
+from visrssi.twin.settings import TwinSessionSettings
+from visrssi.twin.writer import write_session
 
 with to_log_file(snakemake.log[0]):
     write_session(

@@ -1,7 +1,8 @@
 from pathlib import Path
 
 from visrssi.core.logs import to_log_file
-from visrssi.twin.writer import TwinSiteSettings, write_site
+from visrssi.twin.settings import TwinSiteSettings
+from visrssi.twin.writer import write_site
 
 with to_log_file(snakemake.log[0]):
     write_site(

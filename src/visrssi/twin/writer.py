@@ -19,7 +19,7 @@ import re
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any, ClassVar, Mapping
+from typing import Any, Mapping
 
 import cv2
 import numpy as np
@@ -27,11 +27,11 @@ import pandas as pd
 from tqdm import tqdm
 
 from visrssi.contract.sessions import twin_session_ids
-from visrssi.core.settings import StepSettings
 from visrssi.twin.degrade import Degrader, FrameMotion, session_exposure
 from visrssi.twin.payloads import payload_lines
 from visrssi.twin.radio import Receptions, SiteRadio, Uploads, simulate, site_radio
 from visrssi.twin.render import Camera, Renderer
+from visrssi.twin.settings import TwinSessionSettings, TwinSiteSettings
 from visrssi.twin.trajectory import Trajectory, walk
 from visrssi.twin.world import World, load_world
 
@@ -39,29 +39,6 @@ log = logging.getLogger(__name__)
 
 FIRST_SESSION_START = np.datetime64("2026-12-01T09:00:00", "ns")
 STILL = FrameMotion(0.0, 0.0, 0.0, (1.0, 1.0, 1.0))
-
-
-@dataclass(frozen=True)
-class TwinSiteSettings(StepSettings):
-    """The twin keys the site (site.json, reference images) reads."""
-
-    section: ClassVar[str] = "twin"
-    seed: int
-    world: str
-    world_overrides: Mapping[str, Any]
-    camera: Mapping[str, Any]
-    degrade: Mapping[str, Any]
-
-
-@dataclass(frozen=True)
-class TwinSessionSettings(TwinSiteSettings):
-    """Every twin key a session reads: all but `twin.sessions`, so adding sessions changes no old one."""
-
-    duration_s: float
-    camera_hz: float
-    render: bool
-    robot: Mapping[str, Any]
-    radio: Mapping[str, Any]
 
 
 class Twin:
