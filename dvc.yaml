@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 245f371a58a9'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 74bcd157e8be'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -20,17 +20,21 @@ stages:
       - results/dataset/train.parquet
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
-      - src/visrssi/__init__.py
-      - src/visrssi/config.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/site.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
-      - src/visrssi/locate/__init__.py
-      - src/visrssi/locate/recorded.py
-      - src/visrssi/logs.py
+      - src/visrssi/dataset/normalize.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
+      - src/visrssi/models/folder.py
       - src/visrssi/models/fused_lstm.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
@@ -39,9 +43,6 @@ stages:
       - src/visrssi/models/sequences.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
-      - src/visrssi/paths.py
-      - src/visrssi/settings.py
-      - src/visrssi/site.py
       params:
       - config.yaml:
         - filter.method
@@ -71,19 +72,28 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules align -- results/sfm/${item}/aligned
-        results/align/${item}.json  # deps 289d0401f86e'
+        results/align/${item}.json  # deps e628e4ac2ca6'
       deps:
       - data/raw/reference/locations.txt
       - results/sfm/${item}/keyframes.parquet
       - results/sfm/${item}/sparse
       - workflow/scripts/sfm_align.py
-      - src/visrssi/__init__.py
-      - src/visrssi/logs.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/poses.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/planar.py
+      - src/visrssi/sfm/settings.py
       - src/visrssi/sfm/track.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -102,21 +112,21 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
-        results/sfm/${item}/audit.parquet  # deps b99cdbfcc866'
+        results/sfm/${item}/audit.parquet  # deps 820501834fc1'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_audit.py
-      - src/visrssi/__init__.py
-      - src/visrssi/config.py
-      - src/visrssi/logs.py
-      - src/visrssi/paths.py
-      - src/visrssi/settings.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/poses.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/audit.py
-      - src/visrssi/sfm/names.py
-      - src/visrssi/sfm/poses.py
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
@@ -130,7 +140,7 @@ stages:
           persist: true
   dataset_plots:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_plots -- results/dataset/split_histograms.png
-      results/dataset/rssi_maps.png  # deps d22ac77dba0f'
+      results/dataset/rssi_maps.png  # deps eff99bf7fa01'
     deps:
     - data/raw/site.json
     - results/dataset/split.json
@@ -138,13 +148,14 @@ stages:
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
     - workflow/scripts/dataset_plots.py
-    - src/visrssi/__init__.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/logs.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
-    - src/visrssi/logs.py
-    - src/visrssi/site.py
     outs:
     - results/dataset/split_histograms.png:
         persist: true
@@ -152,7 +163,7 @@ stages:
         persist: true
   export:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/csv/train.csv
-      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/stats.json  # deps d5ac81620bea'
+      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/stats.json  # deps 3b5ae3a7d667'
     deps:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
@@ -162,15 +173,15 @@ stages:
     - results/poses/s01.parquet
     - results/poses/s02.parquet
     - workflow/scripts/dataset_export.py
-    - src/visrssi/__init__.py
-    - src/visrssi/config.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/export.py
     - src/visrssi/dataset/io.py
-    - src/visrssi/logs.py
-    - src/visrssi/paths.py
-    - src/visrssi/settings.py
     params:
     - config.yaml:
       - window.seconds
@@ -189,20 +200,29 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules features -- results/sfm/${item}/features.db  #
-        deps 3332eb0b23da'
+        deps b18118d65993'
       deps:
       - data/raw/reference/images
       - data/raw/sessions/${item}/images
       - data/raw/site.json
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_features.py
-      - src/visrssi/__init__.py
-      - src/visrssi/logs.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/poses.py
+      - src/visrssi/contract/site.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/features.py
       - src/visrssi/sfm/images.py
       - src/visrssi/sfm/names.py
-      - src/visrssi/site.py
+      - src/visrssi/sfm/settings.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - keyframes.others
@@ -218,15 +238,15 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules filter -- results/filtered/${item}.parquet  #
-        deps ef0e073b4b58'
+        deps fdb18a5b8675'
       deps:
       - results/readings/${item}.parquet
       - workflow/scripts/dataset_filter.py
-      - src/visrssi/__init__.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/logs.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
-      - src/visrssi/logs.py
       params:
       - config.yaml:
         - filter.method
@@ -240,19 +260,19 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules interpolate -- results/filled/${item}.parquet
-        results/interpolate/${item}.json  # deps 06022f9e0056'
+        results/interpolate/${item}.json  # deps b0d3ce4f4355'
       deps:
       - results/windows/${item}.parquet
       - workflow/scripts/dataset_interpolate.py
-      - src/visrssi/__init__.py
-      - src/visrssi/config.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/interpolate.py
       - src/visrssi/dataset/io.py
-      - src/visrssi/logs.py
-      - src/visrssi/paths.py
-      - src/visrssi/settings.py
       params:
       - config.yaml:
         - interpolate.max_gap_s
@@ -267,18 +287,27 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules keyframes -- results/sfm/${item}/keyframes.parquet  #
-        deps a34209339062'
+        deps 1781181b5641'
       deps:
       - data/raw/sessions/${item}/images
       - data/raw/site.json
       - results/images/${item}.parquet
       - workflow/scripts/sfm_keyframes.py
-      - src/visrssi/__init__.py
-      - src/visrssi/logs.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/poses.py
+      - src/visrssi/contract/site.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/images.py
       - src/visrssi/sfm/keyframes.py
-      - src/visrssi/site.py
+      - src/visrssi/sfm/settings.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - keyframes.interval_s
@@ -292,21 +321,30 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules map -- results/sfm/${item}/sparse
-        results/sfm/${item}/map.json  # deps 62cc20999ad2'
+        results/sfm/${item}/map.json  # deps 987d3b1f7275'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
       - results/sfm/${item}/database.db
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_map.py
-      - src/visrssi/__init__.py
-      - src/visrssi/logs.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/poses.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/mapping.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/planar.py
+      - src/visrssi/sfm/settings.py
       - src/visrssi/sfm/track.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -331,17 +369,26 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules match -- results/sfm/${item}/database.db
-        results/sfm/${item}/pairs.txt  # deps 88dc045de6a9'
+        results/sfm/${item}/pairs.txt  # deps 792dcfcb95d7'
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_match.py
-      - src/visrssi/__init__.py
-      - src/visrssi/logs.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/poses.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/matching.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/retrieval.py
+      - src/visrssi/sfm/settings.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - keyframes.others
@@ -358,18 +405,18 @@ stages:
           persist: true
   normalize:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules normalize -- results/dataset/train.parquet
-      results/dataset/val.parquet results/dataset/test.parquet results/dataset/norm.json  # deps e5c314a6bcd6'
+      results/dataset/val.parquet results/dataset/test.parquet results/dataset/norm.json  # deps 9acc3af64ddf'
     deps:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
     - workflow/scripts/dataset_normalize.py
-    - src/visrssi/__init__.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/logs.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
-    - src/visrssi/logs.py
     outs:
     - results/dataset/train.parquet:
         persist: true
@@ -386,22 +433,23 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
         results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps 4c9a6121b680'
+        deps 88c31fabd249'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
       - data/raw/site.json
       - workflow/scripts/parse.py
-      - src/visrssi/__init__.py
-      - src/visrssi/config.py
-      - src/visrssi/logs.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/site.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/parse/__init__.py
       - src/visrssi/parse/checks.py
       - src/visrssi/parse/decode.py
       - src/visrssi/parse/reasons.py
-      - src/visrssi/paths.py
-      - src/visrssi/settings.py
-      - src/visrssi/site.py
       params:
       - config.yaml:
         - parse
@@ -420,49 +468,51 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps 7c433d49c867'
+        deps c45abbdab8fc'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_poses.py
-      - src/visrssi/__init__.py
-      - src/visrssi/config.py
-      - src/visrssi/logs.py
-      - src/visrssi/paths.py
-      - src/visrssi/settings.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/poses.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
+      - src/visrssi/sfm/settings.py
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
         - poses.max_gap_s
-        - poses.source
         - window.seconds
       outs:
       - results/poses/${item}.parquet:
           persist: true
   report_ablation:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_ablation -- results/report/ablation.csv
-      results/report/ablation.md results/report/ablation.png  # deps 43ae56c9fbab'
+      results/report/ablation.md results/report/ablation.png  # deps ec1111042a94'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
     - results/ablation/train_75/metrics.json
     - results/models/per_gateway_lstm/metrics.json
     - workflow/scripts/report_ablation.py
-    - src/visrssi/__init__.py
-    - src/visrssi/config.py
-    - src/visrssi/logs.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
-    - src/visrssi/paths.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
-    - src/visrssi/settings.py
     outs:
     - results/report/ablation.csv:
         persist: true
@@ -476,17 +526,23 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_audit -- results/report/audit/${item}.png  #
-        deps 899a049391bc'
+        deps 21052fb7da44'
       deps:
       - results/sfm/${item}/audit.json
       - results/sfm/${item}/audit.parquet
       - workflow/scripts/report_audit.py
-      - src/visrssi/__init__.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/poses.py
+      - src/visrssi/contract/site.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/plots.py
-      - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/report/__init__.py
@@ -496,14 +552,17 @@ stages:
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/planar.py
+      - src/visrssi/sfm/settings.py
       - src/visrssi/sfm/track.py
-      - src/visrssi/site.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       outs:
       - results/report/audit/${item}.png:
           persist: true
   report_filters:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_filters -- results/report/filters.csv
-      results/report/filters.md results/report/filters.png  # deps 87b021699b5f'
+      results/report/filters.md results/report/filters.png  # deps 691241fee747'
     deps:
     - data/raw/site.json
     - data/raw/truth/rssi/s01.parquet
@@ -511,21 +570,22 @@ stages:
     - results/readings/s01.parquet
     - results/readings/s02.parquet
     - workflow/scripts/report_filters.py
-    - src/visrssi/__init__.py
-    - src/visrssi/config.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/filters.py
     - src/visrssi/dataset/io.py
-    - src/visrssi/logs.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
-    - src/visrssi/paths.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/filters.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
-    - src/visrssi/settings.py
-    - src/visrssi/site.py
     params:
     - config.yaml:
       - filter.causal
@@ -544,7 +604,7 @@ stages:
         persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps 977e64d38ff1'
+      results/report/models.md results/report/rec_curves.png  # deps e81d866e3d7f'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
@@ -567,16 +627,16 @@ stages:
     - results/models/transformer/metrics.json
     - results/models/transformer/rec.csv
     - workflow/scripts/report_models.py
-    - src/visrssi/__init__.py
-    - src/visrssi/config.py
-    - src/visrssi/logs.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
-    - src/visrssi/paths.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
-    - src/visrssi/settings.py
     params:
     - config.yaml:
       - models
@@ -589,21 +649,21 @@ stages:
         persist: true
   report_training_size:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_training_size -- results/report/training_size.rst  #
-      deps 40a7b7c96e89'
+      deps 61c93ba4fba2'
     deps:
     - results/report/ablation.csv
     - results/report/models.csv
     - workflow/scripts/report_training_size.py
-    - src/visrssi/__init__.py
-    - src/visrssi/config.py
-    - src/visrssi/logs.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
-    - src/visrssi/paths.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/tables.py
     - src/visrssi/report/training_size.py
-    - src/visrssi/settings.py
     outs:
     - results/report/training_size.rst:
         persist: true
@@ -613,19 +673,25 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_trajectory -- results/report/trajectories/${item}.png  #
-        deps e47a7c95cc1f'
+        deps 4ecf9cac9ece'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
       - workflow/scripts/report_trajectory.py
-      - src/visrssi/__init__.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/poses.py
+      - src/visrssi/contract/site.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/plots.py
-      - src/visrssi/logs.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/report/__init__.py
@@ -635,28 +701,31 @@ stages:
       - src/visrssi/sfm/align.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/planar.py
+      - src/visrssi/sfm/settings.py
       - src/visrssi/sfm/track.py
-      - src/visrssi/site.py
+      - src/visrssi/trajectory/__init__.py
+      - src/visrssi/trajectory/io.py
+      - src/visrssi/trajectory/labels.py
       outs:
       - results/report/trajectories/${item}.png:
           persist: true
   split:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules split -- results/dataset/split/train.parquet
       results/dataset/split/val.parquet results/dataset/split/test.parquet results/dataset/split.json  #
-      deps 7e40d1545757'
+      deps f10584e77367'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
     - workflow/scripts/dataset_split.py
-    - src/visrssi/__init__.py
-    - src/visrssi/config.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/split.py
-    - src/visrssi/logs.py
-    - src/visrssi/paths.py
-    - src/visrssi/settings.py
     params:
     - config.yaml:
       - split
@@ -684,7 +753,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 245f371a58a9'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 74bcd157e8be'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -692,17 +761,21 @@ stages:
       - results/dataset/train.parquet
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
-      - src/visrssi/__init__.py
-      - src/visrssi/config.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/site.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
-      - src/visrssi/locate/__init__.py
-      - src/visrssi/locate/recorded.py
-      - src/visrssi/logs.py
+      - src/visrssi/dataset/normalize.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
+      - src/visrssi/models/folder.py
       - src/visrssi/models/fused_lstm.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
@@ -711,9 +784,6 @@ stages:
       - src/visrssi/models/sequences.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
-      - src/visrssi/paths.py
-      - src/visrssi/settings.py
-      - src/visrssi/site.py
       params:
       - config.yaml:
         - filter.method
@@ -744,22 +814,24 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
         data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet
-        data/raw/truth/rssi/${item}.parquet  # deps df78cf2f90ed'
+        data/raw/truth/rssi/${item}.parquet  # deps 79004e965ae5'
       deps:
       - workflow/scripts/twin_session.py
-      - src/visrssi/__init__.py
-      - src/visrssi/config.py
-      - src/visrssi/logs.py
-      - src/visrssi/paths.py
-      - src/visrssi/sessions.py
-      - src/visrssi/settings.py
-      - src/visrssi/site.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/sessions.py
+      - src/visrssi/contract/site.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/twin/__init__.py
       - src/visrssi/twin/degrade.py
       - src/visrssi/twin/payloads.py
       - src/visrssi/twin/processes.py
       - src/visrssi/twin/radio.py
       - src/visrssi/twin/render.py
+      - src/visrssi/twin/settings.py
       - src/visrssi/twin/textures.py
       - src/visrssi/twin/trajectory.py
       - src/visrssi/twin/world.py
@@ -784,22 +856,24 @@ stages:
           persist: true
   twin_site:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
-      data/raw/reference/locations.txt  # deps 7cd108f61b5e'
+      data/raw/reference/locations.txt  # deps 37c1c7693443'
     deps:
     - workflow/scripts/twin_site.py
-    - src/visrssi/__init__.py
-    - src/visrssi/config.py
-    - src/visrssi/logs.py
-    - src/visrssi/paths.py
-    - src/visrssi/sessions.py
-    - src/visrssi/settings.py
-    - src/visrssi/site.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/sessions.py
+    - src/visrssi/contract/site.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/twin/__init__.py
     - src/visrssi/twin/degrade.py
     - src/visrssi/twin/payloads.py
     - src/visrssi/twin/processes.py
     - src/visrssi/twin/radio.py
     - src/visrssi/twin/render.py
+    - src/visrssi/twin/settings.py
     - src/visrssi/twin/textures.py
     - src/visrssi/twin/trajectory.py
     - src/visrssi/twin/world.py
@@ -821,22 +895,23 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules window -- results/windows/${item}.parquet  #
-        deps 50cad673cdf7'
+        deps 395deacdce81'
       deps:
       - data/raw/site.json
       - results/filtered/${item}.parquet
       - results/poses/${item}.parquet
       - workflow/scripts/dataset_window.py
-      - src/visrssi/__init__.py
-      - src/visrssi/config.py
+      - src/visrssi/contract/__init__.py
+      - src/visrssi/contract/site.py
+      - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
+      - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/window.py
-      - src/visrssi/logs.py
-      - src/visrssi/paths.py
-      - src/visrssi/settings.py
-      - src/visrssi/site.py
       params:
       - config.yaml:
         - interpolate.max_gap_s
