@@ -29,12 +29,11 @@ from visrssi.collector import settings as collector_settings
 from visrssi.collector.replay import load_posts, replay
 from visrssi.core import config as pipeline_config
 from visrssi.parse import ParseSettings, parse_session
+from visrssi.testing.service import READY_MARK, ServiceProcess
 from visrssi.twin import writer
 from visrssi.twin.settings import TwinSessionSettings
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO_ROOT / "tests"))
-from service_process import READY_MARK, ServiceProcess  # noqa: E402  (the tests' child-process runner)
 
 OUT = Path(__file__).resolve().parent / "out" / "collector"
 

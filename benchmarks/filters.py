@@ -3,7 +3,7 @@ does to every model's test error, on the twin and on the shared real recording (
 
 1. Signal (twin): per filter variant, RMSE to the noise-free mean and to the shadowed mean, lag,
    error on approach (visrssi.report.filters) and the cost per reading, as a ratio to the causal
-   moving average timed in turn with it (benchmarks/interleaved.py).
+   moving average timed in turn with it (visrssi.testing.timing).
 2. Models (twin, then real): the real workflow in one work folder per data source; for each
    `filter.method` (in its configured variant) only the filter and what follows it rerun, and each
    model's test error is printed as a ratio to the same model unfiltered.
@@ -34,9 +34,8 @@ from visrssi.core import config as visrssi_config
 from visrssi.dataset.filters import METHODS, apply_filter
 from visrssi.models.catalogue import MODELS
 from visrssi.report import filters as compare
+from visrssi.testing.timing import fastest_per_call
 
-sys.path.insert(0, str(Path(__file__).parent))
-from interleaved import fastest_per_call  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 

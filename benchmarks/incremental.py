@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -25,9 +24,7 @@ from pathlib import Path
 import yaml
 
 from visrssi.core.config import merge
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from conftest import TINY_CONFIG, project_copy, run  # noqa: E402  (the tests' project copy)
+from visrssi.testing.project import TINY_CONFIG, project_copy, run
 
 
 def timed(command: list[str], root: Path) -> float:

@@ -38,12 +38,11 @@ from visrssi.collector.replay import load_posts, replay
 from visrssi.core import config as pipeline_config
 from visrssi.locate.client import stream_events
 from visrssi.models.folder import FILE as SETTINGS_FILE
+from visrssi.testing.service import ServiceProcess
 from visrssi.twin import writer
 from visrssi.twin.settings import TwinSessionSettings
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO_ROOT / "tests"))
-from service_process import ServiceProcess  # noqa: E402  (the tests' child-process runner)
 
 OUT = Path(__file__).resolve().parent / "out" / "locate"
 READER_TOKEN = secrets.token_urlsafe(24)

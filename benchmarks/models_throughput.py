@@ -21,12 +21,12 @@ import pandas as pd
 import torch
 from torch import nn
 
-from interleaved import fastest_per_call  # benchmarks/interleaved.py, beside this script
 from visrssi.core import config
 from visrssi.models import nets, separate_lstms
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.sequences import Windows
 from visrssi.models.train import Localiser, TrainSettings, _train_epoch, make_deterministic
+from visrssi.testing.timing import fastest_per_call
 
 GATEWAYS = 5
 # 7 sessions x 600 s x 3 target beacons x 70 % train

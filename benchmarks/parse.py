@@ -18,10 +18,10 @@ import json
 import numpy as np
 import pandas as pd
 
-from interleaved import fastest  # benchmarks/interleaved.py, beside this script
 from visrssi.contract.site import Beacon, Gateway, Site
 from visrssi.core import config
 from visrssi.parse import ParseSettings, parse_lines
+from visrssi.testing.timing import fastest
 
 START = pd.Timestamp("2026-12-01T10:00:00Z")
 

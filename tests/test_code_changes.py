@@ -13,9 +13,8 @@ from pathlib import Path
 import pytest
 
 from visrssi.provenance.dvc_yaml import stage_name
+from visrssi.testing.project import NOTHING_TO_DO, built_copy, dag, dvc_is_clean, ran, run, with_downstream
 
-from conftest import built_copy, run
-from test_incremental import NOTHING_TO_DO, dag, dvc_is_clean, ran, with_downstream
 
 pytestmark = pytest.mark.e2e
 

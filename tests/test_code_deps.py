@@ -4,8 +4,7 @@ from pathlib import Path
 
 from visrssi.provenance.code_deps import module_deps
 from visrssi.provenance.dag import snakemake_jobs
-
-from conftest import REPO_ROOT
+from visrssi.testing.project import REPO_ROOT
 
 
 def package(tmp_path: Path) -> Path:

@@ -9,8 +9,8 @@ import cv2
 import numpy as np
 import pytest
 
-from collector_fixtures import write_camera_session
 from visrssi.collector.camera import CameraError, OpenCVCamera, TwinCamera, encode_jpeg, open_camera
+from visrssi.testing.collector import write_camera_session
 
 
 def test_opencv_backend_reads_frames_from_a_capture_source(tmp_path):

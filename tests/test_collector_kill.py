@@ -6,9 +6,9 @@ import asyncio
 import json
 from collections import Counter
 
-from collector_fixtures import GATEWAYS, collector_settings_for, write_settings
-from service_process import ServiceProcess
 from visrssi.collector.replay import Post, replay
+from visrssi.testing.collector import GATEWAYS, collector_settings_for, write_settings
+from visrssi.testing.service import ServiceProcess
 
 TOKENS = {g["name"]: g["token"] for g in GATEWAYS}
 

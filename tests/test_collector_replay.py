@@ -14,13 +14,13 @@ from pathlib import Path
 import cv2
 import pytest
 
-from collector_fixtures import GATEWAYS, collector_settings_for, minew_body, write_settings
-from conftest import defaults
-from service_process import ServiceProcess
 from visrssi.collector.replay import Post, load_posts, replay
 from visrssi.collector.settings import validate
 from visrssi.core import config as pipeline_config
 from visrssi.parse import ParseSettings, parse_session
+from visrssi.testing.collector import GATEWAYS, collector_settings_for, minew_body, write_settings
+from visrssi.testing.project import defaults
+from visrssi.testing.service import ServiceProcess
 from visrssi.twin import writer
 from visrssi.twin.settings import TwinSessionSettings
 

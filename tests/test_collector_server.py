@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from aiohttp.test_utils import TestClient, TestServer
 
-from collector_fixtures import GATEWAYS, STATIC, collector_settings_for, minew_body
-from conftest import defaults
 from visrssi.collector.camera import Camera, CameraError
 from visrssi.collector.server import Collector
 from visrssi.collector.settings import CollectorSettings
 from visrssi.parse import ParseSettings, parse_session
+from visrssi.testing.collector import GATEWAYS, STATIC, collector_settings_for, minew_body
+from visrssi.testing.project import defaults
 
 TOKEN1, TOKEN2 = GATEWAYS[0]["token"], GATEWAYS[1]["token"]
 MAC1 = GATEWAYS[0]["mac"]

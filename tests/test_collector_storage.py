@@ -8,9 +8,9 @@ from dataclasses import replace
 
 import pytest
 
-from collector_fixtures import GATEWAYS, SITE, collector_settings_for
 from visrssi.collector.settings import CollectorSettings, SettingsError, validate
 from visrssi.collector.storage import PayloadLog, SessionFolder, encode_line, ensure_site, write_atomically
+from visrssi.testing.collector import GATEWAYS, SITE, collector_settings_for
 
 
 def line(seq: int, body: str = "[]") -> bytes:

@@ -7,8 +7,7 @@ import pytest
 import yaml
 
 from visrssi.core import config
-
-from conftest import PROJECT_CONFIG, REPO_ROOT
+from visrssi.testing.project import PROJECT_CONFIG, REPO_ROOT
 
 
 def test_shipped_config_is_valid_and_defaults_fill_in():

@@ -6,7 +6,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import defaults
 from visrssi.contract.site import Beacon, Gateway, Site
 from visrssi.dataset import export, normalize, split
 from visrssi.dataset.contract import SPLITS
@@ -14,6 +13,7 @@ from visrssi.dataset.interpolate import InterpolateSettings, fill_session
 from visrssi.dataset.io import write_table
 from visrssi.dataset.split import SplitError, SplitSettings, assign_splits
 from visrssi.dataset.window import WindowSettings, window_session
+from visrssi.testing.project import defaults
 
 S = 1_000_000_000  # one second in ns
 T0 = 1_796_122_800 * S  # 2026-12-01T10:00:00Z, a whole second

@@ -6,8 +6,7 @@ import pytest
 import yaml
 
 from visrssi.provenance import dag, dvc_sync, dvc_yaml
-
-from conftest import REPO_ROOT, project_copy, run
+from visrssi.testing.project import REPO_ROOT, project_copy, run
 
 
 def test_dvc_yaml_is_in_step_with_the_snakefile():

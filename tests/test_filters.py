@@ -13,12 +13,12 @@ from visrssi.core import config as visrssi_config
 from visrssi.dataset import filters
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.provenance import dag
-from conftest import REPO_ROOT
 from visrssi.report.filters import _approaching, _lag_s, with_truth
+from visrssi.testing.project import REPO_ROOT
+from visrssi.testing.project import built_copy, defaults, run
 from visrssi.twin.settings import TwinSessionSettings
 from visrssi.twin.writer import Twin, write_session
 
-from conftest import built_copy, defaults, run
 
 DEFAULTS = visrssi_config.load()["filter"]
 CAUSAL = [("kalman", True), ("moving_average", True), ("fourier", True), ("particle", True), ("grey", True)]

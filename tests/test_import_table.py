@@ -6,11 +6,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import defaults
 from visrssi.cli import main
 from visrssi.contract.site import load_site
 from visrssi.imports.table import Columns, TableError, import_table
 from visrssi.parse import ParseSettings, parse_session
+from visrssi.testing.project import defaults
 from visrssi.trajectory.io import read_trajectory
 
 T0 = 1_627_997_452_227_000_000  # ns

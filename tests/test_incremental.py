@@ -10,7 +10,6 @@ started it; which jobs should have run is derived from the DAG, never listed by 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -18,69 +17,19 @@ import yaml
 
 from visrssi.core.config import merge
 from visrssi.models.catalogue import MODELS
-from visrssi.provenance.dag import loaded_workflow
+from visrssi.testing.project import benchmarks, built_copy, dag, dvc_is_clean, ran, run
 
-from conftest import built_copy, run
 
 pytestmark = pytest.mark.e2e
 
 KEPT_MODELS = list(MODELS)[:2]
 SLIM = {"models": {name: {"enabled": False} for name in list(MODELS)[2:]},
         "evaluate": {"ablation_model": KEPT_MODELS[0], "ablation_percents": [100]}}
-NOTHING_TO_DO = "Nothing to be done"
-
-
-@dataclass(frozen=True)
-class DagJob:
-    rule: str
-    session: str | None
-    params: frozenset[str]
-    inputs: frozenset[str]
-    outputs: frozenset[str]
-    benchmark: str
-
-
-def dag(root: Path) -> list[DagJob]:
-    with loaded_workflow(root) as workflow:
-        return [DagJob(rule=job.rule.name, session=job.wildcards_dict.get("session"),
-                       params=frozenset(dict(job.params.items()).get("settings", {})),
-                       inputs=frozenset(map(str, job.input)), outputs=frozenset(map(str, job.output)),
-                       benchmark=str(job.benchmark))
-                for job in workflow.dag.jobs if job.benchmark]
-
-
-def with_downstream(jobs: list[DagJob], seeds: set[DagJob]) -> set[DagJob]:
-    chosen, made = set(seeds), set().union(*(j.outputs for j in seeds))
-    grew = True
-    while grew:
-        grew = False
-        for job in jobs:
-            if job not in chosen and job.inputs & made:
-                chosen.add(job)
-                made |= job.outputs
-                grew = True
-    return chosen
-
-
-def benchmarks(root: Path) -> dict[str, int]:
-    return {str(p.relative_to(root)): p.stat().st_mtime_ns
-            for p in (root / "results" / "benchmarks").rglob("*.tsv")}
-
-
-def ran(root: Path, command: list[str]) -> set[str]:
-    """The benchmark files of the jobs that `command` ran."""
-    before = benchmarks(root)
-    run(command, root)
-    return {path for path, mtime in benchmarks(root).items() if before.get(path) != mtime}
 
 
 def set_config(root: Path, changes: dict) -> None:
     path = root / "config.yaml"
     path.write_text(yaml.safe_dump(merge(yaml.safe_load(path.read_text()), changes), sort_keys=False))
-
-
-def dvc_is_clean(root: Path) -> bool:
-    return "up to date" in run(["dvc", "status"], root).stdout
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import yaml
 
-from conftest import layered_venv, project_copy, run
+from visrssi.testing.project import layered_venv, project_copy, run
 
 
 def plain_install(source: Path, dest: Path) -> Path:

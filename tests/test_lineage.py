@@ -7,8 +7,8 @@ import pytest
 import yaml
 
 from visrssi.provenance import lineage
+from visrssi.testing.project import built_copy, run
 
-from conftest import built_copy, run
 
 VISRSSI = shutil.which("visrssi") or "visrssi"
 

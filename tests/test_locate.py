@@ -11,7 +11,6 @@ import pandas as pd
 import pytest
 import yaml
 
-from conftest import built_copy, run
 from visrssi.core import config as pipeline_config
 from visrssi.dataset import filters, interpolate, normalize, window
 from visrssi.locate.model import LocatingModel
@@ -22,6 +21,7 @@ from visrssi.models.sequences import build_windows
 from visrssi.models.train import predict
 from visrssi.parse import ParseSettings, parse_session, write_result
 from visrssi.sfm.poses import truth_poses
+from visrssi.testing.project import built_copy, run
 from visrssi.twin import writer
 from visrssi.twin.settings import TwinSessionSettings
 

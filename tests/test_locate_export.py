@@ -6,7 +6,6 @@ import onnxruntime
 import pandas as pd
 import pytest
 
-from models_toy import write_toy_dataset
 from visrssi.core import config
 from visrssi.dataset import normalize
 from visrssi.locate.export import INPUT, export_onnx
@@ -16,6 +15,7 @@ from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.folder import ModelFolderError, input_keys, inputs_from_rule
 from visrssi.models.run import train_and_evaluate
 from visrssi.models.train import TrainSettings
+from visrssi.testing.models_toy import write_toy_dataset
 
 DEFAULTS = config.validate({"train": {"max_epochs": 1}})
 

@@ -19,14 +19,14 @@ import aiohttp
 import numpy as np
 import pytest
 
-from collector_fixtures import write_camera_session, write_settings
-from service_process import ServiceProcess
 from visrssi.collector import settings as collector_settings
 from visrssi.collector.replay import load_posts, replay
 from visrssi.core import config as pipeline_config
 from visrssi.locate.live import LiveLocator
 from visrssi.locate.model import LocatingModel
 from visrssi.locate.offline import locate
+from visrssi.testing.collector import write_camera_session, write_settings
+from visrssi.testing.service import ServiceProcess
 from visrssi.twin import writer
 from visrssi.twin.settings import TwinSessionSettings
 

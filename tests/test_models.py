@@ -6,8 +6,6 @@ import pytest
 import torch
 from torch import nn
 
-from conftest import defaults
-from models_toy import GATEWAYS, rssi_dbm, walk
 from visrssi.core import config
 from visrssi.models import fused_lstm, nets, separate_lstms
 from visrssi.models.catalogue import NEURAL
@@ -15,6 +13,8 @@ from visrssi.models.neighbours import KNNRegressor
 from visrssi.models.sequences import Windows, build_windows, time_prefix
 from visrssi.models.train import Localiser, TrainSettings, fit, make_deterministic, predict
 from visrssi.models.trilateration import GeometricLocaliser
+from visrssi.testing.models_toy import GATEWAYS, rssi_dbm, walk
+from visrssi.testing.project import defaults
 
 DEFAULTS = config.validate({})
 

@@ -7,13 +7,13 @@ import pandas as pd
 import pytest
 import torch
 
-from models_toy import write_toy_dataset
 from visrssi.core import config
 from visrssi.models.catalogue import MODEL_FILES, MODELS
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import load_localiser, train_and_evaluate
 from visrssi.models.sequences import build_windows
 from visrssi.models.train import TrainSettings, predict
+from visrssi.testing.models_toy import write_toy_dataset
 
 DEFAULTS = config.validate({"train": {"max_epochs": 2}})
 

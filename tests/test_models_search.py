@@ -9,13 +9,13 @@ import pandas as pd
 import pytest
 import torch
 
-from models_toy import write_toy_dataset
 from visrssi.core import config
 from visrssi.models import search
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import train_and_evaluate
 from visrssi.models.train import Augment, TrainSettings, augmented
+from visrssi.testing.models_toy import write_toy_dataset
 
 SEARCH = {"train": {"max_epochs": 2, "search": {"enabled": True, "trials": 3}}}
 

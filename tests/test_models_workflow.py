@@ -5,8 +5,8 @@ import json
 import pandas as pd
 import pytest
 
-from conftest import run
 from visrssi.models.catalogue import MODEL_FILES, MODELS
+from visrssi.testing.project import run
 
 pytestmark = pytest.mark.e2e
 REPORT = ["models.csv", "models.md", "rec_curves.png", "ablation.csv", "ablation.md", "ablation.png"]

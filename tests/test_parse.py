@@ -2,21 +2,16 @@
 
 import json
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import defaults
 from visrssi import parse
 from visrssi.contract.site import SiteError, load_site
 from visrssi.parse import ParseSettings, parse_lines, parse_session
-
-FIXTURE = Path(__file__).parent / "fixtures" / "minew"
-GW1, GW2 = "AC233FC001EA", "AC233FC001EB"
-TARGET, STATIC = "AC233FA03208", "AC233FA018E3"
-SPAN = parse.load_session_span(FIXTURE / "session.json")
+from visrssi.testing.minew import FIXTURE, GW1, GW2, SPAN, STATIC, TARGET
+from visrssi.testing.project import defaults
 
 
 def gateway(mac=GW1, ts="2026-12-01T10:00:05Z"):
@@ -33,11 +28,6 @@ def line(seq, body, received_at="2026-12-01T10:00:05.300Z", image="images/000005
     text = body if isinstance(body, str) else json.dumps(body, separators=(",", ":"))
     return json.dumps({"seq": seq, "received_at": received_at, "gateway_hint": "10.0.0.21",
                        "image": image, "body": text})
-
-
-@pytest.fixture(scope="module")
-def site():
-    return load_site(FIXTURE / "site.json")
 
 
 def run(lines, site, **settings):

@@ -6,10 +6,10 @@ import json
 import pandas as pd
 import pytest
 
-from test_parse import GW1, GW2, SPAN, STATIC, TARGET, site  # noqa: F401 (site is a fixture)
-from conftest import defaults
 from visrssi import parse
 from visrssi.parse import ParseSettings, parse_lines
+from visrssi.testing.minew import GW1, GW2, SPAN, STATIC, TARGET
+from visrssi.testing.project import defaults
 
 
 def gateway_2017(mac=GW1, ts="2026-12-01T10:00:20Z"):
@@ -36,11 +36,11 @@ def line(seq, body, authenticated=None, received_at="2026-12-01T10:00:21.400Z"):
     return json.dumps(record)
 
 
-def run(lines, site):  # noqa: F811
+def run(lines, site):
     return parse_lines(lines, "quirks", site, SPAN, defaults(ParseSettings))
 
 
-def test_a_gateway_element_last_or_in_the_middle_is_the_gateway_and_its_readings_are_kept(site):  # noqa: F811
+def test_a_gateway_element_last_or_in_the_middle_is_the_gateway_and_its_readings_are_kept(site):
     last = [unknown_frame(), s1_sensor(), gateway_2017()]
     middle = [unknown_frame(rssi=-70), gateway_2017(mac="ac:23:3f:c0:01:eb"), s1_sensor(rssi=-71)]
     result = run([line(1, last), line(2, middle)], site)
@@ -51,7 +51,7 @@ def test_a_gateway_element_last_or_in_the_middle_is_the_gateway_and_its_readings
     assert result.report["readings"]["total"] == 4  # the gateway elements are not readings
 
 
-def test_a_body_without_gateway_element_belongs_to_the_authenticated_gateway(site):  # noqa: F811
+def test_a_body_without_gateway_element_belongs_to_the_authenticated_gateway(site):
     body = [unknown_frame(), s1_sensor()]
     result = run([line(1, body, authenticated=GW2), line(2, body)], site)
     assert result.readings["gateway"].tolist() == [GW2, GW2]
@@ -61,7 +61,7 @@ def test_a_body_without_gateway_element_belongs_to_the_authenticated_gateway(sit
     assert result.report["reconciles"]
 
 
-def test_a_body_naming_another_gateway_than_the_authenticated_one_is_quarantined(site):  # noqa: F811
+def test_a_body_naming_another_gateway_than_the_authenticated_one_is_quarantined(site):
     spoofed = line(1, [gateway_2017(mac=GW2), unknown_frame()], authenticated=GW1)
     agreeing = line(2, [gateway_2017(mac="AC:23:3F:C0:01:EA"), unknown_frame(rssi=-64)], authenticated=GW1)
     result = run([spoofed, agreeing], site)
@@ -73,12 +73,12 @@ def test_a_body_naming_another_gateway_than_the_authenticated_one_is_quarantined
     assert result.report["reconciles"]
 
 
-def test_an_authenticated_gateway_missing_from_the_site_is_unknown(site):  # noqa: F811
+def test_an_authenticated_gateway_missing_from_the_site_is_unknown(site):
     result = run([line(1, [unknown_frame()], authenticated="AC233FC0FFFF")], site)
     assert result.quarantine["reason"].tolist() == [parse.UNKNOWN_GATEWAY]
 
 
-def test_times_without_a_zone_are_read_as_utc_and_counted(site):  # noqa: F811
+def test_times_without_a_zone_are_read_as_utc_and_counted(site):
     body = [gateway_2017(ts="2026-12-01T10:00:20"), unknown_frame(ts="2026-12-01T10:00:21.250"),
             s1_sensor(ts="2026-12-01 10:00:21"), unknown_frame(mac=STATIC, ts="2026-12-01T10:00:22+00:00")]
     result = run([line(1, body)], site)
@@ -89,7 +89,7 @@ def test_times_without_a_zone_are_read_as_utc_and_counted(site):  # noqa: F811
     assert zoned.report["readings"]["timestamps_without_zone_read_as_utc"] == 0
 
 
-def test_readings_stamped_after_their_gateway_element_are_kept(site):  # noqa: F811
+def test_readings_stamped_after_their_gateway_element_are_kept(site):
     # The gateway stamps its element when the upload starts; frames heard meanwhile come later.
     body = [gateway_2017(ts="2026-12-01T10:00:20Z"), unknown_frame(ts="2026-12-01T10:00:21.900Z"),
             s1_sensor(ts="2026-12-01T10:00:23Z")]
@@ -102,7 +102,7 @@ def test_readings_stamped_after_their_gateway_element_are_kept(site):  # noqa: F
     ("gw1", parse.LINE_BAD_FIELDS),                     # not an object
     ({"name": "gw1", "mac": 17}, parse.LINE_BAD_FIELDS),
 ])
-def test_a_malformed_gateway_key_is_a_bad_line_on_either_decoding_path(site, key, reason, monkeypatch):  # noqa: F811
+def test_a_malformed_gateway_key_is_a_bad_line_on_either_decoding_path(site, key, reason, monkeypatch):
     record = json.loads(line(1, [gateway_2017(), unknown_frame()]))
     bad = json.dumps({**record, "gateway": key})
     good = line(2, [gateway_2017(), unknown_frame(rssi=-50)], authenticated=GW1)
@@ -116,7 +116,7 @@ def test_a_malformed_gateway_key_is_a_bad_line_on_either_decoding_path(site, key
     pd.testing.assert_frame_equal(both.readings, python_only.readings)
 
 
-def test_both_decoding_paths_agree_on_every_quirk(site, monkeypatch):  # noqa: F811
+def test_both_decoding_paths_agree_on_every_quirk(site, monkeypatch):
     lines = [line(1, [unknown_frame(), s1_sensor(), gateway_2017()]),
              line(2, [unknown_frame(rssi=-66)], authenticated=GW2),
              line(3, [gateway_2017(mac=GW2), unknown_frame(rssi=-67)], authenticated=GW1),

@@ -2,8 +2,8 @@
 
 import pytest
 
-from conftest import run
 from visrssi.contract.sessions import twin_session_ids
+from visrssi.testing.project import run
 
 pytestmark = pytest.mark.e2e
 

@@ -5,8 +5,8 @@ import yaml
 from snakemake.cli import get_argument_parser
 
 from visrssi.provenance import dag
+from visrssi.testing.project import REPO_ROOT
 
-from conftest import REPO_ROOT
 
 PROFILES = sorted((REPO_ROOT / "profiles").glob("*/config.yaml"))
 

@@ -8,8 +8,8 @@ import pytest
 import yaml
 
 from visrssi.provenance.session_folders import SessionError, add_session, remove_session
+from visrssi.testing.project import project_copy, run
 
-from conftest import project_copy, run
 
 pytestmark = pytest.mark.e2e
 RECORDED = {"source": "recorded", "train": {"max_epochs": 2}}

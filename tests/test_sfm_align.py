@@ -6,34 +6,19 @@ import json
 import numpy as np
 import pycolmap
 import pytest
-from sfm_toy import (FOUR, OTHER_WORLD_FROM_MODEL, SURVEY, TRACK, TWO_PARTS, session_image, write_keyframes,
-                     write_locations, write_model)
 
 from visrssi.sfm import align
 from visrssi.sfm.align import AlignmentError
-from visrssi.sfm.settings import AlignSettings
-
-SETTINGS = AlignSettings(min_common_images=3, max_error_m=0.25, max_outlier_fraction=0.2, max_speed_m_s=1.0,
-                         min_kept_fraction=0.5, planar_prior=True)
+from visrssi.testing.sfm_toy import (ALIGN_SETTINGS, FOUR, OTHER_WORLD_FROM_MODEL, SURVEY, TRACK, TWO_PARTS,
+                                     aligned_centres, session_image, write_keyframes, write_locations, write_model)
 
 
-def run_align(tmp_path, references, survey=SURVEY, settings=SETTINGS, **model):
+def run_align(tmp_path, references, survey=SURVEY, settings=ALIGN_SETTINGS, **model):
     sparse = write_model(tmp_path / "sparse", references, **model)
     locations = write_locations(tmp_path / "locations.txt", survey)
     keyframes = write_keyframes(tmp_path / "keyframes.parquet")
     return align.main(sparse_dir=sparse, locations_path=locations, keyframes_path=keyframes, session="s01",
                       aligned_dir=tmp_path / "aligned", report_path=tmp_path / "align.json", settings=settings)
-
-
-def aligned_centres(tmp_path) -> dict[int, np.ndarray]:
-    """Track index -> camera centre of the session images registered in the aligned model."""
-    aligned = pycolmap.Reconstruction(tmp_path / "aligned")
-    out = {}
-    for i in range(len(TRACK)):
-        image = aligned.find_image_with_name(f"sessions/s01/{session_image(i)}")
-        if image is not None and image.has_pose:
-            out[i] = image.projection_center()
-    return out
 
 
 def test_alignment_recovers_the_sim3_and_writes_a_model_in_world_metres(tmp_path):

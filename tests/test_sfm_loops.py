@@ -9,13 +9,13 @@ import numpy as np
 import pandas as pd
 import pycolmap
 import pytest
-from conftest import REPO_ROOT, project_copy, run
 
 from visrssi.core import config
 from visrssi.sfm.align import AlignmentError, align_model, read_locations
 from visrssi.sfm.matching import verified_pairs
 from visrssi.sfm.names import in_session
 from visrssi.sfm.settings import AlignSettings
+from visrssi.testing.project import REPO_ROOT, project_copy, run
 
 CORRIDOR_CONFIG = REPO_ROOT / "tests" / "configs" / "corridor.yaml"
 

@@ -2,8 +2,8 @@
 
 import pandas as pd
 import pycolmap
-from sfm_toy import FOUR, SURVEY, TWO_PARTS, write_keyframes, write_locations, write_model
-from test_sfm_align import SETTINGS
+from visrssi.testing.sfm_toy import (ALIGN_SETTINGS, FOUR, SURVEY, TWO_PARTS, write_keyframes, write_locations,
+                                     write_model)
 
 from visrssi.sfm.align import read_locations
 from visrssi.sfm.mapping import better_aligned, judge, with_global_fallback
@@ -13,7 +13,7 @@ def judged(tmp_path, references, **model):
     rec = pycolmap.Reconstruction(write_model(tmp_path / "sparse", references, **model))
     locations = read_locations(write_locations(tmp_path / "locations.txt", SURVEY))
     return judge("incremental", rec, locations, pd.read_parquet(write_keyframes(tmp_path / "k.parquet")), "s01",
-                 SETTINGS)
+                 ALIGN_SETTINGS)
 
 
 def test_a_model_in_two_parts_is_judged_by_its_aligned_keyframes_parts_and_agreeing_references(tmp_path):
@@ -24,7 +24,7 @@ def test_a_model_in_two_parts_is_judged_by_its_aligned_keyframes_parts_and_agree
 def test_a_model_that_does_not_align_aligns_no_keyframe(tmp_path):
     verdict = judged(tmp_path, FOUR[:2])
     assert verdict["aligned_keyframes"] == 0 and "only 2 reference images" in verdict["error"]
-    assert judge("global", None, {}, pd.DataFrame(), "s01", SETTINGS)["aligned_keyframes"] == 0
+    assert judge("global", None, {}, pd.DataFrame(), "s01", ALIGN_SETTINGS)["aligned_keyframes"] == 0
 
 
 def test_a_global_model_replaces_the_incremental_one_only_with_more_references_agreeing():
@@ -47,7 +47,7 @@ def toy_models(folder, references, **model):
 def fallback(tmp_path, incremental, map_globally):
     locations = read_locations(write_locations(tmp_path / "locations.txt", SURVEY))
     keyframes = pd.read_parquet(write_keyframes(tmp_path / "k.parquet"))
-    return with_global_fallback(incremental, map_globally, locations, keyframes, 12, "s01", SETTINGS)
+    return with_global_fallback(incremental, map_globally, locations, keyframes, 12, "s01", ALIGN_SETTINGS)
 
 
 def test_an_incremental_model_that_aligns_whole_is_kept_without_mapping_globally(tmp_path):

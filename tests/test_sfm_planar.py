@@ -5,18 +5,17 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from sfm_toy import write_keyframes, write_locations, write_model
-from test_sfm_align import SETTINGS, aligned_centres
 
 from visrssi.sfm import align
 from visrssi.sfm.align import AlignmentError
+from visrssi.testing.sfm_toy import ALIGN_SETTINGS, aligned_centres, write_keyframes, write_locations, write_model
 
 # Three references along a corridor wall (one line, one height), and a walk that turns a corner.
 IN_LINE = {"r1.jpg": [1.0, 1.0, 1.2], "r2.jpg": [5.0, 1.0, 1.2], "r3.jpg": [9.0, 1.0, 1.2]}
 CORNER = np.array([[1.0 + 0.4 * i, 3.0, 1.2] for i in range(6)] + [[3.0, 3.4 + 0.4 * i, 1.2] for i in range(6)])
 STRAIGHT = np.array([[1.0 + 0.4 * i, 3.0, 1.2] for i in range(12)])
-PRIOR = SETTINGS
-NO_PRIOR = replace(SETTINGS, planar_prior=False)
+PRIOR = ALIGN_SETTINGS
+NO_PRIOR = replace(ALIGN_SETTINGS, planar_prior=False)
 
 
 def run_align(tmp_path, track, settings, survey=IN_LINE):

@@ -14,8 +14,8 @@ import yaml
 from visrssi.core import config
 from visrssi.sfm import features, mapping, matching
 from visrssi.sfm.settings import FeatureSettings, MapSettings, MatchSettings
+from visrssi.testing.project import PROJECT_CONFIG, REPO_ROOT
 
-from conftest import PROJECT_CONFIG, REPO_ROOT
 
 SFM_RULES = {"keyframes", "features", "match", "map", "align"}
 

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO_ROOT, layered_venv, project_copy, run
+from visrssi.testing.project import REPO_ROOT, layered_venv, project_copy, run
+
 
 pytestmark = pytest.mark.slurm
 CLUSTER = str(REPO_ROOT / ".ci" / "slurm")

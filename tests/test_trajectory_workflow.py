@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from conftest import built_copy, run
+from visrssi.testing.project import built_copy, run
 from visrssi.trajectory.labels import track_at
 
 NOISE_M = 0.03       # the robot's localisation noise, per axis

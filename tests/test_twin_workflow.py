@@ -5,7 +5,8 @@ import json
 import pandas as pd
 import pytest
 
-from conftest import project_copy, run
+from visrssi.testing.project import project_copy, run
+
 
 pytestmark = pytest.mark.e2e
 

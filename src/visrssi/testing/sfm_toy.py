@@ -5,6 +5,8 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
+from visrssi.sfm.settings import AlignSettings
+
 # World positions of six reference cameras, and a world-from-model Sim3 (scale 2, 90 deg about z).
 SURVEY = {"r1.jpg": [1.0, 1.0, 1.2], "r2.jpg": [9.0, 1.0, 1.2], "r3.jpg": [9.0, 7.0, 1.2], "r4.jpg": [2.0, 6.0, 1.5],
           "r5.jpg": [14.0, 2.0, 1.2], "r6.jpg": [12.0, 9.0, 1.3]}
@@ -76,3 +78,19 @@ def write_keyframes(path, count=len(TRACK)):
     pd.DataFrame({"image": [session_image(i) for i in range(count)], "t": np.arange(count, dtype="int64") * 10**9,
                   "usable": True, "keyframe": True}).to_parquet(path)
     return path
+
+
+# The alignment settings the toy model is built for.
+ALIGN_SETTINGS = AlignSettings(min_common_images=3, max_error_m=0.25, max_outlier_fraction=0.2, max_speed_m_s=1.0,
+                               min_kept_fraction=0.5, planar_prior=True)
+
+
+def aligned_centres(tmp_path) -> dict[int, np.ndarray]:
+    """Track index -> camera centre of the session images registered in the aligned model."""
+    aligned = pycolmap.Reconstruction(tmp_path / "aligned")
+    out = {}
+    for i in range(len(TRACK)):
+        image = aligned.find_image_with_name(f"sessions/s01/{session_image(i)}")
+        if image is not None and image.has_pose:
+            out[i] = image.projection_center()
+    return out

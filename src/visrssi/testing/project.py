@@ -1,0 +1,140 @@
+"""A fresh copy of this checkout to run the workflow in, with the tools a user has, and what its runs did.
+
+The tests and the benchmarks run the real Snakemake and DVC on such copies (never on the checkout).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import venv
+from dataclasses import dataclass
+from pathlib import Path
+
+from visrssi.core import config
+from visrssi.provenance import dvc_sync
+from visrssi.provenance.dag import loaded_workflow
+
+# This module lives in the checkout's src/visrssi/testing/: the tests run from a checkout.
+REPO_ROOT = Path(__file__).resolve().parents[3]
+PROJECT_CONFIG = REPO_ROOT / "config.yaml"
+TINY_CONFIG = REPO_ROOT / "tests" / "configs" / "tiny.yaml"
+VENV_BIN = str(Path(sys.executable).parent)
+
+
+def defaults(cls, **section):
+    """A step's settings from the schema's defaults, with `section` overriding keys of its section."""
+    return cls.from_config(config.validate({cls.section: section}))
+
+
+def tool_env() -> dict:
+    """The environment a user has after activating the venv: snakemake and dvc on PATH."""
+    return {**os.environ, "PATH": VENV_BIN + os.pathsep + os.environ["PATH"]}
+
+
+def run(command: list[str], cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
+    result = subprocess.run(command, cwd=cwd, env=tool_env(), capture_output=True, text=True)
+    if check and result.returncode != 0:
+        raise AssertionError(f"{' '.join(command)} failed ({result.returncode}):\n"
+                             f"{result.stdout[-4000:]}\n{result.stderr[-6000:]}")
+    return result
+
+
+def layered_venv(dest: Path) -> Path:
+    """A new venv that sees the test's own site-packages (this checkout's editable install included)
+    after its own: what is installed into it comes first, the rest is shared. Returns its python."""
+    venv.create(dest)
+    python = dest / "bin" / "python"
+    purelib = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                             capture_output=True, text=True, check=True).stdout.strip()
+    shared = sysconfig.get_path("purelib")
+    Path(purelib, "test-dependencies.pth").write_text(f"import site; site.addsitedir({shared!r})\n")
+    return python
+
+
+def project_copy(dest: Path, config: Path = TINY_CONFIG) -> Path:
+    """A fresh git + DVC clone of the working tree with `config` as its config.yaml."""
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=REPO_ROOT,
+                            capture_output=True, text=True, check=True).stdout.split("\0")
+    for name in filter(None, listed):
+        source = REPO_ROOT / name
+        if source.is_file():
+            target = dest / name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, target)
+    shutil.copy(config, dest / "config.yaml")
+    git = ["git", "-c", "user.name=test", "-c", "user.email=test@example.invalid"]
+    run(["git", "init", "-q"], dest)
+    dvc_sync.sync(root=dest)
+    run(["git", "add", "-A"], dest)
+    run([*git, "commit", "-qm", "tiny twin"], dest)
+    return dest
+
+
+@dataclass
+class WorkflowRun:
+    root: Path
+    result: subprocess.CompletedProcess
+
+    def path(self, relative: str) -> Path:
+        return self.root / relative
+
+
+def built_copy(built: WorkflowRun, dest: Path) -> Path:
+    """A copy of a built project (git, DVC cache, Snakemake metadata, mtimes kept) to change freely."""
+    shutil.copytree(built.root, dest, symlinks=True)
+    return dest
+
+
+NOTHING_TO_DO = "Nothing to be done"
+
+
+@dataclass(frozen=True)
+class DagJob:
+    rule: str
+    session: str | None
+    params: frozenset[str]
+    inputs: frozenset[str]
+    outputs: frozenset[str]
+    benchmark: str
+
+
+def dag(root: Path) -> list[DagJob]:
+    with loaded_workflow(root) as workflow:
+        return [DagJob(rule=job.rule.name, session=job.wildcards_dict.get("session"),
+                       params=frozenset(dict(job.params.items()).get("settings", {})),
+                       inputs=frozenset(map(str, job.input)), outputs=frozenset(map(str, job.output)),
+                       benchmark=str(job.benchmark))
+                for job in workflow.dag.jobs if job.benchmark]
+
+
+def with_downstream(jobs: list[DagJob], seeds: set[DagJob]) -> set[DagJob]:
+    chosen, made = set(seeds), set().union(*(j.outputs for j in seeds))
+    grew = True
+    while grew:
+        grew = False
+        for job in jobs:
+            if job not in chosen and job.inputs & made:
+                chosen.add(job)
+                made |= job.outputs
+                grew = True
+    return chosen
+
+
+def benchmarks(root: Path) -> dict[str, int]:
+    return {str(p.relative_to(root)): p.stat().st_mtime_ns
+            for p in (root / "results" / "benchmarks").rglob("*.tsv")}
+
+
+def ran(root: Path, command: list[str]) -> set[str]:
+    """The benchmark files of the jobs that `command` ran."""
+    before = benchmarks(root)
+    run(command, root)
+    return {path for path, mtime in benchmarks(root).items() if before.get(path) != mtime}
+
+
+def dvc_is_clean(root: Path) -> bool:
+    return "up to date" in run(["dvc", "status"], root).stdout
