@@ -4,6 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from visrssi.report.labels import trajectory_axes, trajectory_figure
+from visrssi.testing.minew import FIXTURE as MINEW
 from visrssi.trajectory.io import TrajectoryError, find_trajectory, read_trajectory
 from visrssi.trajectory.labels import TrajectoryLabelSettings, TrajectorySettings, beacon_track, trajectory_poses
 
@@ -101,3 +103,25 @@ def test_sfm_labels_are_audited_against_the_trajectory_with_evo_ape(tmp_path):
     assert ape["as_aligned"]["median_m"] == pytest.approx(np.median(expected), abs=1e-9)  # evo agrees
     assert ape["as_aligned"]["max_m"] > 0.15  # 2 degrees at 5 m
     assert ape["rigid_refit"]["max_m"] < 1e-6  # a pure rotation: all of it the alignment's
+
+
+def test_the_trajectory_figure_draws_the_sessions_own_trajectory_beside_the_sfm_labels(tmp_path):
+    t = np.arange(0, 10.01, 0.5)
+    trajectory = write(tmp_path / "trajectory.csv", t=T0_S + t, x=0.3 * t, y=np.ones(len(t)), yaw=np.zeros(len(t)))
+    poses = pd.DataFrame({"image": [f"images/{i:06d}.jpg" for i in range(5)], "t": (T0_S + 2 * np.arange(5)) * 10**9,
+                          "x": 0.6 * np.arange(5) + 0.05, "y": 1.0, "z": 1.0, "registered": True, "source": "sfm"})
+    poses.to_parquet(tmp_path / "poses.parquet")
+    (tmp_path / "locations.txt").write_text("reference/images/r1.jpg 0.0 0.0 1.2\n")
+    settings = TrajectorySettings.from_selected(
+        {"poses.trajectory": {"beacon_offset_m": [0.5, 0, 0], "clock_offset_s": 0.0}, "poses.max_gap_s": 5})
+    paths = (tmp_path / "poses.parquet", MINEW / "site.json", tmp_path / "locations.txt", "s01")
+
+    axes = trajectory_axes(*paths, None, trajectory, settings)
+    drawn = {line.get_label(): line for line in axes.get_lines()}
+    recorded = drawn["recorded trajectory (beacon)"]
+    np.testing.assert_allclose(recorded.get_xdata(), 0.3 * t + 0.5)  # the beacon, half a metre ahead
+    np.testing.assert_allclose(recorded.get_ydata(), 1.0)
+    assert "recorded trajectory (beacon)" not in {line.get_label() for line in
+                                                  trajectory_axes(*paths, None, None, None).get_lines()}
+    trajectory_figure(*paths, tmp_path / "figure.png", trajectory_path=trajectory, settings=settings)
+    assert (tmp_path / "figure.png").read_bytes().startswith(b"\x89PNG")

@@ -60,6 +60,17 @@ def audit_reference(wildcards):
         "trajectory": str(trajectory)}
 
 
+def path_beside_labels(wildcards):
+    """What the trajectory figure draws beside the labels: the twin's truth, or a recorded session's
+    own trajectory where SfM labels it (a session labelled by its trajectory shows it as its labels)."""
+    if config["source"] == "twin":
+        return {"truth": f"{RAW}/truth/{wildcards.session}.parquet"}
+    trajectory = trajectory_of(wildcards.session)
+    if trajectory is None or label_source(wildcards.session) != "sfm":
+        return {}
+    return {"trajectory": str(trajectory)}
+
+
 def audited_sessions():
     """Sessions labelled by SfM that have a reference to audit them against."""
     return [s for s in SESSIONS if label_source(s) == "sfm"

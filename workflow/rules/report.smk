@@ -1,9 +1,10 @@
 # The comparison of the models and the ablation, and each session's labels, as files and as
 # `snakemake --report` entries.
 
+from visrssi.trajectory.labels import TrajectorySettings
+
 REPORT = "results/report"
 # The twin's truth, where there is one, is drawn under the labels; the audit needs it and SfM.
-TRUTH_INPUT = {"truth": f"{RAW}/truth/{{session}}.parquet"} if config["source"] == "twin" else {}
 AUDITED = config["source"] == "twin" and config["poses"]["source"] == "sfm"
 # What the model stage and the report end in; common.smk's final_targets() asks for it.
 MODEL_TARGETS = (
@@ -109,10 +110,10 @@ rule report_training_size:
 
 rule report_trajectory:
     input:
+        unpack(path_beside_labels),
         poses="results/poses/{session}.parquet",
         site=f"{RAW}/site.json",
         locations=f"{RAW}/reference/locations.txt",
-        **TRUTH_INPUT,
     output:
         plot=report(
             f"{REPORT}/trajectories/{{session}}.png",
@@ -120,6 +121,8 @@ rule report_trajectory:
             category="Labels",
             labels={"session": "{session}", "figure": "trajectory"},
         ),
+    params:
+        settings=settings(*TrajectorySettings.config_keys()),
     log:
         "results/logs/report_trajectory/{session}.log",
     benchmark:

@@ -1,5 +1,6 @@
 from visrssi.core.logs import to_log_file
 from visrssi.report.labels import trajectory_figure
+from visrssi.trajectory.labels import TrajectorySettings
 
 with to_log_file(snakemake.log[0]):
     trajectory_figure(
@@ -9,4 +10,6 @@ with to_log_file(snakemake.log[0]):
         session=snakemake.wildcards.session,
         out=snakemake.output.plot,
         truth_path=snakemake.input.get("truth"),
+        trajectory_path=snakemake.input.get("trajectory"),
+        settings=TrajectorySettings.from_selected(snakemake.params.settings),
     )

@@ -1,5 +1,6 @@
-"""Per-session figures of the position labels: the trajectory on the floor plan, and the audit of
-the labels against the twin's truth (registered fraction, error distribution)."""
+"""Per-session figures of the position labels: the trajectory on the floor plan (beside the twin's
+truth or the session's own trajectory), and the audit of the labels (registered fraction, error
+distribution)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from visrssi.contract.site import load_site  # noqa: E402
 from visrssi.dataset.plots import draw_floor_plan  # noqa: E402
 from visrssi.report.plots import PNG_METADATA  # noqa: E402
 from visrssi.sfm.align import read_locations  # noqa: E402
+from visrssi.trajectory.io import read_trajectory  # noqa: E402
+from visrssi.trajectory.labels import TrajectorySettings, beacon_track  # noqa: E402
 
 # How each label source is drawn; sources not listed (an unlabelled image: "none") are left out.
 SOURCE_STYLE = {
@@ -34,9 +37,18 @@ def _save(figure, out: Path | str) -> None:
 
 
 def trajectory_figure(poses_path: Path | str, site_path: Path | str, locations_path: Path | str,
-                      session: str, out: Path | str, truth_path: Path | str | None = None) -> None:
+                      session: str, out: Path | str, truth_path: Path | str | None = None,
+                      trajectory_path: Path | str | None = None, settings: TrajectorySettings | None = None) -> None:
     """The image labels of one session over the floor plan, with the true path where the twin
-    gives it, the reference images' surveyed positions and the gateways."""
+    gives it or the session's own trajectory where it has one (the beacon's path, placed by
+    `settings`), the reference images' surveyed positions and the gateways."""
+    axes = trajectory_axes(poses_path, site_path, locations_path, session, truth_path, trajectory_path, settings)
+    _save(axes.figure, out)
+
+
+def trajectory_axes(poses_path: Path | str, site_path: Path | str, locations_path: Path | str, session: str,
+                    truth_path: Path | str | None, trajectory_path: Path | str | None,
+                    settings: TrajectorySettings | None):
     poses = pd.read_parquet(poses_path)
     site = load_site(site_path)
     figure, axes = plt.subplots(figsize=(9, 6.5))
@@ -45,6 +57,10 @@ def trajectory_figure(poses_path: Path | str, site_path: Path | str, locations_p
         truth = pd.read_parquet(truth_path)
         path = truth[truth["kind"] == "second"].sort_values("t", kind="stable")
         axes.plot(path["x"], path["y"], color="0.2", linewidth=0.9, label="true path (twin)")
+    if trajectory_path is not None:
+        track = beacon_track(read_trajectory(trajectory_path), settings.beacon_offset_m, settings.clock_offset_s,
+                             where=str(trajectory_path))
+        axes.plot(track["x"], track["y"], color="0.2", linewidth=0.9, label="recorded trajectory (beacon)")
     ordered = poses.sort_values("t", kind="stable")
     labelled = ordered[ordered["x"].notna()]
     axes.plot(labelled["x"], labelled["y"], color="tab:blue", linewidth=0.5, alpha=0.4)
@@ -69,7 +85,7 @@ def trajectory_figure(poses_path: Path | str, site_path: Path | str, locations_p
              title=f"{session}: {len(labelled)} of {len(poses)} images labelled ({unlabelled} without a position)")
     axes.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     figure.tight_layout()
-    _save(figure, out)
+    return axes
 
 
 def audit_figure(summary: dict, errors_path: Path | str, out: Path | str) -> None:
