@@ -706,6 +706,9 @@ stages:
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
+      params:
+      - config.yaml:
+        - poses.max_gap_s
       outs:
       - results/report/trajectories/${item}.png:
           persist: true
