@@ -25,7 +25,7 @@ from visrssi.core import config
 from visrssi.models import nets, separate_lstms
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.sequences import Windows
-from visrssi.models.train import Localiser, TrainSettings, _train_epoch, make_deterministic
+from visrssi.models.train import Localiser, TrainSettings, train_epoch, make_deterministic
 from visrssi.testing.timing import fastest_per_call
 
 GATEWAYS = 5
@@ -94,7 +94,7 @@ def seconds_per_epoch(models_config: dict, train: TrainSettings, samples: int) -
         optimiser = torch.optim.Adam(localiser.parameters(), settings["lr"])
         targets = localiser.standardise(torch.from_numpy(windows.labels))
         started = time.perf_counter()
-        _train_epoch(localiser, optimiser, torch.from_numpy(windows.features), targets, train.batch_size,
+        train_epoch(localiser, optimiser, torch.from_numpy(windows.features), targets, train.batch_size,
                      train.augmentation(step_s=1.0), torch.ones(GATEWAYS), torch.Generator().manual_seed(0))
         rows.append({"model": name, "window_s": settings["window_s"],
                      "parameters": sum(p.numel() for p in localiser.parameters()),

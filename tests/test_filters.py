@@ -13,7 +13,7 @@ from visrssi.core import config as visrssi_config
 from visrssi.dataset import filters
 from visrssi.parse import ParseSettings, parse_session
 from visrssi.provenance import dag
-from visrssi.report.filters import _approaching, _lag_s, with_truth
+from visrssi.report.filters import approaching, lag_s, with_truth
 from visrssi.testing.project import REPO_ROOT
 from visrssi.testing.project import built_copy, defaults, run
 from visrssi.twin.settings import TwinSessionSettings
@@ -282,9 +282,9 @@ def test_the_comparison_finds_a_known_lag_and_overshoot():
     table = pd.DataFrame({"gateway": "G1", "beacon": "B1", "t_true": np.round(t * 1e9).astype(np.int64),
                           "shadowed_dbm": truth, "mean_dbm": truth,
                           "late": -80 + 15 * np.sin(2 * np.pi * (t - 1.5) / 40)})
-    assert _lag_s(table, "late", max_gap_s=10.0) == pytest.approx(1.5)
-    assert _lag_s(table, "shadowed_dbm", max_gap_s=10.0) == 0.0
-    rising = _approaching(table)
+    assert lag_s(table, "late", max_gap_s=10.0) == pytest.approx(1.5)
+    assert lag_s(table, "shadowed_dbm", max_gap_s=10.0) == 0.0
+    rising = approaching(table)
     # 15 dB amplitude over 40 s rises faster than 2 dB/s only near the sine's upward zero crossings
     assert rising.any() and not rising.all()
     assert np.all(np.cos(2 * np.pi * t[rising] / 40) > 0)

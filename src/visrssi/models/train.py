@@ -127,7 +127,7 @@ def augmented(window: torch.Tensor, augment: Augment, rssi_std_db: torch.Tensor,
     return window
 
 
-def _train_epoch(localiser, optimiser, features, targets, batch_size, augment, rssi_std_db, generator) -> float:
+def train_epoch(localiser, optimiser, features, targets, batch_size, augment, rssi_std_db, generator) -> float:
     localiser.train()
     order = torch.randperm(len(features), generator=generator)
     total = 0.0
@@ -172,7 +172,7 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
     started = time.perf_counter()
     progress = tqdm(range(1, settings.max_epochs + 1), desc=desc, file=sys.stderr, mininterval=1.0)
     for epoch in progress:
-        loss = _train_epoch(localiser, optimiser, features, targets, settings.batch_size, augment, std_db, generator)
+        loss = train_epoch(localiser, optimiser, features, targets, settings.batch_size, augment, std_db, generator)
         schedule.step()
         val_error = float(euclidean_errors(predict(localiser, val), val.labels).mean())
         history.append({"epoch": epoch, "loss": round(loss, 6), "val_mean_m": round(val_error, 4)})

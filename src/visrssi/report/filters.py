@@ -67,7 +67,7 @@ def with_truth(readings: pd.DataFrame, truth: pd.DataFrame) -> pd.DataFrame:
     return joined.drop(columns=["occurrence", "rssi_truth"])
 
 
-def _lag_s(table: pd.DataFrame, column: str, max_gap_s: float) -> float:
+def lag_s(table: pd.DataFrame, column: str, max_gap_s: float) -> float:
     """The shift of the best cross-correlation of `column` with `shadowed_dbm`, pooled over series."""
     steps = int(round(MAX_LAG_S / LAG_GRID_S))
     pairs = []
@@ -92,7 +92,7 @@ def _lag_s(table: pd.DataFrame, column: str, max_gap_s: float) -> float:
     return float(shifts[int(np.argmax(score))] * LAG_GRID_S)
 
 
-def _approaching(table: pd.DataFrame) -> np.ndarray:
+def approaching(table: pd.DataFrame) -> np.ndarray:
     """Readings where the noise-free mean rises faster than APPROACH_DB_PER_S since the last one."""
     ordered = table.sort_values([*SERIES, "t_true"], kind="stable")
     same = (ordered[SERIES].shift() == ordered[SERIES]).all(axis=1)
@@ -110,7 +110,7 @@ def compare(readings: pd.DataFrame, filter_config: Mapping[str, Any], max_gap_s:
     mine = readings[readings["beacon"].isin(targets)].reset_index(drop=True)
     outputs, rows = {}, []
     has_truth = "shadowed_dbm" in mine.columns
-    approach = _approaching(mine) if has_truth else None
+    approach = approaching(mine) if has_truth else None
     for settings in variants(filter_config):
         name = variant_name(settings)
         out = apply_filter(mine, settings, max_gap_s)
@@ -121,7 +121,7 @@ def compare(readings: pd.DataFrame, filter_config: Mapping[str, Any], max_gap_s:
             y = out["rssi"].to_numpy(np.float64)
             row["rmse_mean_db"] = float(np.sqrt(np.mean((y - mine["mean_dbm"]) ** 2)))
             row["rmse_shadowed_db"] = float(np.sqrt(np.mean((y - mine["shadowed_dbm"]) ** 2)))
-            row["lag_s"] = _lag_s(mine.assign(filtered=y), "filtered", max_gap_s)
+            row["lag_s"] = lag_s(mine.assign(filtered=y), "filtered", max_gap_s)
             row["overshoot_on_approach_db"] = float(np.mean((y - mine["shadowed_dbm"])[approach]))
         rows.append(row)
     return pd.DataFrame(rows).round(3), outputs
