@@ -31,7 +31,7 @@ import yaml
 
 from visrssi.contract.site import load_site
 from visrssi.core import config as visrssi_config
-from visrssi.dataset.filters import METHODS, apply_filter
+from visrssi.dataset.filters import METHODS, FilterComparisonSettings, apply_filter
 from visrssi.models.catalogue import MODELS
 from visrssi.report import filters as compare
 from visrssi.testing.timing import fastest_per_call
@@ -56,16 +56,16 @@ def models_config(models: list[str]) -> dict:
     return {name: {"enabled": name in models} for name in MODELS}
 
 
-def signal_table(workdir: Path, sessions: list[str], filter_config: dict, max_gap_s: float) -> pd.DataFrame:
+def signal_table(workdir: Path, sessions: list[str], settings: FilterComparisonSettings) -> pd.DataFrame:
     """Part 1: every variant against the noise-free signal, and its cost per reading."""
     site = load_site(workdir / "data/raw/site.json")
     readings = [compare.with_truth(pd.read_parquet(workdir / f"results/readings/{s}.parquet"),
                                    pd.read_parquet(workdir / f"data/raw/truth/rssi/{s}.parquet")) for s in sessions]
-    rows = [compare.compare(r, filter_config, max_gap_s, site.target_beacons)[0] for r in readings]
+    rows = [compare.compare(r, settings, site.target_beacons)[0] for r in readings]
     table = compare.pooled(rows, [len(r) for r in readings])
     every = pd.concat(readings, ignore_index=True)
-    steps = {compare.variant_name(v): (lambda v=v: apply_filter(every, v, max_gap_s))
-             for v in compare.variants(filter_config) if v["method"] != "none"}
+    steps = {compare.variant_name(v): (lambda v=v: apply_filter(every, v))
+             for v in settings.variants() if v.method != "none"}
     seconds = fastest_per_call(3.0, rounds=3, **steps)
     table["us_per_reading"] = table["filter"].map(lambda n: seconds.get(n, float("nan")) / len(every) * 1e6)
     table["cost_vs_moving_average"] = table["us_per_reading"] / table.loc[
@@ -98,7 +98,7 @@ def model_ratios(workdir: Path, configs: list[Path], models: list[str], cores: i
     return out
 
 
-def twin_run(args, models: list[str], filter_config: dict, max_gap_s: float) -> None:
+def twin_run(args, models: list[str], settings: FilterComparisonSettings) -> None:
     workdir = args.workdir / "twin"
     workdir.mkdir(parents=True, exist_ok=True)
     bench = workdir / "bench.yaml"
@@ -108,7 +108,7 @@ def twin_run(args, models: list[str], filter_config: dict, max_gap_s: float) -> 
         "models": models_config(models)}))
     sessions = [f"s{i + 1:02d}" for i in range(args.sessions)]
     snakemake(workdir, [bench], [f"results/readings/{s}.parquet" for s in sessions], args.cores)
-    signal = signal_table(workdir, sessions, filter_config, max_gap_s)
+    signal = signal_table(workdir, sessions, settings)
     print(f"\n## Twin, signal ({args.sessions} sessions x {args.duration_s:.0f} s; cost baseline "
           f"{COST_BASELINE}; the machine was shared)\n")
     print(signal.to_string(index=False), flush=True)
@@ -163,7 +163,7 @@ def main(argv=None) -> int:
     config = visrssi_config.load()
     started = time.perf_counter()
     if not args.skip_twin:
-        twin_run(args, models, config["filter"], config["interpolate"]["max_gap_s"])
+        twin_run(args, models, FilterComparisonSettings.from_config(config))
     if args.real:
         real_run(args, models)
     print(f"\nwall time {time.perf_counter() - started:.0f} s on --cores {args.cores}; load average "

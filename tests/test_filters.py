@@ -20,16 +20,16 @@ from visrssi.twin.settings import TwinSessionSettings
 from visrssi.twin.writer import Twin, write_session
 
 
-DEFAULTS = visrssi_config.load()["filter"]
 CAUSAL = [("kalman", True), ("moving_average", True), ("fourier", True), ("particle", True), ("grey", True)]
 OFFLINE = [("kalman", False), ("moving_average", False), ("fourier", False)]
 VISRSSI = shutil.which("visrssi") or "visrssi"
 
 
-def settings(method: str, causal: bool = True, **params) -> dict:
-    section = {**DEFAULTS, "method": method, "causal": causal}
-    section[method] = {**DEFAULTS.get(method, {}), **params} if method != "none" else {}
-    return section
+def settings(method: str, causal: bool = True, max_gap_s: float = 10.0, **params) -> filters.FilterSettings:
+    """config.yaml's settings for `method`, with `params` overriding keys of its block."""
+    block = {} if method == "none" else {method: params}
+    return filters.FilterSettings.from_config(visrssi_config.load(overrides={
+        "filter": {"method": method, "causal": causal, **block}, "interpolate": {"max_gap_s": max_gap_s}}))
 
 
 def series(t_s, rssi, gateway="G1", beacon="B1") -> pd.DataFrame:
@@ -41,7 +41,7 @@ def series(t_s, rssi, gateway="G1", beacon="B1") -> pd.DataFrame:
 
 
 def filtered(method, t_s, rssi, causal=True, max_gap_s=10.0, **params) -> np.ndarray:
-    return filters.apply_filter(series(t_s, rssi), settings(method, causal, **params), max_gap_s)[
+    return filters.apply_filter(series(t_s, rssi), settings(method, causal, max_gap_s, **params))[
         "rssi"].to_numpy(np.float64)
 
 
@@ -171,7 +171,7 @@ def test_series_are_filtered_apart_and_rows_keep_their_order():
     a = series([0, 1, 2, 3], [-60, -60, -60, -60], gateway="G1")
     b = series([0.5, 1.5, 2.5, 3.5], [-90, -90, -90, -90], gateway="G2")
     both = pd.concat([a, b]).sort_values("t", kind="stable").reset_index(drop=True)
-    out = filters.apply_filter(both, settings("moving_average", window_s=10.0), 10.0)
+    out = filters.apply_filter(both, settings("moving_average", window_s=10.0))
     assert out.drop(columns="rssi").equals(both.drop(columns="rssi"))
     assert out["rssi"].dtype == np.float32
     assert out.loc[out["gateway"] == "G1", "rssi"].tolist() == [-60] * 4
@@ -180,7 +180,7 @@ def test_series_are_filtered_apart_and_rows_keep_their_order():
 
 def test_none_returns_the_readings_unchanged():
     readings = series([0, 1, 2], [-60, -70, -80])
-    assert filters.apply_filter(readings, settings("none"), 10.0) is readings
+    assert filters.apply_filter(readings, settings("none")) is readings
 
 
 def test_particle_draws_are_reproducible_per_series():
@@ -260,8 +260,8 @@ def test_the_twin_truth_names_every_reading_and_only_measurement_reads_it(tmp_pa
                              raw / "site.json", defaults(ParseSettings)).readings
     # With method none the window step reads exactly the table parse wrote.
     readings.to_parquet(tmp_path / "readings.parquet", index=False)
-    filters.main(tmp_path / "readings.parquet", tmp_path / "filtered.parquet",
-                 {"filter.method": "none", "interpolate.max_gap_s": 10.0})
+    filters.main(readings=tmp_path / "readings.parquet", output=tmp_path / "filtered.parquet",
+                 settings=settings("none"))
     passed = pd.read_parquet(tmp_path / "filtered.parquet")
     assert passed.equals(pd.read_parquet(tmp_path / "readings.parquet"))
     assert passed.dtypes.equals(pd.read_parquet(tmp_path / "readings.parquet").dtypes)

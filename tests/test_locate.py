@@ -157,10 +157,9 @@ def test_a_model_trained_on_filtered_rssi_is_fed_filtered_rssi(tiny_run, tmp_pat
     readings, poses = (tiny_run.path(f"results/{kind}/s01.parquet") for kind in ("readings", "poses"))
     rows = model.input_rows(pd.read_parquet(readings), "s01", pd.read_parquet(poses)).table
 
-    max_gap_s = defaults["interpolate"]["max_gap_s"]
-    filters.main(str(readings), str(tmp_path / "filtered.parquet"),
-                 {"filter.method": "kalman", "filter.causal": True, "filter.kalman": defaults["filter"]["kalman"],
-                  "interpolate.max_gap_s": max_gap_s})
+    filters.main(readings=str(readings), output=str(tmp_path / "filtered.parquet"),
+                 settings=filters.FilterSettings.from_config(pipeline_config.merge(defaults, {"filter": {
+                     "method": "kalman", "causal": True}})))
     window.main(readings=str(tmp_path / "filtered.parquet"), poses=str(poses),
                 site=str(tiny_run.path("data/raw/site.json")), output=str(tmp_path / "windows.parquet"),
                 session="s01", settings=window.WindowSettings.from_config(defaults))

@@ -2,9 +2,7 @@
 # by `filter.method`; window reads the result. A rule hands the job only the keys of the chosen
 # method, so changing another method's parameters reruns nothing.
 
-from visrssi.dataset.filters import METHODS as FILTER_METHODS
-
-FILTER_METHOD = config["filter"]["method"]
+from visrssi.dataset.filters import FilterSettings
 
 
 rule filter:
@@ -13,10 +11,7 @@ rule filter:
     output:
         filtered="results/filtered/{session}.parquet",
     params:
-        settings=settings(
-            "filter.method", "interpolate.max_gap_s",
-            *(() if FILTER_METHOD == "none" else ("filter.causal", f"filter.{FILTER_METHOD}")),
-        ),
+        settings=settings(*FilterSettings.config_keys(config["filter"]["method"])),
     log:
         "results/logs/filter/{session}.log",
     benchmark:

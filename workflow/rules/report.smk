@@ -1,6 +1,7 @@
 # The comparison of the models and the ablation, and each session's labels, as files and as
 # `snakemake --report` entries.
 
+from visrssi.dataset.filters import FilterComparisonSettings
 from visrssi.trajectory.labels import TrajectorySettings
 
 REPORT = "results/report"
@@ -187,11 +188,7 @@ rule report_filters:
             labels={"figure": "one series, each filter"},
         ),
     params:
-        # every method's parameters, but not filter.method: the comparison does not depend on it
-        settings=settings(
-            "filter.causal", *(f"filter.{m}" for m in FILTER_METHODS if m != "none"),
-            "interpolate.max_gap_s",
-        ),
+        settings=settings(*FilterComparisonSettings.config_keys()),
     log:
         "results/logs/report_filters/report_filters.log",
     benchmark:

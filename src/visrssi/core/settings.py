@@ -33,7 +33,7 @@ def nested(settings_class: type[StepSettings]) -> Any:
     return field(metadata={"nested": settings_class})
 
 
-def _lookup(selected: Mapping[str, Any], key: str, owner: str) -> Any:
+def lookup(selected: Mapping[str, Any], key: str, owner: str) -> Any:
     """The value of dotted `key` inside the selected keys, which may hold it or a section above it."""
     for prefix, value in selected.items():
         if key == prefix or key.startswith(prefix + "."):
@@ -73,7 +73,7 @@ class StepSettings:
         """From a rule's `settings(...)` param (dotted key -> value); lists become tuples."""
         keys = cls._field_keys(section)
         return cls(**{f.name: (f.metadata["nested"].from_selected(selected) if "nested" in f.metadata
-                               else _frozen(_lookup(selected, keys[f.name][0], cls.__name__)))
+                               else _frozen(lookup(selected, keys[f.name][0], cls.__name__)))
                       for f in fields(cls)})
 
     @classmethod

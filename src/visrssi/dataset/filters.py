@@ -1,9 +1,9 @@
 """Filter each (gateway, beacon) RSSI series of a session before windowing (docs/filters.md).
 
-    apply_filter(readings, settings, max_gap_s) -> readings with `rssi` filtered
+    apply_filter(readings, settings) -> readings with `rssi` filtered
 
-`settings` is the config's `filter` section: `method` (none, kalman, moving_average, fourier,
-particle, grey), `causal` and one block of parameters per method. Every method is time-aware:
+`settings` (FilterSettings) holds `filter.method` (none, kalman, moving_average, fourier, particle,
+grey), `filter.causal` and that method's block of parameters. Every method is time-aware:
 readings come at irregular times, so each step uses the real time since the previous reading, and
 a series is cut into segments wherever two readings are more than `max_gap_s` apart
 (`interpolate.max_gap_s`). Each segment starts afresh (no state crosses a gap); what each method
@@ -25,13 +25,16 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Mapping
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
 from filterpy.kalman import KalmanFilter
 from scipy import signal
 
+from visrssi.core.config import select
+from visrssi.core.settings import StepSettings, config_key, lookup
 from visrssi.dataset.io import write_table
 
 log = logging.getLogger(__name__)
@@ -53,6 +56,61 @@ METHOD_DOCS = {
 
 class FilterError(ValueError):
     """The filter settings cannot be used; the message names the key."""
+
+
+@dataclass(frozen=True)
+class FilterSettings(StepSettings):
+    """The chosen method, whether it reads only past and present readings, and its own block of
+    parameters (`filter.<method>`). The rule selects only these keys, so that another method's
+    parameters rerun nothing; method none reads no block (and passing readings through is causal)."""
+
+    section: ClassVar[str] = "filter"
+    method: str
+    causal: bool
+    params: Mapping[str, Any] | None
+    max_gap_s: float = config_key("interpolate.max_gap_s")
+
+    @classmethod
+    def config_keys(cls, method: str) -> list[str]:
+        """The keys the filter rule selects for `method` (what the step reads depends on it)."""
+        return ["filter.method", "interpolate.max_gap_s"] + (
+            [] if method == "none" else ["filter.causal", f"filter.{method}"])
+
+    @classmethod
+    def from_selected(cls, selected: Mapping[str, Any], section: str | None = None) -> FilterSettings:
+        value = lambda key: lookup(selected, key, cls.__name__)  # noqa: E731
+        method, max_gap_s = value("filter.method"), value("interpolate.max_gap_s")
+        if method == "none":
+            return cls(method=method, causal=True, params=None, max_gap_s=max_gap_s)
+        return cls(method=method, causal=bool(value("filter.causal")), params=value(f"filter.{method}"),
+                   max_gap_s=max_gap_s)
+
+    @classmethod
+    def from_config(cls, config: Mapping[str, Any], section: str | None = None) -> FilterSettings:
+        return cls.from_selected(select(config, *cls.config_keys(config["filter"]["method"])))
+
+
+@dataclass(frozen=True)
+class FilterComparisonSettings(StepSettings):
+    """Every method's parameters, but not `filter.method`: the comparison runs them all."""
+
+    section: ClassVar[str] = "filter"
+    causal: bool
+    kalman: Mapping[str, Any]
+    moving_average: Mapping[str, Any]
+    fourier: Mapping[str, Any]
+    particle: Mapping[str, Any]
+    grey: Mapping[str, Any]
+    max_gap_s: float = config_key("interpolate.max_gap_s")
+
+    def variants(self) -> list[FilterSettings]:
+        """Every method, in each variant it has (causal, and offline where there is one)."""
+        out = []
+        for method in METHODS:
+            for causal in ((True,) if method == "none" or method in CAUSAL_ONLY else (True, False)):
+                params = None if method == "none" else getattr(self, method)
+                out.append(FilterSettings(method=method, causal=causal, params=params, max_gap_s=self.max_gap_s))
+        return out
 
 
 def segments(t_ns: np.ndarray, max_gap_s: float) -> np.ndarray:
@@ -167,13 +225,11 @@ def grey(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any]) -> np.ndarray:
     return out
 
 
-def series_filter(settings: Mapping[str, Any]) -> Callable[[np.ndarray, np.ndarray, np.random.Generator], np.ndarray]:
+def series_filter(settings: FilterSettings) -> Callable[[np.ndarray, np.ndarray, np.random.Generator], np.ndarray]:
     """The configured method as f(t_seconds, rssi, rng) -> filtered rssi, for one segment."""
-    method = settings["method"]
+    method, params, causal = settings.method, settings.params, settings.causal
     if method not in METHODS:
         raise FilterError(f"filter.method '{method}' is not one of {', '.join(METHODS)}")
-    params = settings.get(method, {})
-    causal = bool(settings.get("causal", True))
     if method == "fourier" and params["cutoff_hz"] >= params["grid_hz"] / 2:
         raise FilterError(f"filter.fourier.cutoff_hz ({params['cutoff_hz']}) must be below half of "
                           f"filter.fourier.grid_hz ({params['grid_hz']}); raise grid_hz or lower the cut-off")
@@ -187,24 +243,26 @@ def series_filter(settings: Mapping[str, Any]) -> Callable[[np.ndarray, np.ndarr
     return lambda t, z, rng: z
 
 
-def apply_filter(readings: pd.DataFrame, settings: Mapping[str, Any], max_gap_s: float) -> pd.DataFrame:
+def apply_filter(readings: pd.DataFrame, settings: FilterSettings) -> pd.DataFrame:
     """The readings table with `rssi` filtered per (gateway, beacon) series; rows keep their order.
 
     Method `none` returns the table unchanged. Otherwise `rssi` becomes float32 dBm; every other
     column is untouched. The particle filter's random draws are seeded by `particle.seed` and the
     series' names, so a series' output does not depend on the other series.
     """
-    if settings["method"] == "none":
+    if settings.method == "none":
         return readings
     fn = series_filter(settings)
-    seed = int(settings.get("particle", {}).get("seed", 0))
+    # only the particle filter draws at random
+    seed = int(settings.params["seed"]) if settings.method == "particle" else None
     filtered = np.empty(len(readings))
     t_ns = readings["t"].to_numpy(dtype=np.int64)
     rssi = readings["rssi"].to_numpy(dtype=np.float64)
     for (gateway, beacon), rows in readings.groupby(SERIES, sort=True).indices.items():
         rows = rows[np.argsort(t_ns[rows], kind="stable")]
-        rng = np.random.default_rng(np.random.SeedSequence([seed, *f"{gateway}/{beacon}".encode()]))
-        seg = segments(t_ns[rows], max_gap_s)
+        rng = None if seed is None else np.random.default_rng(
+            np.random.SeedSequence([seed, *f"{gateway}/{beacon}".encode()]))
+        seg = segments(t_ns[rows], settings.max_gap_s)
         bounds = np.flatnonzero(np.diff(seg, prepend=-1, append=seg[-1] + 1))
         for lo, hi in zip(bounds[:-1], bounds[1:]):
             part = rows[lo:hi]
@@ -214,24 +272,14 @@ def apply_filter(readings: pd.DataFrame, settings: Mapping[str, Any], max_gap_s:
     return out
 
 
-def settings_from_rule(dotted: Mapping[str, Any]) -> dict:
-    """The `filter` section rebuilt from a rule's dotted settings (filter.method, filter.<method>, ...)."""
-    section: dict = {}
-    for key, value in dotted.items():
-        if key.startswith("filter."):
-            section[key.split(".", 1)[1]] = value
-    return section
-
-
-def main(readings: str, output: str, settings: Mapping[str, Any]) -> None:
-    """The rule's job; `settings` are its dotted keys (filter.*, interpolate.max_gap_s)."""
+def main(readings: str, output: str, settings: FilterSettings) -> None:
+    """The rule's job: the session's readings filtered, written for the window step."""
     table = pd.read_parquet(readings)
-    section = settings_from_rule(settings)
     started = time.perf_counter()
-    filtered = apply_filter(table, section, settings["interpolate.max_gap_s"])
+    filtered = apply_filter(table, settings)
     elapsed = time.perf_counter() - started
-    method = section["method"]
+    method = settings.method
     log.info("filter %s (%s): %d readings in %d series, %.2f s; at a segment start %s",
-             method, "causal" if section.get("causal", True) or method in CAUSAL_ONLY else "offline",
+             method, "causal" if settings.causal or method in CAUSAL_ONLY else "offline",
              len(table), table.groupby(SERIES).ngroups, elapsed, METHOD_DOCS[method])
     write_table(filtered, output)

@@ -16,7 +16,7 @@ import torch
 
 from visrssi.contract.site import Site, site_from_json
 from visrssi.dataset import normalize
-from visrssi.dataset.filters import apply_filter
+from visrssi.dataset.filters import FilterSettings, apply_filter
 from visrssi.dataset.interpolate import InterpolateSettings, fill_session
 from visrssi.dataset.window import WindowSettings, window_session
 from visrssi.models import folder as recorded
@@ -59,20 +59,14 @@ class LocatingModel:
         self.window_settings = WindowSettings.from_config(self.recorded.inputs)
         self.interpolate_settings = InterpolateSettings.from_config(self.recorded.inputs)
         self.max_gap_s = self.interpolate_settings.max_gap_s
-        self._filter = self._filter_function(self.recorded.inputs.get("filter", {"method": "none"}))
+        self.filter_settings = FilterSettings.from_config(self.recorded.inputs)
         self.localiser = None  # the torch module, for the networks
         self._predictor = self._build_predictor()
 
     # --- the input chain ----------------------------------------------------------------------
-    def _filter_function(self, settings: dict):
-        if settings.get("method", "none") == "none":
-            return None
-        return lambda readings: apply_filter(readings, settings, self.max_gap_s)
-
     def input_rows(self, readings: pd.DataFrame, session: str, poses: pd.DataFrame | None = None) -> InputRows:
         """Readings (the parse output) -> normalised rows; `poses` labels them as the pipeline does."""
-        if self._filter is not None:
-            readings = self._filter(readings)
+        readings = apply_filter(readings, self.filter_settings)
         windows = window_session(readings, NO_POSES if poses is None else poses, self.site, session,
                                  self.window_settings)
         filled = fill_session(windows, self.interpolate_settings, labelled=poses is not None)

@@ -2,7 +2,7 @@
 
 `visrssi locate` and the live positions replay a model from its own folder (model.pt + settings.json),
 never from the current config.yaml, so a model trained under another config still locates right.
-No heavy imports here: the Snakefile calls input_keys.
+The Snakefile calls input_keys, which asks the filter step for the keys its rule selects.
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from visrssi.dataset.filters import FilterSettings
 
 # The config sections whose values shape a model's input rows; `filter` too where the pipeline has it.
 INPUT_SETTINGS = ("parse", "window", "interpolate")
@@ -28,8 +30,8 @@ def input_keys(config: Mapping[str, Any]) -> tuple[str, ...]:
     the filter only its method and the chosen method's parameters, as the filter rule selects them."""
     keys = INPUT_SETTINGS
     if "filter" in config:
-        method = config["filter"]["method"]
-        keys += ("filter.method",) + (() if method == "none" else ("filter.causal", f"filter.{method}"))
+        keys += tuple(key for key in FilterSettings.config_keys(config["filter"]["method"])
+                      if key.partition(".")[0] not in INPUT_SETTINGS)
     return keys
 
 
@@ -89,7 +91,7 @@ def read(folder: Path | str) -> Recorded:
         raise ModelFolderError(f"{path}: not valid JSON ({err}); retrain the model") from None
     if data.get("format") != FORMAT:
         raise ModelFolderError(f"{path}: format {data.get('format')!r}, this version reads {FORMAT}; retrain the model")
-    missing = [k for k in INPUT_SETTINGS if k not in data.get("inputs", {})]
+    missing = [k for k in INPUT_SETTINGS + ("filter",) if k not in data.get("inputs", {})]
     if missing:
         raise ModelFolderError(f"{path}: no recorded {', '.join(missing)} settings; retrain the model")
     return Recorded(path=path, model=data["model"], model_settings=data["model_settings"], inputs=data["inputs"],

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 import matplotlib
 
@@ -25,8 +24,8 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from visrssi.dataset.filters import (CAUSAL_ONLY, METHODS, SERIES, apply_filter, segments,  # noqa: E402
-                                     settings_from_rule)
+from visrssi.dataset.filters import (CAUSAL_ONLY, SERIES, FilterComparisonSettings, FilterSettings,  # noqa: E402
+                                     apply_filter, segments)
 from visrssi.contract.site import load_site  # noqa: E402
 from visrssi.report.plots import PNG_METADATA  # noqa: E402
 from visrssi.report.tables import markdown  # noqa: E402
@@ -37,20 +36,10 @@ MAX_LAG_S = 5.0
 TRUTH = ["seq", "gateway", "beacon", "occurrence"]
 
 
-def variants(filter_config: Mapping[str, Any]) -> list[dict]:
-    """Every method, in each variant it has (causal, and offline where there is one)."""
-    out = []
-    for method in METHODS:
-        for causal in ((True,) if method == "none" or method in CAUSAL_ONLY else (True, False)):
-            out.append({**filter_config, "method": method, "causal": causal})
-    return out
-
-
-def variant_name(settings: Mapping[str, Any]) -> str:
-    method = settings["method"]
-    if method == "none" or method in CAUSAL_ONLY:
-        return method
-    return f"{method} ({'causal' if settings['causal'] else 'offline'})"
+def variant_name(settings: FilterSettings) -> str:
+    if settings.method == "none" or settings.method in CAUSAL_ONLY:
+        return settings.method
+    return f"{settings.method} ({'causal' if settings.causal else 'offline'})"
 
 
 def with_truth(readings: pd.DataFrame, truth: pd.DataFrame) -> pd.DataFrame:
@@ -101,7 +90,7 @@ def approaching(table: pd.DataFrame) -> np.ndarray:
     return rising.reindex(table.index).to_numpy(bool)
 
 
-def compare(readings: pd.DataFrame, filter_config: Mapping[str, Any], max_gap_s: float,
+def compare(readings: pd.DataFrame, settings: FilterComparisonSettings,
             targets: list[str]) -> tuple[pd.DataFrame, dict[str, pd.DataFrame]]:
     """One row per filter variant on the target beacons' readings, and each variant's output.
 
@@ -111,12 +100,12 @@ def compare(readings: pd.DataFrame, filter_config: Mapping[str, Any], max_gap_s:
     outputs, rows = {}, []
     has_truth = "shadowed_dbm" in mine.columns
     approach = approaching(mine) if has_truth else None
-    for settings in variants(filter_config):
-        name = variant_name(settings)
-        out = apply_filter(mine, settings, max_gap_s)
+    max_gap_s = settings.max_gap_s
+    for variant in settings.variants():
+        name = variant_name(variant)
+        out = apply_filter(mine, variant)
         outputs[name] = out
-        row = {"filter": name, "method": settings["method"],
-               "causal": bool(settings["causal"]) or settings["method"] in CAUSAL_ONLY}
+        row = {"filter": name, "method": variant.method, "causal": variant.causal or variant.method in CAUSAL_ONLY}
         if has_truth:
             y = out["rssi"].to_numpy(np.float64)
             row["rmse_mean_db"] = float(np.sqrt(np.mean((y - mine["mean_dbm"]) ** 2)))
@@ -174,11 +163,9 @@ FILTER_COLUMNS = {"filter": ("Filter", ""), "rmse_mean_db": ("RMSE to mean (dB)"
                   "overshoot_on_approach_db": ("Error on approach (dB)", DB)}
 
 
-def main(readings: list[str], truth: list[str], site: str, settings: Mapping[str, Any],
-         max_gap_s: float, csv: str, md: str, figure: str) -> pd.DataFrame:
-    """The report rule's job: the comparison table (csv, md) and the figure, over all sessions.
-    `settings` are the rule's dotted keys (filter.causal and each method's block)."""
-    filter_config = settings_from_rule(settings)
+def main(readings: list[str], truth: list[str], site: str, settings: FilterComparisonSettings, csv: str, md: str,
+         figure: str) -> pd.DataFrame:
+    """The report rule's job: the comparison table (csv, md) and the figure, over all sessions."""
     loaded = load_site(site)
     tables = [pd.read_parquet(p) for p in readings]
     if truth:
@@ -186,7 +173,7 @@ def main(readings: list[str], truth: list[str], site: str, settings: Mapping[str
     # Sessions apart: a series is one (gateway, beacon) within one session.
     table, outputs = [], {}
     for one in tables:
-        rows, outs = compare(one, filter_config, max_gap_s, loaded.target_beacons)
+        rows, outs = compare(one, settings, loaded.target_beacons)
         table.append(rows)
         for name, out in outs.items():
             outputs.setdefault(name, []).append(out)
