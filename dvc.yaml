@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 74bcd157e8be'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 7ec6a7705dea'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -29,6 +29,7 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
+      - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/normalize.py
       - src/visrssi/models/__init__.py
@@ -238,12 +239,15 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules filter -- results/filtered/${item}.parquet  #
-        deps fdb18a5b8675'
+        deps 074fcdd7704f'
       deps:
       - results/readings/${item}.parquet
       - workflow/scripts/dataset_filter.py
       - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
@@ -756,7 +760,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 74bcd157e8be'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 7ec6a7705dea'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -773,6 +777,7 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
+      - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/normalize.py
       - src/visrssi/models/__init__.py
