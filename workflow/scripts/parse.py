@@ -1,12 +1,12 @@
 from visrssi.core.logs import to_log_file
-from visrssi.parse import ParseSettings, parse_session, write_result
+from visrssi.parse import ParseSettings, step
 
 with to_log_file(snakemake.log[0]):
-    result = parse_session(
+    step.main(
         payloads=snakemake.input.payloads,
         session_json=snakemake.input.session,
         site_json=snakemake.input.site,
         settings=ParseSettings.from_selected(snakemake.params.settings),
         session=snakemake.wildcards.session,
+        **snakemake.output,
     )
-    write_result(result, **snakemake.output)
