@@ -437,7 +437,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
         results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps 88c31fabd249'
+        deps d84a5a14819b'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
@@ -454,6 +454,8 @@ stages:
       - src/visrssi/parse/checks.py
       - src/visrssi/parse/decode.py
       - src/visrssi/parse/reasons.py
+      - src/visrssi/parse/step.py
+      - src/visrssi/parse/writer.py
       params:
       - config.yaml:
         - parse
