@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 74bcd157e8be'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 7ec6a7705dea'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -29,6 +29,7 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
+      - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/normalize.py
       - src/visrssi/models/__init__.py
@@ -238,12 +239,15 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules filter -- results/filtered/${item}.parquet  #
-        deps fdb18a5b8675'
+        deps 074fcdd7704f'
       deps:
       - results/readings/${item}.parquet
       - workflow/scripts/dataset_filter.py
       - src/visrssi/core/__init__.py
+      - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
+      - src/visrssi/core/paths.py
+      - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
@@ -433,7 +437,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
         results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps 88c31fabd249'
+        deps d84a5a14819b'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
@@ -450,6 +454,8 @@ stages:
       - src/visrssi/parse/checks.py
       - src/visrssi/parse/decode.py
       - src/visrssi/parse/reasons.py
+      - src/visrssi/parse/step.py
+      - src/visrssi/parse/writer.py
       params:
       - config.yaml:
         - parse
@@ -756,7 +762,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 74bcd157e8be'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 7ec6a7705dea'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -773,6 +779,7 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
+      - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/normalize.py
       - src/visrssi/models/__init__.py
