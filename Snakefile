@@ -22,6 +22,7 @@ include: "workflow/rules/sfm.smk"
 include: "workflow/rules/dataset.smk"
 include: "workflow/rules/models.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/survey.smk"
 
 
 # Every rule's script gets its package modules as the input `code`, so editing one reruns its jobs.

@@ -128,6 +128,67 @@ stages:
           persist: true
       - results/sfm/${item}/audit.parquet:
           persist: true
+  coverage:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules coverage -- results/dataset/coverage.csv
+      results/report/coverage.png  # deps 13cde50be611'
+    deps:
+    - data/raw/site.json
+    - results/dataset/split/test.parquet
+    - results/dataset/split/train.parquet
+    - results/dataset/split/val.parquet
+    - workflow/scripts/survey_coverage.py
+    - src/visrssi/__init__.py
+    - src/visrssi/config.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/plots.py
+    - src/visrssi/logs.py
+    - src/visrssi/paths.py
+    - src/visrssi/settings.py
+    - src/visrssi/site.py
+    - src/visrssi/survey/__init__.py
+    - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/plots.py
+    outs:
+    - results/dataset/coverage.csv:
+        persist: true
+    - results/report/coverage.png:
+        persist: true
+  dataset_card:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_card -- results/dataset/README.md  #
+      deps e06ff25b4f9a'
+    deps:
+    - data/raw/site.json
+    - results/dataset/coverage.csv
+    - results/dataset/split.json
+    - results/dataset/stats.json
+    - results/parse/s01.json
+    - results/parse/s02.json
+    - results/poses/s01.parquet
+    - results/poses/s02.parquet
+    - results/sfm/s01/audit.json
+    - results/sfm/s02/audit.json
+    - results/survey/drift_sessions.csv
+    - workflow/scripts/dataset_card.py
+    - src/visrssi/__init__.py
+    - src/visrssi/config.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/card.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/logs.py
+    - src/visrssi/paths.py
+    - src/visrssi/settings.py
+    - src/visrssi/site.py
+    params:
+    - config.yaml:
+      - poses.source
+      - source
+      - window.seconds
+    outs:
+    - results/dataset/README.md:
+        persist: true
   dataset_plots:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_plots -- results/dataset/split_histograms.png
       results/dataset/rssi_maps.png  # deps d22ac77dba0f'
@@ -149,6 +210,37 @@ stages:
     - results/dataset/split_histograms.png:
         persist: true
     - results/dataset/rssi_maps.png:
+        persist: true
+  drift:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_pairs.csv
+      results/survey/drift_sessions.csv results/survey/drift.json results/report/drift.png  # deps 3edb8970e162'
+    deps:
+    - results/filled/s01.parquet
+    - results/filled/s02.parquet
+    - workflow/scripts/survey_drift.py
+    - src/visrssi/__init__.py
+    - src/visrssi/config.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/drift.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/split.py
+    - src/visrssi/logs.py
+    - src/visrssi/paths.py
+    - src/visrssi/settings.py
+    - src/visrssi/site.py
+    - src/visrssi/survey/__init__.py
+    - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/plots.py
+    outs:
+    - results/survey/drift_pairs.csv:
+        persist: true
+    - results/survey/drift_sessions.csv:
+        persist: true
+    - results/survey/drift.json:
+        persist: true
+    - results/report/drift.png:
         persist: true
   export:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/csv/train.csv
@@ -669,6 +761,50 @@ stages:
         persist: true
     - results/dataset/split.json:
         persist: true
+  survey:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules survey -- results/survey/cell_errors.csv
+      results/survey/waypoints.csv results/report/cell_errors.png results/report/waypoints.png  # deps
+      4ab2d354700d'
+    deps:
+    - data/raw/site.json
+    - results/dataset/coverage.csv
+    - results/models/bigru/predictions.parquet
+    - results/models/bilstm/predictions.parquet
+    - results/models/geometric/predictions.parquet
+    - results/models/gru/predictions.parquet
+    - results/models/knn/predictions.parquet
+    - results/models/lstm/predictions.parquet
+    - results/models/mlp/predictions.parquet
+    - results/models/per_gateway_lstm/predictions.parquet
+    - results/models/rnn/predictions.parquet
+    - results/models/transformer/predictions.parquet
+    - results/report/models.csv
+    - workflow/scripts/survey_waypoints.py
+    - src/visrssi/__init__.py
+    - src/visrssi/config.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/plots.py
+    - src/visrssi/logs.py
+    - src/visrssi/models/__init__.py
+    - src/visrssi/models/catalogue.py
+    - src/visrssi/paths.py
+    - src/visrssi/settings.py
+    - src/visrssi/site.py
+    - src/visrssi/survey/__init__.py
+    - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/plots.py
+    - src/visrssi/survey/waypoints.py
+    outs:
+    - results/survey/cell_errors.csv:
+        persist: true
+    - results/survey/waypoints.csv:
+        persist: true
+    - results/report/cell_errors.png:
+        persist: true
+    - results/report/waypoints.png:
+        persist: true
   train:
     foreach:
     - bigru
@@ -744,7 +880,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
         data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet
-        data/raw/truth/rssi/${item}.parquet  # deps df78cf2f90ed'
+        data/raw/truth/rssi/${item}.parquet data/raw/truth/changes/${item}.json  # deps e4a8c0c021af'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/__init__.py
@@ -755,6 +891,7 @@ stages:
       - src/visrssi/settings.py
       - src/visrssi/site.py
       - src/visrssi/twin/__init__.py
+      - src/visrssi/twin/changes.py
       - src/visrssi/twin/degrade.py
       - src/visrssi/twin/payloads.py
       - src/visrssi/twin/processes.py
@@ -782,9 +919,11 @@ stages:
           persist: true
       - data/raw/truth/rssi/${item}.parquet:
           persist: true
+      - data/raw/truth/changes/${item}.json:
+          persist: true
   twin_site:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
-      data/raw/reference/locations.txt  # deps 7cd108f61b5e'
+      data/raw/reference/locations.txt  # deps caaa30ce1b3b'
     deps:
     - workflow/scripts/twin_site.py
     - src/visrssi/__init__.py
@@ -795,6 +934,7 @@ stages:
     - src/visrssi/settings.py
     - src/visrssi/site.py
     - src/visrssi/twin/__init__.py
+    - src/visrssi/twin/changes.py
     - src/visrssi/twin/degrade.py
     - src/visrssi/twin/payloads.py
     - src/visrssi/twin/processes.py

@@ -92,6 +92,25 @@ properties:
           explore_scale_m: {type: number, exclusiveMinimum: 0, default: 4.0, description: "Nearer unvisited cells are preferred with weight exp(-distance / scale)"}
           turn_speed_m_s: {type: number, minimum: 0, maximum: 1, default: 0.1, description: "Forward speed kept while turning (on an arc, not on the spot)"}
           camera_forward_m: {type: number, minimum: 0, maximum: 1, default: 0.2, description: "Camera ahead of the rotation centre; truth and labels are the camera centre"}
+      changes:
+        type: array
+        default: []
+        description: "How the site differs in a session from the surveyed one, as in a real building (docs/twin.md): a gateway moved or switched off, a box added (a closed door, an obstacle). site.json keeps the surveyed site; each change is written to truth/changes/<session>.json"
+        items:
+          type: object
+          additionalProperties: false
+          required: [session, kind]
+          properties:
+            session: {type: string, pattern: "^s[0-9]+$"}
+            kind: {enum: [move_gateway, gateway_off, add_box]}
+            gateway: {type: string, description: "move_gateway, gateway_off: the gateway's name"}
+            by_m:
+              type: array
+              items: {type: number}
+              minItems: 2
+              maxItems: 3
+              description: "move_gateway: [dx, dy] or [dx, dy, dz] in metres"
+            box: {type: object, description: "add_box: a box as in the world file (name, min, max, z, material); its material's wall class sets its COST-231 loss"}
       radio:
         type: object
         default: {}
@@ -297,6 +316,34 @@ properties:
       seed: {type: integer, minimum: 0, default: 0, description: "Seeds the bhattacharyya method's starting deals"}
       tolerance: {type: number, minimum: 0, maximum: 0.5, default: 0.02, description: "Largest allowed |achieved - requested| fraction per split for the bhattacharyya method"}
       bin_m: {type: number, exclusiveMinimum: 0, default: 1.0, description: "Cell size of the 2-D label histograms behind the Bhattacharyya coefficient"}
+
+  coverage:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: "Where the dataset covers the floor, and where the models fail (docs/coverage.md)"
+    properties:
+      cell_m: {type: number, minimum: 0.1, maximum: 10, default: 1.0, description: "Side of the square grid cells over the floor plan that windows and test errors are counted in"}
+      thin_windows: {type: integer, minimum: 1, default: 10, description: "A free cell with fewer labelled windows (all splits together) than this is thinly covered"}
+
+  drift:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: "Radio-map drift between sessions: the same places compared gateway by gateway (docs/coverage.md)"
+    properties:
+      radius_m: {type: number, exclusiveMinimum: 0, maximum: 5, default: 0.5, description: "Windows of two sessions within this distance count as the same place; about the shadowing's decorrelation distance over six, so the shadowing is nearly the same"}
+      min_pairs: {type: integer, minimum: 2, default: 30, description: "Paired windows a (session, other session, gateway) comparison needs; fewer leaves it out"}
+      outlier_z: {type: number, exclusiveMinimum: 0, default: 3.5, description: "A (session, gateway) whose RMS local shift has a modified z-score (median and MAD over all sessions and gateways) above this is flagged; 3.5 is Iglewicz and Hoaglin's recommended cut-off"}
+
+  survey:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: "The waypoints proposed for the next session (docs/coverage.md)"
+    properties:
+      waypoints: {type: integer, minimum: 1, maximum: 1000, default: 20, description: "How many cells to propose, best first"}
+      error_quantile: {type: number, minimum: 0, maximum: 1, default: 0.75, description: "A test cell whose mean error (best model) lies above this quantile of the test cells' errors counts as high-error"}
 
   models:
     description: >

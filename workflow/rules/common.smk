@@ -40,7 +40,7 @@ def per_session(pattern):
 def final_targets():
     return (
         per_session("results/parse/{session}.json") + sfm_targets() + DATASET_TARGETS + MODEL_TARGETS
-        + list(FILTER_REPORT.values())
+        + list(FILTER_REPORT.values()) + SURVEY_TARGETS
     )
 
 

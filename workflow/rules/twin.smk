@@ -5,7 +5,7 @@
 # Every twin key a session reads, except `twin.sessions`: adding sessions never changes old ones.
 TWIN_SESSION_KEYS = (
     "twin.seed", "twin.duration_s", "twin.camera_hz", "twin.world", "twin.world_overrides",
-    "twin.render", "twin.camera", "twin.degrade", "twin.robot", "twin.radio",
+    "twin.render", "twin.camera", "twin.degrade", "twin.robot", "twin.radio", "twin.changes",
 )
 
 if config["source"] == "twin":
@@ -38,6 +38,7 @@ if config["source"] == "twin":
             images=directory(f"{RAW}/sessions/{{session}}/images"),
             truth=f"{RAW}/truth/{{session}}.parquet",
             rssi_truth=f"{RAW}/truth/rssi/{{session}}.parquet",
+            changes_truth=f"{RAW}/truth/changes/{{session}}.json",
         params:
             settings=settings(*TWIN_SESSION_KEYS),
         log:

@@ -204,6 +204,9 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
     drift_t = np.arange(t0, duration_s + 2.0, 1.0)
     drift = ornstein_uhlenbeck(rng, drift_t, radio["drift_sigma_db"], radio["drift_tau_s"], n_gw)
     outages = _dropouts(rng, n_gw, t0, duration_s, radio["dropout_rate_per_h"], radio["dropout_mean_s"])
+    for g, gateway in enumerate(world.gateways):
+        if not gateway.powered:  # switched off: one outage as long as the session
+            outages[g] = np.array([[t0, duration_s + interval]])
     k = 10.0 ** (radio["rician_k_db"] / 10.0)
 
     parts = []

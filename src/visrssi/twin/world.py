@@ -10,12 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 import yaml
 
 from visrssi.config import merge
+from visrssi.twin import changes as site_changes
 from visrssi.site import FloorPlan
 
 WORLDS_DIR = Path(__file__).parent / "worlds"
@@ -41,6 +42,7 @@ class Gateway:
     name: str
     mac: str
     position: np.ndarray  # [x, y, z]
+    powered: bool = True  # false: off for the session (twin.changes gateway_off)
 
 
 @dataclass(frozen=True)
@@ -76,7 +78,8 @@ class World:
                 float(b["z"][0]), float(b["z"][1]), b["material"])
             for b in s["boxes"]
         ]
-        self.gateways = [Gateway(g["name"], g["mac"].upper(), np.array(g["position"], float))
+        self.gateways = [Gateway(g["name"], g["mac"].upper(), np.array(g["position"], float),
+                                 bool(g.get("powered", True)))
                          for g in s["gateways"]]
         self.beacons = [
             Beacon(
@@ -202,8 +205,10 @@ class World:
         return np.column_stack([(ix + 0.5) * cell_m, (iy + 0.5) * cell_m])
 
 
-def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None) -> World:
-    """A bundled world by name (`office-160m2`) or a YAML path, with config overrides merged in."""
+def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
+               changes: Iterable[Mapping[str, Any]] = ()) -> World:
+    """A bundled world by name (`office-160m2`) or a YAML path, with config overrides merged in and
+    then one session's `twin.changes` applied (visrssi.twin.changes)."""
     path = Path(name_or_path)
     if not path.suffix:
         path = WORLDS_DIR / f"{name_or_path}.yaml"
@@ -215,6 +220,8 @@ def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None) ->
         spec = yaml.safe_load(f)
     if overrides:
         spec = merge(spec, overrides)
+    if changes:
+        spec, _ = site_changes.apply(spec, changes)
     return World(spec, str(path))
 
 

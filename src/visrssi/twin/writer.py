@@ -3,7 +3,8 @@
     settings = TwinSessionSettings.from_config(config)
     write_site(settings, raw_dir)                       site.json, reference images, locations.txt
     write_session(settings, "s01", raw_dir, threads=2)  session.json, payloads.jsonl, images/, truth
-                                                        (poses, and per reading the noise-free RSSI)
+                                                        (poses, per reading the noise-free RSSI, and
+                                                        the session's twin.changes as applied)
     write_dataset(config, raw_dir, threads=2)           all of it, for every configured session
 
 A session's content depends only on the seed, the session id and the other twin keys, never on
@@ -28,6 +29,7 @@ from tqdm import tqdm
 
 from visrssi.sessions import twin_session_ids
 from visrssi.settings import StepSettings
+from visrssi.twin import changes as site_changes
 from visrssi.twin.degrade import Degrader, FrameMotion, session_exposure
 from visrssi.twin.payloads import payload_lines
 from visrssi.twin.radio import Receptions, SiteRadio, Uploads, simulate, site_radio
@@ -62,19 +64,28 @@ class TwinSessionSettings(TwinSiteSettings):
     render: bool
     robot: Mapping[str, Any]
     radio: Mapping[str, Any]
+    changes: tuple  # twin.changes: every session's, each session applies its own
 
 
 class Twin:
     """The site-level parts of the twin, built lazily from its settings (a session's settings also
-    give the radio)."""
+    give the radio). With `session`, the world is as it stood in that session: its `twin.changes`
+    applied; without, as surveyed (site.json, the reference images)."""
 
-    def __init__(self, settings: TwinSiteSettings):
+    def __init__(self, settings: TwinSiteSettings, session: str | None = None):
         self.settings = settings
         self.seed = int(settings.seed)
+        self.changes = (site_changes.for_session(settings.changes, session)
+                        if session is not None and isinstance(settings, TwinSessionSettings) else [])
 
     @cached_property
     def world(self) -> World:
-        return load_world(self.settings.world, self.settings.world_overrides)
+        return load_world(self.settings.world, self.settings.world_overrides, self.changes)
+
+    def changes_truth(self) -> list[dict]:
+        """What changed in this session, as applied (positions before and after)."""
+        surveyed = load_world(self.settings.world, self.settings.world_overrides)
+        return site_changes.apply(surveyed.spec, self.changes)[1]
 
     @cached_property
     def camera(self) -> Camera:
@@ -243,7 +254,7 @@ def rssi_truth_table(twin: Twin, plan: SessionPlan) -> pd.DataFrame:
 
 
 def write_session(settings: TwinSessionSettings, session: str, raw_dir: str | Path, threads: int = 1) -> None:
-    twin = Twin(settings)
+    twin = Twin(settings, session)
     raw = Path(raw_dir)
     plan = plan_session(twin, session)
     camera_rng = _session_streams(twin.seed, session)[3]
@@ -264,6 +275,9 @@ def write_session(settings: TwinSessionSettings, session: str, raw_dir: str | Pa
     truth_table(plan, twin.world.camera_height).to_parquet(truth / f"{session}.parquet", index=False)
     (truth / "rssi").mkdir(exist_ok=True)
     rssi_truth_table(twin, plan).to_parquet(truth / "rssi" / f"{session}.parquet", index=False)
+    (truth / "changes").mkdir(exist_ok=True)
+    (truth / "changes" / f"{session}.json").write_text(
+        json.dumps({"session": session, "changes": twin.changes_truth()}, indent=2) + "\n")
 
     end_ns = plan.start_ns + int(round(plan.duration_s * 1e9))
     meta = {

@@ -1,0 +1,140 @@
+"""Report figures of what the dataset covers: window counts, test error per cell and the next
+survey's waypoints on the floor plan, and the drift between sessions."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, never a window
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+
+from visrssi.dataset.plots import _save, draw_floor_plan, plan_points  # noqa: E402
+from visrssi.site import Site  # noqa: E402
+
+if TYPE_CHECKING:
+    from visrssi.survey.coverage import Grid
+
+UNVISITED = ListedColormap(["none", "#d62728"])
+REASON_COLOURS = {"unvisited": "#d62728", "thin": "#ff7f0e", "high_error": "#9467bd"}
+
+
+def _panel(ax, grid: Grid, values: np.ndarray, site: Site, title: str, cmap: str, label: str, fig,
+           vmax: float | None = None) -> None:
+    """One floor-plan panel: `values` [nx, ny] on the grid (NaN blank), walls, obstacles, gateways."""
+    mesh = ax.pcolormesh(grid.x_edges, grid.y_edges, np.ma.masked_invalid(values).T, cmap=cmap,
+                         vmin=0, vmax=vmax)
+    fig.colorbar(mesh, ax=ax, shrink=0.8, label=label)
+    draw_floor_plan(ax, site.floor_plan)
+    for gateway in site.gateways:
+        if gateway.position is not None:
+            ax.plot(*gateway.position[:2], marker="^", markersize=9, color="cyan", markeredgecolor="black")
+            ax.annotate(gateway.name, gateway.position[:2], xytext=(4, 4), textcoords="offset points",
+                        fontsize=7)
+    corners = [(grid.x_edges[0], grid.y_edges[0]), (grid.x_edges[-1], grid.y_edges[-1])]
+    corners += [g.position[:2] for g in site.gateways if g.position is not None] + plan_points(site.floor_plan)
+    (x_lo, y_lo), (x_hi, y_hi) = np.min(corners, axis=0) - 0.3, np.max(corners, axis=0) + 0.3
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(y_lo, y_hi)
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+
+
+def _on_grid(grid: Grid, table: pd.DataFrame, column: str) -> np.ndarray:
+    values = np.full((grid.nx, grid.ny), np.nan)
+    values[table["i"].to_numpy(), table["j"].to_numpy()] = table[column].to_numpy(float)
+    return values
+
+
+def coverage_figure(grid: Grid, coverage: pd.DataFrame, splits: list[str], site: Site, path: Path | str) -> None:
+    """Labelled windows per cell, all splits and each; never-reached free cells in red."""
+    names = ["windows", *splits]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.6), constrained_layout=True)
+    vmax = max(float(coverage["windows"].max()), 1.0)
+    for ax, name in zip(axes.ravel(), names):
+        counts = _on_grid(grid, coverage, name)
+        counts[counts == 0] = np.nan
+        total = int(coverage[name].sum())
+        title = f"all splits: {total} windows" if name == "windows" else f"{name}: {total} windows"
+        _panel(ax, grid, counts, site, title, "viridis", "windows per cell", fig, vmax=vmax)
+        if name == "windows":
+            unvisited = _on_grid(grid, coverage, "unvisited")
+            ax.pcolormesh(grid.x_edges, grid.y_edges, np.ma.masked_equal(unvisited, 0).T, cmap=UNVISITED,
+                          alpha=0.45, vmin=0, vmax=1)
+            ax.set_title(f"{title}; {int(coverage['unvisited'].sum())} free cells never reached (red)",
+                         fontsize=10)
+    _save(fig, path)
+
+
+def cell_error_figure(grid: Grid, errors: Mapping[str, pd.DataFrame], site: Site, path: Path | str) -> None:
+    """Mean test error per cell, one panel per model (the best and KNN), on one colour scale."""
+    fig, axes = plt.subplots(1, len(errors), figsize=(5.6 * len(errors), 3.9), constrained_layout=True,
+                             squeeze=False)
+    vmax = max(float(np.nanpercentile(pd.concat(errors.values())["mean_error_m"], 95)), 0.1)
+    for ax, (title, table) in zip(axes.ravel(), errors.items()):
+        _panel(ax, grid, _on_grid(grid, table, "mean_error_m"), site, title, "inferno_r",
+               "mean test error (m)", fig, vmax=vmax)
+    _save(fig, path)
+
+
+def waypoint_figure(grid: Grid, coverage: pd.DataFrame, waypoints: pd.DataFrame, site: Site,
+                    path: Path | str) -> None:
+    """The proposed waypoints, numbered by rank and coloured by reason, over the window counts."""
+    fig, ax = plt.subplots(figsize=(8, 5.6), constrained_layout=True)
+    counts = _on_grid(grid, coverage, "windows")
+    counts[counts == 0] = np.nan
+    _panel(ax, grid, counts, site, f"next survey: {len(waypoints)} waypoints, best first", "Greys",
+           "windows per cell", fig)
+    for reason, colour in REASON_COLOURS.items():
+        mine = waypoints[waypoints["reason"] == reason]
+        ax.scatter(mine["x"], mine["y"], s=120, color=colour, edgecolor="black", zorder=3,
+                   label=f"{reason.replace('_', ' ')} ({len(mine)})")
+        for _, w in mine.iterrows():
+            ax.annotate(str(int(w["rank"])), (w["x"], w["y"]), ha="center", va="center", fontsize=7,
+                        color="white", zorder=4)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.25, 1.0), fontsize=8)
+    _save(fig, path)
+
+
+def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
+    """Per session and gateway: the spread of the local shifts with both z-scores (flags outlined),
+    and the mean shift with its standard error."""
+    order = list(dict.fromkeys(sessions["session"]))
+    gateways = list(dict.fromkeys(sessions["gateway"]))
+    index = sessions.set_index(["session", "gateway"])
+    spread = np.array([[index.loc[(s, g), "spread_db"] for g in gateways] for s in order], float)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 0.55 * len(order) + 3.2), constrained_layout=True)
+    mesh = left.imshow(spread, cmap="magma_r", aspect="auto")
+    fig.colorbar(mesh, ax=left, label="spread of the local shifts (dB)")
+    for a, s in enumerate(order):
+        for b, g in enumerate(gateways):
+            row = index.loc[(s, g)]
+            text = (f"z mean {row['z_mean']:.1f}\nz spread {row['z_spread']:.1f}"
+                    if np.isfinite(row["z_spread"]) else "-")
+            if row["flag"]:
+                text += f"\n{row['flag'].upper()}"
+                left.add_patch(plt.Rectangle((b - 0.5, a - 0.5), 1, 1, fill=False, edgecolor="cyan", lw=3))
+            left.text(b, a, text, ha="center", va="center", fontsize=7, color="black",
+                      bbox={"facecolor": "white", "alpha": 0.6, "linewidth": 0})
+    left.set_xticks(range(len(gateways)), gateways)
+    left.set_yticks(range(len(order)), order)
+    left.set_title("Against the other sessions at the same places; flagged cells outlined", fontsize=10)
+    width = 0.8 / max(len(order), 1)
+    for a, s in enumerate(order):
+        mine = sessions[sessions["session"] == s].set_index("gateway").reindex(gateways)
+        right.errorbar(np.arange(len(gateways)) + (a - (len(order) - 1) / 2) * width, mine["mean_shift_db"],
+                       yerr=mine["mean_shift_se_db"], fmt="o", capsize=3, label=s)
+    right.axhline(0, color="0.5", lw=0.8)
+    right.set_xticks(range(len(gateways)), gateways)
+    right.set_ylabel("mean shift (dB), +- 1 standard error")
+    right.set_title("Mean RSSI shift at the same places, median over the other sessions", fontsize=10)
+    right.legend(fontsize=8)
+    _save(fig, path)

@@ -1,0 +1,68 @@
+"""The survey rules in the workflow: drift detection on radio-only twins of 4 and 3 sessions, and
+coverage, waypoints and the dataset card on the tiny twin's full build."""
+
+import json
+
+import pandas as pd
+import pytest
+import yaml
+
+from visrssi.dataset.contract import SPLITS
+
+from conftest import project_copy, run
+
+pytestmark = pytest.mark.e2e
+
+DRIFT = "results/survey/drift_sessions.csv"
+# Radio-only twins labelled with their true poses: drift needs windows and positions, not SfM.
+RADIO_ONLY = {"source": "twin", "poses": {"source": "truth"}}
+MOVED = {"session": "s03", "kind": "move_gateway", "gateway": "gw2", "by_m": [3.0, 0.0]}
+
+
+def drift_run(tmp_path, twin):
+    config = tmp_path / "config.yaml"
+    config.write_text(yaml.safe_dump({**RADIO_ONLY, "twin": {"render": False, "duration_s": 300.0, **twin}}))
+    root = project_copy(tmp_path / "project", config)
+    run(["snakemake", "--cores", "2", DRIFT], root)
+    return pd.read_csv(root / DRIFT, keep_default_na=False), json.loads((root / "results/survey/drift.json").read_text())
+
+
+def flagged(table):
+    return {(r.session, r.gateway) for r in table.itertuples() if r.flag}
+
+
+def test_a_gateway_moved_3_m_in_session_3_is_flagged_there_and_nowhere_else(tmp_path):
+    table, summary = drift_run(tmp_path, {"seed": 3, "sessions": 4, "changes": [MOVED]})
+    assert len(table) == 5 * 4  # the office twin has 5 gateways
+    assert flagged(table) == {("s03", "gw2")}
+    assert summary["flags"][0]["flag"] == "shifted"
+    print(table.to_string())
+
+
+def test_three_unchanged_sessions_raise_no_flag(tmp_path):
+    table, _ = drift_run(tmp_path, {"seed": 11, "sessions": 3})
+    assert len(table) == 5 * 3 and table["pairs"].min() > 0
+    assert flagged(table) == set()
+    print(table.to_string())
+
+
+def test_coverage_counts_add_up_to_each_split(tiny_run):
+    coverage = pd.read_csv(tiny_run.path("results/dataset/coverage.csv"))
+    split = json.loads(tiny_run.path("results/dataset/split.json").read_text())
+    for name in SPLITS:
+        rows = len(pd.read_parquet(tiny_run.path(f"results/dataset/split/{name}.parquet")))
+        assert coverage[name].sum() == split["rows"][name] == rows
+    assert coverage["unvisited"].sum() > 0  # a 60-s walk leaves most of the office unvisited
+
+
+def test_waypoints_and_the_dataset_card_come_with_the_build(tiny_run):
+    waypoints = pd.read_csv(tiny_run.path("results/survey/waypoints.csv"))
+    assert len(waypoints) == 20 and waypoints["reason"].iloc[0] == "unvisited"
+    assert waypoints["x"].between(0, 16).all() and waypoints["y"].between(0, 10).all()
+    card = tiny_run.path("results/dataset/README.md").read_text()
+    front = yaml.safe_load(card.split("---")[1])
+    assert front["license"] == "" and {s["split"] for s in front["configs"][0]["data_files"]} == set(SPLITS)
+    split = json.loads(tiny_run.path("results/dataset/split.json").read_text())
+    assert f"{sum(split['rows'].values())} rows" in card
+    for figure in ("coverage.png", "cell_errors.png", "waypoints.png", "drift.png"):
+        assert tiny_run.path(f"results/report/{figure}").read_bytes()[:4] == b"\x89PNG", figure
