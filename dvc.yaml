@@ -212,8 +212,8 @@ stages:
     - results/dataset/rssi_maps.png:
         persist: true
   drift:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_pairs.csv
-      results/survey/drift_sessions.csv results/survey/drift.json results/report/drift.png  # deps 3edb8970e162'
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_sessions.csv
+      results/survey/drift.json results/report/drift.png  # deps 3edb8970e162'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -234,8 +234,6 @@ stages:
     - src/visrssi/survey/coverage.py
     - src/visrssi/survey/plots.py
     outs:
-    - results/survey/drift_pairs.csv:
-        persist: true
     - results/survey/drift_sessions.csv:
         persist: true
     - results/survey/drift.json:

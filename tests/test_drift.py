@@ -1,4 +1,4 @@
-"""Drift between sessions on hand-made window tables: the statistics and the flag rule."""
+"""Drift between sessions on hand-made window tables: the statistics, the tests and the flags."""
 
 import numpy as np
 import pandas as pd
@@ -13,7 +13,7 @@ GATEWAYS = ("gw1", "gw2", "gw3", "gw4", "gw5")
 
 def session(name, rng, change=None, offsets=None, n=900):
     """A walk over a 10 x 6 m floor; each gateway's map is smooth in space, each window adds 4-dB
-    noise; `change(gateway, x, y)` adds dB, `offsets` a per-gateway calibration offset."""
+    noise; `change(gateway, x, y)` adds dB, `offsets` a per-gateway gain offset."""
     x, y = rng.uniform(0, 10, n), rng.uniform(0, 6, n)
     table = pd.DataFrame({"session": name, "beacon": rng.choice(["b1", "b2"], n), "t": np.arange(n),
                           "segment": 0, "x": x, "y": y})
@@ -29,43 +29,37 @@ def session(name, rng, change=None, offsets=None, n=900):
 
 def tilt(gateway, x, y):
     """gw2 moved along the wall: louder on one side, quieter on the other, little change on average."""
-    return np.where(x < 5, 6.0, -6.0) if gateway == "gw2" else 0.0
+    return np.where(x < 5, 3.0, -3.0) if gateway == "gw2" else 0.0
 
 
-def settings(**section):
-    return defaults(drift.DriftSettings, **section)
-
-
-def flags(tables):
-    s = settings()
-    table = drift.session_table(tables, drift.pair_table(tables, s), s)
+def flags(tables, **section):
+    table, noise = drift.session_table(tables, defaults(drift.DriftSettings, **section))
     return table, {(r.session, r.gateway, r.flag) for r in table.itertuples() if r.flag}
 
 
-def test_a_changed_map_is_flagged_in_its_session_only():
+def test_a_changed_shape_is_flagged_in_its_session_only():
     rng = np.random.default_rng(1)
     tables = {f"s0{k}": session(f"s0{k}", rng, tilt if k == 3 else None) for k in range(1, 5)}
     table, raised = flags(tables)
-    assert raised == {("s03", "gw2", "shifted")}
+    assert raised == {("s03", "gw2", "shape")}
     moved = table.set_index(["session", "gateway"]).loc[("s03", "gw2")]
-    unchanged = table.set_index(["session", "gateway"]).drop(("s03", "gw2"))
-    assert abs(moved["mean_shift_db"]) < 2.0  # louder on one side, quieter on the other
-    assert moved["spread_db"] > unchanged["spread_db"].max() + 2.0
+    assert abs(moved["mean_shift_db"]) < 1.0 and moved["shape_p"] < 1e-6
 
 
 def test_unchanged_sessions_with_gain_offsets_raise_no_flag():
     rng = np.random.default_rng(2)
     tables = {f"s0{k}": session(f"s0{k}", rng, offsets={g: rng.normal(0, 2.0) for g in GATEWAYS})
               for k in range(1, 4)}
-    assert flags(tables)[1] == set()
+    table, raised = flags(tables)
+    assert raised == set() and (table["dof"] > 0).all()
 
 
-def test_a_gateway_turned_down_in_one_session_is_flagged_by_its_mean_shift():
+def test_a_gateway_turned_down_in_one_session_is_flagged_by_its_offset():
     rng = np.random.default_rng(6)
     tables = {f"s0{k}": session(f"s0{k}", rng, offsets={"gw3": -10.0} if k == 2 else None) for k in range(1, 5)}
     table, raised = flags(tables)
-    assert raised == {("s02", "gw3", "shifted")}
-    assert table.set_index(["session", "gateway"]).loc[("s02", "gw3"), "z_mean"] < -3.5
+    assert raised == {("s02", "gw3", "offset")}
+    assert table.set_index(["session", "gateway"]).loc[("s02", "gw3"), "mean_shift_db"] == pytest.approx(-10, abs=1)
 
 
 def test_a_silent_gateway_is_flagged_silent():
@@ -77,26 +71,18 @@ def test_a_silent_gateway_is_flagged_silent():
 
 def test_the_mean_shift_and_its_error_recover_a_uniform_offset():
     rng = np.random.default_rng(4)
-    a, b = session("s01", rng), session("s02", rng, offsets={"gw1": 3.0})
-    pairs = drift.pair_table({"s01": a, "s02": b}, settings())
-    row = pairs.set_index(["session", "other", "gateway"]).loc[("s02", "s01", "gw1")]
-    assert row["mean_shift_db"] == pytest.approx(3.0, abs=3 * row["mean_shift_se_db"])
-    assert 0.05 < row["mean_shift_se_db"] < 0.6
-    assert row["bhattacharyya_distance"] > 0
+    cell_m = 1.0
+    a, b = (drift.heard(session(s, rng, offsets=o), "gw1", cell_m) for s, o in (("s01", None), ("s02", {"gw1": 3.0})))
+    result = drift.compare(b, a, min_cells=10)
+    assert result["mean_shift_db"] == pytest.approx(3.0, abs=3 * result["mean_shift_se_db"])
+    assert 0.1 < result["mean_shift_se_db"] < 0.5
+    assert result["dof"] == result["cells"] - 1 and 0.5 < result["chi2"] / result["dof"] < 1.6
+    assert result["bhattacharyya_distance"] > 0
 
 
-def test_windows_farther_apart_than_the_radius_are_not_paired():
-    here = pd.DataFrame({"beacon": ["b"], "x": [0.0], "y": [0.0], "rssi": [-60.0]})
-    there = pd.DataFrame({"beacon": ["b", "b", "c"], "x": [0.3, 2.0, 0.0], "y": [0.0, 0.0, 0.0],
-                          "rssi": [-70.0, -90.0, -50.0]})
-    shifts = drift.local_shifts(here, there, radius_m=0.5)
-    assert shifts.shift_db.tolist() == [10.0]
-    assert shifts.there_db.tolist() == [-70.0]
-
-
-def test_clustered_error_grows_when_windows_share_a_cluster():
-    rng = np.random.default_rng(5)
-    values = np.repeat(rng.normal(0, 1, 50), 10)
-    iid = drift.clustered_se(values, np.arange(len(values)))
-    clustered = drift.clustered_se(values, np.repeat(np.arange(50), 10))
-    assert clustered > 2.5 * iid
+def test_only_cells_both_sessions_visited_are_compared():
+    here = pd.DataFrame({"rssi": [-60.0, -62.0, -70.0, -71.0], "cell": [1, 1, 2, 2]})
+    there = pd.DataFrame({"rssi": [-65.0, -67.0, -80.0, -82.0], "cell": [1, 1, 3, 3]})
+    result = drift.compare(here, there, min_cells=1)
+    assert result["cells"] == 1 and result["mean_shift_db"] == 5.0 and result["dof"] == 0
+    assert drift.compare(here, there, min_cells=2)["dof"] == 0  # too few shared cells: untested

@@ -35,15 +35,15 @@ def test_a_gateway_moved_3_m_in_session_3_is_flagged_there_and_nowhere_else(tmp_
     table, summary = drift_run(tmp_path, {"seed": 3, "sessions": 4, "changes": [MOVED]})
     assert len(table) == 5 * 4  # the office twin has 5 gateways
     assert flagged(table) == {("s03", "gw2")}
-    assert summary["flags"][0]["flag"] == "shifted"
-    print(table.to_string())
+    assert summary["flags"][0]["flag"] == "shape" and summary["noise"]["tests"] == 20
+    print(table.to_string(), summary["noise"])
 
 
 def test_three_unchanged_sessions_raise_no_flag(tmp_path):
-    table, _ = drift_run(tmp_path, {"seed": 11, "sessions": 3})
-    assert len(table) == 5 * 3 and table["pairs"].min() > 0
+    table, summary = drift_run(tmp_path, {"seed": 11, "sessions": 3})
+    assert len(table) == 5 * 3 and (table["dof"] > 0).all()  # every gateway tested in every session
     assert flagged(table) == set()
-    print(table.to_string())
+    print(table.to_string(), summary["noise"])
 
 
 def test_coverage_counts_add_up_to_each_split(tiny_run):

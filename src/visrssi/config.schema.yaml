@@ -332,9 +332,9 @@ properties:
     additionalProperties: false
     description: "Radio-map drift between sessions: the same places compared gateway by gateway (docs/coverage.md)"
     properties:
-      radius_m: {type: number, exclusiveMinimum: 0, maximum: 5, default: 0.5, description: "Windows of two sessions within this distance count as the same place; about the shadowing's decorrelation distance over six, so the shadowing is nearly the same"}
-      min_pairs: {type: integer, minimum: 2, default: 30, description: "Paired windows a (session, other session, gateway) comparison needs; fewer leaves it out"}
-      outlier_z: {type: number, exclusiveMinimum: 0, default: 3.5, description: "A (session, gateway) whose RMS local shift has a modified z-score (median and MAD over all sessions and gateways) above this is flagged; 3.5 is Iglewicz and Hoaglin's recommended cut-off"}
+      cell_m: {type: number, exclusiveMinimum: 0, maximum: 10, default: 1.0, description: "Windows of two sessions whose labels fall in one square cell of this side stand at the same place; a third of the shadowing's decorrelation distance (3 m in the twin, 6-10 m in 3GPP TR 38.901 indoor), so the shadowing is nearly the same across a cell"}
+      min_cells: {type: integer, minimum: 2, default: 10, description: "Cells a session must share with the others for its gateway to be compared; fewer leaves it untested"}
+      significance: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.01, description: "Family-wise false-flag rate over all (session, gateway) tested in an unchanged site (Bonferroni: each test at significance / tests)"}
 
   survey:
     type: object

@@ -21,7 +21,6 @@ rule drift:
     input:
         filled=per_session("results/filled/{session}.parquet"),
     output:
-        pairs=f"{SURVEY}/drift_pairs.csv",
         sessions=report(
             f"{SURVEY}/drift_sessions.csv",
             caption="../report/drift_table.rst",
@@ -130,7 +129,8 @@ rule dataset_card:
     output:
         card=f"{DATASET}/README.md",
     params:
-        settings=settings("source", "poses.source", "window.seconds", "coverage.cell_m", "drift.outlier_z"),
+        settings=settings("source", "poses.source", "window.seconds", "coverage.cell_m", "drift.cell_m",
+                          "drift.significance"),
     log:
         "results/logs/dataset_card/dataset_card.log",
     benchmark:

@@ -27,7 +27,8 @@ class CardSettings(StepSettings):
     poses_source: str = config_key("poses.source")
     window_s: float = config_key("window.seconds")
     cell_m: float = config_key("coverage.cell_m")
-    outlier_z: float = config_key("drift.outlier_z")
+    drift_cell_m: float = config_key("drift.cell_m")
+    significance: float = config_key("drift.significance")
 
 
 class CardError(ValueError):
@@ -113,7 +114,7 @@ def render(site: Site, sessions: pd.DataFrame, split: dict, coverage: pd.DataFra
                  "trajectory": "the robot's own localisation (trajectory file)"}[settings.poses_source]
     flag_text = ("No gateway's radio map changed beyond the between-session noise of the site."
                  if flags.empty else _table(flags[["session", "gateway", "flag", "mean_shift_db", "mean_shift_se_db",
-                                                   "z_mean", "spread_db", "z_spread"]].round(2)))
+                                                   "offset_p", "chi2", "dof", "shape_p"]].round(6)))
     audit_text = (_table(_audit_rows(audits)) if audits else
                   "The labels were not audited (no ground truth or independent trajectory for them).")
     split_table = pd.DataFrame([{"split": name, "rows": split["rows"][name],
@@ -191,9 +192,12 @@ On a {settings.cell_m:g} m grid over the floor plan, {int((free['windows'] > 0).
 
 ## Drift between sessions
 
-Same places, gateway by gateway (../survey/drift_sessions.csv). A (session, gateway) is flagged
-when its mean shift or the spread of its local shifts has a modified z-score above
-{settings.outlier_z:g} against all sessions and gateways, or when the gateway was silent in the session.
+Each session against the others at the same places ({settings.drift_cell_m:g} m cells), gateway by
+gateway (../survey/drift_sessions.csv). A (session, gateway) is flagged `shape` when its map changed
+shape beyond the site's between-session noise (chi-square test, dispersion estimated from all
+sessions), `offset` when its mean shift against every other session exceeds the spread of the
+site's mean shifts, both at a family-wise significance of {settings.significance:g}, and `silent`
+when the gateway was not heard at all.
 
 {flag_text}
 

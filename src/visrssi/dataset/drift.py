@@ -1,45 +1,46 @@
-"""Radio-map drift between sessions: does the same place sound the same in two sessions?
+"""Radio-map drift between sessions: does the same place sound the same in each session?
 
-For each pair of sessions and each gateway, every labelled window of one session whose gateway was
-heard is paired with the windows of the other session, same beacon, that stand within
-`drift.radius_m` of it; the window's RSSI minus the mean of those neighbours is its local shift.
-Per pair of sessions and gateway this gives
+Windows stand at the same place when their labels fall in one square cell of side `drift.cell_m`.
+Per gateway, each session is compared with the other sessions pooled, cell by cell, over the cells
+both visited:
 
-- the mean shift in dB, with a cluster-robust standard error (windows cluster by floor cell of the
-  radius' size, since windows close in space share their shadowing and the robot's heading);
-- the spread of the local shifts about that mean, in dB: a change of the map's shape, so a gateway
-  moved along a wall, louder on one side and quieter on the other, shows even where its mean
-  shift is small;
-- the Bhattacharyya distance between the two sessions' RSSI distributions at the paired places.
+- d_c, the session's mean RSSI in cell c minus the others', with variance s2/n + s2_o/n_o from the
+  pooled within-cell variances (fast fading, the robot's heading);
+- the mean shift in dB, the weighted mean of d_c, with its standard error;
+- the shape change chi2 = sum over cells of (d_c - mean shift)^2 / var(d_c), on C - 1 degrees of
+  freedom: a uniform offset leaves it alone, a moved gateway (louder on one side, quieter on the
+  other, little change on average) does not;
+- the Bhattacharyya distance between the session's RSSI and the others' in those cells.
 
-A session's value for a gateway is the median over the other sessions, so one changed session
-does not make the unchanged ones look changed (with only two sessions the two cannot be told
-apart, and both carry the same value). The flags compare the mean shift and the spread with the
-between-session noise of the unchanged site, estimated from the data: the median and the median
-absolute deviation (MAD) over every (session, gateway) cell, the cell's own standard error added in
-quadrature. A cell is flagged when either modified z-score (v - median) / sqrt((1.4826 MAD)^2 +
-se^2) exceeds `drift.outlier_z` (the mean shift's in absolute value). 3.5 is the cut-off Iglewicz
-and Hoaglin recommend for modified z-scores ("How to Detect and Handle Outliers", ASQC 1993).
-Median and MAD hold while fewer than half of the cells changed. The mean shifts of an unchanged
-site spread with each gateway's slow gain drift; the spread statistic does not see a uniform
-offset at all, only a change of shape. A gateway heard in other sessions but in no window of one
-is flagged there as silent.
+**The noise of an unchanged site comes from the data.** Cells visited at different times differ by
+more than their within-cell variance (slow gain drift, people), so chi2 / dof is inflated by a
+dispersion phi, estimated as the median of chi2 / dof over every (session, gateway) and at least 1,
+as in quasi-likelihood; the mean shifts between two sessions spread with the gateways' slow drift,
+by a standard deviation estimated from every pair's shift (1.4826 x their median absolute value).
+Both medians hold while fewer than half of the (session, gateway) changed.
+
+**The flags** are tests at a family-wise `drift.significance` over the m (session, gateway) tested
+(Bonferroni: each at significance / m). `shape`: chi2 / phi beyond the chi-square quantile; per
+gateway the most changed session is then set aside and the others tested again without it, so a
+changed session does not leak into their reference. `offset`: the mean shift against every other
+session beyond the normal quantile (an intersection-union test, Berger 1982: an offset only if it
+differs from all of them). `silent`: heard in other sessions but in no window of this one. With
+two sessions the two cannot be told apart, and both carry the same flags.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from itertools import permutations
 from pathlib import Path
+from itertools import permutations
 from typing import ClassVar
 
 import numpy as np
 import pandas as pd
-from scipy.spatial import cKDTree
+from scipy import stats
 
-from visrssi.dataset.io import write_json
 from visrssi.dataset.contract import flag_columns, gateway_names, rssi_columns
+from visrssi.dataset.io import write_json
 from visrssi.dataset.split import bhattacharyya
 from visrssi.settings import StepSettings
 
@@ -50,166 +51,164 @@ RSSI_BIN_DB = 1.0  # the gateways report whole dB
 @dataclass(frozen=True)
 class DriftSettings(StepSettings):
     section: ClassVar[str] = "drift"
-    radius_m: float
-    min_pairs: int
-    outlier_z: float
+    cell_m: float
+    min_cells: int
+    significance: float
 
 
-@dataclass(frozen=True)
-class LocalShifts:
-    """One gateway, one ordered pair of sessions: per window of the first, its local shift."""
-
-    shift_db: np.ndarray
-    cluster: np.ndarray
-    here_db: np.ndarray  # the first session's RSSI at the paired windows
-    there_db: np.ndarray  # the second session's RSSI at their neighbours (each once)
-
-
-def heard(table: pd.DataFrame, gateway: str) -> pd.DataFrame:
-    """The labelled windows in which `gateway` was measured (not interpolated)."""
+def heard(table: pd.DataFrame, gateway: str, cell_m: float) -> pd.DataFrame:
+    """The labelled windows in which `gateway` was measured (not interpolated), with their cell."""
     column = rssi_columns([gateway])[0]
     keep = table[column].notna() & table["x"].notna() & table["y"].notna()
     flag = flag_columns([column])[0]
     if flag in table:
         keep &= ~table[flag].astype(bool)
-    return table.loc[keep, ["beacon", "x", "y", column]].rename(columns={column: "rssi"})
+    windows = table.loc[keep, ["x", "y", column]].rename(columns={column: "rssi"})
+    i, j = np.floor(windows["x"] / cell_m).astype(np.int64), np.floor(windows["y"] / cell_m).astype(np.int64)
+    return windows.assign(cell=i * 1_000_003 + j)
 
 
-def local_shifts(here: pd.DataFrame, there: pd.DataFrame, radius_m: float) -> LocalShifts:
-    """Each `here` window's RSSI minus the mean of the `there` windows, same beacon, within radius."""
-    shifts, clusters, here_db, there_db = [], [], [], []
-    for beacon, mine in here.groupby("beacon", sort=True):
-        theirs = there[there["beacon"] == beacon]
-        if theirs.empty:
-            continue
-        xy = mine[["x", "y"]].to_numpy()
-        neighbours = cKDTree(theirs[["x", "y"]].to_numpy()).query_ball_point(xy, radius_m)
-        found = np.array([len(n) > 0 for n in neighbours], bool)
-        if not found.any():
-            continue
-        values = theirs["rssi"].to_numpy(float)
-        r = mine["rssi"].to_numpy(float)[found]
-        shifts.append(r - np.array([values[n].mean() for n in neighbours if n]))
-        here_db.append(r)
-        there_db.append(values[np.unique(np.concatenate([n for n in neighbours if n]))])
-        cells = np.floor(xy[found] / radius_m).astype(np.int64)
-        clusters.append(cells[:, 0] * 100_003 + cells[:, 1])
-    if not shifts:
-        empty = np.zeros(0)
-        return LocalShifts(empty, empty.astype(np.int64), empty, empty)
-    return LocalShifts(*(np.concatenate(parts) for parts in (shifts, clusters, here_db, there_db)))
-
-
-def clustered_se(values: np.ndarray, cluster: np.ndarray) -> float:
-    """Standard error of the mean of `values`, robust to correlation within clusters."""
-    n = len(values)
-    if n < 2:
-        return float("nan")
-    residual = values - values.mean()
-    _, index = np.unique(cluster, return_inverse=True)
-    per_cluster = np.bincount(index, weights=residual)
-    groups = len(per_cluster)
-    if groups < 2:
-        return float("nan")
-    return float(np.sqrt(groups / (groups - 1) * np.sum(per_cluster ** 2)) / n)
+def cell_means(windows: pd.DataFrame) -> tuple[pd.DataFrame, float]:
+    """Per cell: windows and mean RSSI; and the pooled within-cell variance (NaN if no cell has two)."""
+    groups = windows.groupby("cell")["rssi"]
+    cells = groups.agg(n="size", mean="mean")
+    squares = groups.apply(lambda v: float(((v - v.mean()) ** 2).sum())).sum()
+    dof = int((cells["n"] - 1).sum())
+    return cells, float(squares / dof) if dof > 0 else float("nan")
 
 
 def bhattacharyya_distance(a_db: np.ndarray, b_db: np.ndarray) -> float:
     """-ln of the Bhattacharyya coefficient of two RSSI samples' 1-dB histograms."""
-    lo, hi = np.floor(min(a_db.min(), b_db.min())), np.ceil(max(a_db.max(), b_db.max())) + RSSI_BIN_DB
-    edges = np.arange(lo, hi + RSSI_BIN_DB, RSSI_BIN_DB)
+    lo, hi = np.floor(min(a_db.min(), b_db.min())), np.ceil(max(a_db.max(), b_db.max()))
+    edges = np.arange(lo, hi + 2 * RSSI_BIN_DB, RSSI_BIN_DB)
     p, _ = np.histogram(a_db, edges)
     q, _ = np.histogram(b_db, edges)
     return float(-np.log(max(float(bhattacharyya(p, q)), 1e-12)))
 
 
-def _spread(shifts: LocalShifts) -> dict:
-    """The standard deviation of the local shifts about their mean, and its standard error (delta
-    method on the clustered mean of the squared deviations)."""
-    deviation = shifts.shift_db - shifts.shift_db.mean()
-    spread = float(np.sqrt(np.mean(deviation ** 2)))
-    se = clustered_se(deviation ** 2, shifts.cluster) / (2 * spread) if spread > 0 else np.nan
-    return {"spread_db": spread, "spread_se_db": se}
+def compare(here: pd.DataFrame, others: pd.DataFrame, min_cells: int) -> dict:
+    """One session's windows of a gateway against the other sessions' (pooled), cell by cell."""
+    empty = {"cells": 0, "mean_shift_db": np.nan, "mean_shift_se_db": np.nan, "chi2": np.nan, "dof": 0,
+             "bhattacharyya_distance": np.nan}
+    if here.empty or others.empty:
+        return empty
+    mine, var_mine = cell_means(here)
+    theirs, var_theirs = cell_means(others)
+    both = mine.join(theirs.add_suffix("_o"), how="inner")
+    if len(both) < min_cells or not np.isfinite(var_mine) or not np.isfinite(var_theirs):
+        return {**empty, "cells": len(both)}
+    d = (both["mean"] - both["mean_o"]).to_numpy()
+    weight = 1.0 / (var_mine / both["n"].to_numpy() + var_theirs / both["n_o"].to_numpy())
+    shift = float(np.sum(weight * d) / np.sum(weight))
+    return {"cells": len(both), "mean_shift_db": shift, "mean_shift_se_db": float(np.sqrt(1.0 / weight.sum())),
+            "chi2": float(np.sum(weight * (d - shift) ** 2)), "dof": len(both) - 1,
+            "bhattacharyya_distance": bhattacharyya_distance(here.loc[here["cell"].isin(both.index), "rssi"].to_numpy(),
+                                                             others.loc[others["cell"].isin(both.index), "rssi"].to_numpy())}
 
 
-def pair_table(tables: Mapping[str, pd.DataFrame], settings: DriftSettings) -> pd.DataFrame:
-    """One row per ordered pair of sessions and gateway: the statistics of the local shifts."""
-    gateways = gateway_names(next(iter(tables.values())))
+def _windows(tables: dict[str, pd.DataFrame], gateway: str, cell_m: float) -> dict[str, pd.DataFrame]:
+    return {s: heard(t, gateway, cell_m) for s, t in tables.items()}
+
+
+def pair_shifts(tables: dict[str, pd.DataFrame], settings: DriftSettings) -> pd.DataFrame:
+    """Every ordered pair of sessions and gateway: the first's mean shift against the second's."""
     rows = []
-    for gateway in gateways:
-        windows = {s: heard(t, gateway) for s, t in tables.items()}
-        for session, other in permutations(tables, 2):
-            shifts = local_shifts(windows[session], windows[other], settings.radius_m)
-            n = len(shifts.shift_db)
-            enough = n >= settings.min_pairs
-            rows.append({
-                "session": session, "other": other, "gateway": gateway, "pairs": n,
-                "mean_shift_db": float(shifts.shift_db.mean()) if enough else np.nan,
-                "mean_shift_se_db": clustered_se(shifts.shift_db, shifts.cluster) if enough else np.nan,
-                **(_spread(shifts) if enough else {"spread_db": np.nan, "spread_se_db": np.nan}),
-                "bhattacharyya_distance": (bhattacharyya_distance(shifts.here_db, shifts.there_db)
-                                           if enough else np.nan),
-            })
+    for gateway in gateway_names(next(iter(tables.values()))):
+        windows = _windows(tables, gateway, settings.cell_m)
+        for a, b in permutations(tables, 2):
+            result = compare(windows[a], windows[b], settings.min_cells)
+            rows.append({"gateway": gateway, "session": a, "other": b, "mean_shift_db": result["mean_shift_db"],
+                         "mean_shift_se_db": result["mean_shift_se_db"]})
     return pd.DataFrame(rows)
 
 
-def robust_z(values: np.ndarray, se: np.ndarray) -> np.ndarray:
-    """Modified z-scores (v - median) / sqrt((1.4826 MAD)^2 + se^2) over the finite values, NaN
-    elsewhere: the spread across cells, plus each cell's own sampling error, so a cell is not
-    flagged for a difference its own windows cannot resolve."""
-    finite = values[np.isfinite(values)]
-    z = np.full(len(values), np.nan)
-    if len(finite) < 3:
-        return z
-    median = np.median(finite)
-    scale = np.hypot(MAD_TO_SD * np.median(np.abs(finite - median)), np.nan_to_num(se))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = np.where(scale > 0, (values - median) / scale, np.nan)
-    return z
+def _against_pool(windows: dict[str, pd.DataFrame], sessions: list[str], gateway: str,
+                  settings: DriftSettings) -> list[dict]:
+    """Each of `sessions` against the others of `sessions` pooled, for one gateway."""
+    rows = []
+    for session in sessions:
+        others = [windows[s] for s in sessions if s != session]
+        pooled = pd.concat(others) if others else windows[session].iloc[:0]
+        rows.append({"session": session, "gateway": gateway, "windows_heard": len(windows[session]),
+                     **compare(windows[session], pooled, settings.min_cells)})
+    return rows
 
 
-def session_table(tables: Mapping[str, pd.DataFrame], pairs: pd.DataFrame,
-                  settings: DriftSettings) -> pd.DataFrame:
-    """One row per session and gateway: its median statistics against the other sessions, how
-    many windows heard the gateway, the robust z-scores of its mean shift and of its spread, and
-    the flag."""
-    statistics = ["mean_shift_db", "mean_shift_se_db", "spread_db", "spread_se_db", "bhattacharyya_distance"]
-    medians = pairs.groupby(["session", "gateway"], sort=False)[statistics].median()
-    compared = pairs.groupby(["session", "gateway"], sort=False)["pairs"].sum().rename("pairs")
-    table = medians.join(compared).reset_index()
-    table["windows_heard"] = [len(heard(tables[s], g)) for s, g in zip(table["session"], table["gateway"])]
-    table["z_mean"] = robust_z(table["mean_shift_db"].to_numpy(float), table["mean_shift_se_db"].to_numpy(float))
-    table["z_spread"] = robust_z(table["spread_db"].to_numpy(float), table["spread_se_db"].to_numpy(float))
+def _shape_p(rows: pd.DataFrame, dispersion: float) -> np.ndarray:
+    return np.where(rows["dof"] > 0, stats.chi2.sf(rows["chi2"] / dispersion, rows["dof"].clip(lower=1)), np.nan)
+
+
+def shape_tests(tables: dict[str, pd.DataFrame], settings: DriftSettings) -> tuple[pd.DataFrame, float, float]:
+    """Every session and gateway against the other sessions pooled, with the shape test; returns the
+    table, the dispersion and the per-test level.
+
+    Per gateway, the session that differs most is set aside when its test rejects, and the others
+    are compared again without it, until none rejects (as in Rosner's generalized ESD): so a changed
+    session does not leak into the others' reference. Of two sessions left, neither can be told from
+    the other, and both are flagged or neither.
+    """
+    sessions = list(tables)
+    windows = {g: _windows(tables, g, settings.cell_m) for g in gateway_names(next(iter(tables.values())))}
+    first = pd.DataFrame([r for g, w in windows.items() for r in _against_pool(w, sessions, g, settings)])
+    tested = first["dof"] > 0
+    ratio = first.loc[tested, "chi2"] / first.loc[tested, "dof"]
+    dispersion = max(float(ratio.median()), 1.0) if len(ratio) else 1.0
+    level = settings.significance / max(int(tested.sum()), 1)
+    final = []
+    for gateway, gateway_windows in windows.items():
+        remaining = sessions
+        rows = first[first["gateway"] == gateway].assign(shape_p=lambda t: _shape_p(t, dispersion))
+        while True:
+            changed = rows[rows["shape_p"] < level]
+            if changed.empty or len(remaining) <= 2:
+                final.append(rows)
+                break
+            worst = changed.loc[changed["shape_p"].idxmin()]
+            final.append(rows[rows["session"] == worst["session"]])
+            remaining = [s for s in remaining if s != worst["session"]]
+            rows = pd.DataFrame(_against_pool(gateway_windows, remaining, gateway, settings))
+            rows["shape_p"] = _shape_p(rows, dispersion)
+    table = pd.concat(final, ignore_index=True).sort_values(["session", "gateway"], kind="stable")
+    table["mean_shift_se_db"] *= np.sqrt(dispersion)
+    return table.reset_index(drop=True), dispersion, level
+
+
+def session_table(tables: dict[str, pd.DataFrame], settings: DriftSettings) -> tuple[pd.DataFrame, dict]:
+    """One row per session and gateway: its comparison with the other sessions, both tests and the
+    flag; and the noise model estimated from all of them."""
+    table, dispersion, level = shape_tests(tables, settings)
+    pairs = pair_shifts(tables, settings).dropna(subset=["mean_shift_db"])
+    # a pair's shift is a difference of two sessions' offsets: centred on 0, spread by its MAD about 0
+    shift_sd = MAD_TO_SD * float(pairs["mean_shift_db"].abs().median()) if len(pairs) else float("nan")
+    pairs["offset_p"] = 2 * stats.norm.sf(
+        pairs["mean_shift_db"].abs() / np.hypot(shift_sd, pairs["mean_shift_se_db"] * np.sqrt(dispersion)))
+    # Intersection-union test (Berger 1982): an offset only if it differs from every other session.
+    table = table.merge(pairs.groupby(["session", "gateway"])["offset_p"].max().reset_index(),
+                        on=["session", "gateway"], how="left")
     heard_elsewhere = table.groupby("gateway")["windows_heard"].transform("sum") - table["windows_heard"]
     silent = (table["windows_heard"] == 0) & (heard_elsewhere > 0)
-    shifted = (table["z_mean"].abs() > settings.outlier_z) | (table["z_spread"] > settings.outlier_z)
-    table["flag"] = np.where(silent, "silent", np.where(shifted, "shifted", ""))
-    return table
+    shape, offset = table["shape_p"] < level, table["offset_p"] < level
+    table["flag"] = np.select([silent, shape & offset, shape, offset], ["silent", "shape+offset", "shape", "offset"],
+                              default="")
+    noise = {"dispersion": round(dispersion, 4), "mean_shift_sd_db": round(shift_sd, 4),
+             "tests": int((table["dof"] > 0).sum()), "level_per_test": level}
+    return table, noise
 
 
-def main(filled: list[str], pairs_csv: str, sessions_csv: str, summary: str,
-         settings: DriftSettings) -> pd.DataFrame:
-    """Write the pair and session tables and a summary with the flags; returns the session table."""
+def main(filled: list[str], sessions_csv: str, summary: str, settings: DriftSettings) -> pd.DataFrame:
+    """Write the session table and a summary with the noise model and the flags; returns the table."""
     tables = {}
     for path in filled:
         table = pd.read_parquet(path)
-        tables[str(table["session"].iloc[0]) if len(table) else path] = table
-    pairs = pair_table(tables, settings)
-    sessions = session_table(tables, pairs, settings)
-    for table, path in ((pairs, pairs_csv), (sessions, sessions_csv)):
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        table.to_csv(path, index=False, float_format="%.4f")
-    noise = {}
-    for column in ("mean_shift_db", "spread_db"):
-        values = sessions[column].dropna()
-        median = float(values.median()) if len(values) else None
-        noise[column] = {"median": median,
-                         "mad": float((values - median).abs().median()) if len(values) else None}
+        tables[str(table["session"].iloc[0]) if len(table) else Path(path).stem] = table
+    sessions, noise = session_table(tables, settings)
+    Path(sessions_csv).parent.mkdir(parents=True, exist_ok=True)
+    sessions.to_csv(sessions_csv, index=False, float_format="%.6g")
     write_json({
-        "radius_m": settings.radius_m, "outlier_z": settings.outlier_z, "sessions": list(tables),
+        "cell_m": settings.cell_m, "significance": settings.significance, "sessions": list(tables),
         "noise": noise,
         "flags": sessions.loc[sessions["flag"] != "", ["session", "gateway", "flag", "mean_shift_db",
-                                                        "mean_shift_se_db", "z_mean", "spread_db", "z_spread"]]
-                 .round(4).to_dict(orient="records"),
+                                                        "mean_shift_se_db", "offset_p", "chi2", "dof", "shape_p"]]
+                 .to_dict(orient="records"),
     }, summary)
     return sessions

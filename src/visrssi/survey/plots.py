@@ -105,20 +105,22 @@ def waypoint_figure(grid: Grid, coverage: pd.DataFrame, waypoints: pd.DataFrame,
 
 
 def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
-    """Per session and gateway: the spread of the local shifts with both z-scores (flags outlined),
-    and the mean shift with its standard error."""
+    """Per session and gateway against the other sessions: the shape statistic chi2 / dof with the
+    test's p-value and the mean shift's z-score (flags outlined), and the mean shift with its
+    standard error."""
     order = list(dict.fromkeys(sessions["session"]))
     gateways = list(dict.fromkeys(sessions["gateway"]))
     index = sessions.set_index(["session", "gateway"])
-    spread = np.array([[index.loc[(s, g), "spread_db"] for g in gateways] for s in order], float)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 0.55 * len(order) + 3.2), constrained_layout=True)
-    mesh = left.imshow(spread, cmap="magma_r", aspect="auto")
-    fig.colorbar(mesh, ax=left, label="spread of the local shifts (dB)")
+    ratio = np.array([[index.loc[(s, g), "chi2"] / max(index.loc[(s, g), "dof"], 1) for g in gateways]
+                      for s in order], float)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 0.6 * len(order) + 3.2), constrained_layout=True)
+    mesh = left.imshow(ratio, cmap="magma_r", aspect="auto", vmin=0)
+    fig.colorbar(mesh, ax=left, label="shape change: chi2 / degrees of freedom")
     for a, s in enumerate(order):
         for b, g in enumerate(gateways):
             row = index.loc[(s, g)]
-            text = (f"z mean {row['z_mean']:.1f}\nz spread {row['z_spread']:.1f}"
-                    if np.isfinite(row["z_spread"]) else "-")
+            text = (f"shape p {row['shape_p']:.1e}\noffset p {row['offset_p']:.1e}" if row["dof"] > 0
+                    else f"untested\n{int(row['cells'])} cells")
             if row["flag"]:
                 text += f"\n{row['flag'].upper()}"
                 left.add_patch(plt.Rectangle((b - 0.5, a - 0.5), 1, 1, fill=False, edgecolor="cyan", lw=3))
@@ -126,7 +128,7 @@ def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
                       bbox={"facecolor": "white", "alpha": 0.6, "linewidth": 0})
     left.set_xticks(range(len(gateways)), gateways)
     left.set_yticks(range(len(order)), order)
-    left.set_title("Against the other sessions at the same places; flagged cells outlined", fontsize=10)
+    left.set_title("Each session against the others at the same places; flagged cells outlined", fontsize=10)
     width = 0.8 / max(len(order), 1)
     for a, s in enumerate(order):
         mine = sessions[sessions["session"] == s].set_index("gateway").reindex(gateways)
@@ -135,6 +137,6 @@ def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
     right.axhline(0, color="0.5", lw=0.8)
     right.set_xticks(range(len(gateways)), gateways)
     right.set_ylabel("mean shift (dB), +- 1 standard error")
-    right.set_title("Mean RSSI shift at the same places, median over the other sessions", fontsize=10)
+    right.set_title("Mean RSSI shift against the other sessions, same cells", fontsize=10)
     right.legend(fontsize=8)
     _save(fig, path)
