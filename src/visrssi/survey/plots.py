@@ -100,7 +100,7 @@ def waypoint_figure(grid: Grid, coverage: pd.DataFrame, waypoints: pd.DataFrame,
         for _, w in mine.iterrows():
             ax.annotate(str(int(w["rank"])), (w["x"], w["y"]), ha="center", va="center", fontsize=7,
                         color="white", zorder=4)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.25, 1.0), fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8)
     _save(fig, path)
 
 
