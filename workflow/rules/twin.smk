@@ -33,6 +33,7 @@ if config["source"] == "twin":
             images=directory(f"{RAW}/sessions/{{session}}/images"),
             truth=f"{RAW}/truth/{{session}}.parquet",
             rssi_truth=f"{RAW}/truth/rssi/{{session}}.parquet",
+            changes_truth=f"{RAW}/truth/changes/{{session}}.json",
         params:
             settings=settings(*TwinSessionSettings.config_keys()),
         log:

@@ -26,7 +26,7 @@ def _grid(x: np.ndarray, y: np.ndarray, cell_m: float) -> tuple[np.ndarray, np.n
     return x_edges, y_edges
 
 
-def _save(fig, path: Path | str) -> None:
+def save_figure(fig, path: Path | str) -> None:
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     # No timestamps in the file, so the same data gives the same bytes.
     fig.savefig(path, dpi=110, metadata={"Software": None})
@@ -48,7 +48,7 @@ def split_histograms(tables: Mapping[str, pd.DataFrame], report: dict, path: Pat
         fig.colorbar(mesh, ax=ax, shrink=0.8, label="density")
     pairs = ", ".join(f"{pair} {v['coefficient']:.3f}" for pair, v in report["bhattacharyya"].items())
     fig.suptitle(f"{report['method']} split; Bhattacharyya coefficient {pairs}")
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def draw_floor_plan(ax, plan: FloorPlan | None) -> None:
@@ -112,7 +112,7 @@ def rssi_maps(tables: Mapping[str, pd.DataFrame], site: Site, path: Path | str) 
         fig.colorbar(mesh, ax=ax, shrink=0.8, label="dBm")
     for ax in axes.ravel()[len(gateways):]:
         ax.set_visible(False)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def main(inputs: Mapping[str, str], report: str, site: str, histograms: str, rssi_maps_png: str) -> None:

@@ -31,3 +31,4 @@ class TwinSessionSettings(TwinSiteSettings):
     render: bool
     robot: Mapping[str, Any]
     radio: Mapping[str, Any]
+    changes: tuple  # twin.changes: every session's, each session applies its own

@@ -1,0 +1,88 @@
+"""Drift between sessions on hand-made window tables: the statistics, the tests and the flags."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from visrssi.dataset import drift
+
+from visrssi.testing.project import defaults
+
+GATEWAYS = ("gw1", "gw2", "gw3", "gw4", "gw5")
+
+
+def session(name, rng, change=None, offsets=None, n=900):
+    """A walk over a 10 x 6 m floor; each gateway's map is smooth in space, each window adds 4-dB
+    noise; `change(gateway, x, y)` adds dB, `offsets` a per-gateway gain offset."""
+    x, y = rng.uniform(0, 10, n), rng.uniform(0, 6, n)
+    table = pd.DataFrame({"session": name, "beacon": rng.choice(["b1", "b2"], n), "t": np.arange(n),
+                          "segment": 0, "x": x, "y": y})
+    for k, g in enumerate(GATEWAYS):
+        base = -60 - 3 * np.hypot(x - 2 * k, y - 3) + 2 * np.sin(x + k)
+        value = base + rng.normal(0, 4, n) + (offsets or {}).get(g, 0.0)
+        if change is not None:
+            value = value + change(g, x, y)
+        table[f"rssi_{g}"] = value.astype(np.float32)
+        table[f"filled_rssi_{g}"] = False
+    return table
+
+
+def tilt(gateway, x, y):
+    """gw2 moved along the wall: louder on one side, quieter on the other, little change on average."""
+    return np.where(x < 5, 3.0, -3.0) if gateway == "gw2" else 0.0
+
+
+def flags(tables, **section):
+    table, noise = drift.session_table(tables, defaults(drift.DriftSettings, **section))
+    return table, {(r.session, r.gateway, r.flag) for r in table.itertuples() if r.flag}
+
+
+def test_a_changed_shape_is_flagged_in_its_session_only():
+    rng = np.random.default_rng(1)
+    tables = {f"s0{k}": session(f"s0{k}", rng, tilt if k == 3 else None) for k in range(1, 5)}
+    table, raised = flags(tables)
+    assert raised == {("s03", "gw2", "shape")}
+    moved = table.set_index(["session", "gateway"]).loc[("s03", "gw2")]
+    assert abs(moved["mean_shift_db"]) < 1.0 and moved["shape_p"] < 1e-6
+
+
+def test_unchanged_sessions_with_gain_offsets_raise_no_flag():
+    rng = np.random.default_rng(2)
+    tables = {f"s0{k}": session(f"s0{k}", rng, offsets={g: rng.normal(0, 2.0) for g in GATEWAYS})
+              for k in range(1, 4)}
+    table, raised = flags(tables)
+    assert raised == set() and (table["dof"] > 0).all()
+
+
+def test_a_gateway_turned_down_in_one_session_is_flagged_by_its_offset():
+    rng = np.random.default_rng(6)
+    tables = {f"s0{k}": session(f"s0{k}", rng, offsets={"gw3": -10.0} if k == 2 else None) for k in range(1, 5)}
+    table, raised = flags(tables)
+    assert raised == {("s02", "gw3", "offset")}
+    assert table.set_index(["session", "gateway"]).loc[("s02", "gw3"), "mean_shift_db"] == pytest.approx(-10, abs=1)
+
+
+def test_a_silent_gateway_is_flagged_silent():
+    rng = np.random.default_rng(3)
+    tables = {f"s0{k}": session(f"s0{k}", rng) for k in range(1, 4)}
+    tables["s02"]["rssi_gw4"] = np.nan
+    assert ("s02", "gw4", "silent") in flags(tables)[1]
+
+
+def test_the_mean_shift_and_its_error_recover_a_uniform_offset():
+    rng = np.random.default_rng(4)
+    cell_m = 1.0
+    a, b = (drift.heard(session(s, rng, offsets=o), "gw1", cell_m) for s, o in (("s01", None), ("s02", {"gw1": 3.0})))
+    result = drift.compare(b, a, min_cells=10)
+    assert result["mean_shift_db"] == pytest.approx(3.0, abs=3 * result["mean_shift_se_db"])
+    assert 0.1 < result["mean_shift_se_db"] < 0.5
+    assert result["dof"] == result["cells"] - 1 and 0.5 < result["chi2"] / result["dof"] < 1.6
+    assert result["bhattacharyya_distance"] > 0
+
+
+def test_only_cells_both_sessions_visited_are_compared():
+    here = pd.DataFrame({"rssi": [-60.0, -62.0, -70.0, -71.0], "cell": [1, 1, 2, 2]})
+    there = pd.DataFrame({"rssi": [-65.0, -67.0, -80.0, -82.0], "cell": [1, 1, 3, 3]})
+    result = drift.compare(here, there, min_cells=1)
+    assert result["cells"] == 1 and result["mean_shift_db"] == 5.0 and result["dof"] == 0
+    assert drift.compare(here, there, min_cells=2)["dof"] == 0  # too few shared cells: untested
