@@ -83,11 +83,14 @@ models:
   per_gateway_lstm: {window_s: 20, hidden: 128, fc_layers: 4, lr: 1.0e-3}
   transformer: {window_s: 20, d_model: 64, layers: 2}
   geometric: {method: weighted_centroid, path_loss_exponent: 2.5}
+  gaussian_process: {window_s: 1, max_train_samples: 3000}   # Kolakowski 2021's models (scikit-learn)
+  random_forest: {window_s: 1, trees: 100}
 
 # Training stops by epochs or patience (deterministic); the time budget is only a safety cap
 # (docs/models.md, "Training"). The search is off: it costs `trials` trainings per model.
 train:
   seed: 0
+  seeds: 3   # trainings per model: the tables give their mean and spread, and their ensemble
   max_epochs: 30
   time_budget_s: 1800
   batch_size: 64
@@ -95,6 +98,10 @@ train:
   patience: 8
   augment: {receiver_dropout: 0, rssi_jitter_db: 0, time_shift_s: 0}
   search: {enabled: false, trials: 12}
+
+# Map-aware tracking over each model's estimates (walls and top speed); the model tables report
+# it beside the raw error; `enabled` makes the live locator use it (docs/models.md).
+track: {enabled: false, particles: 500, motion_sd_m_per_sqrt_s: 0.5}
 
 evaluate:
   ablation_percents: [25, 50, 75, 100]

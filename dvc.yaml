@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 245f371a58a9'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps e2f23f595beb'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -34,9 +34,12 @@ stages:
       - src/visrssi/models/fused_lstm.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
+      - src/visrssi/models/regressors.py
       - src/visrssi/models/run.py
       - src/visrssi/models/search.py
+      - src/visrssi/models/seeds.py
       - src/visrssi/models/sequences.py
+      - src/visrssi/models/tracking.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
       - src/visrssi/paths.py
@@ -44,10 +47,12 @@ stages:
       - src/visrssi/site.py
       params:
       - config.yaml:
+        - align.max_speed_m_s
         - filter.method
         - interpolate
         - models.per_gateway_lstm
         - parse
+        - track
         - train
         - window
       outs:
@@ -544,12 +549,14 @@ stages:
         persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps 977e64d38ff1'
+      results/report/models.md results/report/rec_curves.png  # deps b2bf1f7c79d0'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
     - results/models/bilstm/metrics.json
     - results/models/bilstm/rec.csv
+    - results/models/gaussian_process/metrics.json
+    - results/models/gaussian_process/rec.csv
     - results/models/geometric/metrics.json
     - results/models/geometric/rec.csv
     - results/models/gru/metrics.json
@@ -562,6 +569,8 @@ stages:
     - results/models/mlp/rec.csv
     - results/models/per_gateway_lstm/metrics.json
     - results/models/per_gateway_lstm/rec.csv
+    - results/models/random_forest/metrics.json
+    - results/models/random_forest/rec.csv
     - results/models/rnn/metrics.json
     - results/models/rnn/rec.csv
     - results/models/transformer/metrics.json
@@ -673,18 +682,20 @@ stages:
     foreach:
     - bigru
     - bilstm
+    - gaussian_process
     - geometric
     - gru
     - knn
     - lstm
     - mlp
     - per_gateway_lstm
+    - random_forest
     - rnn
     - transformer
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 245f371a58a9'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps e2f23f595beb'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -706,9 +717,12 @@ stages:
       - src/visrssi/models/fused_lstm.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
+      - src/visrssi/models/regressors.py
       - src/visrssi/models/run.py
       - src/visrssi/models/search.py
+      - src/visrssi/models/seeds.py
       - src/visrssi/models/sequences.py
+      - src/visrssi/models/tracking.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
       - src/visrssi/paths.py
@@ -716,10 +730,12 @@ stages:
       - src/visrssi/site.py
       params:
       - config.yaml:
+        - align.max_speed_m_s
         - filter.method
         - interpolate
         - models.${item}
         - parse
+        - track
         - train
         - window
       outs:
@@ -865,6 +881,9 @@ plots:
 - results/models/bilstm/rec.csv:
     x: error_m
     y: fraction
+- results/models/gaussian_process/rec.csv:
+    x: error_m
+    y: fraction
 - results/models/geometric/rec.csv:
     x: error_m
     y: fraction
@@ -881,6 +900,9 @@ plots:
     x: error_m
     y: fraction
 - results/models/per_gateway_lstm/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/random_forest/rec.csv:
     x: error_m
     y: fraction
 - results/models/rnn/rec.csv:

@@ -22,6 +22,8 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from visrssi.report.tables import method_comparison, read_metrics
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 TARGETS = ["results/report/models.csv", "results/report/ablation.csv"]
@@ -84,6 +86,9 @@ def main(argv=None) -> int:
         timing = json.loads((args.workdir / "results" / "models" / key / "timing.json").read_text())
         print(f"| {key} | {metrics.get('epochs', '–')} | {metrics.get('stopped_by', '–')} | "
               f"{timing.get('seconds_per_epoch', '–')} | {timing.get('train_seconds', timing['job_seconds'])} |")
+    print("\nVal and test mean error over the seeds, their ensemble and the map-aware tracker (m):\n")
+    print(method_comparison(read_metrics(args.workdir / "results" / "models" / key / "metrics.json"
+                                         for key in table["key"])))
     print()
     for goal, met, detail in goals(table):
         print(f"{'PASS' if met else 'MISS'}  {goal}: {detail}")

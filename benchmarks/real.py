@@ -34,6 +34,7 @@ import yaml
 from visrssi import config
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.search import searched_keys
+from visrssi.report.tables import method_comparison, read_metrics
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,7 +43,6 @@ SITE = "kolakowski2021"
 # How the table maps to the raw contract (SOURCE.md): ns times, blank = not heard, runs split at
 # pauses longer than a minute, the receivers' positions and the flat's walls.
 IMPORT = ["--time", "ts", "--time-unit", "ns", "--yaw", "heading", "--split-gap-s", "60"]
-RECURRENT = ["rnn", "gru", "lstm", "bigru", "bilstm", "per_gateway_lstm"]
 
 
 def visrssi(*args: str) -> None:
@@ -85,10 +85,10 @@ def fractions(workdir: Path, learn: list[str], test: list[str], val_fraction: fl
 
 def model_rows(workdir: Path, settings: dict) -> list[str]:
     table = pd.read_csv(workdir / "results" / "report" / "models.csv")
-    lines = ["| model | mean (m) | x KNN | settings (chosen by the search where marked *) | epochs | stopped by | train s |",
-             "|---|---|---|---|---|---|---|"]
-    knn = float(table.loc[table["key"] == "knn", "mean_m"].iloc[0])
-    for key, mean in zip(table["key"], table["mean_m"]):
+    lines = ["| model | mean over seeds ± spread (m) | x KNN | settings (chosen by the search where marked *) | "
+             "epochs | stopped by | train s (all seeds) |", "|---|---|---|---|---|---|---|"]
+    knn = float(table.loc[table["key"] == "knn", "seed_mean_m"].iloc[0])
+    for key, mean, spread in zip(table["key"], table["seed_mean_m"], table["seed_spread_m"]):
         folder = workdir / "results" / "models" / key
         metrics = json.loads((folder / "metrics.json").read_text())
         timing = json.loads((folder / "timing.json").read_text())
@@ -98,25 +98,30 @@ def model_rows(workdir: Path, settings: dict) -> list[str]:
             described = ", ".join(f"{k} {v}{'*' if k in chosen else ''}" for k, v in shown.items())
         elif key == "knn":
             described = f"k {metrics['k']}"
-        else:
+        elif key == "geometric":
             described = settings["models"][key]["method"]
+        else:
+            described = ", ".join(f"{k} {v}" for k, v in settings["models"][key].items() if k != "enabled")
         seconds = timing.get("search_seconds", timing.get("train_seconds", timing["job_seconds"]))
-        lines.append(f"| {key} | {mean:.3f} | {mean / knn:.3f} | {described} | {metrics.get('epochs', '–')} | "
+        lines.append(f"| {key} | {mean:.3f} ± {spread:.3f} | {mean / knn:.3f} | {described} | "
+                     f"{metrics.get('seed_epochs', metrics.get('epochs', '–'))} | "
                      f"{metrics.get('stopped_by', '–')} | {seconds} |")
     return lines
 
 
 def goals(table: pd.DataFrame) -> list[tuple[str, bool, str]]:
-    mean = dict(zip(table["key"], table["mean_m"]))
+    """The issue's goals on the means over seeds; a network beats KNN only by more than its spread."""
+    mean = dict(zip(table["key"], table["seed_mean_m"]))
+    spread = dict(zip(table["key"], table["seed_spread_m"]))
     knn = mean["knn"]
     learned = {k: v for k, v in mean.items() if k in NEURAL}
     best = min(learned, key=learned.get)
     return [
-        ("every recurrent model beats KNN", all(mean[k] < knn for k in RECURRENT),
-         ", ".join(f"{k} {mean[k] / knn:.2f} x" for k in RECURRENT)),
-        ("per-gateway LSTMs <= 0.80 x KNN", mean["per_gateway_lstm"] <= 0.80 * knn,
+        ("every network beats KNN by more than its seed spread", all(knn - mean[k] > spread[k] for k in NEURAL),
+         ", ".join(f"{k} {mean[k] / knn:.2f} x (± {spread[k] / knn:.2f})" for k in NEURAL)),
+        ("per-gateway LSTMs <= 0.75 x KNN", mean["per_gateway_lstm"] <= 0.75 * knn,
          f"{mean['per_gateway_lstm'] / knn:.3f} x"),
-        ("best model <= 0.75 x KNN", learned[best] <= 0.75 * knn, f"{best}: {learned[best] / knn:.3f} x"),
+        ("best model <= 0.70 x KNN", learned[best] <= 0.70 * knn, f"{best}: {learned[best] / knn:.3f} x"),
     ]
 
 
@@ -154,6 +159,9 @@ def main(argv=None) -> int:
     print(f"train/val: {', '.join(learn)}; test: {', '.join(test)}; split rows "
           f"{ {k: v for k, v in report.items() if k in ('rows', 'achieved')} }")
     print("\n".join(model_rows(args.workdir, settings)))
+    print("\nVal and test mean error over the seeds, their ensemble and the map-aware tracker (m):\n")
+    print(method_comparison(read_metrics(args.workdir / "results" / "models" / key / "metrics.json"
+                                         for key in table["key"])))
     print()
     for goal, met, detail in goals(table):
         print(f"{'PASS' if met else 'MISS'}  {goal}: {detail}")

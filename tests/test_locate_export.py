@@ -14,6 +14,7 @@ from visrssi.locate.recorded import ModelFolderError, input_keys, inputs_from_ru
 from visrssi.models.catalogue import MODEL_FILES, NEURAL
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import _rssi_dbm, train_and_evaluate
+from visrssi.models.tracking import TrackSettings
 from visrssi.models.train import TrainSettings
 
 DEFAULTS = config.validate({"train": {"max_epochs": 1}})
@@ -27,7 +28,7 @@ def dataset(tmp_path_factory):
 def trained(name, dataset, folder) -> LocatingModel:
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
     train_and_evaluate(name, DEFAULTS["models"][name], TrainSettings.from_config(DEFAULTS),
-                       EvaluateSettings.from_config(DEFAULTS), dataset, outputs,
+                       EvaluateSettings.from_config(DEFAULTS), TrackSettings.from_config(DEFAULTS), dataset, outputs,
                        input_settings=inputs_from_rule(config.select(DEFAULTS, *input_keys(DEFAULTS))))
     return LocatingModel(folder)
 

@@ -13,6 +13,7 @@ from visrssi.models.catalogue import MODEL_FILES, MODELS
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import load_localiser, train_and_evaluate
 from visrssi.models.sequences import build_windows
+from visrssi.models.tracking import TrackSettings
 from visrssi.models.train import TrainSettings, predict
 
 DEFAULTS = config.validate({"train": {"max_epochs": 2}})
@@ -26,7 +27,7 @@ def dataset(tmp_path_factory):
 def run(name, dataset, folder, **kwargs):
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
     metrics = train_and_evaluate(name, DEFAULTS["models"][name], TrainSettings.from_config(DEFAULTS),
-                                 EvaluateSettings.from_config(DEFAULTS), dataset, outputs, **kwargs)
+                                 EvaluateSettings.from_config(DEFAULTS), TrackSettings.from_config(DEFAULTS), dataset, outputs, **kwargs)
     return metrics, outputs
 
 
@@ -75,3 +76,28 @@ def test_geometric_needs_gateway_positions(dataset, tmp_path):
     no_positions.write_text(json.dumps(site))
     with pytest.raises(ValueError, match=r"gw3.*position"):
         run("geometric", {**dataset, "site": no_positions}, tmp_path)
+
+
+def test_seeds_give_their_mean_spread_and_ensemble(dataset, tmp_path):
+    metrics, _ = run("mlp", dataset, tmp_path / "three")
+    seeds = metrics["seeds"]
+    assert seeds["seeds"] == [0, 1, 2] and metrics["test"]["mean_m"] == seeds["test_mean_m"][0]
+    assert seeds["test"]["mean_m"] == pytest.approx(np.mean(seeds["test_mean_m"]), abs=1e-4)
+    assert seeds["test"]["spread_m"] == pytest.approx(np.std(seeds["test_mean_m"], ddof=1), abs=1e-4)
+    assert seeds["test"]["spread_m"] > 0  # each seed is its own draw
+    # The averaged estimates are never further from the truth than the seeds are on average.
+    assert metrics["ensemble"]["test"]["mean_m"] <= seeds["test"]["mean_m"] + 1e-4
+    one = config.validate({"train": {"max_epochs": 2, "seeds": 1}})
+    single = train_and_evaluate("mlp", one["models"]["mlp"], TrainSettings.from_config(one),
+                                EvaluateSettings.from_config(one), TrackSettings.from_config(one), dataset,
+                                {key: tmp_path / "one" / file for key, file in MODEL_FILES.items()})
+    assert single["test"] == metrics["test"] and "seeds" not in single and "ensemble" not in single
+
+
+def test_the_forest_trains_once_per_seed_and_the_gaussian_process_once(dataset, tmp_path):
+    forest, _ = run("random_forest", dataset, tmp_path / "forest")
+    process, _ = run("gaussian_process", dataset, tmp_path / "gp")
+    assert forest["seeds"]["seeds"] == [0, 1, 2] and forest["seeds"]["test"]["spread_m"] > 0
+    assert "seeds" not in process
+    for metrics in (forest, process):
+        assert len(metrics["tracked"]["test_mean_m"]) == len(metrics.get("seeds", {"seeds": [0]})["seeds"])

@@ -15,6 +15,7 @@ from visrssi.models import search
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import train_and_evaluate
+from visrssi.models.tracking import TrackSettings
 from visrssi.models.train import Augment, TrainSettings, augmented
 
 SEARCH = {"train": {"max_epochs": 2, "search": {"enabled": True, "trials": 3}}}
@@ -29,7 +30,7 @@ def run(name, dataset, folder, overrides=SEARCH):
     settings = config.validate(overrides)
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
     metrics = train_and_evaluate(name, settings["models"][name], TrainSettings.from_config(settings),
-                                 EvaluateSettings.from_config(settings), dataset, outputs)
+                                 EvaluateSettings.from_config(settings), TrackSettings.from_config(settings), dataset, outputs)
     return metrics, outputs
 
 

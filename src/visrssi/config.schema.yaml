@@ -406,6 +406,27 @@ properties:
           rssi_at_1m_dbm: {type: number, minimum: -120, maximum: 0, default: -59}
           path_loss_exponent: {type: number, minimum: 1, maximum: 6, default: 2.5, description: "Mid-range of the indoor literature values (1.8-3)"}
           beacon_height_m: {type: number, minimum: 0, maximum: 10, default: 1.0}
+      gaussian_process:
+        description: Gaussian-process regression of (x, y) on the fingerprint (scikit-learn; Kolakowski 2021's model), constant x RBF + white-noise kernel fitted by maximum likelihood.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 1}
+          length_scale: {type: number, exclusiveMinimum: 0, default: 1.0, description: "The RBF's starting length scale, in z-score units (then fitted)"}
+          max_train_samples: {type: integer, minimum: 10, default: 3000, description: "A GP costs n^3: above this, training windows evenly spread in time"}
+      random_forest:
+        description: Random forest regression of (x, y) on the fingerprint (scikit-learn; Kolakowski 2021's model); one forest per train seed.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
+          window_s: {type: number, exclusiveMinimum: 0, default: 1}
+          trees: {type: integer, minimum: 1, default: 100}
+          min_samples_leaf: {type: integer, minimum: 1, default: 1}
+          max_features: {type: number, exclusiveMinimum: 0, maximum: 1, default: 1.0, description: "Share of the features tried at each split"}
 
   train:
     description: Gradient training of the neural models (each model's lr is in its models entry).
@@ -414,6 +435,7 @@ properties:
     additionalProperties: false
     properties:
       seed: {type: integer, minimum: 0, default: 0}
+      seeds: {type: integer, minimum: 1, default: 3, description: "Trainings per model, seeds seed .. seed + seeds - 1: metrics.json gives their mean and spread and their averaged (ensemble) estimates; the first seed's model is saved"}
       max_epochs: {type: integer, minimum: 1, default: 30, description: "Training stops here or by patience, both deterministic"}
       time_budget_s: {type: number, exclusiveMinimum: 0, default: 1800, description: "Per model, a safety cap only: a stop by it depends on the machine and is reported in metrics.json (stopped_by: time_budget)"}
       batch_size: {type: integer, minimum: 1, default: 64}
@@ -438,13 +460,28 @@ properties:
           trials: {type: integer, minimum: 1, default: 12, description: "Trainings per model (TPE, seeded by train.seed)"}
           time_cap_s: {type: number, exclusiveMinimum: 0, default: 3600, description: "Per model, a safety cap: past it no new trial starts and the best trial so far wins (reported as search.stopped_by: time_cap)"}
 
+  track:
+    description: >
+      Map-aware tracking (docs/models.md, "Map-aware tracking"): a causal particle filter over a
+      model's per-window estimates whose particles never cross site.json's walls nor move faster
+      than align.max_speed_m_s. Every model job reports its tracked errors; `enabled` makes the
+      live locator apply it.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      enabled: {type: boolean, default: false}
+      particles: {type: integer, minimum: 10, default: 500}
+      motion_sd_m_per_sqrt_s: {type: number, exclusiveMinimum: 0, default: 0.5, description: "Random-walk spread of a particle per square-root second"}
+      seed: {type: integer, minimum: 0, default: 0}
+
   evaluate:
     type: object
     default: {}
     additionalProperties: false
     properties:
       rec_step_m: {type: number, exclusiveMinimum: 0, default: 0.05, description: "Threshold step of the REC curves"}
-      ablation_model: {enum: [knn, mlp, rnn, gru, lstm, bigru, bilstm, per_gateway_lstm, transformer], default: per_gateway_lstm}
+      ablation_model: {enum: [knn, mlp, rnn, gru, lstm, bigru, bilstm, per_gateway_lstm, transformer, gaussian_process, random_forest], default: per_gateway_lstm}
       ablation_percents:
         description: Shares of the training data (its first rows in time) for the training-size ablation
         type: array

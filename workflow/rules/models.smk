@@ -29,7 +29,8 @@ rule train:
         **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
     params:
         settings=lambda wildcards: settings(
-            f"models.{wildcards.model}", "train", "evaluate.rec_step_m", *input_keys(config)
+            f"models.{wildcards.model}", "train", "track", "align.max_speed_m_s", "evaluate.rec_step_m",
+            *input_keys(config),
         ),
     log:
         "results/logs/train/{model}.log",
@@ -54,7 +55,8 @@ rule ablation:
         **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},
     params:
         settings=settings(
-            f"models.{ABLATION_MODEL}", "train", "evaluate.rec_step_m", "evaluate.ablation_model",
+            f"models.{ABLATION_MODEL}", "train", "track", "align.max_speed_m_s", "evaluate.rec_step_m",
+            "evaluate.ablation_model",
             *input_keys(config),
         ),
     log:

@@ -3,6 +3,7 @@ from visrssi.logs import to_log_file
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.run import train_and_evaluate
+from visrssi.models.tracking import TrackSettings
 from visrssi.models.train import TrainSettings
 
 with to_log_file(snakemake.log[0]):
@@ -13,6 +14,7 @@ with to_log_file(snakemake.log[0]):
         settings=settings[f"models.{name}"],
         training=TrainSettings.from_selected(settings),
         evaluation=EvaluateSettings.from_selected(settings),
+        track_settings=TrackSettings.from_selected(settings),
         dataset={key: snakemake.input[key] for key in ("train", "val", "test", "norm", "site")},
         outputs={key: snakemake.output[key] for key in MODEL_FILES},
         threads=snakemake.threads,

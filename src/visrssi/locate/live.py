@@ -26,6 +26,7 @@ import torch
 from visrssi.dataset.window import WindowError
 from visrssi.locate.model import LocatingModel
 from visrssi.models.sequences import KEYS, Windows, window_rows
+from visrssi.models.tracking import Tracker
 from visrssi.parse import parse_lines, to_utc_ns
 
 # A live stream has no session end, and replayed bodies keep their original reading times.
@@ -84,6 +85,8 @@ class LiveLocator:
         points = max(1, int(self.track_s * 1e9 // self.width_ns))
         self.tracks: dict[str, collections.deque[Position]] = collections.defaultdict(
             lambda: collections.deque(maxlen=points))
+        # One causal map-aware tracker per beacon when the model was trained with track.enabled.
+        self.trackers: dict[str, Tracker] | None = {} if self.model.tracker(seed=0) is not None else None
         self._warm_up()
 
     def _warm_up(self) -> None:
@@ -135,6 +138,7 @@ class LiveLocator:
         if not len(chosen):
             return []
         predicted = self.model.predict(windows.subset(chosen))
+        predicted = self._tracked(keys["beacon"].iloc[chosen].tolist(), t[chosen], predicted)
         seq = int(record["seq"])
         positions = [Position(str(b), int(tt), float(x), float(y), seq)
                      for b, tt, (x, y) in zip(keys["beacon"].iloc[chosen], keys["t"].iloc[chosen], predicted)]
@@ -148,6 +152,17 @@ class LiveLocator:
             emitted.difference_update({c for c in emitted if c < now - self.pending_ns})
         self.stats.positions += len(positions)
         return positions
+
+    def _tracked(self, beacons: list[str], t: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+        """The map-aware filter's positions (each beacon's tracker, in time order), when the model has one."""
+        if self.trackers is None:
+            return predicted
+        out = np.array(predicted, np.float64)
+        for i in np.lexsort((t, beacons)):
+            if beacons[i] not in self.trackers:
+                self.trackers[beacons[i]] = self.model.tracker(seed=len(self.trackers))
+            out[i] = self.trackers[beacons[i]].update(int(t[i]), predicted[i])
+        return out
 
     def snapshot(self) -> dict:
         """What GET /positions returns: the latest position and recent track of each beacon."""

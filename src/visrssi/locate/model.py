@@ -20,8 +20,10 @@ from visrssi.dataset.interpolate import InterpolateSettings, fill_session
 from visrssi.dataset.window import WindowSettings, window_session
 from visrssi.locate import recorded
 from visrssi.locate.recorded import ModelFolderError
+from visrssi.models.regressors import SKLEARN_MODELS
 from visrssi.models.run import _rssi_dbm, load_localiser
 from visrssi.models.sequences import Windows, build_windows
+from visrssi.models.tracking import Tracker, TrackSettings, wall_segments
 from visrssi.models.train import predict
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.parse import ParseSettings
@@ -90,6 +92,9 @@ class LocatingModel:
             knn = KNNRegressor(checkpoint["fingerprints"].numpy(), checkpoint["positions"].numpy(),
                                k=checkpoint["k"], weights=checkpoint["weights"])
             return lambda w: knn.predict(w.features.reshape(len(w), -1))
+        if self.name in SKLEARN_MODELS:
+            estimator = checkpoint["estimator"]
+            return lambda w: estimator.predict(w.features.reshape(len(w), -1))
         if self.name == "geometric":
             localiser = GeometricLocaliser(checkpoint["gateway_xyz"].numpy(), settings["rssi_at_1m_dbm"],
                                            settings["path_loss_exponent"], settings["beacon_height_m"],
@@ -97,6 +102,14 @@ class LocatingModel:
             return lambda w: localiser.predict(_rssi_dbm(w.features[:, -1], self.columns, self.recorded.norm))
         self.localiser = load_localiser(self.folder / "model.pt")
         return lambda w: predict(self.localiser, w)
+
+    def tracker(self, seed: int) -> Tracker | None:
+        """A fresh map-aware tracker for one target when training had `track.enabled`, else None."""
+        saved = self.checkpoint.get("tracker")
+        if not saved or not saved["settings"]["enabled"]:
+            return None
+        walls = wall_segments(self.site.floor_plan.walls if self.site.floor_plan else ())
+        return Tracker(TrackSettings(**saved["settings"]), walls, np.array(saved["measurement_sd_m"]), seed)
 
     def predict(self, windows: Windows) -> np.ndarray:
         """(samples, 2) positions in site metres."""

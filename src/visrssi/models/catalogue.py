@@ -18,6 +18,8 @@ MODELS = {
     "per_gateway_lstm": ("Per-gateway LSTMs", 1.17),
     "transformer": ("Transformer", None),
     "geometric": ("Log-distance trilateration", None),
+    "gaussian_process": ("Gaussian process", None),
+    "random_forest": ("Random forest", None),
 }
 # Models trained by gradient descent (the others are fitted in closed form or not at all).
 NEURAL = ["mlp", "rnn", "gru", "lstm", "bigru", "bilstm", "per_gateway_lstm", "transformer"]

@@ -8,10 +8,11 @@ settings, norm.json and site.json the model was trained with, for `visrssi locat
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -20,8 +21,11 @@ import pandas as pd
 import torch
 
 from visrssi.locate import recorded
-from visrssi.models import nets, search
+from visrssi.models import nets, search, seeds, tracking
 from visrssi.models.evaluate import EvaluateSettings, error_metrics, euclidean_errors, predictions_table, rec_curve
+from visrssi.models.regressors import SKLEARN_MODELS, build_regressor, training_subset
+from visrssi.models.seeds import SeedRun
+from visrssi.models.tracking import TrackSettings
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.models.sequences import Windows, build_windows, gateway_columns, step_seconds, time_prefix
 from visrssi.models.train import Localiser, TrainResult, TrainSettings, fit, make_deterministic, predict
@@ -46,13 +50,19 @@ class Splits:
 
 @dataclass(frozen=True)
 class Fitted:
-    """What a model job produced before writing: test predictions plus what goes in metrics.json."""
+    """What a model job produced before writing: each seed's val and test estimates (the first
+    seed's model is the one saved) plus what goes in metrics.json."""
 
+    val: Windows
     test: Windows
-    predicted: np.ndarray
+    runs: list[SeedRun]
     details: dict  # deterministic: goes in metrics.json
     checkpoint: dict
     timing: dict  # machine-dependent: goes in timing.json
+
+    @property
+    def predicted(self) -> np.ndarray:
+        return self.runs[0].test
 
 
 def _windows(splits: Splits, window_s: float) -> tuple[Windows, Windows, Windows]:
@@ -76,7 +86,26 @@ def fit_knn(splits: Splits, settings: Mapping[str, Any]) -> Fitted:
     checkpoint = {"k": knn.k, "weights": knn.weights, "fingerprints": torch.tensor(_flat(train)),
                   "positions": torch.tensor(train.labels)}
     details = {"k": knn.k, "val_mean_m": round(val_errors[knn.k], 4), "train_samples": len(train)}
-    return Fitted(test, knn.predict(_flat(test)), details, checkpoint, {})
+    runs = [SeedRun(None, knn.predict(_flat(val)), knn.predict(_flat(test)))]
+    return Fitted(val, test, runs, details, checkpoint, {})
+
+
+def fit_sklearn(name: str, splits: Splits, settings: Mapping[str, Any], training: TrainSettings) -> Fitted:
+    """A scikit-learn regressor on the flattened fingerprints, once per seed (the GP is deterministic)."""
+    train, val, test = _windows(splits, settings["window_s"])
+    chosen = training_subset(len(train), settings.get("max_train_samples", len(train)))
+    seeded = training.seed_list() if name == "random_forest" else [training.seed]
+    runs, started = [], time.perf_counter()
+    for seed in seeded:
+        regressor = build_regressor(name, settings, seed).fit(_flat(train)[chosen], train.labels[chosen])
+        runs.append(SeedRun(seed, regressor.predict(_flat(val)), regressor.predict(_flat(test))))
+        if seed == training.seed:
+            saved = regressor
+    log.info("%s: fitted on %d of %d training windows", name, len(chosen), len(train))
+    details = {"val_mean_m": round(float(euclidean_errors(runs[0].val, val.labels).mean()), 4),
+               "train_samples": len(chosen)}
+    return Fitted(val, test, runs, details, {"estimator": saved},
+                  {"train_seconds": round(time.perf_counter() - started, 3)})
 
 
 def _rssi_dbm(zscores: np.ndarray, columns: list[str], norm: Mapping[str, Any]) -> np.ndarray:
@@ -103,11 +132,12 @@ def fit_geometric(splits: Splits, settings: Mapping[str, Any], site_path: Path |
     predicted_val, predicted_test = (localiser.predict(_rssi_dbm(w.features[:, -1], columns, norm))
                                      for w in (val, test))
     details = {"val_mean_m": round(float(euclidean_errors(predicted_val, val.labels).mean()), 4)}
-    return Fitted(test, predicted_test, details, {"gateway_xyz": torch.from_numpy(localiser.gateway_xyz)}, {})
+    return Fitted(val, test, [SeedRun(None, predicted_val, predicted_test)], details,
+                  {"gateway_xyz": torch.from_numpy(localiser.gateway_xyz)}, {})
 
 
 def _train_neural(name: str, splits: Splits, settings: Mapping[str, Any], training: TrainSettings,
-                  threads: int, rssi_std_db: np.ndarray | None) -> tuple[Localiser, TrainResult, Windows, int]:
+                  threads: int, rssi_std_db: np.ndarray | None) -> tuple[Localiser, TrainResult, Windows, Windows]:
     """One seeded training of model `name` on train, stopped and picked on val; never reads test."""
     step_s = step_seconds(splits.train)
     train, val = (build_windows(t, settings["window_s"], step_s) for t in (splits.train, splits.val))
@@ -115,9 +145,10 @@ def _train_neural(name: str, splits: Splits, settings: Mapping[str, Any], traini
     steps, gateways = train.features.shape[1:]
     net = nets.build_net(name, settings, steps, gateways)
     localiser = Localiser(net, train.labels.mean(axis=0), train.labels.std(axis=0) + 1e-6)
-    result = fit(localiser, train, val, training, settings, step_s, desc=name, rssi_std_db=rssi_std_db)
-    log.info("%s: %s", name, result.summary())
-    return localiser, result, train, steps
+    result = fit(localiser, train, val, training, settings, step_s, desc=f"{name} seed {training.seed}",
+                 rssi_std_db=rssi_std_db)
+    log.info("%s seed %d: %s", name, training.seed, result.summary())
+    return localiser, result, train, val
 
 
 def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], training: TrainSettings,
@@ -131,28 +162,60 @@ def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], training:
 
         selection = search.select(name, settings, training, candidate)
         settings = selection.settings
-        localiser, result, train, steps = selection.trained
+        first = selection.trained
     else:
-        localiser, result, train, steps = _train_neural(name, splits, settings, training, threads, rssi_std_db)
+        first = _train_neural(name, splits, settings, training, threads, rssi_std_db)
+    localiser, result, train, val = first
     test = build_windows(splits.test, settings["window_s"], step_seconds(splits.train))
-    checkpoint = {"steps": steps, "state_dict": localiser.state_dict(), "history": result.history,
+    # Further seeds train the chosen settings again; the first seed's model is the one saved.
+    trainings = [first] + [_train_neural(name, splits, settings, replace(training, seed=seed), threads, rssi_std_db)
+                           for seed in training.seed_list()[1:]]
+    runs = [SeedRun(seed, predict(t[0], val), predict(t[0], test)) for seed, t in zip(training.seed_list(), trainings)]
+    checkpoint = {"steps": train.features.shape[1], "state_dict": localiser.state_dict(), "history": result.history,
                   "settings": dict(settings)}
     details = {"epochs": result.epochs, "best_epoch": result.best_epoch, "stopped_by": result.stopped_by,
                "val_mean_m": round(result.best_val_error_m, 4), "train_samples": len(train),
                "parameters": sum(p.numel() for p in localiser.net.parameters())}
-    if result.stopped_by == "time_budget":
-        log.warning("%s: the time budget (train.time_budget_s) stopped training at epoch %d; this result "
-                    "depends on the machine's speed", name, result.epochs)
-    timing = {"train_seconds": round(result.seconds, 3),
+    capped = [t[1].epochs for t in trainings if t[1].stopped_by == "time_budget"]
+    if capped:
+        log.warning("%s: the time budget (train.time_budget_s) stopped %d of the seeds' trainings; this result "
+                    "depends on the machine's speed", name, len(capped))
+    seconds = [t[1].seconds for t in trainings]
+    timing = {"train_seconds": round(sum(seconds), 3), "seed_train_seconds": [round(x, 3) for x in seconds],
               "seconds_per_epoch": round(result.seconds / max(result.epochs, 1), 4)}
+    if len(trainings) > 1:
+        details["seed_epochs"] = [t[1].epochs for t in trainings]
+        details["seed_stopped_by"] = [t[1].stopped_by for t in trainings]
     if selection is not None:
         details["search"] = selection.summary()
         timing["search_seconds"] = round(selection.seconds, 3)
-    return Fitted(test, predict(localiser, test), details, checkpoint, timing)
+    return Fitted(val, test, runs, details, checkpoint, timing)
+
+
+def evaluation_blocks(fitted: Fitted, track_settings: TrackSettings, walls: np.ndarray) -> tuple[dict, dict]:
+    """metrics.json's `seeds`, `ensemble` and `tracked` blocks, and the tracker's checkpoint entry.
+
+    `tracked` runs the map-aware filter over each seed's val and test estimates, its measurement sd
+    fitted on that seed's val errors, so it compares with `seeds` seed by seed."""
+    val_truth, test_truth = fitted.val.labels, fitted.test.labels
+    seed_list = [r.seed for r in fitted.runs]
+    blocks = {}
+    if len(fitted.runs) > 1:
+        blocks["seeds"] = seeds.summary(val_truth, test_truth, {"val": [r.val for r in fitted.runs],
+                                                                "test": [r.test for r in fitted.runs]}, seed_list)
+        val_mean, test_mean = seeds.ensemble(fitted.runs)
+        blocks["ensemble"] = {"val_mean_m": round(float(euclidean_errors(val_mean, val_truth).mean()), 4),
+                              "test": error_metrics(euclidean_errors(test_mean, test_truth))}
+    sds = [tracking.measurement_sd(r.val, val_truth) for r in fitted.runs]
+    tracked = {split: [tracking.track(getattr(fitted, split).keys, getattr(r, split), track_settings, walls, sd)
+                       for r, sd in zip(fitted.runs, sds)] for split in ("val", "test")}
+    blocks["tracked"] = seeds.summary(val_truth, test_truth, tracked, seed_list)
+    blocks["tracked"]["measurement_sd_m"] = [round(float(v), 4) for v in sds[0]]
+    return blocks, {"measurement_sd_m": sds[0].tolist(), "settings": dataclasses.asdict(track_settings)}
 
 
 def train_and_evaluate(name: str, settings: Mapping[str, Any], training: TrainSettings,
-                       evaluation: EvaluateSettings, dataset: Mapping[str, Path | str],
+                       evaluation: EvaluateSettings, track_settings: TrackSettings, dataset: Mapping[str, Path | str],
                        outputs: Mapping[str, Path | str], threads: int = 1, train_percent: float = 100,
                        input_settings: Mapping[str, Any] | None = None) -> dict:
     """Fit model `name` and write outputs["model"], ["metrics"], ["timing"], ["predictions"], ["rec"],
@@ -163,18 +226,24 @@ def train_and_evaluate(name: str, settings: Mapping[str, Any], training: TrainSe
         fitted = fit_knn(splits, settings)
     elif name == "geometric":
         fitted = fit_geometric(splits, settings, dataset["site"], dataset["norm"])
+    elif name in SKLEARN_MODELS:
+        fitted = fit_sklearn(name, splits, settings, training)
     else:
         norm = json.loads(Path(dataset["norm"]).read_text())
         rssi_std_db = np.array([norm["std"][c] for c in gateway_columns(splits.train)])
         fitted = fit_neural(name, splits, settings, training, threads, rssi_std_db)
     errors = euclidean_errors(fitted.predicted, fitted.test.labels)
-    metrics = {"model": name, "train_percent": train_percent, "test": error_metrics(errors), **fitted.details}
+    site = load_site(dataset["site"])
+    walls = tracking.wall_segments(site.floor_plan.walls if site.floor_plan else ())
+    blocks, tracker = evaluation_blocks(fitted, track_settings, walls)
+    metrics = {"model": name, "train_percent": train_percent, "test": error_metrics(errors), **fitted.details,
+               **blocks}
     timing = {**fitted.timing, "job_seconds": round(time.perf_counter() - started, 3)}
     for path in outputs.values():
         Path(path).parent.mkdir(parents=True, exist_ok=True)
     # A search's chosen settings in fitted.checkpoint replace the configured ones.
     torch.save({"model": name, "settings": dict(settings), "gateways": gateway_columns(splits.train),
-                "train_percent": train_percent, **fitted.checkpoint}, outputs["model"])
+                "train_percent": train_percent, "tracker": tracker, **fitted.checkpoint}, outputs["model"])
     Path(outputs["metrics"]).write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     Path(outputs["timing"]).write_text(json.dumps(timing, indent=2, sort_keys=True) + "\n")
     predictions_table(fitted.test.keys, fitted.test.labels, fitted.predicted).to_parquet(

@@ -45,6 +45,7 @@ class TrainSettings(StepSettings):
 
     section: ClassVar[str] = "train"
     seed: int
+    seeds: int
     max_epochs: int
     time_budget_s: float
     batch_size: int
@@ -52,6 +53,10 @@ class TrainSettings(StepSettings):
     patience: int
     augment: Mapping[str, float]
     search: Mapping[str, Any]
+
+    def seed_list(self) -> list[int]:
+        """The seeds each model trains with: `seed` and the `seeds - 1` after it."""
+        return list(range(self.seed, self.seed + self.seeds))
 
     def augmentation(self, step_s: float) -> Augment:
         """The augmentations, with the time shift in steps of the training table."""

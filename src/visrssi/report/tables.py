@@ -32,18 +32,57 @@ def _error_columns(test: Mapping[str, Any]) -> dict:
             "p90_m": test["p90_m"]}
 
 
+def _seed_columns(m: Mapping[str, Any]) -> dict:
+    """The mean and spread of the test mean over seeds (one seed: its own mean, spread 0), the
+    seeds' ensemble and the map-aware tracked mean over seeds."""
+    over_seeds = m.get("seeds", {}).get("test", {"mean_m": m["test"]["mean_m"], "spread_m": 0.0})
+    return {"seed_mean_m": over_seeds["mean_m"], "seed_spread_m": over_seeds["spread_m"],
+            "seeds": len(m.get("seeds", {}).get("seeds", [None])),
+            "ensemble_mean_m": m.get("ensemble", {}).get("test", {}).get("mean_m"),
+            "tracked_mean_m": m.get("tracked", {}).get("test", {}).get("mean_m")}
+
+
 def model_table(metrics: list[dict], models_config: Mapping[str, Any]) -> pd.DataFrame:
-    """One row per model: its window, test error statistics, the ratio to KNN and the original error."""
+    """One row per model: its window, the first seed's test error statistics, the mean and spread
+    over seeds, the ensemble and tracked errors, the ratio to KNN (of the seed means) and the
+    original error."""
     knn = next((m["test"]["mean_m"] for m in metrics if m["model"] == "knn"), None)
     rows = []
     for m in metrics:
         name = m["model"]
+        seeded = _seed_columns(m)
         rows.append({"model": display_name(name), "key": name,
                      "window_s": models_config[name].get("window_s"),
-                     **_error_columns(m["test"]),
-                     "vs_knn": round(m["test"]["mean_m"] / knn, 3) if knn else None,
+                     **_error_columns(m["test"]), **seeded,
+                     "vs_knn": round(seeded["seed_mean_m"] / knn, 3) if knn else None,
                      "original_mean_m": original_error_m(name), "samples": m["test"]["samples"]})
     return pd.DataFrame(rows)
+
+
+def _over_seeds(m: Mapping[str, Any], split: str) -> tuple[float, float]:
+    seeded = m.get("seeds", {}).get(split)
+    if seeded:
+        return seeded["mean_m"], seeded["spread_m"]
+    return (m["test"]["mean_m"] if split == "test" else m["val_mean_m"]), 0.0
+
+
+def method_comparison(metrics: list[dict]) -> str:
+    """Markdown: per model, the val and test mean over seeds ± their spread, the seeds' ensemble,
+    and the map-aware tracked estimates (mean ± spread over seeds), so that a method counts as
+    better only where it gains more than the spread."""
+    lines = ["| model | seeds | val ± spread | val ensemble | val tracked ± spread | test ± spread | "
+             "test ensemble | test tracked ± spread |", "|---|---|---|---|---|---|---|---|"]
+    for m in metrics:
+        val, test = _over_seeds(m, "val"), _over_seeds(m, "test")
+        ensemble = m.get("ensemble", {})
+        tracked = m["tracked"]
+        cells = [m["model"], str(len(m.get("seeds", {}).get("seeds", [0]))), f"{val[0]:.3f} ± {val[1]:.3f}",
+                 _cell(ensemble.get("val_mean_m"), "{:.3f}"),
+                 f"{tracked['val']['mean_m']:.3f} ± {tracked['val']['spread_m']:.3f}",
+                 f"{test[0]:.3f} ± {test[1]:.3f}", _cell(ensemble.get("test", {}).get("mean_m"), "{:.3f}"),
+                 f"{tracked['test']['mean_m']:.3f} ± {tracked['test']['spread_m']:.3f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def ablation_table(metrics: list[dict]) -> pd.DataFrame:
@@ -69,6 +108,8 @@ def markdown(table: pd.DataFrame, columns: Mapping[str, tuple[str, str]], title:
         for column, (_, style) in columns.items():
             if column == "mean_m":
                 cells.append(f"{row['mean_m']:.2f} ± {row['std_m']:.2f}")
+            elif column == "seed_mean_m":
+                cells.append(f"{row['seed_mean_m']:.2f} ± {row['seed_spread_m']:.2f} ({row['seeds']})")
             else:
                 cells.append(_cell(row[column], style))
         lines.append("| " + " | ".join(cells) + " |")
@@ -77,7 +118,9 @@ def markdown(table: pd.DataFrame, columns: Mapping[str, tuple[str, str]], title:
 
 METRES = "{:.2f}"
 MODEL_COLUMNS = {"model": ("Model", ""), "window_s": ("Window (s)", "{:g}"),
-                 "mean_m": ("Mean ± std (m)", ""), "median_m": ("Median (m)", METRES),
+                 "seed_mean_m": ("Mean over seeds ± spread (m) (seeds)", ""),
+                 "ensemble_mean_m": ("Seed ensemble (m)", METRES), "tracked_mean_m": ("Tracked (m)", METRES),
+                 "mean_m": ("First seed: mean ± std (m)", ""), "median_m": ("Median (m)", METRES),
                  "p90_m": ("p90 (m)", METRES), "vs_knn": ("× KNN", METRES),
                  "original_mean_m": ("Original mean (m)", METRES)}
 ABLATION_COLUMNS = {"train_percent": ("Train data (%)", "{:.0f}"),
