@@ -1,10 +1,19 @@
 """The map-aware tracker: particles never cross a wall nor outrun the platform, and it is causal."""
 
+import json
+
 import numpy as np
 import pandas as pd
 
+from models_toy import write_toy_dataset
 from visrssi import config
+from visrssi.locate.model import LocatingModel
+from visrssi.locate.recorded import input_keys, inputs_from_rule
+from visrssi.models.catalogue import MODEL_FILES
+from visrssi.models.evaluate import EvaluateSettings
+from visrssi.models.run import train_and_evaluate
 from visrssi.models.tracking import Tracker, TrackSettings, crosses_wall, track, wall_segments
+from visrssi.models.train import TrainSettings
 
 SETTINGS = TrackSettings.from_config(config.validate({}))
 WALL_AT_X5 = wall_segments([[[5.0, -100.0], [5.0, 100.0]]])
@@ -54,3 +63,24 @@ def test_tracks_of_different_beacons_are_filtered_apart_in_time_order():
     estimates = np.array([[0.2, 0.0], [10.0, 10.0], [0.0, 0.0], [10.2, 10.0]])
     out = track(keys, estimates, SETTINGS, wall_segments([]), np.array([0.3, 0.3]))
     assert np.linalg.norm(out - estimates, axis=1).max() < 1.0  # mixed up, b1 could not reach (10, 10)
+
+
+def test_a_model_trained_with_tracking_on_gives_the_locator_a_tracker_that_knows_the_walls(tmp_path):
+    dataset = write_toy_dataset(tmp_path, segments=4, seconds=40)
+    site = json.loads(dataset["site"].read_text())
+    site["floor_plan"] = {"walls": [[[5.0, -100.0], [5.0, 100.0]]], "obstacles": []}
+    dataset["site"].write_text(json.dumps(site))
+    folders = {}
+    for enabled in (False, True):
+        settings = config.validate({"track": {"enabled": enabled}})
+        folder = folders[enabled] = tmp_path / str(enabled)
+        metrics = train_and_evaluate("knn", settings["models"]["knn"], TrainSettings.from_config(settings),
+                                     EvaluateSettings.from_config(settings), TrackSettings.from_config(settings),
+                                     dataset, {key: folder / file for key, file in MODEL_FILES.items()},
+                                     input_settings=inputs_from_rule(config.select(settings, *input_keys(settings))))
+        assert metrics["tracked"]["val"]["mean_m"] > 0
+    assert LocatingModel(folders[False]).tracker(seed=0) is None
+    tracker = LocatingModel(folders[True]).tracker(seed=0)
+    np.testing.assert_array_equal(tracker.walls, WALL_AT_X5)
+    np.testing.assert_allclose(tracker.sd, metrics["tracked"]["measurement_sd_m"], atol=1e-4)
+    assert tracker.settings == TrackSettings.from_config(settings)
