@@ -7,6 +7,7 @@ import pandas as pd
 
 from models_toy import write_toy_dataset
 from visrssi import config
+from visrssi.locate.live import LiveLocator
 from visrssi.locate.model import LocatingModel
 from visrssi.locate.recorded import input_keys, inputs_from_rule
 from visrssi.models.catalogue import MODEL_FILES
@@ -84,3 +85,11 @@ def test_a_model_trained_with_tracking_on_gives_the_locator_a_tracker_that_knows
     np.testing.assert_array_equal(tracker.walls, WALL_AT_X5)
     np.testing.assert_allclose(tracker.sd, metrics["tracked"]["measurement_sd_m"], atol=1e-4)
     assert tracker.settings == TrackSettings.from_config(settings)
+    # The live locator filters each beacon's positions as they come exactly as the offline track does.
+    locator = LiveLocator.__new__(LiveLocator)
+    locator.model, locator.trackers = LocatingModel(folders[True]), {}
+    t = np.arange(12) * 10**9
+    estimates = np.column_stack([np.linspace(2.0, 9.0, 12), np.zeros(12)])
+    live = np.vstack([locator._tracked(["b1"] * 4, t[i:i + 4], estimates[i:i + 4]) for i in range(0, 12, 4)])
+    keys = pd.DataFrame({"session": "s", "beacon": "b1", "t": t, "segment": 0})
+    np.testing.assert_allclose(live, track(keys, estimates, tracker.settings, tracker.walls, tracker.sd))
