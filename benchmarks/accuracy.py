@@ -42,9 +42,10 @@ def bench_config(sessions: int, duration_s: float) -> dict:
 
 
 def goals(table: pd.DataFrame) -> list[tuple[str, bool, str]]:
-    mean = dict(zip(table["key"], table["mean_m"]))
+    """The goals on the means over seeds."""
+    mean = dict(zip(table["key"], table["seed_mean_m"]))
     knn = mean["knn"]
-    learned = {k: v for k, v in mean.items() if k not in ("knn", "geometric")}
+    learned = {k: v for k, v in mean.items() if k not in ("knn", "geometric", "gaussian_process", "random_forest")}
     best = min(learned, key=learned.get)
     recurrent = ["rnn", "gru", "lstm", "bigru", "bilstm", "per_gateway_lstm"]
     return [
