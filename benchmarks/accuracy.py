@@ -22,6 +22,8 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from visrssi.report.tables import method_comparison, read_metrics
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 TARGETS = ["results/report/models.csv", "results/report/ablation.csv"]
@@ -40,9 +42,10 @@ def bench_config(sessions: int, duration_s: float) -> dict:
 
 
 def goals(table: pd.DataFrame) -> list[tuple[str, bool, str]]:
-    mean = dict(zip(table["key"], table["mean_m"]))
+    """The goals on the means over seeds."""
+    mean = dict(zip(table["key"], table["seed_mean_m"]))
     knn = mean["knn"]
-    learned = {k: v for k, v in mean.items() if k not in ("knn", "geometric")}
+    learned = {k: v for k, v in mean.items() if k not in ("knn", "geometric", "gaussian_process", "random_forest")}
     best = min(learned, key=learned.get)
     recurrent = ["rnn", "gru", "lstm", "bigru", "bilstm", "per_gateway_lstm"]
     return [
@@ -84,6 +87,9 @@ def main(argv=None) -> int:
         timing = json.loads((args.workdir / "results" / "models" / key / "timing.json").read_text())
         print(f"| {key} | {metrics.get('epochs', '–')} | {metrics.get('stopped_by', '–')} | "
               f"{timing.get('seconds_per_epoch', '–')} | {timing.get('train_seconds', timing['job_seconds'])} |")
+    print("\nVal and test mean error over the seeds, their ensemble and the map-aware tracker (m):\n")
+    print(method_comparison(read_metrics(args.workdir / "results" / "models" / key / "metrics.json"
+                                         for key in table["key"])))
     print()
     for goal, met, detail in goals(table):
         print(f"{'PASS' if met else 'MISS'}  {goal}: {detail}")

@@ -128,7 +128,7 @@ def real_import_args(folder: Path) -> list[str]:
 
 
 def real_run(args, models: list[str]) -> None:
-    """The shared real recording through `visrssi import-table` (issue 14) and trajectory poses."""
+    """The shared real recording through `visrssi import-table` and trajectory poses."""
     workdir = args.workdir / "real"
     raw = workdir / "data" / "raw"
     if raw.exists():

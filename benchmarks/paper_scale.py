@@ -1,4 +1,4 @@
-"""Paper-scale benchmark: SfM labels at the original's session length and camera rate (issue 13).
+"""Paper-scale benchmark: SfM labels at the original's session length and camera rate.
 
 Runs the real workflow in its own work folders on the rendered twin (degradations on, 1 Hz
 keyframes, defaults otherwise) and prints, per run: the wall time, the CPU seconds per stage (from

@@ -1,6 +1,6 @@
 """Twin benchmark: rendering cost per frame, payload generation at paper scale, the default twin.
 
-Prints each figure next to its goal (issue 3) and as a ratio to a baseline measured in the same
+Prints each figure next to its goal and as a ratio to a baseline measured in the same
 run: one JPEG encode of a 640x480 frame (the least work any camera pipeline does per frame).
 It also prints how hard the radio is: a 5-NN fingerprint on 1-s mean RSSI, trained on one 30-min
 session and tested on another, against predicting the mean position. Usage:
