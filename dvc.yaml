@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 7ec6a7705dea'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 378a1bdd18cb'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -39,17 +39,22 @@ stages:
       - src/visrssi/models/fused_lstm.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
+      - src/visrssi/models/regressors.py
       - src/visrssi/models/run.py
       - src/visrssi/models/search.py
+      - src/visrssi/models/seeds.py
       - src/visrssi/models/sequences.py
+      - src/visrssi/models/tracking.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
       params:
       - config.yaml:
+        - align.max_speed_m_s
         - filter.method
         - interpolate
         - models.per_gateway_lstm
         - parse
+        - track
         - train
         - window
       outs:
@@ -139,6 +144,69 @@ stages:
           persist: true
       - results/sfm/${item}/audit.parquet:
           persist: true
+  coverage:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules coverage -- results/dataset/coverage.csv
+      results/report/coverage.png  # deps 9123b96b321e'
+    deps:
+    - data/raw/site.json
+    - results/dataset/split/test.parquet
+    - results/dataset/split/train.parquet
+    - results/dataset/split/val.parquet
+    - workflow/scripts/survey_coverage.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/plots.py
+    - src/visrssi/survey/__init__.py
+    - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/plots.py
+    outs:
+    - results/dataset/coverage.csv:
+        persist: true
+    - results/report/coverage.png:
+        persist: true
+  dataset_card:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_card -- results/dataset/README.md  #
+      deps 5f36b52468e1'
+    deps:
+    - data/raw/site.json
+    - results/dataset/coverage.csv
+    - results/dataset/split.json
+    - results/dataset/stats.json
+    - results/parse/s01.json
+    - results/parse/s02.json
+    - results/poses/s01.parquet
+    - results/poses/s02.parquet
+    - results/sfm/s01/audit.json
+    - results/sfm/s02/audit.json
+    - results/survey/drift_sessions.csv
+    - workflow/scripts/dataset_card.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/card.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    params:
+    - config.yaml:
+      - poses.source
+      - source
+      - window.seconds
+    outs:
+    - results/dataset/README.md:
+        persist: true
   dataset_plots:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_plots -- results/dataset/split_histograms.png
       results/dataset/rssi_maps.png  # deps eff99bf7fa01'
@@ -161,6 +229,36 @@ stages:
     - results/dataset/split_histograms.png:
         persist: true
     - results/dataset/rssi_maps.png:
+        persist: true
+  drift:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_sessions.csv
+      results/survey/drift.json results/report/drift.png  # deps 7f5ef9af2d57'
+    deps:
+    - results/filled/s01.parquet
+    - results/filled/s02.parquet
+    - workflow/scripts/survey_drift.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/drift.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/split.py
+    - src/visrssi/survey/__init__.py
+    - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/plots.py
+    outs:
+    - results/survey/drift_sessions.csv:
+        persist: true
+    - results/survey/drift.json:
+        persist: true
+    - results/report/drift.png:
         persist: true
   export:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/csv/train.csv
@@ -610,12 +708,14 @@ stages:
         persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps e81d866e3d7f'
+      results/report/models.md results/report/rec_curves.png  # deps d4aac8e1bebc'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
     - results/models/bilstm/metrics.json
     - results/models/bilstm/rec.csv
+    - results/models/gaussian_process/metrics.json
+    - results/models/gaussian_process/rec.csv
     - results/models/geometric/metrics.json
     - results/models/geometric/rec.csv
     - results/models/gru/metrics.json
@@ -628,6 +728,8 @@ stages:
     - results/models/mlp/rec.csv
     - results/models/per_gateway_lstm/metrics.json
     - results/models/per_gateway_lstm/rec.csv
+    - results/models/random_forest/metrics.json
+    - results/models/random_forest/rec.csv
     - results/models/rnn/metrics.json
     - results/models/rnn/rec.csv
     - results/models/transformer/metrics.json
@@ -747,22 +849,71 @@ stages:
         persist: true
     - results/dataset/split.json:
         persist: true
+  survey:
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules survey -- results/survey/cell_errors.csv
+      results/survey/waypoints.csv results/report/cell_errors.png results/report/waypoints.png  # deps
+      bfe4a1cfd33a'
+    deps:
+    - data/raw/site.json
+    - results/dataset/coverage.csv
+    - results/models/bigru/predictions.parquet
+    - results/models/bilstm/predictions.parquet
+    - results/models/gaussian_process/predictions.parquet
+    - results/models/geometric/predictions.parquet
+    - results/models/gru/predictions.parquet
+    - results/models/knn/predictions.parquet
+    - results/models/lstm/predictions.parquet
+    - results/models/mlp/predictions.parquet
+    - results/models/per_gateway_lstm/predictions.parquet
+    - results/models/random_forest/predictions.parquet
+    - results/models/rnn/predictions.parquet
+    - results/models/transformer/predictions.parquet
+    - results/report/models.csv
+    - workflow/scripts/survey_waypoints.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
+    - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
+    - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/plots.py
+    - src/visrssi/models/__init__.py
+    - src/visrssi/models/catalogue.py
+    - src/visrssi/survey/__init__.py
+    - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/plots.py
+    - src/visrssi/survey/waypoints.py
+    outs:
+    - results/survey/cell_errors.csv:
+        persist: true
+    - results/survey/waypoints.csv:
+        persist: true
+    - results/report/cell_errors.png:
+        persist: true
+    - results/report/waypoints.png:
+        persist: true
   train:
     foreach:
     - bigru
     - bilstm
+    - gaussian_process
     - geometric
     - gru
     - knn
     - lstm
     - mlp
     - per_gateway_lstm
+    - random_forest
     - rnn
     - transformer
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 7ec6a7705dea'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 378a1bdd18cb'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -789,17 +940,22 @@ stages:
       - src/visrssi/models/fused_lstm.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
+      - src/visrssi/models/regressors.py
       - src/visrssi/models/run.py
       - src/visrssi/models/search.py
+      - src/visrssi/models/seeds.py
       - src/visrssi/models/sequences.py
+      - src/visrssi/models/tracking.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
       params:
       - config.yaml:
+        - align.max_speed_m_s
         - filter.method
         - interpolate
         - models.${item}
         - parse
+        - track
         - train
         - window
       outs:
@@ -824,7 +980,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
         data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet
-        data/raw/truth/rssi/${item}.parquet  # deps 79004e965ae5'
+        data/raw/truth/rssi/${item}.parquet data/raw/truth/changes/${item}.json  # deps b27a9db56e7a'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/contract/__init__.py
@@ -836,6 +992,7 @@ stages:
       - src/visrssi/core/paths.py
       - src/visrssi/core/settings.py
       - src/visrssi/twin/__init__.py
+      - src/visrssi/twin/changes.py
       - src/visrssi/twin/degrade.py
       - src/visrssi/twin/payloads.py
       - src/visrssi/twin/processes.py
@@ -864,9 +1021,11 @@ stages:
           persist: true
       - data/raw/truth/rssi/${item}.parquet:
           persist: true
+      - data/raw/truth/changes/${item}.json:
+          persist: true
   twin_site:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
-      data/raw/reference/locations.txt  # deps 37c1c7693443'
+      data/raw/reference/locations.txt  # deps d97f6f6c47f0'
     deps:
     - workflow/scripts/twin_site.py
     - src/visrssi/contract/__init__.py
@@ -878,6 +1037,7 @@ stages:
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
     - src/visrssi/twin/__init__.py
+    - src/visrssi/twin/changes.py
     - src/visrssi/twin/degrade.py
     - src/visrssi/twin/payloads.py
     - src/visrssi/twin/processes.py
@@ -950,6 +1110,9 @@ plots:
 - results/models/bilstm/rec.csv:
     x: error_m
     y: fraction
+- results/models/gaussian_process/rec.csv:
+    x: error_m
+    y: fraction
 - results/models/geometric/rec.csv:
     x: error_m
     y: fraction
@@ -966,6 +1129,9 @@ plots:
     x: error_m
     y: fraction
 - results/models/per_gateway_lstm/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/random_forest/rec.csv:
     x: error_m
     y: fraction
 - results/models/rnn/rec.csv:
