@@ -12,12 +12,14 @@ import threading
 from pathlib import Path
 
 READY_MARK = "listening on "
+# Generous, for start and stop alike: at load 4 on 2 cores, importing torch alone takes tens of seconds.
+LIMIT_S = 120.0
 
 
 class ServiceProcess:
     """Starts `argv`, waits until it prints its URL, and stops it; its stderr goes to `log_path`."""
 
-    def __init__(self, argv: list[str], log_path: Path, timeout_s: float = 30.0):
+    def __init__(self, argv: list[str], log_path: Path, timeout_s: float = LIMIT_S):
         self.log_path = Path(log_path)
         self.url: str | None = None
         with open(self.log_path, "a") as log:
@@ -50,7 +52,7 @@ class ServiceProcess:
                 return int(line.split()[1]) / 1024
         raise RuntimeError("VmHWM not reported by /proc")
 
-    def stop(self, timeout_s: float = 30.0) -> int:
+    def stop(self, timeout_s: float = LIMIT_S) -> int:
         """SIGTERM, then wait: the clean shutdown path."""
         if self.process.poll() is None:
             self.process.terminate()

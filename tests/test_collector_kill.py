@@ -9,6 +9,7 @@ from collections import Counter
 from collector_fixtures import GATEWAYS, collector_settings_for, write_settings
 from service_process import ServiceProcess
 from visrssi.collector.replay import Post, replay
+from waiting import wait_until_async
 
 TOKENS = {g["name"]: g["token"] for g in GATEWAYS}
 
@@ -23,8 +24,8 @@ def test_sigkill_mid_stream_keeps_every_acknowledged_post_once_and_seq_continues
 
     async def stream_then_kill():
         streaming = asyncio.create_task(replay(posts[:200], first.url, TOKENS, speed=0))
-        while payloads.read_bytes().count(b"\n") < 50:
-            await asyncio.sleep(0.001)
+        await wait_until_async(lambda: payloads.read_bytes().count(b"\n") if payloads.exists() else 0,
+                               lambda lines: lines >= 50, "50 stored lines before the kill")
         first.kill()
         return await streaming
 

@@ -28,6 +28,7 @@ from visrssi.locate.live import LiveLocator
 from visrssi.locate.model import LocatingModel
 from visrssi.locate.offline import locate
 from visrssi.twin import writer
+from waiting import wait_until
 
 pytestmark = pytest.mark.e2e  # every test here shares the collector serving a tiny-twin model
 
@@ -127,10 +128,8 @@ def test_the_page_draws_the_models_positions_as_a_twin_session_is_replayed(live,
     browser = _browser()
     try:
         browser.get(f"{service.url}/live?token={READER_TOKEN}")
-        deadline = time.monotonic() + 20
-        while not browser.find_elements("css selector", "circle.beacon") and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert len(browser.find_elements("css selector", "circle.beacon")) == 3
+        wait_until(lambda: len(browser.find_elements("css selector", "circle.beacon")), lambda n: n == 3,
+                   "the page to draw the site's 3 beacons")
         assert browser.find_elements("css selector", "polyline.wall") and len(
             browser.find_elements("css selector", "rect.gateway")) == len(settings["gateways"])
 
@@ -146,12 +145,16 @@ def test_the_page_draws_the_models_positions_as_a_twin_session_is_replayed(live,
         sender.join()
         assert len(result["replayed"].acknowledged) == len(posts) and not skipped
 
-        snapshot = json.loads(asyncio.run(_get(service.url + "/positions", params={"token": READER_TOKEN}))[1])
+        # The page hears of each window over its event stream, after /positions does: wait until it
+        # shows the snapshot's last window of every beacon (the snapshot re-read each time), then compare.
+        def page_and_snapshot():
+            snapshot = json.loads(asyncio.run(_get(service.url + "/positions", params={"token": READER_TOKEN}))[1])
+            return browser.execute_script(DOTS_JS), snapshot
+
+        final, snapshot = wait_until(
+            page_and_snapshot, lambda shown: {d[0]: d[3] for d in shown[0]} == {b: p["t"] for b, p in shown[1]["beacons"].items()},
+            "the page's dots to show the last window of each beacon in /positions")
         latest = {b: p["t"] for b, p in snapshot["beacons"].items()}
-        deadline = time.monotonic() + 10
-        while {d[0]: d[3] for d in browser.execute_script(DOTS_JS)} != latest and time.monotonic() < deadline:
-            time.sleep(0.1)
-        final = browser.execute_script(DOTS_JS)
         browser.save_screenshot(str(tmp_path / "live.png"))
     finally:
         browser.quit()
