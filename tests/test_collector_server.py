@@ -186,14 +186,12 @@ def test_no_request_can_choose_or_touch_a_file_path(tmp_path, path):
 
 def test_latest_mode_reuses_a_frame_while_the_camera_is_slower(tmp_path):
     settings = collector_settings_for(tmp_path)
-    # The first three posts must land within one camera period, even at load 4: a period of 0.5 s
-    # leaves them that long (a few ms each idle); after 1.2 s a newer frame, younger than max_age_s, waits.
-    camera = CountingCamera(period_s=0.5)
+    camera = CountingCamera(period_s=0.3)
 
     async def scenario(client, collector):
         for i in range(3):
             await client.post(f"/ingest/{TOKEN1}", data=f"[{i}]")
-        await asyncio.sleep(1.2)
+        await asyncio.sleep(0.7)
         await client.post(f"/ingest/{TOKEN1}", data="[3]")
         return collector.counters.images_saved
 
