@@ -16,7 +16,7 @@ LIMIT_S = 120.0
 
 
 def _give_up(what: str, limit_s: float, seen: Any) -> None:
-    pytest.fail(f"waited {limit_s:.0f} s for {what}; last seen: {repr(seen)[:4000]}", pytrace=False)
+    pytest.fail(f"waited {limit_s:g} s for {what}; last seen: {repr(seen)[:4000]}", pytrace=False)
 
 
 def wait_until(look: Callable[[], Any], done: Callable[[Any], bool], what: str,
