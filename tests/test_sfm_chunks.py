@@ -29,7 +29,7 @@ def map_session(run, database, out, settings) -> dict:
 
 
 @pytest.mark.e2e
-def test_chunked_labels_agree_with_the_single_model_within_a_centimetre(tiny_run, tmp_path):
+def test_chunked_labels_agree_with_the_single_model_to_a_centimetre_or_two(tiny_run, tmp_path):
     raw, sfm = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01")
     settings = dict(sfm_settings(tiny_run), **CHUNKS)
     report = map_session(tiny_run, sfm / "database.db", tmp_path, settings)
@@ -42,8 +42,12 @@ def test_chunked_labels_agree_with_the_single_model_within_a_centimetre(tiny_run
     both = both.loc[both["registered_chunked"] & both["registered_single"]]
     assert len(both) >= 0.9 * len(single)
     apart = np.hypot(both["x_chunked"] - both["x_single"], both["y_chunked"] - both["y_single"])
-    assert np.median(apart) <= 0.01
-    assert np.quantile(apart, 0.9) <= 0.02
+    # The same on one machine to the bit, but not across machines: likely the kernels that pycolmap's
+    # built-in OpenBLAS picks by the CPU (docs/sfm.md, "Same on one machine only"). Medians measured: 7.4 mm on one machine,
+    # 10.51 mm on another (twice, the same digits; issue 27). 1.5 cm leaves more than that spread again
+    # above the highest; the p90 (14 mm measured) passed on both (docs/measurements/tests.md).
+    assert np.median(apart) <= 0.015, f"median {np.median(apart) * 1000:.2f} mm"
+    assert np.quantile(apart, 0.9) <= 0.02, f"p90 {np.quantile(apart, 0.9) * 1000:.2f} mm"
 
 
 @pytest.mark.e2e
