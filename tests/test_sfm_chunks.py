@@ -42,10 +42,9 @@ def test_chunked_labels_agree_with_the_single_model_to_a_centimetre_or_two(tiny_
     both = both.loc[both["registered_chunked"] & both["registered_single"]]
     assert len(both) >= 0.9 * len(single)
     apart = np.hypot(both["x_chunked"] - both["x_single"], both["y_chunked"] - both["y_single"])
-    # The same on one machine to the bit, but not across machines: likely the kernels that pycolmap's
-    # built-in OpenBLAS picks by the CPU (docs/sfm.md, "Same on one machine only"). Medians measured: 7.4 mm on one machine,
-    # 10.51 mm on another (twice, the same digits; issue 27). 1.5 cm leaves more than that spread again
-    # above the highest; the p90 (14 mm measured) passed on both (docs/measurements/tests.md).
+    # Medians measured: 7.4 mm (the note that set 1 cm), 10.51 mm twice on issue 27's machine, 8.59 mm
+    # here; OpenBLAS's kernel choice changes the bits but not these figures (docs/measurements/tests.md).
+    # 1.5 cm leaves more than that 3.1 mm spread again above the highest; the p90 held on all.
     assert np.median(apart) <= 0.015, f"median {np.median(apart) * 1000:.2f} mm"
     assert np.quantile(apart, 0.9) <= 0.02, f"p90 {np.quantile(apart, 0.9) * 1000:.2f} mm"
 
