@@ -243,7 +243,7 @@ properties:
     additionalProperties: false
     description: "Filter each (gateway, beacon) RSSI series before windowing (docs/filters.md). No state crosses a gap longer than interpolate.max_gap_s."
     properties:
-      method: {enum: [none, kalman, moving_average, fourier, particle, grey], default: none, description: "none keeps the raw readings: the default, because on the real recording no filter lowered the mean model error (benchmarks/filters.py; docs/filters.md has the tables)"}
+      method: {enum: [none, kalman, moving_average, fourier, particle, grey], default: none, description: "none keeps the raw readings: the default, because on the real recording no filter lowered the mean model error (benchmarks/filters.py; docs/measurements/filters.md has the tables)"}
       causal: {type: boolean, default: true, description: "true: each output reads only past and present readings, as a live locator must (the default, so a model trains on what it will see live); false: the offline variant where there is one (kalman: RTS smoother, moving_average: centred window, fourier: zero phase); particle and grey are causal only"}
       kalman:
         type: object

@@ -13,7 +13,7 @@ import pandas as pd
 from visrssi.models.catalogue import NEURAL, display_name
 from visrssi.report.tables import AblationSettings
 
-# The accuracy benchmark (README "Models and accuracy", benchmarks/accuracy.py, measured
+# The accuracy benchmark (docs/measurements/models.md, benchmarks/accuracy.py, measured
 # 2026-12-13: 14 twin sessions x 10 min, patrol walk, per-gateway LSTMs): with 3437 training windows
 # (25 % of 13748) they beat KNN (1.92 m against 2.02 m), with all 13748 they reach 0.59 x KNN.
 BEATS_KNN_FROM_WINDOWS = 3437
@@ -36,7 +36,7 @@ def training_size_note(models: pd.DataFrame, ablation: pd.DataFrame, ablation_mo
             f"{best['mean_m']:.2f} m{versus}. This run's ablation of the {display_name(ablation_model)} "
             f"goes from {first['mean_m']:.2f} m with {int(first['train_samples'])} windows "
             f"({int(first['train_percent'])} %) to {full['mean_m']:.2f} m with {windows}.")
-    benchmark = (f"In the accuracy benchmark (README, 14 twin sessions of 10 min) the per-gateway LSTMs "
+    benchmark = (f"In the accuracy benchmark (docs/measurements/models.md, 14 twin sessions of 10 min) the per-gateway LSTMs "
                  f"beat KNN from {BEATS_KNN_FROM_WINDOWS} training windows ({BEATS_KNN_FROM_WINDOWS * 100 // BENCHMARK_WINDOWS} % "
                  f"of {BENCHMARK_WINDOWS}) and reached {BENCHMARK_RATIO} x KNN with all {BENCHMARK_WINDOWS}.")
     if windows >= BEATS_KNN_FROM_WINDOWS:
