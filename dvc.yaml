@@ -102,7 +102,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
-        results/sfm/${item}/audit.parquet  # deps b99cdbfcc866'
+        results/sfm/${item}/audit.parquet  # deps 154747e529e9'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
@@ -115,8 +115,10 @@ stages:
       - src/visrssi/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/audit.py
+      - src/visrssi/sfm/flags.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
+      - src/visrssi/sfm/track.py
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
@@ -189,7 +191,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules features -- results/sfm/${item}/features.db  #
-        deps 3332eb0b23da'
+        deps d9aac617ec0c'
       deps:
       - data/raw/reference/images
       - data/raw/sessions/${item}/images
@@ -199,6 +201,7 @@ stages:
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/database.py
       - src/visrssi/sfm/features.py
       - src/visrssi/sfm/images.py
       - src/visrssi/sfm/names.py
@@ -206,7 +209,6 @@ stages:
       params:
       - config.yaml:
         - keyframes.others
-        - sfm.deterministic
         - sfm.first_octave
         - sfm.max_num_features
       outs:
@@ -315,6 +317,7 @@ stages:
         - align.min_common_images
         - align.planar_prior
         - keyframes.others
+        - poses.max_gap_s
         - sfm.chunk_images
         - sfm.chunk_overlap
         - sfm.deterministic
@@ -331,7 +334,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules match -- results/sfm/${item}/database.db
-        results/sfm/${item}/pairs.txt  # deps 88dc045de6a9'
+        results/sfm/${item}/pairs.txt  # deps 9b5f102d35e5'
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
@@ -339,13 +342,13 @@ stages:
       - src/visrssi/__init__.py
       - src/visrssi/logs.py
       - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/database.py
       - src/visrssi/sfm/matching.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/retrieval.py
       params:
       - config.yaml:
         - keyframes.others
-        - sfm.deterministic
         - sfm.loop_pairs
         - sfm.matcher
         - sfm.overlap
@@ -420,10 +423,11 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps 7c433d49c867'
+        deps f468a7de403b'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
+      - results/sfm/${item}/sparse
       - workflow/scripts/sfm_poses.py
       - src/visrssi/__init__.py
       - src/visrssi/config.py
@@ -431,13 +435,17 @@ stages:
       - src/visrssi/paths.py
       - src/visrssi/settings.py
       - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/flags.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
+      - src/visrssi/sfm/track.py
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
+        - align.max_error_m
+        - align.max_speed_m_s
         - poses.max_gap_s
         - poses.source
         - window.seconds

@@ -175,7 +175,7 @@ def compare_loops(workdir: Path) -> None:
                                 out / "sparse", out / "map.json", chosen, 2)
             align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
                         out / "aligned", out / "align.json", chosen)
-            poses.write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
+            poses.write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen, out / "sparse"),
                               out / "poses.parquet")
             audit.audit(out / "poses.parquet", raw / "truth/s01.parquet", sfm / "keyframes.parquet", "s01",
                         out / "audit.json", out / "audit.parquet")
@@ -209,7 +209,7 @@ def compare_mappers(workdir: Path, mappers: list[str]) -> None:
         try:
             align.align(out / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
                         out / "aligned", out / "align.json", chosen)
-            poses.write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen),
+            poses.write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", chosen, out / "sparse"),
                               out / "poses.parquet")
             summary = audit.audit(out / "poses.parquet", raw / "truth/s01.parquet", sfm / "keyframes.parquet", "s01",
                                   out / "audit.json", out / "audit.parquet")

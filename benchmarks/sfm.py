@@ -92,11 +92,14 @@ def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path, threads: int 
     watch.run("map", mapping.reconstruct, work / "database.db", raw, kf, raw / "reference/locations.txt", "s01",
               work / "sparse", work / "map.json",
               sel("sfm.mapper", "sfm.global_above", "sfm.chunk_images", "sfm.chunk_overlap",
-                  "sfm.min_registered_fraction", "sfm.seed", "sfm.fallback", "keyframes.others", *ALIGN_KEYS), threads)
+                  "sfm.min_registered_fraction", "sfm.seed", "sfm.fallback", "keyframes.others", "poses.max_gap_s",
+                  *ALIGN_KEYS), threads)
     watch.run("align", align.align, work / "sparse", raw / "reference/locations.txt", kf, "s01", work / "aligned",
               work / "align.json", sel(*ALIGN_KEYS))
     watch.run("poses", lambda: poses.write_poses(
-        poses.sfm_poses(work / "aligned", kf, "s01", sel("poses.max_gap_s")), work / "poses.parquet"))
+        poses.sfm_poses(work / "aligned", kf, "s01", sel("poses.max_gap_s", "poses.max_off_floor_m", "poses.min_points",
+                                                   "poses.max_reprojection_px", *ALIGN_KEYS), work / "sparse"),
+        work / "poses.parquet"))
     return watch
 
 

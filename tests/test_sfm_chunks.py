@@ -36,7 +36,7 @@ def test_chunked_labels_agree_with_the_single_model_within_a_centimetre(tiny_run
     assert report["mapper"] == "hierarchical"
     align.align(tmp_path / "sparse", raw / "reference/locations.txt", sfm / "keyframes.parquet", "s01",
                 tmp_path / "aligned", tmp_path / "align.json", settings)
-    chunked = poses.sfm_poses(tmp_path / "aligned", sfm / "keyframes.parquet", "s01", settings)
+    chunked = poses.sfm_poses(tmp_path / "aligned", sfm / "keyframes.parquet", "s01", settings, tmp_path / "sparse")
     single = pd.read_parquet(tiny_run.path("results/poses/s01.parquet"))
     both = chunked.merge(single, on="image", suffixes=("_chunked", "_single"))
     both = both.loc[both["registered_chunked"] & both["registered_single"]]

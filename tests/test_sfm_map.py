@@ -2,11 +2,14 @@
 
 import pandas as pd
 import pycolmap
-from sfm_toy import FOUR, SURVEY, TWO_PARTS, write_keyframes, write_locations, write_model
-from test_sfm_align import SETTINGS
+import numpy as np
+from sfm_toy import FOUR, SURVEY, TRACK, TWO_PARTS, write_keyframes, write_locations, write_model
+from test_sfm_align import SETTINGS as ALIGN_SETTINGS
 
 from visrssi.sfm.align import read_locations
-from visrssi.sfm.mapping import better_aligned, judge, with_global_fallback
+from visrssi.sfm.mapping import better_aligned, judge, longest_gap_s, with_global_fallback
+
+SETTINGS = {**ALIGN_SETTINGS, "poses.max_gap_s": 5}
 
 
 def judged(tmp_path, references, **model):
@@ -54,7 +57,37 @@ def test_an_incremental_model_that_aligns_whole_is_kept_without_mapping_globally
     def map_globally():
         raise AssertionError("global mapping ran")
     mapper, _, verdicts = fallback(tmp_path, toy_models(tmp_path / "inc", sorted(SURVEY)), map_globally)
+    assert mapper == "incremental" and len(verdicts) == 1 and verdicts[0]["second_mapper"] is None
+
+
+def test_a_model_that_lacks_a_few_keyframes_is_kept_without_a_second_mapper(tmp_path):
+    # The last 2 of 12 keyframes are missing: a 2-s stretch that the poses step bridges.
+    def map_globally():
+        raise AssertionError("global mapping ran")
+    mapper, _, verdicts = fallback(tmp_path, toy_models(tmp_path / "inc", sorted(SURVEY), track_world=TRACK[:10]),
+                                   map_globally)
     assert mapper == "incremental" and len(verdicts) == 1
+    assert (verdicts[0]["aligned_keyframes"], verdicts[0]["longest_gap_s"], verdicts[0]["second_mapper"]) == (10, 2, None)
+
+
+def test_a_missing_stretch_longer_than_the_poses_gap_maps_globally_and_says_why(tmp_path):
+    ran = []
+    def map_globally():
+        ran.append(True)
+        return toy_models(tmp_path / "global", sorted(SURVEY))
+    _, _, verdicts = fallback(tmp_path, toy_models(tmp_path / "inc", sorted(SURVEY), track_world=TRACK[:6]),
+                              map_globally)
+    assert ran and [v["aligned_keyframes"] for v in verdicts] == [6, 12]
+    assert "6.0 s missing, longer than poses.max_gap_s=5" in verdicts[0]["second_mapper"]
+
+
+def test_the_longest_gap_is_what_interpolation_or_the_session_ends_would_have_to_bridge():
+    t = np.arange(10.0)
+    assert longest_gap_s(t, np.ones(10, bool)) == 0
+    assert longest_gap_s(t, np.zeros(10, bool)) == np.inf
+    # keyframes 3-5 missing: bridged from 2 to 6; the first one missing: 1 s from the start
+    assert longest_gap_s(t, np.array([0, 1, 1, 0, 0, 0, 1, 1, 1, 1], bool)) == 4
+    assert longest_gap_s(t, np.array([1, 1, 1, 1, 1, 1, 1, 0, 0, 0], bool)) == 3
 
 
 def test_a_global_model_in_one_piece_replaces_an_incremental_one_in_two_parts(tmp_path):

@@ -40,7 +40,7 @@ def test_tiny_twin_sessions_register_align_and_label_within_centimetres(tiny_run
     table = pd.read_parquet(tiny_run.path(f"results/poses/{session}.parquet"))
     images = pd.read_parquet(tiny_run.path(f"results/images/{session}.parquet"))
     assert sorted(table["image"]) == sorted(images["image"])
-    assert set(table["source"]) <= {"sfm", "interpolated", "none"}
+    assert set(table["source"]) <= {"sfm", "flagged", "interpolated", "extrapolated", "none"}
     row = table.loc[table["source"] == "sfm"].iloc[0]
     centre = model.find_image_with_name(f"sessions/{session}/{row['image']}").projection_center()
     np.testing.assert_allclose(row[["x", "y", "z"]].to_numpy(float), centre)
@@ -65,7 +65,7 @@ def test_deterministic_sfm_repeats_the_workflow_to_the_byte(tiny_run, tmp_path):
                         sel("sfm.mapper", "sfm.global_above", "sfm.min_registered_fraction", "sfm.seed",
                             "sfm.fallback", "keyframes.others", "align.min_common_images", "align.max_error_m",
                             "align.max_outlier_fraction", "align.max_speed_m_s", "align.min_kept_fraction",
-                            "align.planar_prior", "sfm.chunk_images", "sfm.chunk_overlap"), 1)
+                            "align.planar_prior", "sfm.chunk_images", "sfm.chunk_overlap", "poses.max_gap_s"), 1)
     again, before = pycolmap.Reconstruction(tmp_path / "sparse"), pycolmap.Reconstruction(built / "sparse")
     centres = lambda rec: {image.name: image.projection_center() for image in rec.images.values()  # noqa: E731
                            if image.has_pose}

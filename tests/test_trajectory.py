@@ -85,7 +85,7 @@ def test_sfm_labels_are_audited_against_the_trajectory_with_evo_ape(tmp_path):
     labels = true @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])
     images = [f"images/{i:06d}.jpg" for i in t_img]
     poses = pd.DataFrame({"image": images, "t": (T0_S + t_img) * 10**9, "x": labels[:, 0], "y": labels[:, 1],
-                          "z": 1.0, "registered": True, "source": "sfm"})
+                          "z": 1.0, "registered": True, "source": "sfm", "flag": ""})
     poses.to_parquet(tmp_path / "poses.parquet")
     pd.DataFrame({"image": images, "usable": True, "keyframe": True}).to_parquet(tmp_path / "keyframes.parquet")
     settings = {"poses.trajectory": {"beacon_offset_m": [0, 0, 0], "clock_offset_s": 0.1}, "poses.max_gap_s": 5}

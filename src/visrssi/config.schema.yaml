@@ -179,9 +179,9 @@ properties:
       chunk_overlap: {type: integer, minimum: 1, default: 50, description: "mapper: hierarchical: images each chunk shares with its neighbours, through which the chunks are merged"}
       global_above: {type: integer, minimum: 0, default: 1000, description: "With mapper: auto, sessions with more keyframes use global mapping. Measured (benchmarks/sfm.py, docs/sfm.md): incremental takes less CPU time up to 1000 keyframes (341 s against 514 s), global at 1400 (756 s against 2072 s); between 1000 and 1400 is not measured"}
       min_registered_fraction: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "The map step fails, naming the session, when its largest model holds fewer of the keyframes (the others are interpolated or left unlabelled; the audit reports the fraction)"}
-      fallback: {type: boolean, default: true, description: "When an incremental model does not align whole (the align step's check, align.*, fails or leaves keyframes out), map globally too and keep the model that aligns more keyframes (docs/sfm.md)"}
+      fallback: {type: boolean, default: true, description: "When an incremental model, after the keyframes it lacks are registered into it, still does not align (the align step's check, align.*), aligns in more than one part, or misses a stretch longer than poses.max_gap_s, map globally too and keep the model that aligns more keyframes; map.json says why it ran (docs/sfm.md)"}
       seed: {type: integer, minimum: 0, default: 0, description: "Random seed of the two-view RANSAC in matching and of the mappers"}
-      deterministic: {type: boolean, default: true, description: "Run features, match and map on one thread each: the databases, models and poses are then byte-identical from run to run (the threaded mapper is not). One session alone takes 1.27x the wall time and 0.90x the CPU time of 2 threads; with 2 sessions or more, Snakemake runs two such jobs side by side on 2 cores (docs/sfm.md)"}
+      deterministic: {type: boolean, default: true, description: "Run map on one thread: the models and poses are then byte-identical from run to run (the threaded mapper is not); with 2 sessions or more, Snakemake runs two map jobs side by side on 2 cores. Features and match use every core either way: their databases are byte-identical whatever the threads (docs/sfm.md)"}
 
   align:
     type: object
@@ -202,7 +202,10 @@ properties:
     additionalProperties: false
     properties:
       source: {enum: [sfm, truth, trajectory], default: sfm, description: "truth uses the twin's true image poses without SfM: for ablations and paper-scale runs without rendering; trajectory labels each window from the session's trajectory file (the robot's own localisation, docs/data-format.md), with no SfM job. With sfm, a recorded session with a trajectory and no images is labelled by its trajectory, and one with both is audited against it"}
-      max_gap_s: {type: number, minimum: 0, default: 5, description: "Images without an SfM pose are interpolated in time between registered images at most this far apart, and window centres between trajectory poses; others get no position"}
+      max_gap_s: {type: number, minimum: 0, default: 5, description: "Images without an SfM pose are interpolated in time between registered images at most this far apart (and extrapolated this far before the first and after the last), and window centres between trajectory poses; others get no position"}
+      max_off_floor_m: {type: number, exclusiveMinimum: 0, default: 0.15, description: "An SfM label whose camera centre lies further than this off the plane through the session's camera centres (a ground robot's camera keeps its height) is flagged off_floor and not used (docs/sfm.md)"}
+      min_points: {type: integer, minimum: 0, default: 15, description: "An SfM label whose image sees fewer of the model's 3-D points is flagged few_points and not used (15: the fewest inliers the mapper registers an image from)"}
+      max_reprojection_px: {type: number, exclusiveMinimum: 0, default: 2.0, description: "An SfM label whose image's observations reproject with a larger mean error (pixels) is flagged reprojection and not used (docs/sfm.md)"}
       trajectory:
         type: object
         default: {}

@@ -50,6 +50,7 @@ def poses_input(wildcards):
     if source == "trajectory":
         return {"trajectory": str(trajectory_of(wildcards.session))}
     return {"aligned": f"results/sfm/{wildcards.session}/aligned",
+            "sparse": f"results/sfm/{wildcards.session}/sparse",
             "keyframes": f"results/sfm/{wildcards.session}/keyframes.parquet"}
 
 

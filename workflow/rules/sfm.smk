@@ -3,9 +3,12 @@
 # adding a session never recomputes another. See docs/sfm.md.
 
 SFM = "results/sfm/{session}"
-# pycolmap threads of features, match and map. One thread makes them reproducible to the byte
-# (sfm.deterministic); Snakemake then runs two sessions side by side instead.
-SFM_THREADS = 1 if config["sfm"]["deterministic"] else 2
+# Features and match use every core: each image's features and each pair's matches do not depend
+# on the threads, and the databases are rewritten in key order (sfm/database.py), so their bytes
+# do not either. The mapper's result does: one thread keeps map reproducible to the byte
+# (sfm.deterministic); Snakemake then runs two sessions' map jobs side by side instead.
+SFM_PARALLEL_THREADS = workflow.cores
+MAP_THREADS = 1 if config["sfm"]["deterministic"] else 2
 
 
 rule keyframes:
@@ -46,13 +49,13 @@ rule features:
         database=f"{SFM}/features.db",
     params:
         settings=settings(
-            "sfm.max_num_features", "sfm.first_octave", "sfm.deterministic", "keyframes.others"
+            "sfm.max_num_features", "sfm.first_octave", "keyframes.others"
         ),
     log:
         "results/logs/features/{session}.log",
     benchmark:
         "results/benchmarks/features/{session}.tsv"
-    threads: SFM_THREADS
+    threads: SFM_PARALLEL_THREADS
     resources:
         mem_mb=2000,
         runtime=30,
@@ -77,14 +80,13 @@ rule match:
             "sfm.loop_pairs",
             "sfm.vocabulary_words",
             "sfm.seed",
-            "sfm.deterministic",
             "keyframes.others",
         ),
     log:
         "results/logs/match/{session}.log",
     benchmark:
         "results/benchmarks/match/{session}.tsv"
-    threads: SFM_THREADS
+    threads: SFM_PARALLEL_THREADS
     resources:
         mem_mb=2000,
         runtime=60,
@@ -104,7 +106,8 @@ rule map:
         sparse=directory(f"{SFM}/sparse"),
         report=f"{SFM}/map.json",
     params:
-        # sfm.fallback judges a model by the alignment's check, so map reads its settings too.
+        # sfm.fallback judges a model by the alignment's check, and by the gaps the poses step
+        # can bridge, so map reads those settings too.
         settings=settings(
             "sfm.mapper",
             "sfm.global_above",
@@ -121,12 +124,13 @@ rule map:
             "align.max_speed_m_s",
             "align.min_kept_fraction",
             "align.planar_prior",
+            "poses.max_gap_s",
         ),
     log:
         "results/logs/map/{session}.log",
     benchmark:
         "results/benchmarks/map/{session}.tsv"
-    threads: SFM_THREADS
+    threads: MAP_THREADS
     resources:
         mem_mb=4000,
         runtime=120,
@@ -178,7 +182,17 @@ rule poses:
     output:
         poses="results/poses/{session}.parquet",
     params:
-        settings=settings("poses.source", "poses.max_gap_s", "poses.trajectory", "window.seconds"),
+        settings=settings(
+            "poses.source",
+            "poses.max_gap_s",
+            "poses.trajectory",
+            "window.seconds",
+            "poses.max_off_floor_m",
+            "poses.min_points",
+            "poses.max_reprojection_px",
+            "align.max_speed_m_s",
+            "align.max_error_m",
+        ),
     log:
         "results/logs/poses/{session}.log",
     benchmark:

@@ -10,5 +10,5 @@ with to_log_file(snakemake.log[0]):
         table = truth_poses(snakemake.input.truth, snakemake.input.images)
     else:
         table = sfm_poses(snakemake.input.aligned, snakemake.input.keyframes, snakemake.wildcards.session,
-                          snakemake.params.settings)
+                          snakemake.params.settings, snakemake.input.sparse)
     write_poses(table, snakemake.output.poses)

@@ -3,6 +3,8 @@ Truth is only read here.
 
 Writes a per-image error table and a summary: the registered fraction, the median, p95 and max
 2-D (floor plane) error of the labels, overall and per pose source, and evo's APE (docs/real-data.md).
+Flagged labels (`flags.py`) are left out of the overall figures, counted per reason, and scored:
+how many of the labels more than `BAD_LABEL_M` off the flags catch, and how many good ones they lose.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from evo.core.trajectory import PoseTrajectory3D
 
 # The accuracy the labels must reach on the default twin (issue 4).
 TARGETS = {"registered_keyframes_min": 0.98, "median_2d_m_max": 0.05, "p95_2d_m_max": 0.15}
+# A label further off than this must not reach the windows (issue 22).
+BAD_LABEL_M = 0.5
 
 
 def error_table(poses: pd.DataFrame, truth: pd.DataFrame, keyframes: pd.DataFrame) -> pd.DataFrame:
@@ -65,9 +69,23 @@ def ape_stats(table: pd.DataFrame) -> dict:
     return out
 
 
+def flag_report(table: pd.DataFrame) -> dict:
+    """Flagged labels per reason (a label with two reasons counts under each), and against the
+    reference: of the model's labels (kept or flagged) more than BAD_LABEL_M off, how many are
+    flagged (caught); of the others, how many are flagged (lost)."""
+    flagged = table["source"] == "flagged"
+    reasons = table.loc[flagged, "flag"].str.split("+").explode().value_counts()
+    model = table.loc[table["source"].isin(["sfm", "flagged"]) & table["error_2d_m"].notna()]
+    bad = model["error_2d_m"] > BAD_LABEL_M
+    caught, lost = (bad & (model["source"] == "flagged")), (~bad & (model["source"] == "flagged"))
+    return {"flagged": int(flagged.sum()), "by_reason": {k: int(v) for k, v in reasons.items()},
+            "bad_label_m": BAD_LABEL_M, "bad_labels": int(bad.sum()), "bad_caught": int(caught.sum()),
+            "good_labels": int((~bad).sum()), "good_lost": int(lost.sum())}
+
+
 def summarise(table: pd.DataFrame, session: str, reference: str = "truth") -> dict:
     keyframes = table.loc[table["keyframe"].fillna(False).astype(bool)]
-    overall = error_stats(table["error_2d_m"])
+    overall = error_stats(table.loc[table["source"] != "flagged", "error_2d_m"])
     summary = {
         "session": session,
         "reference": reference,
@@ -75,12 +93,14 @@ def summarise(table: pd.DataFrame, session: str, reference: str = "truth") -> di
         "keyframes": int(len(keyframes)),
         "registered_keyframe_fraction": float(keyframes["registered"].mean()) if len(keyframes) else 0.0,
         "registered_fraction": float(table["registered"].mean()),
-        "labelled_fraction": float(table["x"].notna().mean()),
+        "labelled_fraction": float((table["x"].notna() & (table["source"] != "flagged")).mean()),
+        "images_by_source": {k: int(v) for k, v in table["source"].value_counts().sort_index().items()},
+        "flags": flag_report(table),
         "error_2d": overall,
         "error_2d_by_source": {source: error_stats(group["error_2d_m"])
                                for source, group in table.groupby("source") if source != "none"},
-        "error_3d": error_stats(table["error_3d_m"]),
-        "ape_2d": ape_stats(table),
+        "error_3d": error_stats(table.loc[table["source"] != "flagged", "error_3d_m"]),
+        "ape_2d": ape_stats(table.loc[table["source"] != "flagged"]),
         "targets": TARGETS,
     }
     summary["meets_targets"] = bool(

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
+from visrssi.sfm.database import rewrite_in_key_order
 from visrssi.sfm.images import check_image
 from visrssi.sfm.names import REFERENCE_DIR, in_database
 from visrssi.site import load_site
@@ -84,6 +85,7 @@ def extract(raw_dir: Path | str, session: str, keyframes_path: Path | str, datab
                               reader_options=reader_options(camera),
                               extraction_options=extraction_options(settings, num_threads),
                               device=pycolmap.Device.cpu)
+    rewrite_in_key_order(database)
     return _summary(database)
 
 

@@ -6,10 +6,13 @@ for the measurement). Where the camera faces close or plain walls, an incrementa
 across a weak joint into parts at different scales, or bend; global mapping, which places all
 images at once, often gets such a session right while it bends others (docs/sfm.md). So with
 `sfm.fallback` an incremental model is judged by the alignment step's own check
-(`align.align_model`); when it does not align whole, in one part, a global model is mapped too,
-and kept when it aligns at least as many keyframes with more reference images agreeing (or as
-many, in fewer parts). With `keyframes.others: register` the other images are then registered
-into the kept model with its keyframe poses held fixed.
+(`align.align_model`). The keyframes a model lacks are first registered into it (absolute pose
+against its points, then a local bundle adjustment, its own poses held fixed), which costs seconds
+where mapping again costs minutes. Only when it then still misses a real part of the session (a
+stretch longer than `poses.max_gap_s`, which interpolation cannot bridge) or holds a joint (more
+than one part) is a global model mapped too, and kept when it aligns at least as many keyframes
+with more reference images agreeing (or as many, in fewer parts); map.json says why it ran. With
+`keyframes.others: register` the other images are then registered into the kept model the same way.
 """
 
 from __future__ import annotations
@@ -132,14 +135,38 @@ def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, se
             next_image_callback=lambda: progress.update())
 
 
-def register_others(model_dir: Path, database: Path, image_root: Path, work_dir: Path,
-                    settings: Mapping[str, Any], num_threads: int,
-                    image_names: list[str]) -> pycolmap.Reconstruction:
-    """Register more images into a model while its existing poses stay fixed."""
+def register_into(rec: pycolmap.Reconstruction, database: Path, image_root: Path, work_dir: Path,
+                  settings: Mapping[str, Any], num_threads: int,
+                  image_names: list[str]) -> pycolmap.Reconstruction:
+    """The model with those of `image_names` it lacks registered into it (COLMAP's image
+    registration: absolute pose from 2D-3D matches, triangulation, local bundle adjustment) while
+    its existing poses stay fixed. No new model is started from images that do not register."""
+    model_dir, output_dir = work_dir / "input", work_dir / "output"
+    model_dir.mkdir(parents=True), output_dir.mkdir()
+    rec.write(model_dir)
     options = incremental_options(settings, num_threads, _camera_is_known(database), image_names)
     options.fix_existing_frames = True
-    models = pycolmap.incremental_mapping(database, image_root, work_dir, options, input_path=model_dir)
+    options.multiple_models = False
+    models = pycolmap.incremental_mapping(database, image_root, output_dir, options, input_path=model_dir)
     return largest(models)[1]
+
+
+def register_leftovers(rec: pycolmap.Reconstruction, database: Path, image_root: Path, work_dir: Path,
+                       settings: Mapping[str, Any], num_threads: int, names: list[str],
+                       keyframe_names: list[str]) -> tuple[pycolmap.Reconstruction, dict]:
+    """`rec` with the keyframes it lacks registered into it, and what that did (for map.json)."""
+    registered = {rec.image(image_id).name for image_id in rec.reg_image_ids()}
+    missing = [name for name in keyframe_names if name not in registered]
+    if not missing:
+        return rec, {"missing": 0, "registered": 0, "seconds": 0.0}
+    started = time.perf_counter()
+    log.info("registering the %d keyframes the model lacks into it", len(missing))
+    completed = register_into(rec, database, image_root, work_dir, settings, num_threads, names)
+    now = {completed.image(image_id).name for image_id in completed.reg_image_ids()}
+    report = {"missing": len(missing), "registered": sum(name in now for name in missing),
+              "seconds": round(time.perf_counter() - started, 2)}
+    log.info("leftover keyframes: %s", report)
+    return completed, report
 
 
 def _counts(rec: pycolmap.Reconstruction, keyframe_names: set[str]) -> dict:
@@ -161,12 +188,42 @@ def judge(mapper: str, rec: pycolmap.Reconstruction | None, locations: dict, key
         return {"mapper": mapper, "aligned_keyframes": 0, "error": "no model"}
     log.info("judging the %s model by the alignment", mapper)
     try:
-        report = align_model(rec, locations, keyframes, session, settings)[2]
+        parts, track, report = align_model(rec, locations, keyframes, session, settings)
     except AlignmentError as error:
         log.info("the %s model does not align: %s", mapper, error)
         return {"mapper": mapper, "aligned_keyframes": 0, "error": str(error)}
+    aligned = {name for part in parts for name in track.loc[part.rows, "name"]}
+    key = keyframes.loc[keyframes["keyframe"]].sort_values(["t", "image"])
+    gap = longest_gap_s(key["t"].to_numpy() / 1e9, key["image"].isin(aligned).to_numpy())
     return {"mapper": mapper, "aligned_keyframes": report["kept_keyframes"], "parts": len(report["parts"]),
-            "inliers": len(report["inliers"]), "rmse_m": report["rmse_m"]}
+            "inliers": len(report["inliers"]), "rmse_m": report["rmse_m"], "longest_gap_s": gap}
+
+
+def longest_gap_s(t_s: np.ndarray, aligned: np.ndarray) -> float:
+    """The longest time (s) between aligned keyframes around a run of unaligned ones, or from a run
+    at either end of the session to the nearest aligned keyframe: what the poses step would have
+    to bridge. 0 when every keyframe is aligned, inf when none is."""
+    if aligned.all():
+        return 0.0
+    if not aligned.any():
+        return float("inf")
+    known = t_s[aligned]
+    interior = np.diff(known)[np.diff(np.flatnonzero(aligned)) > 1]
+    ends = [known[0] - t_s[0], t_s[-1] - known[-1]]
+    return float(max([*interior, *ends]))
+
+
+def second_mapper_reason(verdict: dict, num_keyframes: int, settings: Mapping[str, Any]) -> str | None:
+    """Why a model needs a second mapper, or None when it labels the whole session: it does not
+    align, holds a joint between parts, or misses a stretch the poses step cannot bridge."""
+    if verdict["aligned_keyframes"] == 0:
+        return f"it does not align: {verdict.get('error', '')}"
+    if verdict["parts"] > 1:
+        return f"it aligns in {verdict['parts']} parts (a joint between them)"
+    if verdict["longest_gap_s"] > settings["poses.max_gap_s"]:
+        return (f"it aligns {verdict['aligned_keyframes']} of {num_keyframes} keyframes, with a stretch of "
+                f"{verdict['longest_gap_s']:.1f} s missing, longer than poses.max_gap_s={settings['poses.max_gap_s']}")
+    return None
 
 
 def better_aligned(candidate: dict, kept: dict) -> bool:
@@ -182,13 +239,14 @@ def with_global_fallback(models: dict[int, pycolmap.Reconstruction],
                          map_globally: Callable[[], dict[int, pycolmap.Reconstruction]], locations: dict,
                          keyframes: pd.DataFrame, num_keyframes: int, session: str,
                          settings: Mapping[str, Any]) -> tuple[str, dict[int, pycolmap.Reconstruction], list[dict]]:
-    """The mapper and models to keep, and the verdicts: the incremental models unless they do not
-    align whole (in one part) and the global ones align better."""
+    """The mapper and models to keep, and the verdicts: the incremental models unless they miss a
+    real part of the session (`second_mapper_reason`) and the global ones align better."""
     verdicts = [judge("incremental", largest(models)[1], locations, keyframes, session, settings)]
-    if verdicts[0]["aligned_keyframes"] == num_keyframes and verdicts[0].get("parts") == 1:
+    reason = second_mapper_reason(verdicts[0], num_keyframes, settings)
+    verdicts[0]["second_mapper"] = reason
+    if reason is None:
         return "incremental", models, verdicts
-    log.warning("session %s: the incremental model aligns %d of %d keyframes in %d part(s); mapping globally too",
-                session, verdicts[0]["aligned_keyframes"], num_keyframes, verdicts[0].get("parts", 0))
+    log.warning("session %s: mapping globally too, as the incremental model falls short: %s", session, reason)
     global_models = map_globally()
     verdicts.append(judge("global", largest(global_models)[1], locations, keyframes, session, settings))
     if better_aligned(verdicts[1], verdicts[0]):
@@ -209,7 +267,6 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
     sparse_dir.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=sparse_dir.parent, prefix="mapping-") as work:
         work = Path(work)
-        (work / "registered").mkdir()
         # Opening a COLMAP database writes to it (SQLite's change counter), and this one is the
         # match step's output: map reads a copy, so that output keeps the bytes match wrote.
         database = Path(shutil.copyfile(database, work / "database.db"))
@@ -221,6 +278,11 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
             return run_mapper(name, database, image_root, work / name, settings, num_threads, names)
 
         models = map_with(mapper)
+        leftovers = None
+        if models:
+            index, rec = largest(models)
+            models[index], leftovers = register_leftovers(rec, database, image_root, work / "leftovers", settings,
+                                                          num_threads, names, keyframe_names)
         candidates = []
         if settings["sfm.fallback"] and mapper == "incremental":
             mapper, models, candidates = with_global_fallback(
@@ -229,10 +291,10 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
         report = {"session": session, "mapper": mapper, "keyframes": len(keyframe_names),
                   "references": len(references),
                   "models": [_counts(rec, set(keyframe_names)) for rec in models.values()],
-                  "candidates": candidates}
+                  "leftover_keyframes": leftovers, "candidates": candidates}
         if not models:
             raise SfmError(_failure(session, report, None))
-        kept_index, kept = largest(models)
+        kept = largest(models)[1]
         kept_counts = _counts(kept, set(keyframe_names))
         report["unregistered_keyframes"] = unregistered_runs(kept, keyframe_names, session)
         if report["unregistered_keyframes"]:
@@ -242,8 +304,8 @@ def reconstruct(database: Path | str, image_root: Path | str, keyframes_path: Pa
             raise SfmError(_failure(session, report, kept_counts, settings["sfm.min_registered_fraction"]))
         if settings["keyframes.others"] == "register" and other_names:
             log.info("registering the %d other images into the model", len(other_names))
-            kept = register_others(work / mapper / str(kept_index), database, image_root, work / "registered",
-                                   settings, num_threads, names + other_names)
+            kept = register_into(kept, database, image_root, work / "registered", settings, num_threads,
+                                 names + other_names)
         if sparse_dir.exists():
             shutil.rmtree(sparse_dir)
         sparse_dir.mkdir()

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
+from visrssi.sfm.database import rewrite_in_key_order
 from visrssi.sfm.names import database_images, in_database, is_reference
 from visrssi.sfm.retrieval import build_vocabulary, most_similar
 
@@ -141,6 +142,7 @@ def match(features_db: Path | str, keyframes_path: Path | str, session: str, dat
                                    pairing_options=pycolmap.ImportedPairingOptions(match_list_path=pairs_path),
                                    verification_options=verification_options(settings["sfm.seed"]),
                                    device=pycolmap.Device.cpu)
+    rewrite_in_key_order(database)
     return _summary(database, references)
 
 

@@ -1,11 +1,15 @@
 """Step 6: one pose row per image of a session, in world metres (floor plane x, y).
 
 A registered image's position is its camera centre in the aligned model, -R^T t of its
-cam_from_world pose (`source` "sfm"). Every other image (not a keyframe, not registered, or
-unusable) is interpolated linearly in time between the registered images around it, when they
-are at most `poses.max_gap_s` apart (`source` "interpolated"); otherwise its position stays NaN
-(`source` "none"). With `poses.source: truth` the twin's true image poses are used instead
-(`source` "truth"), for ablations and paper-scale runs without rendering.
+cam_from_world pose (`source` "sfm"), unless the label flags itself (`flags.py`): it is then kept
+with `source` "flagged", its reasons in `flag`, and counts as unregistered, so the windows do not
+use it. Every other image (not a keyframe, not registered, flagged or unusable) is interpolated
+linearly in time between the registered images around it, when they are at most `poses.max_gap_s`
+apart (`source` "interpolated"); before the first and after the last registered image it is
+extrapolated from the two nearest ones, when at most `poses.max_gap_s` away (`source`
+"extrapolated"); otherwise its position stays NaN (`source` "none"). With `poses.source: truth` the
+twin's true image poses are used instead (`source` "truth"), for ablations and paper-scale runs
+without rendering.
 """
 
 from __future__ import annotations
@@ -18,12 +22,13 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
+from visrssi.sfm.flags import image_evidence, label_flags
 from visrssi.sfm.names import in_session
 
 log = logging.getLogger(__name__)
 
 POSES_SCHEMA = {"image": "string", "t": "int64", "x": "float64", "y": "float64", "z": "float64",
-                "registered": "bool", "source": "string"}
+                "registered": "bool", "source": "string", "flag": "string"}
 XYZ = ["x", "y", "z"]
 
 
@@ -55,18 +60,45 @@ def interpolate_by_time(t: np.ndarray, known: np.ndarray, xyz: np.ndarray, max_g
     return out, filled
 
 
+def extrapolate_ends(t: np.ndarray, known: np.ndarray, xyz: np.ndarray, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Fill the rows before the first and after the last `known` row (`t` sorted, ns) that lie at
+    most `max_gap_s` from it, linearly from the two known rows at that end (held at the one when
+    only one is known). Returns (xyz, filled)."""
+    out, filled = xyz.copy(), np.zeros(len(t), dtype=bool)
+    rows = np.flatnonzero(known)
+    if len(rows) == 0:
+        return out, filled
+    for end, inner, outside in ((rows[0], rows[min(1, len(rows) - 1)], np.arange(len(t)) < rows[0]),
+                                (rows[-1], rows[max(len(rows) - 2, 0)], np.arange(len(t)) > rows[-1])):
+        near = outside & (np.abs(t - t[end]) <= max_gap_s * 1e9)
+        velocity = (xyz[end] - xyz[inner]) / ((t[end] - t[inner]) / 1e9) if inner != end else np.zeros(3)
+        out[near] = xyz[end] + np.outer((t[near] - t[end]) / 1e9, velocity)
+        filled |= near
+    return out, filled
+
+
 def sfm_poses(aligned_dir: Path | str, keyframes_path: Path | str, session: str,
-              settings: Mapping[str, Any]) -> pd.DataFrame:
+              settings: Mapping[str, Any], sparse_dir: Path | str | None = None) -> pd.DataFrame:
+    """The poses table from the aligned model. The flags' evidence (points seen, reprojection)
+    comes from the model as mapped (`sparse_dir`; the aligned model moves each part by its own
+    Sim3); without it, from the aligned model."""
     images = pd.read_parquet(keyframes_path)[["image", "t"]].sort_values(["t", "image"], ignore_index=True)
     centres = camera_centres(pycolmap.Reconstruction(aligned_dir), session)
     table = images.merge(centres, on="image", how="left")
-    registered = table["x"].notna().to_numpy()
-    xyz, filled = interpolate_by_time(table["t"].to_numpy(), registered, table[XYZ].to_numpy(),
-                                      settings["poses.max_gap_s"])
-    table[XYZ] = xyz
+    evidence = image_evidence(pycolmap.Reconstruction(sparse_dir or aligned_dir), session)
+    table["flag"] = label_flags(table, evidence, settings)
+    flagged = (table["flag"] != "").to_numpy()
+    registered = table["x"].notna().to_numpy() & ~flagged
+    t, max_gap_s = table["t"].to_numpy(), settings["poses.max_gap_s"]
+    xyz, between = interpolate_by_time(t, registered, table[XYZ].to_numpy(), max_gap_s)
+    xyz, beyond = extrapolate_ends(t, registered, xyz, max_gap_s)
+    between, beyond = between & ~flagged, beyond & ~flagged
+    table[XYZ] = np.where(flagged[:, None], table[XYZ].to_numpy(), xyz)
     table["registered"] = registered
-    table["source"] = np.select([registered, filled], ["sfm", "interpolated"], "none")
-    log.info("%s poses: %s", session, table["source"].value_counts().to_dict())
+    table["source"] = np.select([registered, flagged, between, beyond],
+                                ["sfm", "flagged", "interpolated", "extrapolated"], "none")
+    log.info("%s poses: %s; flagged: %s", session, table["source"].value_counts().to_dict(),
+             table.loc[flagged, "flag"].value_counts().to_dict())
     return table.astype(POSES_SCHEMA)
 
 
@@ -78,6 +110,7 @@ def truth_poses(truth_path: Path | str, images_path: Path | str) -> pd.DataFrame
     known = table["x"].notna()
     table["registered"] = known
     table["source"] = np.where(known, "truth", "none")
+    table["flag"] = ""
     return table.sort_values(["t", "image"], ignore_index=True).astype(POSES_SCHEMA)
 
 

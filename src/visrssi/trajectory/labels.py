@@ -94,7 +94,7 @@ def trajectory_poses(trajectory_path: Path | str, settings: TrajectoryLabelSetti
     labelled = ~np.isnan(xyz[:, 0])
     table = pd.DataFrame({"image": pd.Series([None] * len(times), dtype="string"), "t": times,
                           "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "registered": labelled,
-                          "source": np.where(labelled, TRAJECTORY, "none")})
+                          "source": np.where(labelled, TRAJECTORY, "none"), "flag": ""})
     log.info("%s: %d trajectory poses, %d window centres, %d labelled", trajectory_path, len(track),
              len(times), int(labelled.sum()))
     return table.astype(POSES_SCHEMA)
