@@ -21,6 +21,8 @@ from visrssi.site import load_site  # noqa: E402
 SOURCE_STYLE = {
     "sfm": {"color": "tab:blue", "label": "SfM (registered)"},
     "interpolated": {"color": "tab:orange", "label": "interpolated in time"},
+    "extrapolated": {"color": "tab:purple", "label": "extrapolated past the first or last registered"},
+    "flagged": {"color": "tab:red", "label": "SfM, flagged (not used)"},
     "truth": {"color": "tab:green", "label": "twin truth (poses.source: truth)"},
 }
 
