@@ -173,8 +173,9 @@ def default_session() -> None:
 
 
 def determinism_cost() -> None:
-    """sfm.deterministic runs features, match and map on one thread: its cost against two threads on
-    one default session, and whether the poses (and the databases) repeat."""
+    """One thread against two for features, match and map on one default session, and whether the
+    poses (and the databases) repeat. sfm.deterministic now keeps only map on one thread; features
+    and match give the same bytes on any number (docs/sfm.md, "Determinism")."""
     cfg, raw, images = twin_data("default", {})
     runs = {threads: workflow_steps(cfg, raw, images, OUT / "default" / f"threads{threads}", threads)
             for threads in (THREADS, 1)}
