@@ -154,7 +154,8 @@ def register_into(rec: pycolmap.Reconstruction, database: Path, image_root: Path
 def register_leftovers(rec: pycolmap.Reconstruction, database: Path, image_root: Path, work_dir: Path,
                        settings: Mapping[str, Any], num_threads: int, names: list[str],
                        keyframe_names: list[str]) -> tuple[pycolmap.Reconstruction, dict]:
-    """`rec` with the keyframes it lacks registered into it, and what that did (for map.json)."""
+    """`rec` with the keyframes it lacks registered into it, and what that did (for map.json). The
+    reference images among `names` it lacks are tried too: each one more strengthens the alignment."""
     registered = {rec.image(image_id).name for image_id in rec.reg_image_ids()}
     missing = [name for name in keyframe_names if name not in registered]
     if not missing:
@@ -164,6 +165,7 @@ def register_leftovers(rec: pycolmap.Reconstruction, database: Path, image_root:
     completed = register_into(rec, database, image_root, work_dir, settings, num_threads, names)
     now = {completed.image(image_id).name for image_id in completed.reg_image_ids()}
     report = {"missing": len(missing), "registered": sum(name in now for name in missing),
+              "references_registered": sum(is_reference(name) and name not in registered for name in now),
               "seconds": round(time.perf_counter() - started, 2)}
     log.info("leftover keyframes: %s", report)
     return completed, report
