@@ -39,7 +39,7 @@ def test_tiny_twin_sessions_register_align_and_label_within_centimetres(tiny_run
     table = pd.read_parquet(tiny_run.path(f"results/poses/{session}.parquet"))
     images = pd.read_parquet(tiny_run.path(f"results/images/{session}.parquet"))
     assert sorted(table["image"]) == sorted(images["image"])
-    assert set(table["source"]) <= {"sfm", "interpolated", "none"}
+    assert set(table["source"]) <= {"sfm", "flagged", "interpolated", "extrapolated", "none"}
     row = table.loc[table["source"] == "sfm"].iloc[0]
     centre = model.find_image_with_name(f"sessions/{session}/{row['image']}").projection_center()
     np.testing.assert_allclose(row[["x", "y", "z"]].to_numpy(float), centre)
@@ -47,8 +47,9 @@ def test_tiny_twin_sessions_register_align_and_label_within_centimetres(tiny_run
 
 @pytest.mark.e2e
 def test_deterministic_sfm_repeats_the_workflow_to_the_byte(tiny_run, tmp_path):
-    # The tiny run used sfm.deterministic (the default, one thread per step): the same steps again
-    # on one thread must give the same database bytes and the same model, pose for pose.
+    # The tiny run used sfm.deterministic (the default: map on one thread; features and match on
+    # every core, their databases rewritten in key order): the same steps again on one thread must
+    # give the same database bytes and the same model, pose for pose.
     cfg = config.load(tiny_run.path("config.yaml"))
     assert cfg["sfm"]["deterministic"]
     raw, built = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01")

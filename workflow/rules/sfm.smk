@@ -7,9 +7,12 @@ from visrssi.sfm.settings import (AlignSettings, FeatureSettings, KeyframeSettin
 from visrssi.trajectory.labels import TrajectorySettings
 
 SFM = "results/sfm/{session}"
-# pycolmap threads of features, match and map. One thread makes them reproducible to the byte
-# (sfm.deterministic); Snakemake then runs two sessions side by side instead.
-SFM_THREADS = 1 if config["sfm"]["deterministic"] else 2
+# Features and match use every core: each image's features and each pair's matches do not depend
+# on the threads, and the databases are rewritten in key order (sfm/database.py), so their bytes
+# do not either. The mapper's result does: one thread keeps map reproducible to the byte
+# (sfm.deterministic); Snakemake then runs two sessions' map jobs side by side instead.
+SFM_PARALLEL_THREADS = workflow.cores
+MAP_THREADS = 1 if config["sfm"]["deterministic"] else 2
 
 
 rule keyframes:
@@ -49,7 +52,7 @@ rule features:
         "results/logs/features/{session}.log",
     benchmark:
         "results/benchmarks/features/{session}.tsv"
-    threads: SFM_THREADS
+    threads: SFM_PARALLEL_THREADS
     resources:
         mem_mb=2000,
         runtime=30,
@@ -72,7 +75,7 @@ rule match:
         "results/logs/match/{session}.log",
     benchmark:
         "results/benchmarks/match/{session}.tsv"
-    threads: SFM_THREADS
+    threads: SFM_PARALLEL_THREADS
     resources:
         mem_mb=2000,
         runtime=60,
@@ -92,12 +95,14 @@ rule map:
         sparse=directory(f"{SFM}/sparse"),
         report=f"{SFM}/map.json",
     params:
+        # sfm.fallback judges a model by the alignment's check, and by the gaps the poses step
+        # can bridge, so map reads those settings too (MapSettings).
         settings=settings(*MapSettings.config_keys()),
     log:
         "results/logs/map/{session}.log",
     benchmark:
         "results/benchmarks/map/{session}.tsv"
-    threads: SFM_THREADS
+    threads: MAP_THREADS
     resources:
         mem_mb=4000,
         runtime=120,

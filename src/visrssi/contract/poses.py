@@ -1,4 +1,7 @@
-"""The poses table every label source writes: one row per image of a session, in world metres."""
+"""The poses table every label source writes: one row per image of a session, in world metres.
+
+`flag` holds the reasons an SfM label flagged itself (`sfm/flags.py`), "" for every other row.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 
 POSES_SCHEMA = {"image": "string", "t": "int64", "x": "float64", "y": "float64", "z": "float64",
-                "registered": "bool", "source": "string"}
+                "registered": "bool", "source": "string", "flag": "string"}
 XYZ = ["x", "y", "z"]
 
 
