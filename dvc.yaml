@@ -299,7 +299,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules features -- results/sfm/${item}/features.db  #
-        deps b18118d65993'
+        deps 4c31ff389adf'
       deps:
       - data/raw/reference/images
       - data/raw/sessions/${item}/images
@@ -315,6 +315,7 @@ stages:
       - src/visrssi/core/paths.py
       - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/database.py
       - src/visrssi/sfm/features.py
       - src/visrssi/sfm/images.py
       - src/visrssi/sfm/names.py
@@ -325,7 +326,6 @@ stages:
       params:
       - config.yaml:
         - keyframes.others
-        - sfm.deterministic
         - sfm.first_octave
         - sfm.max_num_features
       outs:
@@ -455,6 +455,7 @@ stages:
         - align.min_common_images
         - align.planar_prior
         - keyframes.others
+        - poses.max_gap_s
         - sfm.chunk_images
         - sfm.chunk_overlap
         - sfm.deterministic
@@ -471,7 +472,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules match -- results/sfm/${item}/database.db
-        results/sfm/${item}/pairs.txt  # deps 792dcfcb95d7'
+        results/sfm/${item}/pairs.txt  # deps 0edad152a847'
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
@@ -484,6 +485,7 @@ stages:
       - src/visrssi/core/paths.py
       - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/database.py
       - src/visrssi/sfm/matching.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/retrieval.py
@@ -494,7 +496,6 @@ stages:
       params:
       - config.yaml:
         - keyframes.others
-        - sfm.deterministic
         - sfm.loop_pairs
         - sfm.matcher
         - sfm.overlap
@@ -572,10 +573,11 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps c45abbdab8fc'
+        deps 1c43b2fac4f5'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
+      - results/sfm/${item}/sparse
       - workflow/scripts/sfm_poses.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/poses.py
@@ -585,14 +587,18 @@ stages:
       - src/visrssi/core/paths.py
       - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
+      - src/visrssi/sfm/flags.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/poses.py
       - src/visrssi/sfm/settings.py
+      - src/visrssi/sfm/track.py
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
       params:
       - config.yaml:
+        - align.max_error_m
+        - align.max_speed_m_s
         - poses.max_gap_s
         - window.seconds
       outs:

@@ -144,9 +144,10 @@ def run_config(workdir: Path) -> dict:
     return config.load(REPO_ROOT / "config.yaml", overrides=yaml.safe_load((workdir / "bench.yaml").read_text()))
 
 
-def poses_and_audit(out: Path, sfm: Path, raw: Path, max_gap_s: float) -> dict:
+def poses_and_audit(out: Path, sfm: Path, raw: Path, settings: PoseSettings) -> dict:
     """The poses and audit steps on the aligned model in `out`, as the workflow runs them."""
-    write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", max_gap_s), out / "poses.parquet")
+    write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", settings, out / "sparse"),
+                out / "poses.parquet")
     return audit.audit(out / "poses.parquet", pd.read_parquet(raw / "truth/s01.parquet"), sfm / "keyframes.parquet",
                        "s01", out / "audit.json", out / "audit.parquet")
 
@@ -194,7 +195,7 @@ def compare_loops(workdir: Path) -> None:
                           database=database, pairs_path=out / "pairs.txt",
                           settings=replace(settings, loop_pairs=loop_pairs), num_threads=2)
             map_and_align(database, out, sfm, raw, map_settings)
-            poses_and_audit(out, sfm, raw, PoseSettings.from_config(cfg).max_gap_s)
+            poses_and_audit(out, sfm, raw, PoseSettings.from_config(cfg))
             errors = pd.read_parquet(out / "audit.parquet")
         else:
             errors = pd.read_parquet(sfm / "audit.parquet")
@@ -224,7 +225,7 @@ def compare_mappers(workdir: Path, mappers: list[str]) -> None:
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         try:
             align_step(out, sfm, raw, chosen.align)
-            summary = poses_and_audit(out, sfm, raw, PoseSettings.from_config(cfg).max_gap_s)
+            summary = poses_and_audit(out, sfm, raw, PoseSettings.from_config(cfg))
             error = summary["error_2d"]
             labels = (f"{summary['registered_keyframe_fraction']:.3f} | {report['kept']['references']} | "
                       f"{1000 * error['median_m']:.1f} | {1000 * error['p95_m']:.1f} | {1000 * error['max_m']:.0f}")

@@ -100,7 +100,7 @@ def workflow_steps(cfg: dict, raw: Path, images: Path, work: Path, threads: int 
               keyframes_path=kf, session="s01", aligned_dir=work / "aligned", report_path=work / "align.json",
               settings=AlignSettings.from_config(cfg))
     watch.run("poses", poses.main, output=work / "poses.parquet", session="s01",
-              settings=PoseSettings.from_config(cfg), aligned=work / "aligned", keyframes=kf)
+              settings=PoseSettings.from_config(cfg), aligned=work / "aligned", sparse=work / "sparse", keyframes=kf)
     return watch
 
 
@@ -173,8 +173,9 @@ def default_session() -> None:
 
 
 def determinism_cost() -> None:
-    """sfm.deterministic runs features, match and map on one thread: its cost against two threads on
-    one default session, and whether the poses (and the databases) repeat."""
+    """One thread against two for features, match and map on one default session, and whether the
+    poses (and the databases) repeat. sfm.deterministic now keeps only map on one thread; features
+    and match give the same bytes on any number (docs/sfm.md, "Determinism")."""
     cfg, raw, images = twin_data("default", {})
     runs = {threads: workflow_steps(cfg, raw, images, OUT / "default" / f"threads{threads}", threads)
             for threads in (THREADS, 1)}

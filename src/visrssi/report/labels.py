@@ -24,6 +24,8 @@ from visrssi.trajectory.labels import TrajectorySettings, beacon_track  # noqa: 
 SOURCE_STYLE = {
     "sfm": {"color": "tab:blue", "label": "SfM (registered)"},
     "interpolated": {"color": "tab:orange", "label": "interpolated in time"},
+    "extrapolated": {"color": "tab:purple", "label": "extrapolated past the first or last registered"},
+    "flagged": {"color": "tab:red", "label": "SfM, flagged (not used)"},
     "truth": {"color": "tab:green", "label": "twin truth (poses.source: truth)"},
 }
 

@@ -15,6 +15,7 @@ import pandas as pd
 import pycolmap
 
 from visrssi.contract.site import load_site
+from visrssi.sfm.database import rewrite_in_key_order
 from visrssi.sfm.images import check_image
 from visrssi.sfm.names import REFERENCE_DIR, in_database
 from visrssi.sfm.settings import FeatureSettings
@@ -85,6 +86,7 @@ def main(raw_dir: Path | str, session: str, keyframes_path: Path | str, database
                               reader_options=reader_options(camera),
                               extraction_options=extraction_options(settings, num_threads),
                               device=pycolmap.Device.cpu)
+    rewrite_in_key_order(database)
     return _summary(database)
 
 

@@ -23,17 +23,18 @@ class KeyframeSettings(StepSettings):
 
 @dataclass(frozen=True)
 class FeatureSettings(StepSettings):
-    """`deterministic` sets the step's threads in the rule; it is here so that a change reruns it."""
+    """No `deterministic`: the step uses every core, and its database does not depend on the threads."""
 
     section: ClassVar[str] = "sfm"
     max_num_features: int
     first_octave: int
-    deterministic: bool
     others: str = config_key("keyframes.others")
 
 
 @dataclass(frozen=True)
 class MatchSettings(StepSettings):
+    """No `deterministic`: the step uses every core, and its database does not depend on the threads."""
+
     section: ClassVar[str] = "sfm"
     matcher: str
     overlap: int
@@ -41,7 +42,6 @@ class MatchSettings(StepSettings):
     loop_pairs: int
     vocabulary_words: int
     seed: int
-    deterministic: bool
     others: str = config_key("keyframes.others")
 
 
@@ -58,7 +58,8 @@ class AlignSettings(StepSettings):
 
 @dataclass(frozen=True)
 class MapSettings(StepSettings):
-    """`sfm.fallback` judges a model by the alignment's check, so the map step holds its settings."""
+    """`sfm.fallback` judges a model by the alignment's check, so the map step holds its settings,
+    and by the gaps the poses step bridges (`poses.max_gap_s`)."""
 
     section: ClassVar[str] = "sfm"
     mapper: str
@@ -70,13 +71,20 @@ class MapSettings(StepSettings):
     deterministic: bool
     fallback: bool
     others: str = config_key("keyframes.others")
+    max_gap_s: float = config_key("poses.max_gap_s")
     align: AlignSettings = nested(AlignSettings)
 
 
 @dataclass(frozen=True)
 class PoseSettings(StepSettings):
-    """The gap SfM poses bridge, and how a session labelled by its own trajectory is read."""
+    """The gap SfM poses bridge, the labels' self-checks (`flags.py`: the alignment's speed and
+    error bounds among them), and how a session labelled by its own trajectory is read."""
 
     section: ClassVar[str] = "poses"
     max_gap_s: float
+    max_off_floor_m: float
+    min_points: int
+    max_reprojection_px: float
+    max_speed_m_s: float = config_key("align.max_speed_m_s")
+    max_error_m: float = config_key("align.max_error_m")
     trajectory: TrajectoryLabelSettings = nested(TrajectoryLabelSettings)
