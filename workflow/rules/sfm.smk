@@ -7,11 +7,14 @@ from visrssi.sfm.settings import (AlignSettings, FeatureSettings, KeyframeSettin
 from visrssi.trajectory.labels import TrajectorySettings
 
 SFM = "results/sfm/{session}"
-# Features and match use every core: each image's features and each pair's matches do not depend
-# on the threads, and the databases are rewritten in key order (sfm/database.py), so their bytes
-# do not either. The mapper's result does: one thread keeps map reproducible to the byte
-# (sfm.deterministic); Snakemake then runs two sessions' map jobs side by side instead.
-SFM_PARALLEL_THREADS = workflow.cores
+# Features and match run threaded whatever sfm.deterministic says: each image's features and each
+# pair's matches do not depend on the threads, and the databases are rewritten in key order
+# (sfm/database.py), so their bytes do not either. Two threads fill the 2-core reference machine;
+# Snakemake lowers them to --cores, and `--set-threads features=N match=N` gives a bigger host
+# (or a cluster's nodes, where --cores is not set) more. The mapper's result does depend on the
+# threads: one keeps map reproducible to the byte (sfm.deterministic), and Snakemake then runs
+# two sessions' map jobs side by side instead.
+SFM_PARALLEL_THREADS = 2
 MAP_THREADS = 1 if config["sfm"]["deterministic"] else 2
 
 
