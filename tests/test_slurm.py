@@ -78,6 +78,9 @@ def artifacts(root: Path) -> list[str]:
                   and not str(p.relative_to(root)).startswith(NOT_ARTIFACTS))
 
 
+# Two whole tiny builds (local, then one SLURM job per rule) with every model trained per seed: 10 min
+# on an idle machine, past pytest's 900 s at load 5 (measured 2026-12-19), so it gets its own limit.
+@pytest.mark.timeout(2700)
 def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, slurm_python, tiny_run,
                                                                tmp_path):
     root = project_copy(tmp_path / "project")
