@@ -17,7 +17,8 @@ import yaml
 
 from visrssi.core.config import merge
 from visrssi.models.catalogue import MODELS
-from visrssi.testing.project import benchmarks, built_copy, dag, dvc_is_clean, ran, run
+from visrssi.testing.project import (NOTHING_TO_DO, DagJob, benchmarks, built_copy, dag, dvc_is_clean, ran, run,
+                                     with_downstream)
 
 
 pytestmark = pytest.mark.e2e
