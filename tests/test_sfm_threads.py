@@ -1,4 +1,5 @@
-"""Features and matching on 1 and on 2 threads write the same database bytes (the tiny twin's s01)."""
+"""Features and matching on 1 and on 2 threads write the same database bytes (the tiny twin's s01),
+and the image ranking that picks the pairs does not change from call to call."""
 
 import filecmp
 import sqlite3
@@ -7,6 +8,8 @@ import pytest
 
 from visrssi.core import config
 from visrssi.sfm import features, matching
+from visrssi.sfm.names import database_images
+from visrssi.sfm.retrieval import build_vocabulary, most_similar
 from visrssi.sfm.settings import FeatureSettings, MatchSettings
 
 
@@ -36,3 +39,16 @@ def test_one_and_two_threads_give_byte_identical_databases(tiny_run, tmp_path):
     assert len(rows(one / "database.db")["two_view_geometries"]) > 100
     for name in ("features.db", "database.db", "pairs.txt"):
         assert filecmp.cmp(one / name, two / name, shallow=False), name
+
+
+@pytest.mark.e2e
+def test_image_ranking_is_the_same_on_every_call(tiny_run, tmp_path):
+    """Ranking once gave another order in 4 of 8 repeats when pycolmap ran it on two threads."""
+    cfg = config.load(tiny_run.path("config.yaml"))
+    features_db = tiny_run.path("results/sfm/s01/features.db")
+    vocabulary = tmp_path / "vocabulary.bin"
+    build_vocabulary(features_db, vocabulary, MatchSettings.from_config(cfg).vocabulary_words, seed=0, num_threads=2)
+    queries = database_images(features_db)
+    rankings = [most_similar(features_db, vocabulary, queries, num_images=20) for _ in range(6)]
+    assert all(len(ranked) == 20 for ranked in rankings[0].values())
+    assert all(ranking == rankings[0] for ranking in rankings[1:])

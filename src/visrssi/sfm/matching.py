@@ -101,7 +101,7 @@ def retrieve(database: Path, key_names: list[str], references: list[str], settin
         vocabulary = Path(work) / "vocabulary.bin"
         build_vocabulary(database, vocabulary, settings.vocabulary_words, settings.seed, num_threads)
         log.info("ranking the %d images most like each of %d images", num_images, len(queries))
-        return most_similar(database, vocabulary, queries, num_images, num_threads)
+        return most_similar(database, vocabulary, queries, num_images)
 
 
 def write_pairs(pairs: list[tuple[str, str]], path: Path | str) -> None:

@@ -53,16 +53,17 @@ def build_vocabulary(database: Path | str, path: Path | str, num_words: int, see
     index.write(path)
 
 
-def most_similar(database: Path | str, vocabulary: Path | str, queries: list[str], num_images: int,
-                 num_threads: int) -> dict[str, list[str]]:
+def most_similar(database: Path | str, vocabulary: Path | str, queries: list[str],
+                 num_images: int) -> dict[str, list[str]]:
     """For each query image (database name), the `num_images` other images of the database that
-    look most like it, most similar first."""
+    look most like it, most similar first. On one thread: pycolmap's ranking on two threads gave
+    another order in 4 of 8 repeats on the same vocabulary, and so other pairs."""
     db = pycolmap.Database.open(database)
     try:
         names = {image.image_id: image.name for image in db.read_all_images()}
         ids = {name: image_id for image_id, name in names.items()}
         options = pycolmap.VocabTreePairingOptions(vocab_tree_path=Path(vocabulary), num_images=num_images + 1,
-                                                   num_threads=num_threads)
+                                                   num_threads=1)
         generator = pycolmap.VocabTreePairGenerator(options, db, [ids[name] for name in queries])
         ranked: dict[str, list[str]] = {name: [] for name in queries}
         for query_id, other_id in generator.all_pairs():
