@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +62,17 @@ def parse_lines(lines: list[str], session: str, site: Site, session_span: tuple[
         return _parse_lines(lines, session, site, session_span, settings, session_dir)
 
 
+@dataclass
+class _Posts:
+    """The accepted posts (one row each), and where each reading element came from."""
+    posts: pd.DataFrame
+    gateways: np.ndarray
+    received_at: np.ndarray
+    elements: pa.Table      # the reading elements, one row each
+    post_index: np.ndarray  # per reading: its row in `posts`
+    element_index: np.ndarray  # per reading: its place in the post's JSON array
+
+
 def _parse_lines(lines, session, site, session_span, settings, session_dir) -> ParseResult:
     quarantine = Quarantine(session)
     line_reasons: dict[str, int] = dict.fromkeys(LINE_REASONS, 0)
@@ -69,6 +81,27 @@ def _parse_lines(lines, session, site, session_span, settings, session_dir) -> P
         line_reasons[reason] += 1
         quarantine.add_line(number, seq, reason, detail, lines[number - 1])
 
+    kept = _accepted_posts(lines, site, reject)
+    start, end = session_span
+    if end is None:  # still recording, or the collector died: the last arrival bounds the session
+        end = int(kept.received_at.max()) if len(kept.posts) else start
+    slack = int(settings.session_slack_s * 1e9)
+    reason, detail, t, beacon = reading_reasons(kept.elements, settings, site, (start - slack, end + slack))
+    accepted = reason == 0
+    if not accepted.all():
+        _quarantine_readings(quarantine, kept, ~accepted, reason, detail)
+    readings = _readings_table(session, kept, accepted, t, beacon)
+    images = _images_table(kept, session_dir)
+    # Real gateways send local times without a zone; to_utc_ns reads them as UTC, and the report counts them.
+    naive = int((without_zone(kept.elements["timestamp"].combine_chunks()) & (t != NAT)).sum())
+    report = _report(session, len(lines), line_reasons, len(kept.posts), reason, naive, images,
+                     kept.posts["image"].to_numpy())
+    return ParseResult(readings=readings, quarantine=quarantine.frame(), images=images, report=report)
+
+
+def _accepted_posts(lines: list[str], site: Site, reject) -> _Posts:
+    """Decode the lines and keep the posts that pass the line checks; `reject` gets every other
+    line, in line order."""
     posts, elements, undecodable = decode(lines)
     in_body, gateway_index = gateway_of_posts(posts, elements)
     keep, gateways, rejected_posts = check_posts(posts, in_body, site)
@@ -85,48 +118,46 @@ def _parse_lines(lines, session, site, session_span, settings, session_dir) -> P
     counts = posts["elements"].to_numpy()
     post_of = np.repeat(np.arange(len(posts)), counts)
     element_of = np.arange(len(post_of)) - (np.cumsum(counts) - counts)[post_of]
-    is_reading = keep[post_of] & (element_of != gateway_index[post_of])
-    readings_index = np.flatnonzero(is_reading)
-    post_index = (np.cumsum(keep) - 1)[post_of[readings_index]]
-    element_index = element_of[readings_index]
-    posts, gateways, received_at = posts[keep].reset_index(drop=True), gateways[keep], received_at[keep]
-    readings_elements = elements.take(readings_index)
+    readings_index = np.flatnonzero(keep[post_of] & (element_of != gateway_index[post_of]))
+    return _Posts(posts=posts[keep].reset_index(drop=True), gateways=gateways[keep],
+                  received_at=received_at[keep], elements=elements.take(readings_index),
+                  post_index=(np.cumsum(keep) - 1)[post_of[readings_index]],
+                  element_index=element_of[readings_index])
 
-    start, end = session_span
-    if end is None:  # still recording, or the collector died: the last arrival bounds the session
-        end = int(received_at.max()) if len(posts) else start
-    slack = int(settings.session_slack_s * 1e9)
-    reason, detail, t, beacon = reading_reasons(readings_elements, settings, site, (start - slack, end + slack))
-    # Real gateways send local times without a zone; to_utc_ns reads them as UTC, and the report counts them.
-    naive = int((without_zone(readings_elements["timestamp"].combine_chunks()) & (t != NAT)).sum())
 
-    line, seq, image = posts["line"].to_numpy(), posts["seq"].to_numpy(), posts["image"].to_numpy()
-    accepted = reason == 0
-    rejected = ~accepted
-    if rejected.any():
-        idx = post_index[rejected]
-        quarantine.add_readings(pd.DataFrame({
-            "line": line[idx], "seq": seq[idx], "element": element_index[rejected],
-            "reason": np.asarray(READING_REASONS, dtype=object)[reason[rejected] - 1],
-            "detail": detail[rejected],
-            "raw": raw_elements(posts["body"], idx, element_index[rejected]),
-        }))
-    idx = post_index[accepted]
-    readings = pd.DataFrame({
+def _quarantine_readings(quarantine: Quarantine, kept: _Posts, rejected: np.ndarray, reason: np.ndarray,
+                         detail: np.ndarray) -> None:
+    idx = kept.post_index[rejected]
+    quarantine.add_readings(pd.DataFrame({
+        "line": kept.posts["line"].to_numpy()[idx], "seq": kept.posts["seq"].to_numpy()[idx],
+        "element": kept.element_index[rejected],
+        "reason": np.asarray(READING_REASONS, dtype=object)[reason[rejected] - 1],
+        "detail": detail[rejected],
+        "raw": raw_elements(kept.posts["body"], idx, kept.element_index[rejected]),
+    }))
+
+
+def _readings_table(session: str, kept: _Posts, accepted: np.ndarray, t: np.ndarray, beacon) -> pd.DataFrame:
+    idx = kept.post_index[accepted]
+    return pd.DataFrame({
         "session": strings([session], np.zeros(len(idx), dtype=np.int64)),
-        "seq": seq[idx],
-        "gateway": strings(gateways, idx),
+        "seq": kept.posts["seq"].to_numpy()[idx],
+        "gateway": strings(kept.gateways, idx),
         "beacon": beacon[accepted].array,
         "t": t[accepted],
-        "rssi": readings_elements["rssi"].filter(accepted).to_numpy(),
-        "image": strings(image, idx),
-        "received_at": received_at[idx],
+        "rssi": kept.elements["rssi"].filter(accepted).to_numpy(),
+        "image": strings(kept.posts["image"].to_numpy(), idx),
+        "received_at": kept.received_at[idx],
     }).astype(READINGS_SCHEMA)
 
-    codes, names = pd.factorize(image)  # posts without an image get code -1
+
+def _images_table(kept: _Posts, session_dir: Path | None) -> pd.DataFrame:
+    """Each image the posts name, first seen at its earliest post; checked on disk when
+    `session_dir` is given."""
+    codes, names = pd.factorize(kept.posts["image"].to_numpy())  # posts without an image get code -1
     named = codes >= 0
     first_seen = np.full(len(names), np.iinfo(np.int64).max)
-    np.minimum.at(first_seen, codes[named], received_at[named])
+    np.minimum.at(first_seen, codes[named], kept.received_at[named])
     images = (pd.DataFrame({"image": np.asarray(names, dtype=object), "t": first_seen,
                             "posts": np.bincount(codes[named], minlength=len(names))})
               .sort_values(["t", "image"]).reset_index(drop=True))
@@ -134,25 +165,27 @@ def _parse_lines(lines, session, site, session_span, settings, session_dir) -> P
         images = image_checks(images, session_dir)
     else:
         images = images.assign(exists=True, readable=True)
-    images = images.astype(IMAGES_SCHEMA)
+    return images.astype(IMAGES_SCHEMA)
 
-    readings_by_reason = dict(zip(READING_REASONS, np.bincount(reason, minlength=len(READING_REASONS) + 1)[1:]))
+
+def _report(session: str, total_lines: int, line_reasons: dict[str, int], accepted_lines: int,
+            reason: np.ndarray, naive: int, images: pd.DataFrame, post_images: np.ndarray) -> dict:
+    """The step's counts; `reconciles` says every line and every reading ended in one place."""
+    accepted, rejected = int((reason == 0).sum()), int((reason != 0).sum())
+    by_reason = np.bincount(reason, minlength=len(READING_REASONS) + 1)[1:]
     quarantined_lines = sum(line_reasons.values())
-    report = {
+    return {
         "session": session,
-        "lines": {"total": len(lines), "accepted": len(posts), "quarantined": quarantined_lines,
+        "lines": {"total": total_lines, "accepted": accepted_lines, "quarantined": quarantined_lines,
                   "by_reason": line_reasons},
-        "readings": {"total": len(reason), "accepted": int(accepted.sum()),
-                     "quarantined": int(rejected.sum()),
-                     "by_reason": {k: int(v) for k, v in readings_by_reason.items()},
+        "readings": {"total": len(reason), "accepted": accepted, "quarantined": rejected,
+                     "by_reason": {k: int(v) for k, v in zip(READING_REASONS, by_reason)},
                      "timestamps_without_zone_read_as_utc": naive},
         "images": {"named": len(images), "missing": images.loc[~images["exists"], "image"].tolist(),
                    "unreadable": images.loc[images["exists"] & ~images["readable"], "image"].tolist(),
-                   "posts_without_image": int(pd.isna(image).sum())},
-        "reconciles": (len(posts) + quarantined_lines == len(lines)
-                       and int(accepted.sum()) + int(rejected.sum()) == len(reason)),
+                   "posts_without_image": int(pd.isna(post_images).sum())},
+        "reconciles": accepted_lines + quarantined_lines == total_lines and accepted + rejected == len(reason),
     }
-    return ParseResult(readings=readings, quarantine=quarantine.frame(), images=images, report=report)
 
 
 def parse_session(payloads: Path | str, session_json: Path | str, site_json: Path | str,
