@@ -1,23 +1,10 @@
-"""Filter each (gateway, beacon) RSSI series of a session before windowing (docs/filters.md).
+"""Filter each (gateway, beacon) RSSI series of a session before windowing.
 
     apply_filter(readings, settings) -> readings with `rssi` filtered
 
-`settings` (FilterSettings) holds `filter.method` (none, kalman, moving_average, fourier, particle,
-grey), `filter.causal` and that method's block of parameters. Every method is time-aware:
-readings come at irregular times, so each step uses the real time since the previous reading, and
-a series is cut into segments wherever two readings are more than `max_gap_s` apart
-(`interpolate.max_gap_s`). Each segment starts afresh (no state crosses a gap); what each method
-does at a segment's start is in METHOD_DOCS and docs/filters.md.
-
-Causal variants read only the past and present reading, so they can run live; `causal: false`
-gives the offline variant where the method has one (Kalman: RTS smoother; moving average: a
-centred window; Fourier: zero-phase). The particle and grey filters are causal only.
-
-Libraries: the Kalman filter and RTS smoother are filterpy's; the moving average is pandas'
-time-based rolling window; the low-pass is scipy.signal's Butterworth (sosfilt, sosfiltfilt). Hand
-written, because none of them provides it: the bootstrap particle filter's propagation, weighting
-and systematic resampling (filterpy's resampler draws from NumPy's global generator, so it is not
-seedable per series), and the grey model GM(1,1) with unequal time steps.
+Every method steps by the real time between readings and starts afresh after a gap longer than
+`interpolate.max_gap_s`; `filter.causal: false` picks a method's offline variant. The methods,
+their libraries and what each does at a segment's start are in docs/filters.md.
 """
 
 from __future__ import annotations

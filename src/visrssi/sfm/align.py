@@ -1,23 +1,8 @@
 """Step 5: put the model into world metres with Sim3s from the reference images' surveyed centres.
 
-A model is aligned part by part. A part is a Sim3 (RANSAC over the registered reference images,
-inlier threshold `align.max_error_m`) together with the session images it places on a track the
-robot could have driven (`track.drivable_pieces`, at most `align.max_speed_m_s`): each registered
-reference is attached to the drivable piece it shares the most 3-D points with, and the pieces an
-inlier reference is attached to form the part. The references attached to the part are then taken
-out and the next Sim3 is sought among the rest, while at least `align.min_common_images` remain.
-So a model that grew across a weak joint into two parts at different scales (docs/sfm.md: s04 of
-the default twin, s05 of the tiny one) keeps both parts when each has its own references, and
-only the part it can confirm otherwise; the images of no part are written unregistered, so the
-poses step interpolates or leaves them out, and the report lists them.
-
-Gates that fail the session loudly: fewer than `align.min_common_images` registered references;
-no Sim3 agreeing with that many; the first part's RMSE above `align.max_error_m`; fewer than
-`align.min_kept_fraction` of the keyframes in a part. An outlier reference that shares points with
-images outside its part sits at the joint, where its pose is a compromise, and is left out of the
-RMSE; of the others, the worst `align.max_outlier_fraction` (rounded down) may be left out when
-they are past `align.max_error_m` (a reference that matched the wrong wall). Each reference left
-out is named in the report and the log.
+The model is aligned part by part, each part a Sim3 with the images it places on a drivable track,
+so a model that grew into two parts at different scales keeps each part its references confirm;
+the gates that fail a session loudly and the report's fields are in docs/sfm.md ("align").
 """
 
 from __future__ import annotations
