@@ -101,7 +101,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         default = config.load(overrides={"raw_dir": tmp})
         t = default["twin"]
-        wall_s = timed(writer.write_dataset, default, tmp, threads=2)
+        wall_s = timed(writer.write_dataset, TwinSessionSettings.from_config(default), t["sessions"], tmp, threads=2)
         frames = int(t["sessions"] * t["duration_s"] * t["camera_hz"])
         print(f"default twin ({t['sessions']} x {t['duration_s']:.0f} s at {t['camera_hz']} Hz = {frames} frames "
               f"+ {len(twin.world.reference_poses)} references), 2 processes  {wall_s:7.1f} s "

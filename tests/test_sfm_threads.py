@@ -2,6 +2,7 @@
 and the image ranking that picks the pairs does not change from call to call."""
 
 import filecmp
+import shutil
 import sqlite3
 
 import pytest
@@ -45,7 +46,8 @@ def test_one_and_two_threads_give_byte_identical_databases(tiny_run, tmp_path):
 def test_image_ranking_is_the_same_on_every_call(tiny_run, tmp_path):
     """Ranking once gave another order in 4 of 8 repeats when pycolmap ran it on two threads."""
     cfg = config.load(tiny_run.path("config.yaml"))
-    features_db = tiny_run.path("results/sfm/s01/features.db")
+    # pycolmap writes to a database it opens, so the ranking works on a copy of the built one
+    features_db = shutil.copyfile(tiny_run.path("results/sfm/s01/features.db"), tmp_path / "features.db")
     vocabulary = tmp_path / "vocabulary.bin"
     build_vocabulary(features_db, vocabulary, MatchSettings.from_config(cfg).vocabulary_words, seed=0, num_threads=2)
     queries = database_images(features_db)

@@ -9,7 +9,7 @@ from snakemake.utils import min_version
 from visrssi.core import config as visrssi_config
 from visrssi.provenance import dvc_lock, dvc_sync
 from visrssi.provenance.code_deps import add_code_inputs
-from visrssi.contract.sessions import SESSION_ID, session_ids
+from visrssi.contract.sessions import SESSION_ID, SessionListSettings, session_ids
 
 min_version("9.27")
 
@@ -19,7 +19,7 @@ except visrssi_config.ConfigError as err:
     raise WorkflowError(f"config.yaml: {err}") from None
 
 RAW = config["raw_dir"]
-SESSIONS = session_ids(config)
+SESSIONS = session_ids(SessionListSettings.from_config(config))
 
 if not SESSIONS:
     raise WorkflowError(

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+
+from visrssi.core.settings import StepSettings, config_key
 
 SESSION_ID = r"[A-Za-z0-9][A-Za-z0-9_-]*"
 
@@ -30,7 +32,16 @@ def recorded_session_ids(raw_dir: Path | str) -> list[str]:
     return found
 
 
-def session_ids(config: Mapping[str, Any]) -> list[str]:
-    if config["source"] == "twin":
-        return twin_session_ids(config["twin"]["sessions"])
-    return recorded_session_ids(config["raw_dir"])
+@dataclass(frozen=True)
+class SessionListSettings(StepSettings):
+    """Where the sessions come from: the twin's count, or the folders under `raw_dir`."""
+
+    source: str
+    raw_dir: str
+    twin_sessions: int = config_key("twin.sessions")
+
+
+def session_ids(settings: SessionListSettings) -> list[str]:
+    if settings.source == "twin":
+        return twin_session_ids(settings.twin_sessions)
+    return recorded_session_ids(settings.raw_dir)

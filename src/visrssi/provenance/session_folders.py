@@ -14,7 +14,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from visrssi.contract.sessions import SESSION_ID
+from visrssi.contract.sessions import SESSION_ID, SessionListSettings
 from visrssi.core import config as visrssi_config
 from visrssi.provenance import dvc_sync
 
@@ -24,11 +24,11 @@ class SessionError(ValueError):
 
 
 def _sessions_dir(root: Path) -> Path:
-    config = visrssi_config.load(root / "config.yaml")
-    if config["source"] != "recorded":
+    settings = SessionListSettings.from_config(visrssi_config.load(root / "config.yaml"))
+    if settings.source != "recorded":
         raise SessionError("config.yaml has source: twin, whose sessions come from twin.sessions; "
                            "set source: recorded to add recorded sessions")
-    return root / config["raw_dir"] / "sessions"
+    return root / settings.raw_dir / "sessions"
 
 
 def _to_commit(folder: Path, root: Path) -> str:

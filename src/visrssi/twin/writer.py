@@ -5,7 +5,7 @@
     write_session(settings, "s01", raw_dir, threads=2)  session.json, payloads.jsonl, images/, truth
                                                         (poses, per reading the noise-free RSSI, and
                                                         the session's twin.changes as applied)
-    write_dataset(config, raw_dir, threads=2)           all of it, for every configured session
+    write_dataset(settings, 2, raw_dir, threads=2)      all of it: the site and sessions s01, s02
 
 A session's content depends only on the seed, the session id and the other twin keys, never on
 how many sessions there are.
@@ -20,7 +20,6 @@ import re
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Mapping
 
 import cv2
 import numpy as np
@@ -275,12 +274,10 @@ def write_session(settings: TwinSessionSettings, session: str, raw_dir: str | Pa
     render_frames(twin, tasks, threads, f"{session} frames")
 
 
-def write_dataset(config: Mapping[str, Any], raw_dir: str | Path, threads: int = 1) -> list[str]:
-    """The whole raw dataset for the whole validated `config`'s `twin.sessions` sessions; returns
-    the session ids."""
-    settings = TwinSessionSettings.from_config(config)
+def write_dataset(settings: TwinSessionSettings, sessions: int, raw_dir: str | Path, threads: int = 1) -> list[str]:
+    """The whole raw dataset: the site and `sessions` sessions; returns the session ids."""
     write_site(settings, raw_dir, threads)
-    sessions = twin_session_ids(config["twin"]["sessions"])
-    for session in sessions:
+    ids = twin_session_ids(sessions)
+    for session in ids:
         write_session(settings, session, raw_dir, threads)
-    return sessions
+    return ids
