@@ -47,9 +47,9 @@ def test_tiny_twin_sessions_register_align_and_label_within_centimetres(tiny_run
 
 @pytest.mark.e2e
 def test_deterministic_sfm_repeats_the_workflow_to_the_byte(tiny_run, tmp_path):
-    # The tiny run used sfm.deterministic (the default: map on one thread; features and match on
-    # every core, their databases rewritten in key order): the same steps again on one thread must
-    # give the same database bytes and the same model, pose for pose.
+    # The tiny run used sfm.deterministic (the default: match and map on one thread; features on
+    # two, their database rewritten in key order): the same steps again on one thread must give the
+    # same database bytes and the same model, pose for pose.
     cfg = config.load(tiny_run.path("config.yaml"))
     assert cfg["sfm"]["deterministic"]
     raw, built = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01")

@@ -7,15 +7,15 @@ from visrssi.sfm.settings import (AlignSettings, FeatureSettings, KeyframeSettin
 from visrssi.trajectory.labels import TrajectorySettings
 
 SFM = "results/sfm/{session}"
-# Features and match run threaded whatever sfm.deterministic says: each image's features and each
-# pair's matches do not depend on the threads, and the databases are rewritten in key order
-# (sfm/database.py), so their bytes do not either. Two threads fill the 2-core reference machine;
-# Snakemake lowers them to --cores, and `--set-threads features=N match=N` gives a bigger host
-# (or a cluster's nodes, where --cores is not set) more. The mapper's result does depend on the
-# threads: one keeps map reproducible to the byte (sfm.deterministic), and Snakemake then runs
-# two sessions' map jobs side by side instead.
-SFM_PARALLEL_THREADS = 2
-MAP_THREADS = 1 if config["sfm"]["deterministic"] else 2
+# Features run threaded whatever sfm.deterministic says: each image's features do not depend on
+# the threads, and the database is rewritten in key order (sfm/database.py), so its bytes do not
+# either. Two threads fill the 2-core reference machine; Snakemake lowers them to --cores, and
+# `--set-threads features=N` gives a bigger host (or a cluster's nodes, where --cores is not set)
+# more. Match and map do depend on the threads (pycolmap's threaded matcher now and then matches a
+# pair differently), so sfm.deterministic runs them on one thread, and Snakemake then runs two
+# sessions' jobs side by side instead.
+FEATURE_THREADS = 2
+MATCH_MAP_THREADS = 1 if config["sfm"]["deterministic"] else 2
 
 
 rule keyframes:
@@ -55,7 +55,7 @@ rule features:
         "results/logs/features/{session}.log",
     benchmark:
         "results/benchmarks/features/{session}.tsv"
-    threads: SFM_PARALLEL_THREADS
+    threads: FEATURE_THREADS
     resources:
         mem_mb=2000,
         runtime=30,
@@ -78,7 +78,7 @@ rule match:
         "results/logs/match/{session}.log",
     benchmark:
         "results/benchmarks/match/{session}.tsv"
-    threads: SFM_PARALLEL_THREADS
+    threads: MATCH_MAP_THREADS
     resources:
         mem_mb=2000,
         runtime=60,
@@ -105,7 +105,7 @@ rule map:
         "results/logs/map/{session}.log",
     benchmark:
         "results/benchmarks/map/{session}.tsv"
-    threads: MAP_THREADS
+    threads: MATCH_MAP_THREADS
     resources:
         mem_mb=4000,
         runtime=120,

@@ -1,9 +1,8 @@
-"""COLMAP databases that threaded steps write with the same bytes as one thread would.
+"""COLMAP databases whose bytes depend on their rows alone, not on the threads that wrote them.
 
-Threaded feature extraction and matching compute each image's features and each pair's matches
-on their own, so the rows are the same whatever the threads; only the order in which they reach
-SQLite, and so the file's page layout, differs. Rewriting the file with VACUUM INTO copies every
-table in key order into a fresh file, which then depends on the rows alone (tests/test_sfm_threads.py).
+Threaded steps write their rows to SQLite in completion order, and so with another page layout
+each time. Rewriting the file with VACUUM INTO copies every table in key order into a fresh file,
+which then depends on the rows alone (tests/test_sfm_threads.py).
 """
 
 from __future__ import annotations
