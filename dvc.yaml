@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 378a1bdd18cb'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 7db232c50007'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -44,6 +44,7 @@ stages:
       - src/visrssi/models/search.py
       - src/visrssi/models/seeds.py
       - src/visrssi/models/sequences.py
+      - src/visrssi/models/settings.py
       - src/visrssi/models/tracking.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
@@ -52,10 +53,23 @@ stages:
         - align.max_speed_m_s
         - filter.method
         - interpolate
-        - models.per_gateway_lstm
+        - models.per_gateway_lstm.fc_layers
+        - models.per_gateway_lstm.hidden
+        - models.per_gateway_lstm.lr
+        - models.per_gateway_lstm.window_s
         - parse
-        - track
-        - train
+        - track.enabled
+        - track.motion_sd_m_per_sqrt_s
+        - track.particles
+        - train.augment
+        - train.batch_size
+        - train.lr_halve_every
+        - train.max_epochs
+        - train.patience
+        - train.search
+        - train.seed
+        - train.seeds
+        - train.time_budget_s
         - window
       outs:
       - results/ablation/train_${item}/model.pt:
@@ -919,7 +933,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 378a1bdd18cb'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 7db232c50007'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -951,6 +965,7 @@ stages:
       - src/visrssi/models/search.py
       - src/visrssi/models/seeds.py
       - src/visrssi/models/sequences.py
+      - src/visrssi/models/settings.py
       - src/visrssi/models/tracking.py
       - src/visrssi/models/train.py
       - src/visrssi/models/trilateration.py
@@ -961,8 +976,18 @@ stages:
         - interpolate
         - models.${item}
         - parse
-        - track
-        - train
+        - track.enabled
+        - track.motion_sd_m_per_sqrt_s
+        - track.particles
+        - train.augment
+        - train.batch_size
+        - train.lr_halve_every
+        - train.max_epochs
+        - train.patience
+        - train.search
+        - train.seed
+        - train.seeds
+        - train.time_budget_s
         - window
       outs:
       - results/models/${item}/model.pt:

@@ -25,7 +25,8 @@ from visrssi.core import config
 from visrssi.models import nets, separate_lstms
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.sequences import Windows
-from visrssi.models.train import Localiser, TrainSettings, train_epoch, make_deterministic
+from visrssi.models.settings import PerGatewayLSTMSettings, TrainSettings, settings_from_config
+from visrssi.models.train import Localiser, train_epoch, make_deterministic
 from visrssi.testing.timing import fastest_per_call
 
 GATEWAYS = 5
@@ -46,19 +47,19 @@ def bare_product_gflop_s(batch: int, width: int, seconds: float) -> float:
     return product_flops(batch, width) / per_call / 1e9
 
 
-def fused_against_separate(settings: dict, batches: list[int], seconds: float) -> pd.DataFrame:
-    steps, width = int(settings["window_s"]), settings["hidden"]
+def fused_against_separate(settings: PerGatewayLSTMSettings, batches: list[int], seconds: float) -> pd.DataFrame:
+    steps, width = int(settings.window_s), settings.hidden
     rows = []
     for batch in batches:
         window, target = torch.randn(batch, steps, GATEWAYS), torch.randn(batch, 2)
-        separate = separate_lstms.SeparatePerGatewayLSTM(GATEWAYS, width, settings["fc_layers"], settings["fc_hidden"])
-        fused = nets.PerGatewayLSTM(GATEWAYS, width, settings["fc_layers"], settings["fc_hidden"])
+        separate = separate_lstms.SeparatePerGatewayLSTM(GATEWAYS, width, settings.fc_layers, settings.fc_hidden)
+        fused = nets.PerGatewayLSTM(GATEWAYS, width, settings.fc_layers, settings.fc_hidden)
         fused.lstms.load_separate(list(separate.lstms))
         fused.head.load_state_dict(separate.head.state_dict())
         for mode in ("train", "inference"):
             step_functions = {}
             for name, model in (("separate", separate), ("fused", fused)):
-                optimiser = torch.optim.Adam(model.parameters(), settings["lr"])
+                optimiser = torch.optim.Adam(model.parameters(), settings.lr)
 
                 def train_step(model=model, optimiser=optimiser):
                     loss = nn.functional.smooth_l1_loss(model(window), target)
@@ -82,21 +83,21 @@ def fused_against_separate(settings: dict, batches: list[int], seconds: float) -
     return pd.DataFrame(rows)
 
 
-def seconds_per_epoch(models_config: dict, train: TrainSettings, samples: int) -> pd.DataFrame:
+def seconds_per_epoch(config: dict, train: TrainSettings, samples: int) -> pd.DataFrame:
     rng = np.random.default_rng(0)
     rows = []
     for name in NEURAL:
-        settings = models_config[name]
-        steps = int(settings["window_s"])
+        settings = settings_from_config(name, config)
+        steps = int(settings.window_s)
         windows = Windows(rng.normal(size=(samples, steps, GATEWAYS)).astype(np.float32),
                           rng.uniform(0, 10, size=(samples, 2)).astype(np.float32), pd.DataFrame())
         localiser = Localiser(nets.build_net(name, settings, steps, GATEWAYS), np.full(2, 5.0), np.ones(2))
-        optimiser = torch.optim.Adam(localiser.parameters(), settings["lr"])
+        optimiser = torch.optim.Adam(localiser.parameters(), settings.lr)
         targets = localiser.standardise(torch.from_numpy(windows.labels))
         started = time.perf_counter()
         train_epoch(localiser, optimiser, torch.from_numpy(windows.features), targets, train.batch_size,
                      train.augmentation(step_s=1.0), torch.ones(GATEWAYS), torch.Generator().manual_seed(0))
-        rows.append({"model": name, "window_s": settings["window_s"],
+        rows.append({"model": name, "window_s": settings.window_s,
                      "parameters": sum(p.numel() for p in localiser.parameters()),
                      "s_per_epoch": round(time.perf_counter() - started, 2)})
     return pd.DataFrame(rows)
@@ -113,10 +114,10 @@ def main(argv=None) -> None:
     defaults = config.load()
     print(f"torch {torch.__version__}, {args.threads} thread(s)\n")
     print("Per-gateway LSTMs (hidden 128, 20 steps): fused against 5 separate nn.LSTM, samples/s")
-    print(fused_against_separate(defaults["models"]["per_gateway_lstm"], args.batches, args.seconds)
+    print(fused_against_separate(settings_from_config("per_gateway_lstm", defaults), args.batches, args.seconds)
           .to_string(index=False))
     print(f"\nSeconds per training epoch at {args.samples} samples, batch {defaults['train']['batch_size']}")
-    print(seconds_per_epoch(defaults["models"], TrainSettings.from_config(defaults), args.samples).to_string(index=False))
+    print(seconds_per_epoch(defaults, TrainSettings.from_config(defaults), args.samples).to_string(index=False))
 
 
 if __name__ == "__main__":

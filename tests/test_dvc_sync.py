@@ -25,8 +25,7 @@ def test_every_rule_is_a_stage_with_the_rule_outputs_and_params():
         assert set(job.inputs) <= set(stage["deps"])
         assert job.script in stage["deps"] and job.code and set(job.code) <= set(stage["deps"])
         params = [p for entry in stage.get("params", []) for p in entry["config.yaml"]]
-        assert params in (dvc_yaml.tracked_params(job, written),
-                          dvc_yaml.tracked_params(job, written, coarse=True))
+        assert params in [dvc_yaml.tracked_params(job, written, cut) for cut in dvc_yaml.CUTS]
         assert stage["cmd"].split(" -- ")[1].split("  # deps ")[0].split() == job.outputs
 
 
@@ -77,7 +76,20 @@ def test_only_params_written_in_config_yaml_are_tracked():
     written = {"models": {"knn": {"window_s": 1}}, "twin": {"seed": 7}}
     # DVC refuses params missing from the file; `twin` as a whole would hold twin.sessions
     assert dvc_yaml.tracked_params(job, written) == ["models.knn", "twin.seed"]
-    assert dvc_yaml.tracked_params(job, written, coarse=True) == ["models", "twin.seed"]
+    assert dvc_yaml.tracked_params(job, written, cut="after") == ["models.knn", "twin.seed"]
+    assert dvc_yaml.tracked_params(job, written, cut="before") == ["models", "twin.seed"]
+
+
+def test_jobs_reading_other_keys_of_their_own_section_track_that_section(tmp_path):
+    make = lambda model, keys: dag.Job(  # noqa: E731
+        rule="train", wildcards={"model": model}, inputs=[], outputs=[f"m/{model}.pt"], directories=set(),
+        script=None, params=[f"models.{model}.{key}" for key in keys] + ["train.seed"])
+    (tmp_path / "config.yaml").write_text("models: {knn: {window_s: 1}, mlp: {window_s: 3, hidden: 128}}\n"
+                                          "train: {seed: 0}\n")
+    jobs = [make("knn", ["window_s", "weights"]), make("mlp", ["window_s", "hidden", "lr"])]
+    body = dvc_yaml.build_dvc_yaml(jobs, root=tmp_path)["stages"]["train"]["do"]
+    # per model, not all of `models`: editing the MLP must not rerun KNN
+    assert body["params"] == [{"config.yaml": ["models.${item}", "train.seed"]}]
 
 
 def test_the_guard_stage_depends_on_what_sets_the_session_list():

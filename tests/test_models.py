@@ -1,5 +1,7 @@
 """Unit tests of the localisation models: windows, shapes, overfitting, fusion, KNN, geometry."""
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -11,7 +13,8 @@ from visrssi.models import fused_lstm, nets, separate_lstms
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.neighbours import KNNRegressor
 from visrssi.models.sequences import Windows, build_windows, time_prefix
-from visrssi.models.train import Localiser, TrainSettings, fit, make_deterministic, predict
+from visrssi.models.settings import TrainSettings, settings_from_config
+from visrssi.models.train import Localiser, fit, make_deterministic, predict
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.testing.models_toy import GATEWAYS, rssi_dbm, walk
 from visrssi.testing.project import defaults
@@ -61,14 +64,16 @@ def test_time_prefix_takes_the_earliest_rows():
 @pytest.mark.parametrize("name", NEURAL)
 def test_each_network_maps_windows_to_positions(name):
     torch.manual_seed(0)
-    net = nets.build_net(name, DEFAULTS["models"][name], steps=7, gateways=5)
+    net = nets.build_net(name, settings_from_config(name, DEFAULTS), steps=7, gateways=5)
     assert net(torch.randn(4, 7, 5)).shape == (4, 2)
 
 
 @pytest.mark.parametrize("name", NEURAL)
 def test_each_network_overfits_a_tiny_batch(name):
     make_deterministic(0, 1)
-    settings = {**DEFAULTS["models"][name], "dropout": 0.0}
+    settings = settings_from_config(name, DEFAULTS)
+    if name == "transformer":
+        settings = replace(settings, dropout=0.0)
     net = nets.build_net(name, settings, steps=6, gateways=5)
     windows, targets = torch.randn(8, 6, 5), torch.randn(8, 2)
     optimiser = torch.optim.Adam(net.parameters(), lr=3e-3)
@@ -183,11 +188,12 @@ def small_windows(seed, samples=64):
 def train_small(seed=0, patience=50):
     make_deterministic(seed, 1)
     train, val = small_windows(1), small_windows(2, 32)
-    localiser = Localiser(nets.build_net("mlp", DEFAULTS["models"]["mlp"], 4, 5),
+    mlp = settings_from_config("mlp", DEFAULTS)
+    localiser = Localiser(nets.build_net("mlp", mlp, 4, 5),
                           train.labels.mean(0), train.labels.std(0))
     settings = defaults(TrainSettings, seed=seed, max_epochs=15, time_budget_s=600, batch_size=16,
                         lr_halve_every=100, patience=patience)
-    return localiser, fit(localiser, train, val, settings, DEFAULTS["models"]["mlp"]), val
+    return localiser, fit(localiser, train, val, settings, mlp), val
 
 
 def test_training_is_deterministic_and_keeps_the_best_epoch():

@@ -13,9 +13,10 @@ from visrssi.core import config
 from visrssi.models import search
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.evaluate import EvaluateSettings
-from visrssi.models.run import train_and_evaluate
+from visrssi.models.run import main
+from visrssi.models.settings import Augment, TrainSettings, settings_from_config
 from visrssi.models.tracking import TrackSettings
-from visrssi.models.train import Augment, TrainSettings, augmented
+from visrssi.models.train import augmented
 from visrssi.testing.models_toy import write_toy_dataset
 
 SEARCH = {"train": {"max_epochs": 2, "search": {"enabled": True, "trials": 3}}}
@@ -29,8 +30,8 @@ def dataset(tmp_path_factory):
 def run(name, dataset, folder, overrides=SEARCH):
     settings = config.validate(overrides)
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
-    metrics = train_and_evaluate(name, settings["models"][name], TrainSettings.from_config(settings),
-                                 EvaluateSettings.from_config(settings), TrackSettings.from_config(settings), dataset, outputs)
+    metrics = main(name, settings_from_config(name, settings), TrainSettings.from_config(settings),
+                   EvaluateSettings.from_config(settings), TrackSettings.from_config(settings), dataset, outputs)
     return metrics, outputs
 
 
@@ -47,6 +48,9 @@ def test_the_search_tries_the_configured_settings_first_and_records_its_choice(d
     # The saved model is the chosen one: its settings carry the chosen values.
     saved = torch.load(outputs["model"], weights_only=False)["settings"]
     assert {k: saved[k] for k in found["chosen"]} == found["chosen"]
+    # settings.json too, so that `visrssi locate` windows the input as the chosen model was trained
+    recorded = json.loads(outputs["settings"].read_text())["model_settings"]
+    assert {k: recorded[k] for k in found["chosen"]} == found["chosen"]
 
 
 def test_the_search_never_reads_the_test_split(dataset, tmp_path):
@@ -72,7 +76,7 @@ def test_the_same_seed_gives_the_same_selection(dataset, tmp_path):
 
 
 def test_a_search_past_its_time_cap_returns_the_best_trial_so_far():
-    settings = config.validate({})["models"]["mlp"]
+    settings = settings_from_config("mlp", config.validate({}))
     training = TrainSettings.from_config(config.validate({"train": {"search": {"enabled": True, "trials": 10,
                                                                            "time_cap_s": 0.5}}}))
     calls = []
@@ -87,7 +91,8 @@ def test_a_search_past_its_time_cap_returns_the_best_trial_so_far():
     assert len(calls) == 2
     assert selection.stopped_by == "time_cap"
     assert selection.trained == "model 2" and selection.val_mean_m == 1.0
-    assert selection.chosen == {k: calls[1][k] for k in search.searched_keys("mlp")}
+    assert selection.chosen == {k: getattr(calls[1], k) for k in search.searched_keys("mlp")}
+    assert selection.settings == calls[1] and calls[0] == settings  # the configured settings come first
 
 
 def test_augmentations_are_seeded_and_keep_the_physics():

@@ -1,6 +1,7 @@
 """A step's settings come from exactly the config keys its rule selects, with the schema's defaults."""
 
-from dataclasses import FrozenInstanceError, dataclass
+import json
+from dataclasses import FrozenInstanceError, asdict, dataclass, fields
 from typing import ClassVar
 
 import pytest
@@ -9,6 +10,9 @@ from visrssi.core import config
 from visrssi.core.settings import StepSettings, config_key
 from visrssi.dataset.split import SplitSettings
 from visrssi.dataset.window import WindowSettings
+from visrssi.models.catalogue import MODELS
+from visrssi.models.folder import ModelFolderError, read_model_settings
+from visrssi.models.settings import SETTINGS_CLASSES, RecurrentSettings, settings_from_config
 from visrssi.sfm.settings import AlignSettings, MapSettings, PoseSettings
 from visrssi.twin.settings import TwinSessionSettings, TwinSiteSettings
 
@@ -54,14 +58,29 @@ def test_top_level_sections_and_dotted_overrides():
 
 
 def test_one_class_can_serve_sections_of_one_shape():
-    @dataclass(frozen=True)
-    class Recurrent(StepSettings):
-        window_s: float
-        hidden: int
+    selected = config.select(DEFAULTS, *RecurrentSettings.config_keys("models.gru"))
+    gru = RecurrentSettings.from_selected(selected, section="models.gru")
+    lstm = RecurrentSettings.from_config(DEFAULTS, section="models.lstm")
+    assert (gru.window_s, gru.hidden, lstm.window_s, lstm.hidden) == (15, 64, 20, 64)
+    with pytest.raises(KeyError, match="models.lstm.window_s"):
+        RecurrentSettings.from_selected(selected, section="models.lstm")
 
-    selected = config.select(DEFAULTS, "models.gru", "models.lstm")
-    assert Recurrent.from_selected(selected, section="models.gru") == Recurrent(window_s=15, hidden=64)
-    assert Recurrent.from_config(DEFAULTS, section="models.lstm") == Recurrent(window_s=20, hidden=64)
+
+def test_each_models_class_reads_every_key_of_its_section_but_enabled():
+    assert set(SETTINGS_CLASSES) == set(MODELS) == set(DEFAULTS["models"])
+    for name, settings_class in SETTINGS_CLASSES.items():
+        assert {f.name for f in fields(settings_class)} == set(DEFAULTS["models"][name]) - {"enabled"}, name
+
+
+def test_a_recorded_models_settings_read_back_the_same_and_a_missing_key_is_named(tmp_path):
+    path = tmp_path / "settings.json"
+    for name in MODELS:
+        settings = settings_from_config(name, DEFAULTS)
+        assert read_model_settings(name, json.loads(json.dumps(asdict(settings))), path) == settings, name
+    older = asdict(settings_from_config("gru", DEFAULTS))
+    del older["fc_hidden"]
+    with pytest.raises(ModelFolderError, match=r"settings\.json: .*'gru' lack fc_hidden.*retrain"):
+        read_model_settings("gru", older, path)
 
 
 def test_a_nested_step_is_read_from_its_own_keys_and_listed_once():

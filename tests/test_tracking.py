@@ -12,9 +12,9 @@ from visrssi.locate.model import LocatingModel
 from visrssi.models.folder import input_keys, inputs_from_rule
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.evaluate import EvaluateSettings
-from visrssi.models.run import train_and_evaluate
+from visrssi.models.run import main
+from visrssi.models.settings import TrainSettings, settings_from_config
 from visrssi.models.tracking import Tracker, TrackSettings, crosses_wall, track, wall_segments
-from visrssi.models.train import TrainSettings
 
 SETTINGS = TrackSettings.from_config(config.validate({}))
 WALL_AT_X5 = wall_segments([[[5.0, -100.0], [5.0, 100.0]]])
@@ -75,10 +75,10 @@ def test_a_model_trained_with_tracking_on_gives_the_locator_a_tracker_that_knows
     for enabled in (False, True):
         settings = config.validate({"track": {"enabled": enabled}})
         folder = folders[enabled] = tmp_path / str(enabled)
-        metrics = train_and_evaluate("knn", settings["models"]["knn"], TrainSettings.from_config(settings),
-                                     EvaluateSettings.from_config(settings), TrackSettings.from_config(settings),
-                                     dataset, {key: folder / file for key, file in MODEL_FILES.items()},
-                                     input_settings=inputs_from_rule(config.select(settings, *input_keys(settings))))
+        metrics = main("knn", settings_from_config("knn", settings), TrainSettings.from_config(settings),
+                       EvaluateSettings.from_config(settings), TrackSettings.from_config(settings),
+                       dataset, {key: folder / file for key, file in MODEL_FILES.items()},
+                       input_settings=inputs_from_rule(config.select(settings, *input_keys(settings))))
         assert metrics["tracked"]["val"]["mean_m"] > 0
     assert LocatingModel(folders[False]).tracker(seed=0) is None
     tracker = LocatingModel(folders[True]).tracker(seed=0)

@@ -1,7 +1,6 @@
 # Localisation models (docs/models.md): fit each on the dataset splits, score it on test, and
 # train the ablation model on growing shares of the training data.
 
-from visrssi.models.folder import input_keys
 from visrssi.models.catalogue import MODEL_FILES, MODELS
 
 ABLATION_MODEL = config["evaluate"]["ablation_model"]
@@ -28,10 +27,7 @@ rule train:
     output:
         **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
     params:
-        settings=lambda wildcards: settings(
-            f"models.{wildcards.model}", "train", "track", "align.max_speed_m_s", "evaluate.rec_step_m",
-            *input_keys(config),
-        ),
+        settings=lambda wildcards: settings(*model_job_keys(wildcards.model)),
     log:
         "results/logs/train/{model}.log",
     benchmark:
@@ -54,11 +50,7 @@ rule ablation:
     output:
         **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},
     params:
-        settings=settings(
-            f"models.{ABLATION_MODEL}", "train", "track", "align.max_speed_m_s", "evaluate.rec_step_m",
-            "evaluate.ablation_model",
-            *input_keys(config),
-        ),
+        settings=settings(*model_job_keys(ABLATION_MODEL), "evaluate.ablation_model"),
     log:
         "results/logs/ablation/train_{percent}.log",
     benchmark:

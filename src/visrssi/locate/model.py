@@ -79,7 +79,7 @@ class LocatingModel:
 
     # --- prediction ---------------------------------------------------------------------------
     def _build_predictor(self):
-        checkpoint, settings = self.checkpoint, self.checkpoint["settings"]
+        checkpoint = self.checkpoint
         if self.name == "knn":
             from visrssi.models.neighbours import KNNRegressor  # scipy is slow to import; only knn needs it
 
@@ -90,9 +90,8 @@ class LocatingModel:
             estimator = checkpoint["estimator"]
             return lambda w: estimator.predict(w.features.reshape(len(w), -1))
         if self.name == "geometric":
-            localiser = GeometricLocaliser(checkpoint["gateway_xyz"].numpy(), settings["rssi_at_1m_dbm"],
-                                           settings["path_loss_exponent"], settings["beacon_height_m"],
-                                           settings["method"])
+            localiser = GeometricLocaliser.from_settings(checkpoint["gateway_xyz"].numpy(),
+                                                         self.recorded.model_settings)
             return lambda w: localiser.predict(normalize.to_dbm(w.features[:, -1], self.columns, self.recorded.norm))
         self.localiser = load_localiser(self.folder / "model.pt")
         return lambda w: predict(self.localiser, w)

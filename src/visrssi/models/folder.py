@@ -7,6 +7,7 @@ The Snakefile calls input_keys, which asks the filter step for the keys its rule
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -14,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from visrssi.dataset.filters import FilterSettings
+from visrssi.models.settings import SETTINGS_CLASSES, GeometricSettings, ModelSettings, model_section
 
 # The config sections whose values shape a model's input rows; `filter` too where the pipeline has it.
 INPUT_SETTINGS = ("parse", "window", "interpolate")
@@ -49,10 +51,11 @@ def inputs_from_rule(settings: Mapping[str, Any]) -> dict:
     return inputs
 
 
-def model_settings(name: str, model: Mapping[str, Any], inputs: Mapping[str, Any], step_s: float,
+def model_settings(name: str, model: ModelSettings, inputs: Mapping[str, Any], step_s: float,
                    norm_path: Path | str, site_path: Path | str) -> dict:
-    """What settings.json holds: the input settings, the training time step, norm.json and site.json."""
-    return {"format": FORMAT, "model": name, "model_settings": dict(model),
+    """What settings.json holds: the model's and the input settings, the training time step, norm.json
+    and site.json."""
+    return {"format": FORMAT, "model": name, "model_settings": dataclasses.asdict(model),
             "inputs": {key: inputs[key] for key in sorted(inputs)}, "step_s": step_s,
             "norm": json.loads(Path(norm_path).read_text()), "site": json.loads(Path(site_path).read_text())}
 
@@ -67,7 +70,7 @@ class Recorded:
 
     path: Path
     model: str
-    model_settings: dict
+    model_settings: ModelSettings
     inputs: dict
     step_s: float
     norm: dict
@@ -75,8 +78,20 @@ class Recorded:
 
     @property
     def window_s(self) -> float:
-        """The model's own window (sequence length, seconds); 1 step for the one-row models."""
-        return self.model_settings.get("window_s", self.step_s)
+        """The model's own window (sequence length, seconds); one step for the geometric baseline."""
+        return self.step_s if isinstance(self.model_settings, GeometricSettings) else self.model_settings.window_s
+
+
+def read_model_settings(name: str, recorded: Mapping[str, Any], path: Path | str) -> ModelSettings:
+    """Model `name`'s settings as a model file (`path`) recorded them, through the class the job built."""
+    if name not in SETTINGS_CLASSES:
+        raise ModelFolderError(f"{path}: unknown model '{name}'; this version knows {', '.join(SETTINGS_CLASSES)}")
+    settings_class = SETTINGS_CLASSES[name]
+    missing = [f.name for f in dataclasses.fields(settings_class) if f.name not in recorded]
+    if missing:
+        raise ModelFolderError(f"{path}: the settings of model '{name}' lack {', '.join(missing)}: an older version "
+                               f"trained it; retrain it (snakemake --forcerun {Path(path).parent}/model.pt)")
+    return settings_class.from_selected({model_section(name): recorded}, section=model_section(name))
 
 
 def read(folder: Path | str) -> Recorded:
@@ -94,5 +109,6 @@ def read(folder: Path | str) -> Recorded:
     missing = [k for k in INPUT_SETTINGS + ("filter",) if k not in data.get("inputs", {})]
     if missing:
         raise ModelFolderError(f"{path}: no recorded {', '.join(missing)} settings; retrain the model")
-    return Recorded(path=path, model=data["model"], model_settings=data["model_settings"], inputs=data["inputs"],
-                    step_s=float(data["step_s"]), norm=data["norm"], site=data["site"])
+    return Recorded(path=path, model=data["model"],
+                    model_settings=read_model_settings(data["model"], data["model_settings"], path),
+                    inputs=data["inputs"], step_s=float(data["step_s"]), norm=data["norm"], site=data["site"])

@@ -3,13 +3,12 @@ window (batch, steps, gateways) to normalised (x, y)."""
 
 from __future__ import annotations
 
-from typing import Any, Mapping
-
 import torch
 from torch import nn
 
 from visrssi.models.catalogue import NEURAL
 from visrssi.models.fused_lstm import FusedLSTMs
+from visrssi.models.settings import NetSettings
 
 RECURRENT_CELLS = {"rnn": nn.RNN, "gru": nn.GRU, "lstm": nn.LSTM}
 
@@ -91,18 +90,17 @@ _RECURRENT = {"rnn": ("rnn", False), "gru": ("gru", False), "lstm": ("lstm", Fal
               "bigru": ("gru", True), "bilstm": ("lstm", True)}
 
 
-def build_net(name: str, settings: Mapping[str, Any], steps: int, gateways: int) -> nn.Module:
+def build_net(name: str, settings: NetSettings, steps: int, gateways: int) -> nn.Module:
     """The untrained network for model `name` with its `models.<name>` settings."""
     if name == "mlp":
-        return MLP(steps, gateways, settings["hidden"], settings["fc_layers"])
+        return MLP(steps, gateways, settings.hidden, settings.fc_layers)
     if name in _RECURRENT:
         cell, bidirectional = _RECURRENT[name]
-        return RecurrentRegressor(cell, gateways, settings["hidden"], settings["layers"],
-                                  settings["fc_layers"], settings["fc_hidden"], bidirectional)
+        return RecurrentRegressor(cell, gateways, settings.hidden, settings.layers, settings.fc_layers,
+                                  settings.fc_hidden, bidirectional)
     if name == "per_gateway_lstm":
-        return PerGatewayLSTM(gateways, settings["hidden"], settings["fc_layers"], settings["fc_hidden"])
+        return PerGatewayLSTM(gateways, settings.hidden, settings.fc_layers, settings.fc_hidden)
     if name == "transformer":
-        return TransformerRegressor(steps, gateways, settings["d_model"], settings["heads"],
-                                    settings["layers"], settings["feedforward"], settings["dropout"],
-                                    settings["fc_layers"], settings["fc_hidden"])
+        return TransformerRegressor(steps, gateways, settings.d_model, settings.heads, settings.layers,
+                                    settings.feedforward, settings.dropout, settings.fc_layers, settings.fc_hidden)
     raise KeyError(f"'{name}' is not a neural model (known: {', '.join(NEURAL)})")

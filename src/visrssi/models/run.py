@@ -2,8 +2,8 @@
 
 Artifacts per model folder: model.pt (everything needed to predict again), metrics.json (small,
 DVC metrics, identical for the same config and seed), timing.json (machine-dependent seconds),
-predictions.parquet (one row per test sample), rec.csv (DVC plot) and settings.json (the input
-settings, norm.json and site.json the model was trained with, for `visrssi locate`).
+predictions.parquet (one row per test sample), rec.csv (DVC plot) and settings.json (the model's own
+and the input settings, norm.json and site.json the model was trained with, for `visrssi locate`).
 """
 
 from __future__ import annotations
@@ -27,9 +27,11 @@ from visrssi.models import nets, search, seeds, tracking
 from visrssi.models.evaluate import EvaluateSettings, error_metrics, euclidean_errors, predictions_table, rec_curve
 from visrssi.models.regressors import SKLEARN_MODELS, build_regressor, training_subset
 from visrssi.models.seeds import SeedRun
+from visrssi.models.settings import (GaussianProcessSettings, GeometricSettings, KNNSettings, ModelSettings,
+                                     NetSettings, RandomForestSettings, TrainSettings)
 from visrssi.models.tracking import TrackSettings
 from visrssi.models.sequences import Windows, build_windows, gateway_columns, step_seconds, time_prefix
-from visrssi.models.train import Localiser, TrainResult, TrainSettings, fit, make_deterministic, predict
+from visrssi.models.train import Localiser, TrainResult, fit, make_deterministic, predict
 from visrssi.models.trilateration import GeometricLocaliser
 
 log = logging.getLogger(__name__)
@@ -51,9 +53,10 @@ class Splits:
 
 @dataclass(frozen=True)
 class Fitted:
-    """What a model job produced before writing: each seed's val and test estimates (the first
-    seed's model is the one saved) plus what goes in metrics.json."""
+    """What a model job produced before writing: the settings it trained with (a search's choice), each
+    seed's val and test estimates (the first seed's model is the one saved) plus what goes in metrics.json."""
 
+    settings: ModelSettings
     val: Windows
     test: Windows
     runs: list[SeedRun]
@@ -76,25 +79,28 @@ def _flat(windows: Windows) -> np.ndarray:
     return windows.features.reshape(len(windows), -1)
 
 
-def fit_knn(splits: Splits, settings: Mapping[str, Any]) -> Fitted:
+def fit_knn(splits: Splits, settings: KNNSettings) -> Fitted:
     # scipy.spatial takes most of a second to import, and the other model jobs never need it
     from visrssi.models.neighbours import KNNRegressor
 
-    train, val, test = _windows(splits, settings["window_s"])
-    knn = KNNRegressor(_flat(train), train.labels, weights=settings["weights"])
-    val_errors = knn.choose_k(_flat(val), val.labels, settings["k_candidates"])
+    train, val, test = _windows(splits, settings.window_s)
+    knn = KNNRegressor(_flat(train), train.labels, weights=settings.weights)
+    val_errors = knn.choose_k(_flat(val), val.labels, settings.k_candidates)
     log.info("knn: validation mean error by k: %s; chose k=%d", val_errors, knn.k)
     checkpoint = {"k": knn.k, "weights": knn.weights, "fingerprints": torch.tensor(_flat(train)),
                   "positions": torch.tensor(train.labels)}
     details = {"k": knn.k, "val_mean_m": round(val_errors[knn.k], 4), "train_samples": len(train)}
     runs = [SeedRun(None, knn.predict(_flat(val)), knn.predict(_flat(test)))]
-    return Fitted(val, test, runs, details, checkpoint, {})
+    return Fitted(settings, val, test, runs, details, checkpoint, {})
 
 
-def fit_sklearn(name: str, splits: Splits, settings: Mapping[str, Any], training: TrainSettings) -> Fitted:
+def fit_sklearn(name: str, splits: Splits, settings: GaussianProcessSettings | RandomForestSettings,
+                training: TrainSettings) -> Fitted:
     """A scikit-learn regressor on the flattened fingerprints, once per seed (the GP is deterministic)."""
-    train, val, test = _windows(splits, settings["window_s"])
-    chosen = training_subset(len(train), settings.get("max_train_samples", len(train)))
+    train, val, test = _windows(splits, settings.window_s)
+    # A GP costs n^3, so it fits on at most max_train_samples windows; the forest fits on all of them.
+    limit = settings.max_train_samples if isinstance(settings, GaussianProcessSettings) else len(train)
+    chosen = training_subset(len(train), limit)
     seeded = training.seed_list() if name == "random_forest" else [training.seed]
     runs, started = [], time.perf_counter()
     for seed in seeded:
@@ -105,11 +111,11 @@ def fit_sklearn(name: str, splits: Splits, settings: Mapping[str, Any], training
     log.info("%s: fitted on %d of %d training windows", name, len(chosen), len(train))
     details = {"val_mean_m": round(float(euclidean_errors(runs[0].val, val.labels).mean()), 4),
                "train_samples": len(chosen)}
-    return Fitted(val, test, runs, details, {"estimator": saved},
+    return Fitted(settings, val, test, runs, details, {"estimator": saved},
                   {"train_seconds": round(time.perf_counter() - started, 3)})
 
 
-def fit_geometric(splits: Splits, settings: Mapping[str, Any], site_path: Path | str,
+def fit_geometric(splits: Splits, settings: GeometricSettings, site_path: Path | str,
                   norm_path: Path | str) -> Fitted:
     site = load_site(site_path)
     missing = [g.name for g in site.gateways if g.position is None]
@@ -117,24 +123,22 @@ def fit_geometric(splits: Splits, settings: Mapping[str, Any], site_path: Path |
         raise ValueError(f"{site_path}: gateways {missing} have no 'position'; the geometric baseline "
                          "needs every gateway's [x, y, z], or set models.geometric.enabled: false")
     norm = json.loads(Path(norm_path).read_text())
-    localiser = GeometricLocaliser(
-        np.array([g.position for g in site.gateways]), settings["rssi_at_1m_dbm"],
-        settings["path_loss_exponent"], settings["beacon_height_m"], settings["method"])
+    localiser = GeometricLocaliser.from_settings(np.array([g.position for g in site.gateways]), settings)
     columns = gateway_columns(splits.train)
     # One row per sample (window of one step), in the same sample order as every other model.
     val, test = (build_windows(t, window_s=1, step_s=1) for t in (splits.val, splits.test))
     predicted_val, predicted_test = (localiser.predict(normalize.to_dbm(w.features[:, -1], columns, norm))
                                      for w in (val, test))
     details = {"val_mean_m": round(float(euclidean_errors(predicted_val, val.labels).mean()), 4)}
-    return Fitted(val, test, [SeedRun(None, predicted_val, predicted_test)], details,
+    return Fitted(settings, val, test, [SeedRun(None, predicted_val, predicted_test)], details,
                   {"gateway_xyz": torch.from_numpy(localiser.gateway_xyz)}, {})
 
 
-def _train_neural(name: str, splits: Splits, settings: Mapping[str, Any], training: TrainSettings,
+def _train_neural(name: str, splits: Splits, settings: NetSettings, training: TrainSettings,
                   threads: int, rssi_std_db: np.ndarray | None) -> tuple[Localiser, TrainResult, Windows, Windows]:
     """One seeded training of model `name` on train, stopped and picked on val; never reads test."""
     step_s = step_seconds(splits.train)
-    train, val = (build_windows(t, settings["window_s"], step_s) for t in (splits.train, splits.val))
+    train, val = (build_windows(t, settings.window_s, step_s) for t in (splits.train, splits.val))
     make_deterministic(training.seed, threads)
     steps, gateways = train.features.shape[1:]
     net = nets.build_net(name, settings, steps, gateways)
@@ -145,12 +149,12 @@ def _train_neural(name: str, splits: Splits, settings: Mapping[str, Any], traini
     return localiser, result, train, val
 
 
-def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], training: TrainSettings,
+def fit_neural(name: str, splits: Splits, settings: NetSettings, training: TrainSettings,
                threads: int, rssi_std_db: np.ndarray | None = None) -> Fitted:
     """Train (after an Optuna search on val when train.search.enabled), then predict test."""
     selection = None
     if training.search["enabled"]:
-        def candidate(chosen: Mapping[str, Any]) -> tuple[float, tuple]:
+        def candidate(chosen: NetSettings) -> tuple[float, tuple]:
             trained = _train_neural(name, splits, chosen, training, threads, rssi_std_db)
             return trained[1].best_val_error_m, trained
 
@@ -160,13 +164,12 @@ def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], training:
     else:
         first = _train_neural(name, splits, settings, training, threads, rssi_std_db)
     localiser, result, train, val = first
-    test = build_windows(splits.test, settings["window_s"], step_seconds(splits.train))
+    test = build_windows(splits.test, settings.window_s, step_seconds(splits.train))
     # Further seeds train the chosen settings again; the first seed's model is the one saved.
     trainings = [first] + [_train_neural(name, splits, settings, replace(training, seed=seed), threads, rssi_std_db)
                            for seed in training.seed_list()[1:]]
     runs = [SeedRun(seed, predict(t[0], val), predict(t[0], test)) for seed, t in zip(training.seed_list(), trainings)]
-    checkpoint = {"steps": train.features.shape[1], "state_dict": localiser.state_dict(), "history": result.history,
-                  "settings": dict(settings)}
+    checkpoint = {"steps": train.features.shape[1], "state_dict": localiser.state_dict(), "history": result.history}
     details = {"epochs": result.epochs, "best_epoch": result.best_epoch, "stopped_by": result.stopped_by,
                "val_mean_m": round(result.best_val_error_m, 4), "train_samples": len(train),
                "parameters": sum(p.numel() for p in localiser.net.parameters())}
@@ -183,7 +186,7 @@ def fit_neural(name: str, splits: Splits, settings: Mapping[str, Any], training:
     if selection is not None:
         details["search"] = selection.summary()
         timing["search_seconds"] = round(selection.seconds, 3)
-    return Fitted(val, test, runs, details, checkpoint, timing)
+    return Fitted(settings, val, test, runs, details, checkpoint, timing)
 
 
 def evaluation_blocks(fitted: Fitted, track_settings: TrackSettings, walls: np.ndarray) -> tuple[dict, dict]:
@@ -208,12 +211,12 @@ def evaluation_blocks(fitted: Fitted, track_settings: TrackSettings, walls: np.n
     return blocks, {"measurement_sd_m": sds[0].tolist(), "settings": dataclasses.asdict(track_settings)}
 
 
-def train_and_evaluate(name: str, settings: Mapping[str, Any], training: TrainSettings,
-                       evaluation: EvaluateSettings, track_settings: TrackSettings, dataset: Mapping[str, Path | str],
-                       outputs: Mapping[str, Path | str], threads: int = 1, train_percent: float = 100,
-                       input_settings: Mapping[str, Any] | None = None) -> dict:
-    """Fit model `name` and write outputs["model"], ["metrics"], ["timing"], ["predictions"], ["rec"],
-    and ["settings"] from `input_settings` (the sections that shaped the input, recorded.inputs_from_rule)."""
+def main(name: str, settings: ModelSettings, training: TrainSettings, evaluation: EvaluateSettings,
+         track_settings: TrackSettings, dataset: Mapping[str, Path | str], outputs: Mapping[str, Path | str],
+         threads: int = 1, train_percent: float = 100, input_settings: Mapping[str, Any] | None = None) -> dict:
+    """Fit model `name` with its `models.<name>` settings and write outputs["model"], ["metrics"], ["timing"],
+    ["predictions"], ["rec"], and ["settings"] with `input_settings` (the sections that shaped the input,
+    recorded.inputs_from_rule)."""
     started = time.perf_counter()
     splits = Splits.read(dataset["train"], dataset["val"], dataset["test"], train_percent)
     if name == "knn":
@@ -235,16 +238,17 @@ def train_and_evaluate(name: str, settings: Mapping[str, Any], training: TrainSe
     timing = {**fitted.timing, "job_seconds": round(time.perf_counter() - started, 3)}
     for path in outputs.values():
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-    # A search's chosen settings in fitted.checkpoint replace the configured ones.
-    torch.save({"model": name, "settings": dict(settings), "gateways": gateway_columns(splits.train),
-                "train_percent": train_percent, "tracker": tracker, **fitted.checkpoint}, outputs["model"])
+    # fitted.settings are a search's choice where it ran, else the configured ones.
+    torch.save({"model": name, "settings": dataclasses.asdict(fitted.settings),
+                "gateways": gateway_columns(splits.train), "train_percent": train_percent, "tracker": tracker,
+                **fitted.checkpoint}, outputs["model"])
     Path(outputs["metrics"]).write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
     Path(outputs["timing"]).write_text(json.dumps(timing, indent=2, sort_keys=True) + "\n")
     predictions_table(fitted.test.keys, fitted.test.labels, fitted.predicted).to_parquet(
         outputs["predictions"], index=False)
     rec_curve(errors, evaluation.rec_step_m).to_csv(outputs["rec"], index=False)
     if "settings" in outputs:
-        recorded.write(recorded.model_settings(name, settings, input_settings or {}, step_seconds(splits.train),
+        recorded.write(recorded.model_settings(name, fitted.settings, input_settings or {}, step_seconds(splits.train),
                                                dataset["norm"], dataset["site"]), outputs["settings"])
     log.info("%s: test %s", name, metrics["test"])
     return metrics
@@ -254,7 +258,8 @@ def load_localiser(path: Path | str) -> Localiser:
     """Rebuild a trained neural model from its model.pt, ready for `train.predict`."""
     checkpoint = torch.load(path, weights_only=False)
     name = checkpoint["model"]
-    net = nets.build_net(name, checkpoint["settings"], checkpoint["steps"], len(checkpoint["gateways"]))
+    settings = recorded.read_model_settings(name, checkpoint["settings"], path)
+    net = nets.build_net(name, settings, checkpoint["steps"], len(checkpoint["gateways"]))
     localiser = Localiser(net, np.zeros(2), np.ones(2))
     localiser.load_state_dict(checkpoint["state_dict"])
     return localiser

@@ -12,56 +12,17 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Mapping
 
 import numpy as np
 import torch
 from torch import nn
 from tqdm import tqdm
 
-from visrssi.core.settings import StepSettings
 from visrssi.models.evaluate import euclidean_errors
 from visrssi.models.sequences import Windows
+from visrssi.models.settings import NetSettings, TrainSettings
 
 INFERENCE_BATCH = 4096
-
-
-@dataclass(frozen=True)
-class Augment:
-    """Per-batch perturbations of the z-scored windows (all off at 0)."""
-
-    receiver_dropout: float = 0.0  # chance that one sample loses one receiver's whole window (set to its mean)
-    rssi_jitter_db: float = 0.0  # std of Gaussian noise added to every RSSI cell, in dB
-    time_shift_steps: int = 0  # the window lags its label by 0..this many steps (uniform)
-
-    @property
-    def active(self) -> bool:
-        return bool(self.receiver_dropout or self.rssi_jitter_db or self.time_shift_steps)
-
-
-@dataclass(frozen=True)
-class TrainSettings(StepSettings):
-    """The `train` section; each model's own `lr` and `weight_decay` are in its `models` entry."""
-
-    section: ClassVar[str] = "train"
-    seed: int
-    seeds: int
-    max_epochs: int
-    time_budget_s: float
-    batch_size: int
-    lr_halve_every: int
-    patience: int
-    augment: Mapping[str, float]
-    search: Mapping[str, Any]
-
-    def seed_list(self) -> list[int]:
-        """The seeds each model trains with: `seed` and the `seeds - 1` after it."""
-        return list(range(self.seed, self.seed + self.seeds))
-
-    def augmentation(self, step_s: float) -> Augment:
-        """The augmentations, with the time shift in steps of the training table."""
-        return Augment(self.augment["receiver_dropout"], self.augment["rssi_jitter_db"],
-                       int(round(self.augment["time_shift_s"] / step_s)))
 
 
 @dataclass
@@ -149,11 +110,11 @@ def train_epoch(localiser, optimiser, features, targets, batch_size, augment, rs
     return total / len(order)
 
 
-def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSettings, model: Mapping[str, Any],
+def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSettings, model: NetSettings,
         step_s: float = 1.0, desc: str = "train", rssi_std_db: np.ndarray | None = None) -> TrainResult:
     """Train until max_epochs or `patience` epochs without a better val error (both deterministic).
 
-    `model` is the model's entry (its `lr` and `weight_decay`); `step_s` the windows' time step.
+    `model` is the network's own settings (its `lr` and `weight_decay`); `step_s` the windows' time step.
 
     `time_budget_s` is only a safety cap: a stop by it depends on the machine's speed, so the result
     says which stop ended the run (`stopped_by`) and the caller reports it. The weights of the best
@@ -169,7 +130,7 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
     std_db = torch.tensor(rssi_std_db if rssi_std_db is not None else np.ones(features.shape[2]),
                           dtype=torch.float32)
     augment = settings.augmentation(step_s)
-    optimiser = torch.optim.Adam(localiser.net.parameters(), lr=model["lr"], weight_decay=model["weight_decay"])
+    optimiser = torch.optim.Adam(localiser.net.parameters(), lr=model.lr, weight_decay=model.weight_decay)
     schedule = torch.optim.lr_scheduler.StepLR(optimiser, step_size=settings.lr_halve_every, gamma=0.5)
     best_error, best_epoch, best_state = math.inf, 0, copy.deepcopy(localiser.state_dict())
     history: list[dict] = []

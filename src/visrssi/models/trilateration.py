@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from visrssi.models.settings import GeometricSettings
+
 
 @dataclass(frozen=True)
 class GeometricLocaliser:
@@ -19,6 +21,11 @@ class GeometricLocaliser:
     path_loss_exponent: float = 2.0
     beacon_height_m: float = 1.0
     method: str = "weighted_centroid"  # or "least_squares"
+
+    @classmethod
+    def from_settings(cls, gateway_xyz: np.ndarray, settings: GeometricSettings) -> GeometricLocaliser:
+        return cls(gateway_xyz, settings.rssi_at_1m_dbm, settings.path_loss_exponent, settings.beacon_height_m,
+                   settings.method)
 
     def floor_ranges(self, rssi_dbm: np.ndarray) -> np.ndarray:
         """(samples, gateways) dBm -> horizontal distance to each gateway in metres."""

@@ -48,29 +48,36 @@ def _is_written(config: dict, parts: list[str]) -> bool:
     return True
 
 
-def tracked_params(job: Job, written: dict, coarse: bool = False) -> list[str]:
+# How tracked_params cuts a key at the first part that is a wildcard value, tried in this order until
+# every job of a foreach stage tracks the same keys: not at all, after the value (`models.knn.window_s`
+# -> `models.knn`: jobs whose classes read other keys of their own section), or before it (`models`:
+# config.yaml writes only some jobs' sections).
+CUTS = (None, "after", "before")
+
+
+def tracked_params(job: Job, written: dict, cut: str | None = None) -> list[str]:
     """The config keys DVC tracks for a job: those it reads that config.yaml writes down.
 
     DVC refuses a param missing from its file, and a key left to its schema default cannot change
     without being written. Tracking an ancestor instead would be too coarse (all of `twin` holds
     `twin.sessions`, and adding a session must not touch the others), so a newly written key reaches
-    DVC with the next `visrssi dvc-sync`, which every `snakemake` run does first. `coarse` cuts keys
-    at the first wildcard value, so that every job of a foreach stage tracks the same keys when
-    config.yaml writes only some of them.
+    DVC with the next `visrssi dvc-sync`, which every `snakemake` run does first. `cut` (one of CUTS)
+    cuts keys at the first wildcard value, so that every job of a foreach stage tracks the same keys.
     """
     tracked = set()
     for key in job.params:
         parts = key.split(".")
-        if coarse:
+        if cut:
             values = set(job.wildcards.values())
-            parts = parts[:next((i for i, p in enumerate(parts) if p in values), len(parts))]
+            at = next((i for i, p in enumerate(parts) if p in values), len(parts))
+            parts = parts[:at + 1 if cut == "after" else at]
         if parts and _is_written(written, parts):
             tracked.add(".".join(parts))
     # a key inside another tracked key adds nothing
     return sorted(k for k in tracked if not any(k.startswith(f"{o}.") for o in tracked))
 
 
-def _stage_body(job: Job, single: bool, written: dict, coarse: bool = False) -> dict:
+def _stage_body(job: Job, single: bool, written: dict, cut: str | None = None) -> dict:
     t = lambda s: _template(s, job.wildcards, single) if job.wildcards else s  # noqa: E731
     targets = " ".join(t(o) for o in job.outputs)
     # code paths are not templated: a wildcard value may also name a package folder (`models`)
@@ -78,7 +85,7 @@ def _stage_body(job: Job, single: bool, written: dict, coarse: bool = False) -> 
     digest = hashlib.md5("\n".join(sorted(deps)).encode()).hexdigest()[:12]
     body: dict = {"cmd": f"{SNAKEMAKE_CMD.format(rule=job.rule)} {targets}  # deps {digest}",
                   "deps": deps}
-    params = tracked_params(job, written, coarse)
+    params = tracked_params(job, written, cut)
     if params:
         body["params"] = [{CONFIG_FILE: [t(p) for p in params]}]
     outs, metrics, plots = [], [], []
@@ -106,10 +113,11 @@ def build_dvc_yaml(jobs: list[Job], root: Path = Path(".")) -> dict:
             stages[rule] = _stage_body(rule_jobs[0], True, written)
             continue
         single = len(names) == 1
-        bodies = [_stage_body(j, single, written) for j in rule_jobs]
-        if any(b != bodies[0] for b in bodies):
-            bodies = [_stage_body(j, single, written, coarse=True) for j in rule_jobs]
-        if any(b != bodies[0] for b in bodies):
+        for cut in CUTS:
+            bodies = [_stage_body(j, single, written, cut) for j in rule_jobs]
+            if all(b == bodies[0] for b in bodies):
+                break
+        else:
             raise ValueError(f"rule {rule}: its jobs differ beyond their wildcards, so it cannot be "
                              "one foreach stage; make its inputs depend only on the wildcards")
         keys = [stage_name(rule, j.wildcards).split("@", 1)[1] for j in rule_jobs]

@@ -1,0 +1,156 @@
+"""The settings of a model job, without importing torch (the rule files ask these classes for their keys).
+
+Each model's own, `models.<name>`: one class per family of models with the same keys,
+
+    SETTINGS_CLASSES[name].from_selected(snakemake.params.settings, section=model_section(name))
+
+(`enabled` is no field: it decides whether the job exists, not what the model does); and the
+training's, `train`, which every network shares.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from visrssi.core.settings import StepSettings
+
+
+@dataclass(frozen=True)
+class KNNSettings(StepSettings):
+    window_s: float
+    k_candidates: tuple[int, ...]
+    weights: str
+
+
+@dataclass(frozen=True)
+class NetSettings(StepSettings):
+    """What every network has: its window and Adam's learning rate and L2 penalty."""
+
+    window_s: float
+    lr: float
+    weight_decay: float
+
+
+@dataclass(frozen=True)
+class MLPSettings(NetSettings):
+    hidden: int
+    fc_layers: int
+
+
+@dataclass(frozen=True)
+class RecurrentSettings(NetSettings):
+    """The RNN, GRU, LSTM and their bidirectional forms."""
+
+    hidden: int
+    layers: int
+    fc_layers: int
+    fc_hidden: int
+
+
+@dataclass(frozen=True)
+class PerGatewayLSTMSettings(NetSettings):
+    hidden: int
+    fc_layers: int
+    fc_hidden: int
+
+
+@dataclass(frozen=True)
+class TransformerSettings(NetSettings):
+    d_model: int
+    heads: int
+    layers: int
+    feedforward: int
+    dropout: float
+    fc_layers: int
+    fc_hidden: int
+
+
+@dataclass(frozen=True)
+class GeometricSettings(StepSettings):
+    """The log-distance baseline; it ranges from the latest step alone, so it has no window."""
+
+    method: str
+    rssi_at_1m_dbm: float
+    path_loss_exponent: float
+    beacon_height_m: float
+
+
+@dataclass(frozen=True)
+class GaussianProcessSettings(StepSettings):
+    window_s: float
+    length_scale: float
+    max_train_samples: int
+
+
+@dataclass(frozen=True)
+class RandomForestSettings(StepSettings):
+    window_s: float
+    trees: int
+    min_samples_leaf: int
+    max_features: float
+
+
+ModelSettings = (KNNSettings | NetSettings | GeometricSettings | GaussianProcessSettings
+                 | RandomForestSettings)
+
+# Every model of the `models` section (catalogue.MODELS) and the class of its settings.
+SETTINGS_CLASSES: dict[str, type[ModelSettings]] = {
+    "knn": KNNSettings,
+    "mlp": MLPSettings,
+    **dict.fromkeys(("rnn", "gru", "lstm", "bigru", "bilstm"), RecurrentSettings),
+    "per_gateway_lstm": PerGatewayLSTMSettings,
+    "transformer": TransformerSettings,
+    "geometric": GeometricSettings,
+    "gaussian_process": GaussianProcessSettings,
+    "random_forest": RandomForestSettings,
+}
+
+
+def model_section(name: str) -> str:
+    """The config section of model `name`, which its class reads (`config_keys(model_section(name))`)."""
+    return f"models.{name}"
+
+
+def settings_from_config(name: str, config: Mapping[str, Any]) -> ModelSettings:
+    """Model `name`'s settings from a whole validated config (tests, benchmarks)."""
+    return SETTINGS_CLASSES[name].from_config(config, section=model_section(name))
+
+
+@dataclass(frozen=True)
+class Augment:
+    """Per-batch perturbations of the z-scored windows (all off at 0)."""
+
+    receiver_dropout: float = 0.0  # chance that one sample loses one receiver's whole window (set to its mean)
+    rssi_jitter_db: float = 0.0  # std of Gaussian noise added to every RSSI cell, in dB
+    time_shift_steps: int = 0  # the window lags its label by 0..this many steps (uniform)
+
+    @property
+    def active(self) -> bool:
+        return bool(self.receiver_dropout or self.rssi_jitter_db or self.time_shift_steps)
+
+
+@dataclass(frozen=True)
+class TrainSettings(StepSettings):
+    """The `train` section; each model's own `lr` and `weight_decay` are in its `models` entry."""
+
+    section: ClassVar[str] = "train"
+    seed: int
+    seeds: int
+    max_epochs: int
+    time_budget_s: float
+    batch_size: int
+    lr_halve_every: int
+    patience: int
+    augment: Mapping[str, float]
+    search: Mapping[str, Any]
+
+    def seed_list(self) -> list[int]:
+        """The seeds each model trains with: `seed` and the `seeds - 1` after it."""
+        return list(range(self.seed, self.seed + self.seeds))
+
+    def augmentation(self, step_s: float) -> Augment:
+        """The augmentations, with the time shift in steps of the training table."""
+        return Augment(self.augment["receiver_dropout"], self.augment["rssi_jitter_db"],
+                       int(round(self.augment["time_shift_s"] / step_s)))
