@@ -108,8 +108,8 @@ def test_metrics_of_a_model_trace_back_to_the_payloads(tiny_run):
     assert script["md5"] == lock_md5(root, f"train@{model}", "deps", script["path"])
     assert any(c["path"].startswith("src/visrssi/models/") for c in train["code"])
     params = {p["key"]: p["value"] for p in train["params"]}
-    assert params["train"] == lock_entry(root, f"train@{model}")["params"]["config.yaml"]["train"]
-    assert params["train"]["max_epochs"] == 2  # tests/configs/tiny.yaml
+    locked = lock_entry(root, f"train@{model}")["params"]["config.yaml"]
+    assert params["train.max_epochs"] == locked["train.max_epochs"] == 2  # tests/configs/tiny.yaml
     targets = train["cmd"].split(" -- ")[1].split("  # deps ")[0].split()
     assert sorted(targets) == sorted(o["path"] for o in train["outs"])  # Snakemake makes these
     assert report["git_revision"] == run(["git", "rev-parse", "HEAD"], root).stdout.strip()
