@@ -1,7 +1,8 @@
 """Sessions come and go, settings change: each tool reruns only what changed, and the two agree.
 
-One copy of the tiny build goes through the whole story, so the suite pays for a single extra
-session: slimmed to two models (through the local profile), a third session that `dvc repro` refuses
+One copy of the radio-only tiny build (tests/configs/radio.yaml: the story is about which jobs run,
+not about SfM) goes through the whole story, so the suite pays for a single extra session: slimmed
+from three models to two (through the local profile), a third session that `dvc repro` refuses
 before a sync, then added with Snakemake, removed again with DVC, a training setting changed with
 DVC, then pushed and pulled into a clone.
 Which jobs ran is read from the benchmark files Snakemake writes for every job, whichever tool
@@ -34,9 +35,9 @@ def set_config(root: Path, changes: dict) -> None:
 
 
 @pytest.fixture(scope="module")
-def story(tiny_run, tmp_path_factory) -> dict:
+def story(radio_run, tmp_path_factory) -> dict:
     base = tmp_path_factory.mktemp("incremental")
-    root = built_copy(tiny_run, base / "project")
+    root = built_copy(radio_run, base / "project")
     log: dict = {"root": root}
     sessions = len({j.session for j in dag(root) if j.session})
 

@@ -1,32 +1,15 @@
-"""Features on 1 and on 2 threads write the same database bytes (the tiny twin's s01), and the
-image ranking that picks the pairs to match does not change from call to call."""
+"""The image ranking that picks the pairs to match does not change from call to call (the tiny twin's
+s01). That features on one and on two threads write the same bytes is checked with the rest of the
+deterministic chain in tests/test_sfm_workflow.py."""
 
-import filecmp
 import shutil
-import sqlite3
 
 import pytest
 
 from visrssi.core import config
-from visrssi.sfm import features
 from visrssi.sfm.names import database_images
 from visrssi.sfm.retrieval import build_vocabulary, most_similar
-from visrssi.sfm.settings import FeatureSettings, MatchSettings
-
-
-@pytest.mark.e2e
-def test_features_on_one_and_two_threads_give_the_same_database_bytes(tiny_run, tmp_path):
-    cfg = config.load(tiny_run.path("config.yaml"))
-    raw, keyframes = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01/keyframes.parquet")
-    for threads in (1, 2):
-        features.main(raw_dir=raw, session="s01", keyframes_path=keyframes, database=tmp_path / f"{threads}.db",
-                      settings=FeatureSettings.from_config(cfg), num_threads=threads)
-    connection = sqlite3.connect(tmp_path / "1.db")
-    try:
-        assert connection.execute("SELECT COUNT(*) FROM descriptors").fetchone()[0] > 50
-    finally:
-        connection.close()
-    assert filecmp.cmp(tmp_path / "1.db", tmp_path / "2.db", shallow=False)
+from visrssi.sfm.settings import MatchSettings
 
 
 @pytest.mark.e2e

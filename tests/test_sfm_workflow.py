@@ -2,8 +2,11 @@
 
 import filecmp
 import json
+import re
+import sqlite3
 import subprocess
 import sys
+from contextlib import closing
 
 import numpy as np
 import pandas as pd
@@ -45,6 +48,13 @@ def test_tiny_twin_sessions_register_align_and_label_within_centimetres(tiny_run
     np.testing.assert_allclose(row[["x", "y", "z"]].to_numpy(float), centre)
 
 
+def job_threads(log: str, rule: str) -> set[int]:
+    """The threads each job of `rule` ran on, from Snakemake's job listing (`threads:` is left out
+    for one thread)."""
+    blocks = re.findall(rf"^(?:local)?rule {rule}:\n((?:    .*\n)*)", log, re.M)
+    return {int(m.group(1)) if (m := re.search(r"^    threads: (\d+)$", b, re.M)) else 1 for b in blocks}
+
+
 @pytest.mark.e2e
 def test_deterministic_sfm_repeats_the_workflow_to_the_byte(tiny_run, tmp_path):
     # The tiny run used sfm.deterministic (the default: match and map on one thread; features on
@@ -52,10 +62,13 @@ def test_deterministic_sfm_repeats_the_workflow_to_the_byte(tiny_run, tmp_path):
     # same database bytes and the same model, pose for pose.
     cfg = config.load(tiny_run.path("config.yaml"))
     assert cfg["sfm"]["deterministic"]
+    assert job_threads(tiny_run.result.stderr, "features") == {2}
     raw, built = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01")
     features.main(raw_dir=raw, session="s01", keyframes_path=built / "keyframes.parquet",
                   database=tmp_path / "features.db", settings=FeatureSettings.from_config(cfg), num_threads=1)
     assert filecmp.cmp(tmp_path / "features.db", built / "features.db", shallow=False)
+    with closing(sqlite3.connect(tmp_path / "features.db")) as connection:  # the same bytes of something
+        assert connection.execute("SELECT COUNT(*) FROM descriptors").fetchone()[0] > 50
     matching.main(features_db=tmp_path / "features.db", keyframes_path=built / "keyframes.parquet", session="s01",
                   database=tmp_path / "database.db", pairs_path=tmp_path / "pairs.txt",
                   settings=MatchSettings.from_config(cfg), num_threads=1)

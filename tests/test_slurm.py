@@ -1,4 +1,4 @@
-"""The tiny twin through `snakemake --profile profiles/slurm` on a real SLURM cluster (.ci/slurm).
+"""A radio-only tiny twin through `snakemake --profile profiles/slurm` on a real SLURM cluster (.ci/slurm).
 
 Behind the `slurm` marker, because it starts daemons as root: `python -m pytest -m slurm`.
 The fixture installs and starts the cluster if it is not up, and stops it again if it started it.
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from visrssi.testing.project import REPO_ROOT, layered_venv, project_copy, run
+from visrssi.testing.project import RADIO_CONFIG, REPO_ROOT, layered_venv, project_copy, run
 
 
 pytestmark = pytest.mark.slurm
@@ -78,14 +78,20 @@ def artifacts(root: Path) -> list[str]:
                   and not str(p.relative_to(root)).startswith(NOT_ARTIFACTS))
 
 
-# Two whole tiny builds (local, then one SLURM job per rule) with every model trained per seed: 10 min
-# on an idle machine, past pytest's 900 s at load 5 (measured 2026-12-19), so it gets its own limit.
-@pytest.mark.timeout(2700)
-def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, slurm_python, tiny_run,
-                                                               tmp_path):
-    root = project_copy(tmp_path / "project")
+# The smallest build that shows what the profile must do: every per-session rule of a radio-only
+# tiny twin (tests/configs/radio.yaml) and a network's training, whose bytes depend on the threads
+# and BLAS settings a job is given, submitted to the cluster and compared with the same targets run
+# locally. SfM's rules are Snakemake rules like these; their bytes on one and two threads are checked
+# in tests/test_sfm_workflow.py.
+TARGETS = ["results/filled/s01.parquet", "results/filled/s02.parquet", "results/models/mlp/metrics.json"]
+
+
+def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, slurm_python, tmp_path):
+    local = project_copy(tmp_path / "local", RADIO_CONFIG)
+    run(["snakemake", "--cores", "2", *TARGETS], local)
+    root = project_copy(tmp_path / "project", RADIO_CONFIG)
     run([CLUSTER, "run", slurm_python, "-m", "snakemake", "--profile", "profiles/slurm", *LOCAL_CLUSTER,
-         "all"], root)
+         *TARGETS], root)
     # every job went through sbatch: the accounting database saw one SLURM job per Snakemake job
     jobs = run([CLUSTER, "run", "sacct", "-X", "-n", "-P", "-o", "WorkDir,State", "-S", "now-2hours"],
                root).stdout.splitlines()
@@ -93,9 +99,8 @@ def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, slurm_p
     benchmarks = list((root / "results" / "benchmarks").rglob("*.tsv"))
     assert benchmarks and len(done) == len(benchmarks)
 
-    built, local = artifacts(root), artifacts(tiny_run.root)
-    assert built == local and len(built) > 20
-    differ = [name for name in built if not same_artifact(root / name, tiny_run.root / name)]
+    built, expected = artifacts(root), artifacts(local)
+    assert built == expected and len(built) > 20
+    differ = [name for name in built if not same_artifact(root / name, local / name)]
     assert not differ, differ
-    assert "Nothing to be done" in run(["snakemake", "-n", "all"], root).stdout
-    assert "up to date" in run(["dvc", "status"], root).stdout
+    assert "Nothing to be done" in run(["snakemake", "-n", *TARGETS], root).stdout

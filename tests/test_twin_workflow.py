@@ -5,22 +5,12 @@ import json
 import pandas as pd
 import pytest
 
-from visrssi.testing.project import project_copy, run
-
 
 pytestmark = pytest.mark.e2e
 
 
-@pytest.fixture(scope="module")
-def parsed_twin(tmp_path_factory):
-    """A fresh project copy on the tiny twin, built only as far as parse."""
-    root = project_copy(tmp_path_factory.mktemp("twin_parse"))
-    run(["snakemake", "--cores", "2", "results/parse/s01.json", "results/parse/s02.json"], root)
-    return root
-
-
-def test_twin_output_is_parsed_as_if_recorded(parsed_twin):
-    root = parsed_twin
+def test_twin_output_is_parsed_as_if_recorded(tiny_run):
+    root = tiny_run.root
     site = json.loads((root / "data" / "raw" / "site.json").read_text())
     for session in ("s01", "s02"):
         raw = root / "data" / "raw" / "sessions" / session

@@ -5,6 +5,7 @@ The tests and the benchmarks run the real Snakemake and DVC on such copies (neve
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -14,6 +15,8 @@ import venv
 from dataclasses import dataclass
 from pathlib import Path
 
+from filelock import FileLock
+
 from visrssi.core import config
 from visrssi.provenance import dvc_sync
 from visrssi.provenance.dag import loaded_workflow
@@ -22,6 +25,7 @@ from visrssi.provenance.dag import loaded_workflow
 REPO_ROOT = Path(__file__).resolve().parents[3]
 PROJECT_CONFIG = REPO_ROOT / "config.yaml"
 TINY_CONFIG = REPO_ROOT / "tests" / "configs" / "tiny.yaml"
+RADIO_CONFIG = REPO_ROOT / "tests" / "configs" / "radio.yaml"
 VENV_BIN = str(Path(sys.executable).parent)
 
 
@@ -37,8 +41,14 @@ def tool_env() -> dict:
 
 def run(command: list[str], cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
     result = subprocess.run(command, cwd=cwd, env=tool_env(), capture_output=True, text=True)
-    if check and result.returncode != 0:
-        raise AssertionError(f"{' '.join(command)} failed ({result.returncode}):\n"
+    if check:
+        succeeded(result)
+    return result
+
+
+def succeeded(result: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
+    if result.returncode != 0:
+        raise AssertionError(f"{' '.join(result.args)} failed ({result.returncode}):\n"
                              f"{result.stdout[-4000:]}\n{result.stderr[-6000:]}")
     return result
 
@@ -81,6 +91,18 @@ class WorkflowRun:
 
     def path(self, relative: str) -> Path:
         return self.root / relative
+
+
+def shared_build(shared_dir: Path, name: str, config: Path) -> WorkflowRun:
+    """`snakemake --cores 2 all` on a fresh copy with `config`, once per test run however many
+    pytest processes (xdist workers) share `shared_dir`: the first to ask builds it under a lock, the
+    others wait for it and read the same build and its recorded output."""
+    root, record = shared_dir / name, shared_dir / f"{name}.json"
+    with FileLock(shared_dir / f"{name}.lock"):
+        if not record.exists():
+            result = run(["snakemake", "--cores", "2", "all"], project_copy(root, config), check=False)
+            record.write_text(json.dumps(vars(result)))
+    return WorkflowRun(root=root, result=succeeded(subprocess.CompletedProcess(**json.loads(record.read_text()))))
 
 
 def built_copy(built: WorkflowRun, dest: Path) -> Path:
