@@ -5,7 +5,7 @@ import yaml
 from snakemake.cli import get_argument_parser
 
 from visrssi.provenance import dag
-from visrssi.testing.project import REPO_ROOT
+from visrssi.testing.project import REPO_ROOT, project_copy, run
 
 
 PROFILES = sorted((REPO_ROOT / "profiles").glob("*/config.yaml"))
@@ -34,3 +34,15 @@ def test_profile_keys_are_snakemake_options(profile):
     options = get_argument_parser()._option_string_actions
     keys = yaml.safe_load(profile.read_text())
     assert keys and not [k for k in keys if f"--{k}" not in options]
+
+
+def test_the_slurm_profiles_groups_name_rules_and_form_a_dag(tmp_path):
+    # A group may not hold jobs on both sides of a job outside it (Snakemake refuses the DAG): the
+    # SfM jobs lie between a session's two groups, so the full tiny twin's DAG must plan with them.
+    groups = yaml.safe_load((REPO_ROOT / "profiles" / "slurm" / "config.yaml").read_text())["groups"]
+    with dag.loaded_workflow(REPO_ROOT) as workflow:
+        rules = {rule.name for rule in workflow.rules}
+    assert groups and {entry.split("=")[0] for entry in groups} <= rules
+    root = project_copy(tmp_path / "project")
+    planned = run(["snakemake", "-n", "--executor", "dryrun", "--groups", *groups, "--", "all"], root).stdout
+    assert planned.count("Group job session_raw") == planned.count("Group job session_labels") == 2

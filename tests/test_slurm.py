@@ -15,6 +15,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+import yaml
 
 from visrssi.testing.project import RADIO_CONFIG, REPO_ROOT, layered_venv, project_copy, run
 
@@ -72,6 +73,12 @@ def slurm_python(tmp_path_factory) -> str:
     return str(python)
 
 
+def profile_groups() -> dict[str, str]:
+    """Each grouped rule's group, from the SLURM profile's `groups` (RULE=GROUP)."""
+    listed = yaml.safe_load((REPO_ROOT / "profiles" / "slurm" / "config.yaml").read_text())["groups"]
+    return dict(entry.split("=") for entry in listed)
+
+
 def artifacts(root: Path) -> list[str]:
     return sorted(str(p.relative_to(root)) for top in ("data", "results") for p in (root / top).rglob("*")
                   if p.is_file() and p.name != TIMINGS
@@ -92,12 +99,16 @@ def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, slurm_p
     root = project_copy(tmp_path / "project", RADIO_CONFIG)
     run([CLUSTER, "run", slurm_python, "-m", "snakemake", "--profile", "profiles/slurm", *LOCAL_CLUSTER,
          *TARGETS], root)
-    # every job went through sbatch: the accounting database saw one SLURM job per Snakemake job
+    # every job went through sbatch, a session's grouped jobs as one submission per group: the
+    # accounting database saw one completed SLURM job per group of a session and per other job
     jobs = run([CLUSTER, "run", "sacct", "-X", "-n", "-P", "-o", "WorkDir,State", "-S", "now-2hours"],
                root).stdout.splitlines()
     done = [line for line in jobs if line.startswith(f"{root}|") and line.endswith("|COMPLETED")]
-    benchmarks = list((root / "results" / "benchmarks").rglob("*.tsv"))
-    assert benchmarks and len(done) == len(benchmarks)
+    groups = profile_groups()
+    ran = [(p.parent.name, p.stem) for p in (root / "results" / "benchmarks").rglob("*.tsv")]
+    grouped = {(groups[rule], session) for rule, session in ran if rule in groups}
+    assert len(grouped) == 2 * 2  # two groups in each of the two sessions
+    assert len(done) == len(grouped) + sum(rule not in groups for rule, _ in ran)
 
     built, expected = artifacts(root), artifacts(local)
     assert built == expected and len(built) > 20

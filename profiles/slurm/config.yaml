@@ -18,3 +18,19 @@ default-resources:
 #   map:
 #     mem_mb: 16000
 #     runtime: 240
+# A session's short jobs go to the cluster as one submission each, not one per job (Snakemake job
+# groups; a group runs one job after another on one node). Two groups, because the SfM jobs (features,
+# match, map), which stay their own submissions, lie between them: the jobs before SfM, and those from
+# the alignment on. Training and the cross-session jobs stay their own too.
+groups:
+  - twin_session=session_raw
+  - parse=session_raw
+  - filter=session_raw
+  - keyframes=session_raw
+  - align=session_labels
+  - poses=session_labels
+  - audit=session_labels
+  - window=session_labels
+  - interpolate=session_labels
+  - report_audit=session_labels
+  - report_trajectory=session_labels
