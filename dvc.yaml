@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 7db232c50007'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps e2283b2cfee7'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -37,6 +37,7 @@ stages:
       - src/visrssi/models/evaluate.py
       - src/visrssi/models/folder.py
       - src/visrssi/models/fused_lstm.py
+      - src/visrssi/models/job.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
       - src/visrssi/models/regressors.py
@@ -571,7 +572,9 @@ stages:
       - src/visrssi/parse/writer.py
       params:
       - config.yaml:
-        - parse
+        - parse.rssi_max_dbm
+        - parse.rssi_min_dbm
+        - parse.session_slack_s
       outs:
       - results/readings/${item}.parquet:
           persist: true
@@ -859,7 +862,10 @@ stages:
     - src/visrssi/dataset/split.py
     params:
     - config.yaml:
-      - split
+      - split.block_s
+      - split.fractions
+      - split.method
+      - split.seed
     outs:
     - results/dataset/split/train.parquet:
         persist: true
@@ -933,7 +939,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 7db232c50007'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps e2283b2cfee7'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -958,6 +964,7 @@ stages:
       - src/visrssi/models/evaluate.py
       - src/visrssi/models/folder.py
       - src/visrssi/models/fused_lstm.py
+      - src/visrssi/models/job.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
       - src/visrssi/models/regressors.py
@@ -1116,7 +1123,8 @@ stages:
       params:
       - config.yaml:
         - interpolate.max_gap_s
-        - window
+        - window.agg
+        - window.seconds
       outs:
       - results/windows/${item}.parquet:
           persist: true

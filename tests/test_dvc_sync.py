@@ -33,8 +33,8 @@ def test_drift_is_detected(tmp_path):
     root = project_copy(tmp_path)
     assert dvc_sync.sync(check=True, root=root)
     rules = root / "workflow" / "rules" / "parse.smk"
-    rules.write_text(rules.read_text().replace('settings=settings("parse")',
-                                               'settings=settings("parse", "train")'))
+    rules.write_text(rules.read_text().replace('settings=settings_of(ParseSettings)',
+                                               'settings=settings_of(ParseSettings, TwinSiteSettings)'))
     assert not dvc_sync.sync(check=True, root=root)
     result = run([shutil.which("visrssi") or "visrssi", "dvc-sync", "--check"], root, check=False)
     assert result.returncode == 1 and "out of step" in result.stderr

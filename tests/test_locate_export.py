@@ -11,11 +11,9 @@ from visrssi.dataset import normalize
 from visrssi.locate.export import INPUT, export_onnx
 from visrssi.locate.model import LocatingModel
 from visrssi.models.catalogue import MODEL_FILES, NEURAL
-from visrssi.models.evaluate import EvaluateSettings
-from visrssi.models.folder import ModelFolderError, input_keys, inputs_from_rule
+from visrssi.models.folder import ModelFolderError
+from visrssi.models.job import ModelJob
 from visrssi.models.run import main
-from visrssi.models.settings import TrainSettings, settings_from_config
-from visrssi.models.tracking import TrackSettings
 from visrssi.testing.models_toy import write_toy_dataset
 
 DEFAULTS = config.validate({"train": {"max_epochs": 1}})
@@ -28,9 +26,7 @@ def dataset(tmp_path_factory):
 
 def trained(name, dataset, folder) -> LocatingModel:
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
-    main(name, settings_from_config(name, DEFAULTS), TrainSettings.from_config(DEFAULTS),
-         EvaluateSettings.from_config(DEFAULTS), TrackSettings.from_config(DEFAULTS), dataset, outputs,
-         input_settings=inputs_from_rule(config.select(DEFAULTS, *input_keys(DEFAULTS))))
+    main(ModelJob.from_config(DEFAULTS, name), dataset, outputs)
     return LocatingModel(folder)
 
 

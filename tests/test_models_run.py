@@ -9,11 +9,9 @@ import torch
 
 from visrssi.core import config
 from visrssi.models.catalogue import MODEL_FILES, MODELS
-from visrssi.models.evaluate import EvaluateSettings
+from visrssi.models.job import ModelJob
 from visrssi.models.run import load_localiser, main
 from visrssi.models.sequences import build_windows
-from visrssi.models.settings import TrainSettings, settings_from_config
-from visrssi.models.tracking import TrackSettings
 from visrssi.models.train import predict
 from visrssi.testing.models_toy import write_toy_dataset
 
@@ -27,9 +25,7 @@ def dataset(tmp_path_factory):
 
 def run(name, dataset, folder, **kwargs):
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
-    metrics = main(name, settings_from_config(name, DEFAULTS), TrainSettings.from_config(DEFAULTS),
-                   EvaluateSettings.from_config(DEFAULTS), TrackSettings.from_config(DEFAULTS), dataset, outputs,
-                   **kwargs)
+    metrics = main(ModelJob.from_config(DEFAULTS, name), dataset, outputs, **kwargs)
     return metrics, outputs
 
 
@@ -90,8 +86,7 @@ def test_seeds_give_their_mean_spread_and_ensemble(dataset, tmp_path):
     # The averaged estimates are never further from the truth than the seeds are on average.
     assert metrics["ensemble"]["test"]["mean_m"] <= seeds["test"]["mean_m"] + 1e-4
     one = config.validate({"train": {"max_epochs": 2, "seeds": 1}})
-    single = main("mlp", settings_from_config("mlp", one), TrainSettings.from_config(one),
-                  EvaluateSettings.from_config(one), TrackSettings.from_config(one), dataset,
+    single = main(ModelJob.from_config(one, "mlp"), dataset,
                   {key: tmp_path / "one" / file for key, file in MODEL_FILES.items()})
     assert single["test"] == metrics["test"] and "seeds" not in single and "ensemble" not in single
 

@@ -12,10 +12,9 @@ import torch
 from visrssi.core import config
 from visrssi.models import search
 from visrssi.models.catalogue import MODEL_FILES
-from visrssi.models.evaluate import EvaluateSettings
+from visrssi.models.job import ModelJob
 from visrssi.models.run import main
 from visrssi.models.settings import Augment, TrainSettings, settings_from_config
-from visrssi.models.tracking import TrackSettings
 from visrssi.models.train import augmented
 from visrssi.testing.models_toy import write_toy_dataset
 
@@ -30,8 +29,7 @@ def dataset(tmp_path_factory):
 def run(name, dataset, folder, overrides=SEARCH):
     settings = config.validate(overrides)
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
-    metrics = main(name, settings_from_config(name, settings), TrainSettings.from_config(settings),
-                   EvaluateSettings.from_config(settings), TrackSettings.from_config(settings), dataset, outputs)
+    metrics = main(ModelJob.from_config(settings, name), dataset, outputs)
     return metrics, outputs
 
 

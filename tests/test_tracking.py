@@ -9,11 +9,9 @@ from visrssi.testing.models_toy import write_toy_dataset
 from visrssi.core import config
 from visrssi.locate.live import LiveLocator
 from visrssi.locate.model import LocatingModel
-from visrssi.models.folder import input_keys, inputs_from_rule
 from visrssi.models.catalogue import MODEL_FILES
-from visrssi.models.evaluate import EvaluateSettings
+from visrssi.models.job import ModelJob
 from visrssi.models.run import main
-from visrssi.models.settings import TrainSettings, settings_from_config
 from visrssi.models.tracking import Tracker, TrackSettings, crosses_wall, track, wall_segments
 
 SETTINGS = TrackSettings.from_config(config.validate({}))
@@ -75,10 +73,8 @@ def test_a_model_trained_with_tracking_on_gives_the_locator_a_tracker_that_knows
     for enabled in (False, True):
         settings = config.validate({"track": {"enabled": enabled}})
         folder = folders[enabled] = tmp_path / str(enabled)
-        metrics = main("knn", settings_from_config("knn", settings), TrainSettings.from_config(settings),
-                       EvaluateSettings.from_config(settings), TrackSettings.from_config(settings),
-                       dataset, {key: folder / file for key, file in MODEL_FILES.items()},
-                       input_settings=inputs_from_rule(config.select(settings, *input_keys(settings))))
+        metrics = main(ModelJob.from_config(settings, "knn"), dataset,
+                       {key: folder / file for key, file in MODEL_FILES.items()})
         assert metrics["tracked"]["val"]["mean_m"] > 0
     assert LocatingModel(folders[False]).tracker(seed=0) is None
     tracker = LocatingModel(folders[True]).tracker(seed=0)

@@ -1,7 +1,6 @@
 # Helpers for the rule files (config validation, session listing, the final targets).
 
 import sys
-from functools import partial
 
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
@@ -10,10 +9,6 @@ from visrssi.core import config as visrssi_config
 from visrssi.provenance import dvc_lock, dvc_sync
 from visrssi.provenance.code_deps import add_code_inputs
 from visrssi.contract.sessions import SESSION_ID, SessionListSettings, session_ids
-from visrssi.models.evaluate import EvaluateSettings
-from visrssi.models.folder import input_keys
-from visrssi.models.settings import SETTINGS_CLASSES, TrainSettings, model_section
-from visrssi.models.tracking import TrackSettings
 
 min_version("9.27")
 
@@ -32,16 +27,12 @@ if not SESSIONS:
     )
 
 
-# `params: settings=settings("sfm", "twin.seed")` hands a rule exactly the config keys it reads;
-# Snakemake reruns on their change and the DVC generator lists them as the stage's params.
-settings = partial(visrssi_config.select, config)
-
-
-def model_job_keys(model):
-    """What a job of `model` reads: its own settings, training, tracking, evaluation, and the input
-    sections its settings.json records."""
-    return [*SETTINGS_CLASSES[model].config_keys(model_section(model)), *TrainSettings.config_keys(),
-            *TrackSettings.config_keys(), *EvaluateSettings.config_keys(), *input_keys(config)]
+# `params: settings=settings_of(WindowSettings)` hands a rule exactly the config keys its script's
+# settings classes read (Class.rule_keys); Snakemake reruns on their change and the DVC generator
+# lists them as the stage's params.
+def settings_of(*classes, **wildcards):
+    keys = (key for settings_class in classes for key in settings_class.rule_keys(config, wildcards))
+    return visrssi_config.select(config, *dict.fromkeys(keys))
 
 
 def per_session(pattern):

@@ -2,6 +2,10 @@
 # tables, the paper-format CSV, statistics and the report plots.
 
 from visrssi.dataset.contract import SPLITS
+from visrssi.dataset.export import ExportSettings
+from visrssi.dataset.interpolate import InterpolateSettings
+from visrssi.dataset.split import SplitSettings
+from visrssi.dataset.window import WindowSettings
 
 DATASET = "results/dataset"
 # Unnormalised split tables (the split rule's output), then the normalised ones models read.
@@ -26,7 +30,7 @@ rule window:
     output:
         windows="results/windows/{session}.parquet",
     params:
-        settings=settings("window", "interpolate.max_gap_s"),
+        settings=settings_of(WindowSettings),
     log:
         "results/logs/window/{session}.log",
     benchmark:
@@ -48,7 +52,7 @@ rule interpolate:
         filled="results/filled/{session}.parquet",
         report="results/interpolate/{session}.json",
     params:
-        settings=settings("interpolate.max_gap_s"),
+        settings=settings_of(InterpolateSettings),
     log:
         "results/logs/interpolate/{session}.log",
     benchmark:
@@ -70,7 +74,7 @@ rule split:
         **SPLIT_TABLES,
         report=f"{DATASET}/split.json",
     params:
-        settings=settings("split"),
+        settings=settings_of(SplitSettings),
     log:
         "results/logs/split/split.log",
     benchmark:
@@ -91,8 +95,6 @@ rule normalize:
     output:
         **DATASET_TABLES,
         norm=f"{DATASET}/norm.json",
-    params:
-        settings=settings(),
     log:
         "results/logs/normalize/normalize.log",
     benchmark:
@@ -118,7 +120,7 @@ rule export:
         test=f"{DATASET}/csv/test.csv",
         stats=f"{DATASET}/stats.json",
     params:
-        settings=settings("window.seconds"),
+        settings=settings_of(ExportSettings),
     log:
         "results/logs/export/export.log",
     benchmark:

@@ -11,7 +11,7 @@ rule filter:
     output:
         filtered="results/filtered/{session}.parquet",
     params:
-        settings=settings(*FilterSettings.config_keys(config["filter"]["method"])),
+        settings=settings_of(FilterSettings),
     log:
         "results/logs/filter/{session}.log",
     benchmark:

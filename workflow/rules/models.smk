@@ -2,6 +2,7 @@
 # train the ablation model on growing shares of the training data.
 
 from visrssi.models.catalogue import MODEL_FILES, MODELS
+from visrssi.models.job import ModelJob
 
 ABLATION_MODEL = config["evaluate"]["ablation_model"]
 ENABLED_MODELS = [name for name in MODELS if config["models"][name]["enabled"]]
@@ -27,7 +28,7 @@ rule train:
     output:
         **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
     params:
-        settings=lambda wildcards: settings(*model_job_keys(wildcards.model)),
+        settings=lambda wildcards: settings_of(ModelJob, model=wildcards.model),
     log:
         "results/logs/train/{model}.log",
     benchmark:
@@ -50,7 +51,7 @@ rule ablation:
     output:
         **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},
     params:
-        settings=settings(*model_job_keys(ABLATION_MODEL), "evaluate.ablation_model"),
+        settings=settings_of(ModelJob),
     log:
         "results/logs/ablation/train_{percent}.log",
     benchmark:

@@ -1,3 +1,6 @@
+from visrssi.parse import ParseSettings
+
+
 rule parse:
     input:
         payloads=f"{RAW}/sessions/{{session}}/payloads.jsonl",
@@ -9,7 +12,7 @@ rule parse:
         images="results/images/{session}.parquet",
         report="results/parse/{session}.json",
     params:
-        settings=settings("parse"),
+        settings=settings_of(ParseSettings),
     log:
         "results/logs/parse/{session}.log",
     benchmark:

@@ -2,6 +2,7 @@
 # `snakemake --report` entries.
 
 from visrssi.dataset.filters import FilterComparisonSettings
+from visrssi.report.tables import AblationSettings, ModelTableSettings
 from visrssi.trajectory.labels import TrajectorySettings
 
 REPORT = "results/report"
@@ -38,7 +39,7 @@ rule report_models:
             labels={"figure": "REC curves"},
         ),
     params:
-        settings=settings("models"),
+        settings=settings_of(ModelTableSettings),
     log:
         "results/logs/report_models/report_models.log",
     benchmark:
@@ -71,7 +72,7 @@ rule report_ablation:
             labels={"figure": "training-size ablation"},
         ),
     params:
-        settings=settings("evaluate.ablation_model"),
+        settings=settings_of(AblationSettings),
     log:
         "results/logs/report_ablation/report_ablation.log",
     benchmark:
@@ -94,7 +95,7 @@ rule report_training_size:
     output:
         note=f"{REPORT}/training_size.rst",
     params:
-        settings=settings("evaluate.ablation_model"),
+        settings=settings_of(AblationSettings),
     log:
         "results/logs/report_training_size/report_training_size.log",
     benchmark:
@@ -123,7 +124,7 @@ rule report_trajectory:
             labels={"session": "{session}", "figure": "trajectory"},
         ),
     params:
-        settings=settings(*TrajectorySettings.config_keys()),
+        settings=settings_of(TrajectorySettings),
     log:
         "results/logs/report_trajectory/{session}.log",
     benchmark:
@@ -188,7 +189,7 @@ rule report_filters:
             labels={"figure": "one series, each filter"},
         ),
     params:
-        settings=settings(*FilterComparisonSettings.config_keys()),
+        settings=settings_of(FilterComparisonSettings),
     log:
         "results/logs/report_filters/report_filters.log",
     benchmark:

@@ -26,7 +26,7 @@ rule keyframes:
     output:
         keyframes=f"{SFM}/keyframes.parquet",
     params:
-        settings=settings(*KeyframeSettings.config_keys()),
+        settings=settings_of(KeyframeSettings),
     log:
         "results/logs/keyframes/{session}.log",
     benchmark:
@@ -50,7 +50,7 @@ rule features:
     output:
         database=f"{SFM}/features.db",
     params:
-        settings=settings(*FeatureSettings.config_keys()),
+        settings=settings_of(FeatureSettings),
     log:
         "results/logs/features/{session}.log",
     benchmark:
@@ -73,7 +73,7 @@ rule match:
         database=f"{SFM}/database.db",
         pairs=f"{SFM}/pairs.txt",
     params:
-        settings=settings(*MatchSettings.config_keys()),
+        settings=settings_of(MatchSettings),
     log:
         "results/logs/match/{session}.log",
     benchmark:
@@ -100,7 +100,7 @@ rule map:
     params:
         # sfm.fallback judges a model by the alignment's check, and by the gaps the poses step
         # can bridge, so map reads those settings too (MapSettings).
-        settings=settings(*MapSettings.config_keys()),
+        settings=settings_of(MapSettings),
     log:
         "results/logs/map/{session}.log",
     benchmark:
@@ -124,7 +124,7 @@ rule align:
         aligned=directory(f"{SFM}/aligned"),
         report="results/align/{session}.json",
     params:
-        settings=settings(*AlignSettings.config_keys()),
+        settings=settings_of(AlignSettings),
     log:
         "results/logs/align/{session}.log",
     benchmark:
@@ -150,7 +150,7 @@ rule poses:
     output:
         poses="results/poses/{session}.parquet",
     params:
-        settings=settings(*PoseSettings.config_keys()),
+        settings=settings_of(PoseSettings),
     log:
         "results/logs/poses/{session}.log",
     benchmark:
@@ -174,7 +174,7 @@ rule audit:
         summary=f"{SFM}/audit.json",
         errors=f"{SFM}/audit.parquet",
     params:
-        settings=settings(*TrajectorySettings.config_keys()),
+        settings=settings_of(TrajectorySettings),
     log:
         "results/logs/audit/{session}.log",
     benchmark:

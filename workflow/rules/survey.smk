@@ -1,6 +1,11 @@
 # Know the dataset (docs/coverage.md): coverage on the floor plan, drift of the radio map between
 # sessions, where the models fail and where to survey next, and the dataset card.
 
+from visrssi.dataset.card import CardSettings
+from visrssi.dataset.drift import DriftSettings
+from visrssi.survey.coverage import CoverageSettings
+from visrssi.survey.waypoints import SurveySettings
+
 SURVEY = "results/survey"
 # The card reads the SfM audits where the labels were audited against truth or a trajectory.
 CARD_AUDITS = [f"results/sfm/{s}/audit.json" for s in audited_sessions()]
@@ -35,7 +40,7 @@ rule drift:
             labels={"figure": "drift between sessions"},
         ),
     params:
-        settings=settings("drift"),
+        settings=settings_of(DriftSettings),
     log:
         "results/logs/drift/drift.log",
     benchmark:
@@ -63,7 +68,7 @@ rule coverage:
             labels={"figure": "coverage"},
         ),
     params:
-        settings=settings("coverage"),
+        settings=settings_of(CoverageSettings),
     log:
         "results/logs/coverage/coverage.log",
     benchmark:
@@ -100,7 +105,7 @@ rule survey:
             labels={"figure": "next survey"},
         ),
     params:
-        settings=settings("coverage", "survey"),
+        settings=settings_of(CoverageSettings, SurveySettings),
         models=ENABLED_MODELS,
     log:
         "results/logs/survey/survey.log",
@@ -129,8 +134,7 @@ rule dataset_card:
     output:
         card=f"{DATASET}/README.md",
     params:
-        settings=settings("source", "poses.source", "window.seconds", "coverage.cell_m", "drift.cell_m",
-                          "drift.significance"),
+        settings=settings_of(CardSettings),
     log:
         "results/logs/dataset_card/dataset_card.log",
     benchmark:

@@ -12,7 +12,7 @@ if config["source"] == "twin":
             reference_images=directory(f"{RAW}/reference/images"),
             locations=f"{RAW}/reference/locations.txt",
         params:
-            settings=settings(*TwinSiteSettings.config_keys()),
+            settings=settings_of(TwinSiteSettings),
         log:
             "results/logs/twin_site/twin_site.log",
         benchmark:
@@ -35,7 +35,7 @@ if config["source"] == "twin":
             rssi_truth=f"{RAW}/truth/rssi/{{session}}.parquet",
             changes_truth=f"{RAW}/truth/changes/{{session}}.json",
         params:
-            settings=settings(*TwinSessionSettings.config_keys()),
+            settings=settings_of(TwinSessionSettings),
         log:
             "results/logs/twin_session/{session}.log",
         benchmark:

@@ -6,6 +6,7 @@
         seconds: float                                     # reads window.seconds
         max_gap_s: float = config_key("interpolate.max_gap_s")
 
+    settings=settings_of(WindowSettings)                    # the rule's param (common.smk)
     WindowSettings.from_selected(snakemake.params.settings)   # in the rule's script
     WindowSettings.from_config(config)                       # anywhere else, from a whole config
 
@@ -62,6 +63,13 @@ class StepSettings:
         return list(dict.fromkeys(key for keys in cls._field_keys(section).values() for key in keys))
 
     @classmethod
+    def rule_keys(cls, config: Mapping[str, Any], wildcards: Mapping[str, str] | None = None) -> list[str]:
+        """The keys a rule selects for this class under a whole validated `config` and a job's
+        `wildcards`: its config_keys, unless what it reads depends on a value (the filter reads
+        only the chosen method's block)."""
+        return cls.config_keys()
+
+    @classmethod
     def _field_keys(cls, section: str | None) -> dict[str, list[str]]:
         section = section or cls.section
         prefix = f"{section}." if section else ""
@@ -79,4 +87,5 @@ class StepSettings:
     @classmethod
     def from_config(cls, config: Mapping[str, Any], section: str | None = None):
         """From a whole validated config (tests, benchmarks, the command line)."""
-        return cls.from_selected(select(config, *cls.config_keys(section)), section)
+        keys = cls.config_keys(section) if section else cls.rule_keys(config)
+        return cls.from_selected(select(config, *keys), section)

@@ -20,7 +20,6 @@ import pandas as pd
 from filterpy.kalman import KalmanFilter
 from scipy import signal
 
-from visrssi.core.config import select
 from visrssi.core.settings import StepSettings, config_key, lookup
 from visrssi.dataset.io import write_table
 
@@ -58,8 +57,15 @@ class FilterSettings(StepSettings):
     max_gap_s: float = config_key("interpolate.max_gap_s")
 
     @classmethod
-    def config_keys(cls, method: str) -> list[str]:
-        """The keys the filter rule selects for `method` (what the step reads depends on it)."""
+    def config_keys(cls, section: str | None = None) -> list[str]:
+        """Every key the step may read: the method, the gap, and each method's block."""
+        return ["filter.method", "interpolate.max_gap_s", "filter.causal",
+                *(f"filter.{method}" for method in METHODS if method != "none")]
+
+    @classmethod
+    def rule_keys(cls, config: Mapping[str, Any], wildcards: Mapping[str, str] | None = None) -> list[str]:
+        """The keys the step reads under `config`'s method: method none reads no block and is causal."""
+        method = lookup(config, "filter.method", cls.__name__)
         return ["filter.method", "interpolate.max_gap_s"] + (
             [] if method == "none" else ["filter.causal", f"filter.{method}"])
 
@@ -71,10 +77,6 @@ class FilterSettings(StepSettings):
             return cls(method=method, causal=True, params=None, max_gap_s=max_gap_s)
         return cls(method=method, causal=bool(value("filter.causal")), params=value(f"filter.{method}"),
                    max_gap_s=max_gap_s)
-
-    @classmethod
-    def from_config(cls, config: Mapping[str, Any], section: str | None = None) -> FilterSettings:
-        return cls.from_selected(select(config, *cls.config_keys(config["filter"]["method"])))
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 `visrssi locate` and the live positions replay a model from its own folder (model.pt + settings.json),
 never from the current config.yaml, so a model trained under another config still locates right.
-The Snakefile calls input_keys, which asks the filter step for the keys its rule selects.
+A model job's keys (models/job.py) include input_keys, which asks the filter step for the keys its
+rule selects.
 """
 
 from __future__ import annotations
@@ -30,11 +31,8 @@ class ModelFolderError(ValueError):
 def input_keys(config: Mapping[str, Any]) -> tuple[str, ...]:
     """The dotted config keys the train rule selects for settings.json: the input sections, and of
     the filter only its method and the chosen method's parameters, as the filter rule selects them."""
-    keys = INPUT_SETTINGS
-    if "filter" in config:
-        keys += tuple(key for key in FilterSettings.config_keys(config["filter"]["method"])
-                      if key.partition(".")[0] not in INPUT_SETTINGS)
-    return keys
+    return INPUT_SETTINGS + tuple(key for key in FilterSettings.rule_keys(config)
+                                  if key.partition(".")[0] not in INPUT_SETTINGS)
 
 
 def inputs_from_rule(settings: Mapping[str, Any]) -> dict:

@@ -14,7 +14,7 @@ import logging
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 import pandas as pd
@@ -24,8 +24,9 @@ from visrssi.contract.site import load_site
 from visrssi.dataset import normalize
 from visrssi.models import folder as recorded
 from visrssi.models import nets, search, seeds, tracking
-from visrssi.models.evaluate import EvaluateSettings, error_metrics, euclidean_errors, predictions_table, rec_curve
+from visrssi.models.evaluate import error_metrics, euclidean_errors, predictions_table, rec_curve
 from visrssi.models.regressors import SKLEARN_MODELS, build_regressor, training_subset
+from visrssi.models.job import ModelJob
 from visrssi.models.seeds import SeedRun
 from visrssi.models.settings import (GaussianProcessSettings, GeometricSettings, KNNSettings, ModelSettings,
                                      NetSettings, RandomForestSettings, TrainSettings)
@@ -211,12 +212,11 @@ def evaluation_blocks(fitted: Fitted, track_settings: TrackSettings, walls: np.n
     return blocks, {"measurement_sd_m": sds[0].tolist(), "settings": dataclasses.asdict(track_settings)}
 
 
-def main(name: str, settings: ModelSettings, training: TrainSettings, evaluation: EvaluateSettings,
-         track_settings: TrackSettings, dataset: Mapping[str, Path | str], outputs: Mapping[str, Path | str],
-         threads: int = 1, train_percent: float = 100, input_settings: Mapping[str, Any] | None = None) -> dict:
-    """Fit model `name` with its `models.<name>` settings and write outputs["model"], ["metrics"], ["timing"],
-    ["predictions"], ["rec"], and ["settings"] with `input_settings` (the sections that shaped the input,
-    recorded.inputs_from_rule)."""
+def main(job: ModelJob, dataset: Mapping[str, Path | str], outputs: Mapping[str, Path | str],
+         threads: int = 1, train_percent: float = 100) -> dict:
+    """Fit model `job.name` with its `models.<name>` settings and write outputs["model"], ["metrics"],
+    ["timing"], ["predictions"], ["rec"], and ["settings"] with the job's input sections."""
+    name, settings, training = job.name, job.model, job.training
     started = time.perf_counter()
     splits = Splits.read(dataset["train"], dataset["val"], dataset["test"], train_percent)
     if name == "knn":
@@ -232,7 +232,7 @@ def main(name: str, settings: ModelSettings, training: TrainSettings, evaluation
     errors = euclidean_errors(fitted.predicted, fitted.test.labels)
     site = load_site(dataset["site"])
     walls = tracking.wall_segments(site.floor_plan.walls if site.floor_plan else ())
-    blocks, tracker = evaluation_blocks(fitted, track_settings, walls)
+    blocks, tracker = evaluation_blocks(fitted, job.tracking, walls)
     metrics = {"model": name, "train_percent": train_percent, "test": error_metrics(errors), **fitted.details,
                **blocks}
     timing = {**fitted.timing, "job_seconds": round(time.perf_counter() - started, 3)}
@@ -246,9 +246,9 @@ def main(name: str, settings: ModelSettings, training: TrainSettings, evaluation
     Path(outputs["timing"]).write_text(json.dumps(timing, indent=2, sort_keys=True) + "\n")
     predictions_table(fitted.test.keys, fitted.test.labels, fitted.predicted).to_parquet(
         outputs["predictions"], index=False)
-    rec_curve(errors, evaluation.rec_step_m).to_csv(outputs["rec"], index=False)
+    rec_curve(errors, job.evaluation.rec_step_m).to_csv(outputs["rec"], index=False)
     if "settings" in outputs:
-        recorded.write(recorded.model_settings(name, fitted.settings, input_settings or {}, step_seconds(splits.train),
+        recorded.write(recorded.model_settings(name, fitted.settings, job.inputs, step_seconds(splits.train),
                                                dataset["norm"], dataset["site"]), outputs["settings"])
     log.info("%s: test %s", name, metrics["test"])
     return metrics
