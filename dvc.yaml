@@ -161,7 +161,7 @@ stages:
           persist: true
   coverage:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules coverage -- results/dataset/coverage.csv
-      results/report/coverage.png  # deps 9123b96b321e'
+      results/report/coverage.png  # deps a28642013a8e'
     deps:
     - data/raw/site.json
     - results/dataset/split/test.parquet
@@ -181,6 +181,7 @@ stages:
     - src/visrssi/dataset/plots.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
     outs:
     - results/dataset/coverage.csv:
@@ -247,7 +248,7 @@ stages:
         persist: true
   drift:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_sessions.csv
-      results/survey/drift.json results/report/drift.png  # deps 7f5ef9af2d57'
+      results/survey/drift.json results/report/drift.png  # deps 191d7ca3eec7'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -266,7 +267,8 @@ stages:
     - src/visrssi/dataset/plots.py
     - src/visrssi/dataset/split.py
     - src/visrssi/survey/__init__.py
-    - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/drift.py
+    - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
     outs:
     - results/survey/drift_sessions.csv:
@@ -623,7 +625,7 @@ stages:
           persist: true
   report_ablation:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_ablation -- results/report/ablation.csv
-      results/report/ablation.md results/report/ablation.png  # deps ec1111042a94'
+      results/report/ablation.md results/report/ablation.png  # deps 4a1891cdf36a'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
@@ -638,6 +640,7 @@ stages:
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/report/__init__.py
+    - src/visrssi/report/ablation.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
     outs:
@@ -653,7 +656,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_audit -- results/report/audit/${item}.png  #
-        deps 21052fb7da44'
+        deps ca83808324ec'
       deps:
       - results/sfm/${item}/audit.json
       - results/sfm/${item}/audit.parquet
@@ -673,6 +676,7 @@ stages:
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/report/__init__.py
+      - src/visrssi/report/audit.py
       - src/visrssi/report/labels.py
       - src/visrssi/report/plots.py
       - src/visrssi/sfm/__init__.py
@@ -731,7 +735,7 @@ stages:
         persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps d4aac8e1bebc'
+      results/report/models.md results/report/rec_curves.png  # deps f92919e0b9a8'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
@@ -766,6 +770,7 @@ stages:
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/report/__init__.py
+    - src/visrssi/report/comparison.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
     params:
@@ -878,7 +883,7 @@ stages:
   survey:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules survey -- results/survey/cell_errors.csv
       results/survey/waypoints.csv results/report/cell_errors.png results/report/waypoints.png  # deps
-      bfe4a1cfd33a'
+      e0177e7ee23e'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
@@ -911,6 +916,7 @@ stages:
     - src/visrssi/models/catalogue.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
     - src/visrssi/survey/waypoints.py
     outs:

@@ -5,6 +5,7 @@ import pandas as pd
 
 from visrssi.contract.site import FloorPlan
 from visrssi.survey import coverage, waypoints
+from visrssi.survey import grid as cells
 
 from visrssi.testing.project import defaults
 
@@ -13,7 +14,7 @@ ROOM = FloorPlan(walls=(((0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (0.0, 3.0), (0.0, 0
 
 
 def grid():
-    return coverage.floor_grid(ROOM, np.array([0.5]), np.array([0.5]), cell_m=1.0)
+    return cells.floor_grid(ROOM, np.array([0.5]), np.array([0.5]), cell_m=1.0)
 
 
 def test_the_grid_spans_the_room_and_marks_obstacle_cells_not_free():
@@ -44,7 +45,7 @@ def test_cell_errors_average_the_test_windows_of_each_cell():
 def test_the_grid_is_rebuilt_from_its_table():
     g = grid()
     table = coverage.coverage_table(g, {"train": pd.DataFrame({"x": [0.5], "y": [0.5]})}, 10)
-    again = coverage.Grid.from_table(table, 1.0)
+    again = cells.Grid.from_table(table, 1.0)
     assert (again.x0, again.y0, again.nx, again.ny) == (g.x0, g.y0, g.nx, g.ny)
     assert (again.free == g.free).all()
 

@@ -4,7 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from visrssi.report.labels import trajectory_axes, trajectory_figure
+from visrssi.report import labels
+from visrssi.report.labels import trajectory_axes
 from visrssi.testing.minew import FIXTURE as MINEW
 from visrssi.trajectory.io import TrajectoryError, find_trajectory, read_trajectory
 from visrssi.trajectory.labels import TrajectoryLabelSettings, TrajectorySettings, beacon_track, trajectory_poses
@@ -123,5 +124,5 @@ def test_the_trajectory_figure_draws_the_sessions_own_trajectory_beside_the_sfm_
     np.testing.assert_allclose(recorded.get_ydata(), 1.0)
     assert "recorded trajectory (beacon)" not in {line.get_label() for line in
                                                   trajectory_axes(*paths, None, None, None).get_lines()}
-    trajectory_figure(*paths, tmp_path / "figure.png", trajectory_path=trajectory, settings=settings)
+    labels.main(*paths, tmp_path / "figure.png", trajectory_path=trajectory, settings=settings)
     assert (tmp_path / "figure.png").read_bytes().startswith(b"\x89PNG")

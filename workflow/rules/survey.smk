@@ -106,7 +106,6 @@ rule survey:
         ),
     params:
         settings=settings_of(CoverageSettings, SurveySettings),
-        models=ENABLED_MODELS,
     log:
         "results/logs/survey/survey.log",
     benchmark:

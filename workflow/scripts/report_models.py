@@ -1,15 +1,8 @@
-from pathlib import Path
-
 from visrssi.core.logs import to_log_file
-from visrssi.report.plots import rec_figure
-from visrssi.report.tables import ModelTableSettings, write_model_table
+from visrssi.report import comparison
+from visrssi.report.tables import ModelTableSettings
 
 with to_log_file(snakemake.log[0]):
-    table = write_model_table(
-        metrics_paths=snakemake.input.metrics,
-        settings=ModelTableSettings.from_selected(snakemake.params.settings),
-        csv_path=snakemake.output.csv,
-        md_path=snakemake.output.md,
-    )
-    print(table.to_string(index=False))
-    rec_figure(rec_paths={Path(p).parent.name: p for p in snakemake.input.rec}, out=snakemake.output.rec)
+    comparison.main(metrics=list(snakemake.input.metrics), rec=list(snakemake.input.rec), csv=snakemake.output.csv,
+                    md=snakemake.output.md, rec_png=snakemake.output.rec,
+                    settings=ModelTableSettings.from_selected(snakemake.params.settings))

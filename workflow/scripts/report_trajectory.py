@@ -1,9 +1,9 @@
 from visrssi.core.logs import to_log_file
-from visrssi.report.labels import trajectory_figure
+from visrssi.report import labels
 from visrssi.trajectory.labels import TrajectorySettings
 
 with to_log_file(snakemake.log[0]):
-    trajectory_figure(
+    labels.main(
         poses_path=snakemake.input.poses,
         site_path=snakemake.input.site,
         locations_path=snakemake.input.locations,

@@ -1,12 +1,12 @@
-from visrssi.dataset import drift
 from visrssi.core.logs import to_log_file
-from visrssi.survey import plots
+from visrssi.dataset.drift import DriftSettings
+from visrssi.survey import drift
 
 with to_log_file(snakemake.log[0]):
-    sessions = drift.main(
+    drift.main(
         filled=list(snakemake.input.filled),
         sessions_csv=snakemake.output.sessions,
         summary=snakemake.output.summary,
-        settings=drift.DriftSettings.from_selected(snakemake.params.settings),
+        figure=snakemake.output.figure,
+        settings=DriftSettings.from_selected(snakemake.params.settings),
     )
-    plots.drift_figure(sessions, snakemake.output.figure)

@@ -7,11 +7,11 @@ with to_log_file(snakemake.log[0]):
         coverage=snakemake.input.coverage,
         site=snakemake.input.site,
         models=snakemake.input.models,
-        predictions=dict(zip(snakemake.params.models, snakemake.input.predictions)),
+        predictions=list(snakemake.input.predictions),
         errors_csv=snakemake.output.errors,
         waypoints_csv=snakemake.output.waypoints,
         error_figure=snakemake.output.error_figure,
         waypoint_figure=snakemake.output.waypoint_figure,
-        cell_m=CoverageSettings.from_selected(snakemake.params.settings).cell_m,
+        coverage_settings=CoverageSettings.from_selected(snakemake.params.settings),
         settings=waypoints.SurveySettings.from_selected(snakemake.params.settings),
     )

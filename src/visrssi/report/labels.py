@@ -1,6 +1,5 @@
-"""Per-session figures of the position labels: the trajectory on the floor plan (beside the twin's
-truth or the session's own trajectory), and the audit of the labels (registered fraction, error
-distribution)."""
+"""The report_trajectory step: a session's position labels on the floor plan, beside the twin's truth or
+the session's own trajectory (the label styles and the figure saving serve the audit figure too)."""
 
 from __future__ import annotations
 
@@ -10,7 +9,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from visrssi.contract.site import load_site  # noqa: E402
@@ -29,23 +27,21 @@ SOURCE_STYLE = {
     "truth": {"color": "tab:green", "label": "twin truth (poses.source: truth)"},
 }
 
-MIN_ERROR_M = 1e-4  # errors are drawn on log axes; smaller ones (a tenth of a millimetre) sit on the floor
 
-
-def _save(figure, out: Path | str) -> None:
+def save(figure, out: Path | str) -> None:
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(out, dpi=110, metadata=PNG_METADATA)
     plt.close(figure)
 
 
-def trajectory_figure(poses_path: Path | str, site_path: Path | str, locations_path: Path | str,
-                      session: str, out: Path | str, truth_path: Path | str | None = None,
-                      trajectory_path: Path | str | None = None, settings: TrajectorySettings | None = None) -> None:
+def main(poses_path: Path | str, site_path: Path | str, locations_path: Path | str, session: str, out: Path | str,
+         truth_path: Path | str | None = None, trajectory_path: Path | str | None = None,
+         settings: TrajectorySettings | None = None) -> None:
     """The image labels of one session over the floor plan, with the true path where the twin
     gives it or the session's own trajectory where it has one (the beacon's path, placed by
     `settings`), the reference images' surveyed positions and the gateways."""
     axes = trajectory_axes(poses_path, site_path, locations_path, session, truth_path, trajectory_path, settings)
-    _save(axes.figure, out)
+    save(axes.figure, out)
 
 
 def trajectory_axes(poses_path: Path | str, site_path: Path | str, locations_path: Path | str, session: str,
@@ -88,42 +84,3 @@ def trajectory_axes(poses_path: Path | str, site_path: Path | str, locations_pat
     axes.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     figure.tight_layout()
     return axes
-
-
-def audit_figure(summary: dict, errors_path: Path | str, out: Path | str) -> None:
-    """The audit of one session: label error over time, and its distribution (ECDF) per source,
-    with the targets the labels must meet."""
-    errors = pd.read_parquet(errors_path)
-    targets = summary["targets"]
-    start = errors["t"].min()
-    figure, (over_time, ecdf) = plt.subplots(1, 2, figsize=(11, 4))
-    for source, style in SOURCE_STYLE.items():
-        rows = errors[(errors["source"] == source) & errors["error_2d_m"].notna()]
-        if rows.empty:
-            continue
-        over_time.scatter((rows["t"] - start) / 1e9, np.maximum(rows["error_2d_m"], MIN_ERROR_M), s=6, color=style["color"],
-                          label=style["label"])
-        values = np.sort(np.maximum(rows["error_2d_m"].to_numpy(), MIN_ERROR_M))
-        ecdf.step(values, np.arange(1, len(values) + 1) / len(values), where="post", color=style["color"],
-                  label=f"{style['label']} ({len(values)})")
-    over_time.set_yscale("log")
-    ecdf.set_xscale("log")
-    for axes in (over_time, ecdf):
-        axes.grid(alpha=0.3, which="both")
-    over_time.set(xlabel="time in session (s)", ylabel="2-D label error (m)", title="error over time")
-    ecdf.axvline(targets["median_2d_m_max"], color="0.3", linestyle="--", linewidth=0.8,
-                 label=f"median target {targets['median_2d_m_max']} m")
-    ecdf.axvline(targets["p95_2d_m_max"], color="0.3", linestyle=":", linewidth=0.8,
-                 label=f"p95 target {targets['p95_2d_m_max']} m")
-    ecdf.set(xlabel="2-D label error (m)", ylabel="fraction of labelled images", ylim=(0, 1.01),
-             title="error distribution")
-    ecdf.legend(fontsize=7, loc="lower right")
-    overall = summary["error_2d"]
-    stats = (f"median {overall['median_m'] * 100:.1f} cm, p95 {overall['p95_m'] * 100:.1f} cm"
-             if overall["count"] else "no labelled image")
-    verdict = "meets" if summary["meets_targets"] else "MISSES"
-    figure.suptitle(f"{summary['session']}: {summary['registered_keyframe_fraction']:.1%} of "
-                    f"{summary['keyframes']} keyframes registered, {summary['labelled_fraction']:.1%} of "
-                    f"{summary['images']} images labelled; {stats}; {verdict} the targets", fontsize=10)
-    figure.tight_layout()
-    _save(figure, out)

@@ -126,18 +126,3 @@ MODEL_COLUMNS = {"model": ("Model", ""), "window_s": ("Window (s)", "{:g}"),
 ABLATION_COLUMNS = {"train_percent": ("Train data (%)", "{:.0f}"),
                     "train_samples": ("Train samples", "{:.0f}"), "mean_m": ("Mean ± std (m)", ""),
                     "median_m": ("Median (m)", METRES), "p90_m": ("p90 (m)", METRES)}
-
-
-def write_model_table(metrics_paths, settings: ModelTableSettings, csv_path, md_path) -> pd.DataFrame:
-    table = model_table(read_metrics(metrics_paths), settings.models)
-    table.to_csv(csv_path, index=False)
-    Path(md_path).write_text(markdown(table, MODEL_COLUMNS, "Test error of each model"))
-    return table
-
-
-def write_ablation_table(metrics_paths, settings: AblationSettings, csv_path, md_path) -> pd.DataFrame:
-    table = ablation_table(read_metrics(metrics_paths))
-    table.to_csv(csv_path, index=False)
-    Path(md_path).write_text(markdown(table, ABLATION_COLUMNS,
-                                      f"{display_name(settings.model)}: test error by training-set size"))
-    return table

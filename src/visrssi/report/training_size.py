@@ -48,8 +48,8 @@ def training_size_note(models: pd.DataFrame, ablation: pd.DataFrame, ablation_mo
     return ".. warning::\n\n   " + text + "\n"
 
 
-def write_training_size_note(models_csv: Path | str, ablation_csv: Path | str, settings: AblationSettings,
-                             out: Path | str) -> str:
+def main(models_csv: Path | str, ablation_csv: Path | str, settings: AblationSettings, out: Path | str) -> str:
     note = training_size_note(pd.read_csv(models_csv), pd.read_csv(ablation_csv), settings.model)
     Path(out).write_text(note)
+    print(note)
     return note

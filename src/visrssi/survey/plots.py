@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -17,9 +16,7 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 
 from visrssi.dataset.plots import save_figure, draw_floor_plan, plan_points  # noqa: E402
 from visrssi.contract.site import Site  # noqa: E402
-
-if TYPE_CHECKING:
-    from visrssi.survey.coverage import Grid
+from visrssi.survey.grid import Grid  # noqa: E402
 
 UNVISITED = ListedColormap(["none", "#d62728"])
 REASON_COLOURS = {"unvisited": "#d62728", "thin": "#ff7f0e", "high_error": "#9467bd"}

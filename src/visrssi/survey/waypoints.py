@@ -7,7 +7,7 @@ fails (largest mean error first). A cell appears once, under its first reason.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
@@ -18,7 +18,8 @@ import pandas as pd
 from visrssi.models.catalogue import display_name
 from visrssi.core.settings import StepSettings
 from visrssi.contract.site import load_site
-from visrssi.survey.coverage import Grid, best_model, cell_errors
+from visrssi.survey.coverage import CoverageSettings, best_model, cell_errors
+from visrssi.survey.grid import Grid
 
 REASONS = ("unvisited", "thin", "high_error")
 
@@ -57,17 +58,19 @@ def rank_waypoints(coverage: pd.DataFrame, errors: pd.DataFrame, settings: Surve
     return table[["rank", "x", "y", "reason", "windows", "mean_error_m", "distance_to_visited_m"]]
 
 
-def main(coverage: str, site: str, models: str, predictions: Mapping[str, str], errors_csv: str,
-         waypoints_csv: str, error_figure: str, waypoint_figure: str, cell_m: float,
+def main(coverage: str, site: str, models: str, predictions: Sequence[str], errors_csv: str,
+         waypoints_csv: str, error_figure: str, waypoint_figure: str, coverage_settings: CoverageSettings,
          settings: SurveySettings) -> None:
-    """Per-cell test errors of the best model and KNN, the ranked waypoints, and their figures."""
+    """Per-cell test errors of the best model and KNN (each model's results/models/<name>/predictions.parquet),
+    the ranked waypoints, and their figures."""
     from visrssi.survey import plots
 
     cells = pd.read_csv(coverage)
-    grid = Grid.from_table(cells, cell_m)
+    grid = Grid.from_table(cells, coverage_settings.cell_m)
     best = best_model(pd.read_csv(models))
-    shown = list(dict.fromkeys([best, *(["knn"] if "knn" in predictions else [])]))
-    errors = {name: cell_errors(grid, pd.read_parquet(predictions[name])) for name in shown}
+    by_model = {Path(path).parent.name: path for path in predictions}
+    shown = list(dict.fromkeys([best, *(["knn"] if "knn" in by_model else [])]))
+    errors = {name: cell_errors(grid, pd.read_parquet(by_model[name])) for name in shown}
     pd.concat([e.assign(model=name) for name, e in errors.items()], ignore_index=True).to_csv(
         errors_csv, index=False, float_format="%.4f")
     waypoints = rank_waypoints(cells, errors[best], settings)

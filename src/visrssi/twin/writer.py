@@ -6,6 +6,8 @@
                                                         (poses, per reading the noise-free RSSI, and
                                                         the session's twin.changes as applied)
     write_dataset(settings, 2, raw_dir, threads=2)      all of it: the site and sessions s01, s02
+    main(settings, site_json=...) / main(settings, session_json=..., session="s01")
+                                                        the twin_site and twin_session steps
 
 A session's content depends only on the seed, the session id and the other twin keys, never on
 how many sessions there are.
@@ -281,3 +283,13 @@ def write_dataset(settings: TwinSessionSettings, sessions: int, raw_dir: str | P
     for session in ids:
         write_session(settings, session, raw_dir, threads)
     return ids
+
+
+def main(settings: TwinSiteSettings, threads: int = 1, site_json: str | Path | None = None,
+         session_json: str | Path | None = None, session: str | None = None) -> None:
+    """One twin rule's job, named by its output: the site (`site_json`, <raw>/site.json) or one
+    session (`session_json`, <raw>/sessions/<session>/session.json)."""
+    if session_json is None:
+        write_site(settings, Path(site_json).parent, threads)
+    else:
+        write_session(settings, session, Path(session_json).parents[2], threads)

@@ -1,0 +1,13 @@
+"""The drift step: the radio map's drift between sessions (dataset/drift.py), as a table, a summary and
+a figure."""
+
+from __future__ import annotations
+
+from visrssi.dataset import drift
+from visrssi.dataset.drift import DriftSettings
+from visrssi.survey import plots
+
+
+def main(filled: list[str], sessions_csv: str, summary: str, figure: str, settings: DriftSettings) -> None:
+    sessions = drift.main(filled=filled, sessions_csv=sessions_csv, summary=summary, settings=settings)
+    plots.drift_figure(sessions, figure)
