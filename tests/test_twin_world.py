@@ -5,7 +5,7 @@ import pytest
 
 from visrssi.core import config
 
-from visrssi.twin.trajectory import FloorPlan, coverage, explore, patrol_waypoints, walk
+from visrssi.twin.trajectory import RoutePlan, coverage, explore, patrol_waypoints, walk
 from visrssi.twin.world import WorldError, load_world
 
 ROBOT = config.load()["twin"]["robot"]
@@ -61,7 +61,7 @@ PATROL = {**ROBOT, "walk": "patrol"}
 
 @pytest.fixture(scope="module")
 def plan(world):
-    return FloorPlan(world, ROBOT["radius_m"] + ROBOT["clearance_m"])
+    return RoutePlan(world, ROBOT["radius_m"] + ROBOT["clearance_m"])
 
 
 @pytest.fixture(scope="module", params=["explore", "patrol"])

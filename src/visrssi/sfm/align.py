@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
-from visrssi.sfm.names import SfmError, in_session, reference_name
+from visrssi.sfm.names import SfmError, reference_name, session_images
 from visrssi.sfm.planar import PlanarPriorError, level_rotation, line_spread, robust_floor_sim3
 from visrssi.sfm.settings import AlignSettings
 from visrssi.sfm.track import drivable_pieces, runs
@@ -92,12 +92,9 @@ def session_track(rec: pycolmap.Reconstruction, keyframes: pd.DataFrame, session
     keyframe, and the camera centre in model units (cx, cy, cz)."""
     times = keyframes.set_index("image")
     rows = []
-    for image_id in rec.reg_image_ids():
-        image = rec.image(image_id)
-        name = in_session(session, image.name)
-        if name is not None:
-            rows.append((image_id, name, times.at[name, "t"] / 1e9, bool(times.at[name, "keyframe"]),
-                         *image.projection_center()))
+    for image_id, name, image in session_images(rec, session):
+        rows.append((image_id, name, times.at[name, "t"] / 1e9, bool(times.at[name, "keyframe"]),
+                     *image.projection_center()))
     track = pd.DataFrame(rows, columns=["image_id", "name", "t_s", "keyframe", "cx", "cy", "cz"])
     return track.sort_values(["t_s", "name"], ignore_index=True)
 

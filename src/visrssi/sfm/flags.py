@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
-from visrssi.sfm.names import in_session
+from visrssi.sfm.names import session_images
 from visrssi.sfm.settings import PoseSettings
 from visrssi.sfm.track import drivable_pieces
 
@@ -33,11 +33,7 @@ PLANE_REFIT_TOLERANCES = 1.0
 def image_evidence(rec: pycolmap.Reconstruction, session: str) -> pd.DataFrame:
     """Per registered session image: how many 3-D points it sees and their mean reprojection error (px)."""
     rows = []
-    for image_id in rec.reg_image_ids():
-        image = rec.image(image_id)
-        name = in_session(session, image.name)
-        if name is None:
-            continue
+    for _, name, image in session_images(rec, session):
         observed = [p for p in image.points2D if p.has_point3D()]
         error = np.nan
         if observed:

@@ -6,6 +6,7 @@ reference images without copying either: `sessions/<s>/images/000017.jpg`, `refe
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path, PurePosixPath
 
 import pycolmap
@@ -30,6 +31,15 @@ def in_session(session: str, name: str) -> str | None:
     """A database name -> the session-relative image name, or None for a reference image."""
     prefix = session_prefix(session)
     return name[len(prefix):] if name.startswith(prefix) else None
+
+
+def session_images(rec: pycolmap.Reconstruction, session: str) -> Iterator[tuple[int, str, pycolmap.Image]]:
+    """The session's registered images of a model, in image-id order: (image_id, session-relative name, image)."""
+    for image_id in rec.reg_image_ids():
+        image = rec.image(image_id)
+        name = in_session(session, image.name)
+        if name is not None:
+            yield image_id, name, image
 
 
 def reference_name(file_name: str) -> str:

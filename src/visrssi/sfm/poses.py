@@ -23,7 +23,7 @@ import pycolmap
 
 from visrssi.contract.poses import POSES_SCHEMA, XYZ, write_poses
 from visrssi.sfm.flags import image_evidence, label_flags
-from visrssi.sfm.names import in_session
+from visrssi.sfm.names import session_images
 from visrssi.sfm.settings import PoseSettings
 from visrssi.trajectory.labels import trajectory_poses
 
@@ -31,12 +31,7 @@ log = logging.getLogger(__name__)
 
 def camera_centres(rec: pycolmap.Reconstruction, session: str) -> pd.DataFrame:
     """World position (-R^T t) of each registered image of the session: image, x, y, z."""
-    rows = []
-    for image_id in rec.reg_image_ids():
-        image = rec.image(image_id)
-        name = in_session(session, image.name)
-        if name is not None:
-            rows.append((name, *image.projection_center()))
+    rows = [(name, *image.projection_center()) for _, name, image in session_images(rec, session)]
     return pd.DataFrame(rows, columns=["image", *XYZ])
 
 

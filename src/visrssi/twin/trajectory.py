@@ -57,8 +57,9 @@ class Trajectory:
         return np.interp(times_s, self.t, self.speed), np.interp(times_s, self.t, self.yaw_rate)
 
 
-class FloorPlan:
-    """Clearance to the nearest obstacle over the floor, and the planning graph built from it."""
+class RoutePlan:
+    """Where the robot can drive: clearance to the nearest obstacle over the floor, and the planning graph
+    built from it (the site's walls and obstacles, as site.json draws them, are contract.site.FloorPlan)."""
 
     def __init__(self, world: World, inflate_m: float):
         self.world = world
@@ -123,7 +124,7 @@ class FloorPlan:
         return out
 
 
-def _free_run(plan: FloorPlan, start, heading: float, limit_m: float = 8.0) -> float:
+def _free_run(plan: RoutePlan, start, heading: float, limit_m: float = 8.0) -> float:
     """How far the floor stays clear of obstacles straight ahead (up to `limit_m`)."""
     steps = np.arange(0.0, limit_m, CLEARANCE_RES_M)
     pts = np.column_stack([start[0] + steps * math.cos(heading), start[1] + steps * math.sin(heading)])
@@ -151,7 +152,7 @@ def _wrap(angle: float) -> float:
 class _LeastVisited:
     """Explore goals: a 1 m floor cell visited least (preferring near ones), at its most open node."""
 
-    def __init__(self, world: World, plan: FloorPlan, robot: Mapping[str, Any]):
+    def __init__(self, world: World, plan: RoutePlan, robot: Mapping[str, Any]):
         self.cells = world.free_cells(1.0)
         # Each cell's goal is its most open node, so the robot rarely stops nose-to-wall.
         node_cell = np.floor(plan.nodes).astype(int)
@@ -177,7 +178,7 @@ class _LeastVisited:
             self.visits[cell] += STEP_S
 
 
-def patrol_waypoints(plan: FloorPlan, count: int, jitter_m: float, rng: np.random.Generator) -> np.ndarray:
+def patrol_waypoints(plan: RoutePlan, count: int, jitter_m: float, rng: np.random.Generator) -> np.ndarray:
     """`count` patrol stops [count, 2] spread over the floor, in the order of a loop through them.
 
     Farthest-point sampling on path distance from a random open node puts the stops in different
@@ -207,7 +208,7 @@ class _Patrol:
     """Patrol goals: the next stop of a fixed loop (this session's start and direction), sometimes
     another stop instead, each reached within `jitter_m` of its point, with occasional pauses."""
 
-    def __init__(self, plan: FloorPlan, stops: np.ndarray, settings: Mapping[str, Any], rng: np.random.Generator):
+    def __init__(self, plan: RoutePlan, stops: np.ndarray, settings: Mapping[str, Any], rng: np.random.Generator):
         self.plan, self.stops, self.settings = plan, stops, settings
         self.stop = int(rng.integers(len(stops)))
         self.direction = 1 if rng.random() < 0.5 else -1
@@ -226,9 +227,9 @@ class _Patrol:
 
 
 def walk(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.random.Generator,
-         site_seed: int, plan: FloorPlan | None = None) -> Trajectory:
+         site_seed: int, plan: RoutePlan | None = None) -> Trajectory:
     """The session's walk as `robot["walk"]` names it: `explore` or `patrol` (stops fixed per site)."""
-    plan = plan or FloorPlan(world, robot["radius_m"] + robot["clearance_m"])
+    plan = plan or RoutePlan(world, robot["radius_m"] + robot["clearance_m"])
     if robot["walk"] == "explore":
         return explore(world, duration_s, robot, rng, plan)
     settings = robot["patrol"]
@@ -238,13 +239,13 @@ def walk(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.rand
 
 
 def explore(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.random.Generator,
-            plan: FloorPlan | None = None) -> Trajectory:
+            plan: RoutePlan | None = None) -> Trajectory:
     """Simulate the exploring robot for `duration_s` seconds from a random free start pose."""
-    plan = plan or FloorPlan(world, robot["radius_m"] + robot["clearance_m"])
+    plan = plan or RoutePlan(world, robot["radius_m"] + robot["clearance_m"])
     return _drive(world, plan, duration_s, robot, rng, _LeastVisited(world, plan, robot))
 
 
-def _drive(world: World, plan: FloorPlan, duration_s: float, robot: Mapping[str, Any],
+def _drive(world: World, plan: RoutePlan, duration_s: float, robot: Mapping[str, Any],
            rng: np.random.Generator, goals: _LeastVisited | _Patrol) -> Trajectory:
     """Follow the goals that `goals` picks, one planned path after another, from a random free start.
 
