@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps e2283b2cfee7'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps a5d888f69883'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -35,11 +35,16 @@ stages:
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
+      - src/visrssi/models/families.py
+      - src/visrssi/models/fitting.py
       - src/visrssi/models/folder.py
       - src/visrssi/models/fused_lstm.py
+      - src/visrssi/models/geometric.py
       - src/visrssi/models/job.py
+      - src/visrssi/models/knn.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
+      - src/visrssi/models/neural.py
       - src/visrssi/models/regressors.py
       - src/visrssi/models/run.py
       - src/visrssi/models/search.py
@@ -785,18 +790,40 @@ stages:
         persist: true
   report_training_size:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_training_size -- results/report/training_size.rst  #
-      deps 61c93ba4fba2'
+      deps 86b81fbc9361'
     deps:
     - results/report/ablation.csv
     - results/report/models.csv
     - workflow/scripts/report_training_size.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
     - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/evaluate.py
+    - src/visrssi/models/families.py
+    - src/visrssi/models/fitting.py
+    - src/visrssi/models/fused_lstm.py
+    - src/visrssi/models/geometric.py
+    - src/visrssi/models/knn.py
+    - src/visrssi/models/neighbours.py
+    - src/visrssi/models/nets.py
+    - src/visrssi/models/neural.py
+    - src/visrssi/models/regressors.py
+    - src/visrssi/models/search.py
+    - src/visrssi/models/seeds.py
+    - src/visrssi/models/sequences.py
+    - src/visrssi/models/settings.py
+    - src/visrssi/models/train.py
+    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/tables.py
     - src/visrssi/report/training_size.py
@@ -945,7 +972,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps e2283b2cfee7'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps a5d888f69883'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -968,11 +995,16 @@ stages:
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
+      - src/visrssi/models/families.py
+      - src/visrssi/models/fitting.py
       - src/visrssi/models/folder.py
       - src/visrssi/models/fused_lstm.py
+      - src/visrssi/models/geometric.py
       - src/visrssi/models/job.py
+      - src/visrssi/models/knn.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
+      - src/visrssi/models/neural.py
       - src/visrssi/models/regressors.py
       - src/visrssi/models/run.py
       - src/visrssi/models/search.py

@@ -23,9 +23,10 @@ from torch import nn
 
 from visrssi.core import config
 from visrssi.models import nets, separate_lstms
-from visrssi.models.catalogue import NEURAL
+from visrssi.models.families import NEURAL
 from visrssi.models.sequences import Windows
-from visrssi.models.settings import PerGatewayLSTMSettings, TrainSettings, settings_from_config
+from visrssi.models.families import settings_from_config
+from visrssi.models.settings import PerGatewayLSTMSettings, TrainSettings
 from visrssi.models.train import Localiser, train_epoch, make_deterministic
 from visrssi.testing.timing import fastest_per_call
 

@@ -32,7 +32,7 @@ import pandas as pd
 import yaml
 
 from visrssi.core import config
-from visrssi.models.catalogue import NEURAL
+from visrssi.models.families import NEURAL
 from visrssi.models.search import searched_keys
 from visrssi.report.tables import method_comparison, read_metrics
 

@@ -58,18 +58,20 @@ def train_one(dataset: Path, model: str, threads: int, mkldnn: bool, reorder: bo
     import yaml
 
     from visrssi.core import config
-    from visrssi.models import run, train
+    from visrssi.models import neural, train
     from visrssi.models.evaluate import euclidean_errors
     from visrssi.models.sequences import build_windows, step_seconds
-    from visrssi.models.settings import TrainSettings, settings_from_config
+    from visrssi.models.families import settings_from_config
+    from visrssi.models.fitting import Splits
+    from visrssi.models.settings import TrainSettings
 
     settings = config.validate(yaml.safe_load((REPO_ROOT / "config.yaml").read_text()))
     training = replace(TrainSettings.from_config(settings), seed=seed)
-    splits = run.Splits.read(*(dataset / f"{p}.parquet" for p in ("train", "val", "test")))
+    splits = Splits.read(*(dataset / f"{p}.parquet" for p in ("train", "val", "test")))
     torch.backends.mkldnn.enabled = mkldnn
     with summed_loss(train) if reorder else contextlib.nullcontext():
         model_settings = settings_from_config(model, settings)
-        localiser, result, _, _ = run._train_neural(model, splits, model_settings, training, threads, None)
+        localiser, result, _, _ = neural.train_once(model, splits, model_settings, training, threads, None)
     test = build_windows(splits.test, model_settings.window_s, step_seconds(splits.train))
     digest = hashlib.sha256()
     for value in localiser.state_dict().values():

@@ -10,7 +10,8 @@ from visrssi.core import config
 from visrssi.dataset import normalize
 from visrssi.locate.export import INPUT, export_onnx
 from visrssi.locate.model import LocatingModel
-from visrssi.models.catalogue import MODEL_FILES, NEURAL
+from visrssi.models.catalogue import MODEL_FILES
+from visrssi.models.families import NEURAL
 from visrssi.models.folder import ModelFolderError
 from visrssi.models.job import ModelJob
 from visrssi.models.run import main

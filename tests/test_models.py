@@ -10,10 +10,10 @@ from torch import nn
 
 from visrssi.core import config
 from visrssi.models import fused_lstm, nets, separate_lstms
-from visrssi.models.catalogue import NEURAL
+from visrssi.models.families import NEURAL, settings_from_config
 from visrssi.models.neighbours import KNNRegressor
 from visrssi.models.sequences import Windows, build_windows, time_prefix
-from visrssi.models.settings import TrainSettings, settings_from_config
+from visrssi.models.settings import TrainSettings
 from visrssi.models.train import Localiser, fit, make_deterministic, predict
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.testing.models_toy import GATEWAYS, rssi_dbm, walk

@@ -10,9 +10,9 @@ import torch
 from visrssi.core import config
 from visrssi.models.catalogue import MODEL_FILES, MODELS
 from visrssi.models.job import ModelJob
-from visrssi.models.run import load_localiser, main
+from visrssi.locate.model import LocatingModel
+from visrssi.models.run import main
 from visrssi.models.sequences import build_windows
-from visrssi.models.train import predict
 from visrssi.testing.models_toy import write_toy_dataset
 
 DEFAULTS = config.validate({"train": {"max_epochs": 2}})
@@ -45,10 +45,9 @@ def test_every_model_writes_every_artifact(name, dataset, tmp_path):
 
 def test_a_saved_network_predicts_what_it_predicted(dataset, tmp_path):
     _, outputs = run("gru", dataset, tmp_path)
-    localiser = load_localiser(outputs["model"])
     windows = build_windows(pd.read_parquet(dataset["test"]), DEFAULTS["models"]["gru"]["window_s"])
     predictions = pd.read_parquet(outputs["predictions"])
-    np.testing.assert_allclose(predict(localiser, windows), predictions[["x_pred", "y_pred"]].to_numpy(),
+    np.testing.assert_allclose(LocatingModel(tmp_path).predict(windows), predictions[["x_pred", "y_pred"]].to_numpy(),
                                rtol=1e-6)
 
 

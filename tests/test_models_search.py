@@ -14,7 +14,8 @@ from visrssi.models import search
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.job import ModelJob
 from visrssi.models.run import main
-from visrssi.models.settings import Augment, TrainSettings, settings_from_config
+from visrssi.models.families import settings_from_config
+from visrssi.models.settings import Augment, TrainSettings
 from visrssi.models.train import augmented
 from visrssi.testing.models_toy import write_toy_dataset
 

@@ -12,7 +12,8 @@ from visrssi.dataset.split import SplitSettings
 from visrssi.dataset.window import WindowSettings
 from visrssi.models.catalogue import MODELS
 from visrssi.models.folder import ModelFolderError, read_model_settings
-from visrssi.models.settings import SETTINGS_CLASSES, RecurrentSettings, settings_from_config
+from visrssi.models.families import FAMILIES, settings_from_config
+from visrssi.models.settings import RecurrentSettings
 from visrssi.sfm.settings import AlignSettings, MapSettings, PoseSettings
 from visrssi.twin.settings import TwinSessionSettings, TwinSiteSettings
 
@@ -67,9 +68,9 @@ def test_one_class_can_serve_sections_of_one_shape():
 
 
 def test_each_models_class_reads_every_key_of_its_section_but_enabled():
-    assert set(SETTINGS_CLASSES) == set(MODELS) == set(DEFAULTS["models"])
-    for name, settings_class in SETTINGS_CLASSES.items():
-        assert {f.name for f in fields(settings_class)} == set(DEFAULTS["models"][name]) - {"enabled"}, name
+    assert list(FAMILIES) == list(MODELS) and set(MODELS) == set(DEFAULTS["models"])
+    for name, entry in FAMILIES.items():
+        assert {f.name for f in fields(entry.settings)} == set(DEFAULTS["models"][name]) - {"enabled"}, name
 
 
 def test_a_recorded_models_settings_read_back_the_same_and_a_missing_key_is_named(tmp_path):

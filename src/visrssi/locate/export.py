@@ -21,7 +21,7 @@ from torch import nn
 
 from visrssi.locate.model import LocatingModel
 from visrssi.models import nets
-from visrssi.models.catalogue import NEURAL
+from visrssi.models.families import NEURAL
 from visrssi.models.folder import ModelFolderError
 from visrssi.models.separate_lstms import SeparatePerGatewayLSTM
 from visrssi.models.train import Localiser

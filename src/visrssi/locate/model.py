@@ -21,12 +21,9 @@ from visrssi.dataset.interpolate import InterpolateSettings, fill_session
 from visrssi.dataset.window import WindowSettings, window_session
 from visrssi.models import folder as recorded
 from visrssi.models.folder import ModelFolderError
-from visrssi.models.regressors import SKLEARN_MODELS
-from visrssi.models.run import load_localiser
+from visrssi.models.families import family
 from visrssi.models.sequences import Windows, build_windows
 from visrssi.models.tracking import Tracker, TrackSettings, wall_segments
-from visrssi.models.train import predict
-from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.parse import ParseSettings
 
 log = logging.getLogger(__name__)
@@ -62,8 +59,10 @@ class LocatingModel:
         self.interpolate_settings = InterpolateSettings.from_config(self.recorded.inputs)
         self.max_gap_s = self.interpolate_settings.max_gap_s
         self.filter_settings = FilterSettings.from_config(self.recorded.inputs)
-        self.localiser = None  # the torch module, for the networks
-        self._predictor = self._build_predictor()
+        # settings.json records the settings the model trained with (a search's choice where one ran)
+        self._predictor = family(self.name).predictor(self.name, self.checkpoint, self.recorded.model_settings,
+                                                      self.recorded.norm)
+        self.localiser = getattr(self._predictor, "localiser", None)  # the torch module, for the networks
 
     # --- the input chain ----------------------------------------------------------------------
     def input_rows(self, readings: pd.DataFrame, session: str, poses: pd.DataFrame | None = None) -> InputRows:
@@ -78,23 +77,6 @@ class LocatingModel:
         return build_windows(rows, self.recorded.window_s, self.recorded.step_s)
 
     # --- prediction ---------------------------------------------------------------------------
-    def _build_predictor(self):
-        checkpoint = self.checkpoint
-        if self.name == "knn":
-            from visrssi.models.neighbours import KNNRegressor  # scipy is slow to import; only knn needs it
-
-            knn = KNNRegressor(checkpoint["fingerprints"].numpy(), checkpoint["positions"].numpy(),
-                               k=checkpoint["k"], weights=checkpoint["weights"])
-            return lambda w: knn.predict(w.features.reshape(len(w), -1))
-        if self.name in SKLEARN_MODELS:
-            estimator = checkpoint["estimator"]
-            return lambda w: estimator.predict(w.features.reshape(len(w), -1))
-        if self.name == "geometric":
-            localiser = GeometricLocaliser.from_settings(checkpoint["gateway_xyz"].numpy(),
-                                                         self.recorded.model_settings)
-            return lambda w: localiser.predict(normalize.to_dbm(w.features[:, -1], self.columns, self.recorded.norm))
-        self.localiser = load_localiser(self.folder / "model.pt")
-        return lambda w: predict(self.localiser, w)
 
     def tracker(self, seed: int) -> Tracker | None:
         """A fresh map-aware tracker for one target when training had `track.enabled`, else None."""

@@ -21,8 +21,6 @@ MODELS = {
     "gaussian_process": ("Gaussian process", None),
     "random_forest": ("Random forest", None),
 }
-# Models trained by gradient descent (the others are fitted in closed form or not at all).
-NEURAL = ["mlp", "rnn", "gru", "lstm", "bigru", "bilstm", "per_gateway_lstm", "transformer"]
 
 
 def display_name(name: str) -> str:

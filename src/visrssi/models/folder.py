@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from visrssi.dataset.filters import FilterSettings
-from visrssi.models.settings import SETTINGS_CLASSES, GeometricSettings, ModelSettings, model_section
+from visrssi.models.families import FAMILIES
+from visrssi.models.settings import GeometricSettings, ModelSettings, model_section
 
 # The config sections whose values shape a model's input rows; `filter` too where the pipeline has it.
 INPUT_SETTINGS = ("parse", "window", "interpolate")
@@ -82,9 +83,9 @@ class Recorded:
 
 def read_model_settings(name: str, recorded: Mapping[str, Any], path: Path | str) -> ModelSettings:
     """Model `name`'s settings as a model file (`path`) recorded them, through the class the job built."""
-    if name not in SETTINGS_CLASSES:
-        raise ModelFolderError(f"{path}: unknown model '{name}'; this version knows {', '.join(SETTINGS_CLASSES)}")
-    settings_class = SETTINGS_CLASSES[name]
+    if name not in FAMILIES:
+        raise ModelFolderError(f"{path}: unknown model '{name}'; this version knows {', '.join(FAMILIES)}")
+    settings_class = FAMILIES[name].settings
     missing = [f.name for f in dataclasses.fields(settings_class) if f.name not in recorded]
     if missing:
         raise ModelFolderError(f"{path}: the settings of model '{name}' lack {', '.join(missing)}: an older version "

@@ -14,7 +14,8 @@ from visrssi.core.config import select
 from visrssi.core.settings import lookup
 from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.folder import input_keys, inputs_from_rule
-from visrssi.models.settings import SETTINGS_CLASSES, ModelSettings, TrainSettings, model_section
+from visrssi.models.families import family
+from visrssi.models.settings import ModelSettings, TrainSettings, model_section
 from visrssi.models.tracking import TrackSettings
 
 ABLATION_MODEL = "evaluate.ablation_model"
@@ -36,14 +37,14 @@ class ModelJob:
     @classmethod
     def rule_keys(cls, config: Mapping[str, Any], wildcards: Mapping[str, str] | None = None) -> list[str]:
         name = cls._name(config, wildcards)
-        keys = [*SETTINGS_CLASSES[name].config_keys(model_section(name)), *TrainSettings.config_keys(),
+        keys = [*family(name).settings.config_keys(model_section(name)), *TrainSettings.config_keys(),
                 *TrackSettings.config_keys(), *EvaluateSettings.config_keys(), *input_keys(config)]
         return list(dict.fromkeys(keys + ([] if (wildcards or {}).get("model") else [ABLATION_MODEL])))
 
     @classmethod
     def from_selected(cls, selected: Mapping[str, Any], wildcards: Mapping[str, str] | None = None) -> ModelJob:
         name = cls._name(selected, wildcards)
-        return cls(name=name, model=SETTINGS_CLASSES[name].from_selected(selected, section=model_section(name)),
+        return cls(name=name, model=family(name).settings.from_selected(selected, section=model_section(name)),
                    training=TrainSettings.from_selected(selected), evaluation=EvaluateSettings.from_selected(selected),
                    tracking=TrackSettings.from_selected(selected), inputs=inputs_from_rule(selected))
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from visrssi.models.catalogue import NEURAL
 from visrssi.models.fused_lstm import FusedLSTMs
 from visrssi.models.settings import NetSettings
 
@@ -103,4 +102,4 @@ def build_net(name: str, settings: NetSettings, steps: int, gateways: int) -> nn
     if name == "transformer":
         return TransformerRegressor(steps, gateways, settings.d_model, settings.heads, settings.layers,
                                     settings.feedforward, settings.dropout, settings.fc_layers, settings.fc_hidden)
-    raise KeyError(f"'{name}' is not a neural model (known: {', '.join(NEURAL)})")
+    raise KeyError(f"'{name}' is not a network (models/families.py lists the networks)")

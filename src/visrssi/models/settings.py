@@ -1,8 +1,9 @@
 """The settings of a model job, without importing torch (the rule files ask these classes for their keys).
 
-Each model's own, `models.<name>`: one class per family of models with the same keys,
+Each model's own, `models.<name>`: one class per family of models with the same keys (the registry,
+models/families.py, names each model's),
 
-    SETTINGS_CLASSES[name].from_selected(snakemake.params.settings, section=model_section(name))
+    family(name).settings.from_selected(snakemake.params.settings, section=model_section(name))
 
 (`enabled` is no field: it decides whether the job exists, not what the model does); and the
 training's, `train`, which every network shares.
@@ -95,27 +96,9 @@ class RandomForestSettings(StepSettings):
 ModelSettings = (KNNSettings | NetSettings | GeometricSettings | GaussianProcessSettings
                  | RandomForestSettings)
 
-# Every model of the `models` section (catalogue.MODELS) and the class of its settings.
-SETTINGS_CLASSES: dict[str, type[ModelSettings]] = {
-    "knn": KNNSettings,
-    "mlp": MLPSettings,
-    **dict.fromkeys(("rnn", "gru", "lstm", "bigru", "bilstm"), RecurrentSettings),
-    "per_gateway_lstm": PerGatewayLSTMSettings,
-    "transformer": TransformerSettings,
-    "geometric": GeometricSettings,
-    "gaussian_process": GaussianProcessSettings,
-    "random_forest": RandomForestSettings,
-}
-
-
 def model_section(name: str) -> str:
     """The config section of model `name`, which its class reads (`config_keys(model_section(name))`)."""
     return f"models.{name}"
-
-
-def settings_from_config(name: str, config: Mapping[str, Any]) -> ModelSettings:
-    """Model `name`'s settings from a whole validated config (tests, benchmarks)."""
-    return SETTINGS_CLASSES[name].from_config(config, section=model_section(name))
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from visrssi.models.catalogue import NEURAL, display_name
+from visrssi.models.catalogue import display_name
+from visrssi.models.families import NEURAL
 from visrssi.report.tables import AblationSettings
 
 # The accuracy benchmark (docs/measurements/models.md, benchmarks/accuracy.py, measured

@@ -1,0 +1,89 @@
+"""The one registry of model families: for every model of the `models` section, its settings class,
+its kind, and the module with its fit and predictor.
+
+Training (models/run.py) fits through it, the locator (locate/model.py) rebuilds a predictor through
+it, the search and the ONNX export take only its networks, and the report tells the networks apart
+by it. It imports no torch or scikit-learn, so the rule files can read it at every Snakemake start:
+a family's code is imported when it is first asked to fit or predict.
+
+    family(name).settings                         the class of `models.<name>` (ModelJob reads it)
+    family(name).fit(name, splits, job, dataset, threads)  -> Fitted
+    family(name).predictor(checkpoint, recorded, folder)   -> windows -> (samples, 2) positions
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
+
+from visrssi.models.settings import (GaussianProcessSettings, GeometricSettings, KNNSettings, MLPSettings,
+                                     ModelSettings, PerGatewayLSTMSettings, RandomForestSettings,
+                                     RecurrentSettings, TransformerSettings, model_section)
+
+# The kinds: "neural", trained by gradient descent on the windows (train.*, the search, ONNX export);
+# "fingerprint", fitted in closed form on the flattened windows; "geometric", ranged from the gateways'
+# positions, with nothing trained.
+
+
+def _knn() -> ModuleType:
+    from visrssi.models import knn  # scipy.spatial: most of a second to import
+
+    return knn
+
+
+def _regressors() -> ModuleType:
+    from visrssi.models import regressors
+
+    return regressors
+
+
+def _geometric() -> ModuleType:
+    from visrssi.models import geometric
+
+    return geometric
+
+
+def _networks() -> ModuleType:
+    from visrssi.models import neural  # torch
+
+    return neural
+
+
+@dataclass(frozen=True)
+class Family:
+    settings: type[ModelSettings]
+    kind: str
+    code: Callable[[], ModuleType]  # the module with fit(...) and predictor(...), imported on first use
+
+    def fit(self, *args, **kwargs):
+        return self.code().fit(*args, **kwargs)
+
+    def predictor(self, *args, **kwargs):
+        return self.code().predictor(*args, **kwargs)
+
+
+FAMILIES: dict[str, Family] = {
+    "knn": Family(KNNSettings, "fingerprint", _knn),
+    "mlp": Family(MLPSettings, "neural", _networks),
+    **dict.fromkeys(("rnn", "gru", "lstm", "bigru", "bilstm"), Family(RecurrentSettings, "neural", _networks)),
+    "per_gateway_lstm": Family(PerGatewayLSTMSettings, "neural", _networks),
+    "transformer": Family(TransformerSettings, "neural", _networks),
+    "geometric": Family(GeometricSettings, "geometric", _geometric),
+    "gaussian_process": Family(GaussianProcessSettings, "fingerprint", _regressors),
+    "random_forest": Family(RandomForestSettings, "fingerprint", _regressors),
+}
+# The networks, in table order.
+NEURAL = [name for name, f in FAMILIES.items() if f.kind == "neural"]
+
+
+def family(name: str) -> Family:
+    if name not in FAMILIES:
+        raise KeyError(f"unknown model '{name}'; this version knows {', '.join(FAMILIES)}")
+    return FAMILIES[name]
+
+
+def settings_from_config(name: str, config: Mapping[str, Any]) -> ModelSettings:
+    """Model `name`'s settings from a whole validated config (tests, benchmarks)."""
+    return family(name).settings.from_config(config, section=model_section(name))
