@@ -193,7 +193,7 @@ def train_small(seed=0, patience=50):
                           train.labels.mean(0), train.labels.std(0))
     settings = defaults(TrainSettings, seed=seed, max_epochs=15, time_budget_s=600, batch_size=16,
                         lr_halve_every=100, patience=patience)
-    return localiser, fit(localiser, train, val, settings, mlp), val
+    return localiser, fit(localiser, train, val, settings, mlp, step_s=1.0), val
 
 
 def test_training_is_deterministic_and_keeps_the_best_epoch():

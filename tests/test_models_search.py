@@ -103,14 +103,14 @@ def test_augmentations_are_seeded_and_keep_the_physics():
 
     assert torch.equal(draw(Augment(0.5, 2.0, 3)), draw(Augment(0.5, 2.0, 3)))
     # Receiver dropout blanks one receiver's whole window (z = 0, its mean) in about that share.
-    dropped = draw(Augment(receiver_dropout=0.5))
+    dropped = draw(Augment(receiver_dropout=0.5, rssi_jitter_db=0.0, time_shift_steps=0))
     blank = (dropped == 0).all(dim=1)
     assert (blank.sum(dim=1) <= 1).all() and 0.35 < blank.any(dim=1).float().mean() < 0.65
     # Jitter in dB becomes jitter / std in z-score units.
-    noise = draw(Augment(rssi_jitter_db=2.0)) - window
+    noise = draw(Augment(receiver_dropout=0.0, rssi_jitter_db=2.0, time_shift_steps=0)) - window
     assert noise.std().item() == pytest.approx(0.5, rel=0.05)
     # A time shift lags the window: every step reads an earlier (or the first) step, in order.
-    shifted = draw(Augment(time_shift_steps=3))
+    shifted = draw(Augment(receiver_dropout=0.0, rssi_jitter_db=0.0, time_shift_steps=3))
     for sample in range(20):
         lag = next(s for s in range(4) if torch.equal(shifted[sample, s:], window[sample, : 10 - s]))
         assert torch.equal(shifted[sample, :lag], window[sample, :1].expand(lag, 5))

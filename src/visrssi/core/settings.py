@@ -34,6 +34,11 @@ def nested(settings_class: type[StepSettings]) -> Any:
     return field(metadata={"nested": settings_class})
 
 
+def block(block_class: type[Block]) -> Any:
+    """A field holding one mapping of its section (`train.augment`) as a frozen dataclass of its own."""
+    return field(metadata={"block": block_class})
+
+
 def lookup(selected: Mapping[str, Any], key: str, owner: str) -> Any:
     """The value of dotted `key` inside the selected keys, which may hold it or a section above it."""
     for prefix, value in selected.items():
@@ -47,6 +52,21 @@ def lookup(selected: Mapping[str, Any], key: str, owner: str) -> Any:
 
 def _frozen(value: Any) -> Any:
     return tuple(value) if isinstance(value, list) else value
+
+
+def _value(f, value: Any) -> Any:
+    """A field's value as read: a block becomes its dataclass, a list a tuple."""
+    return f.metadata["block"].from_mapping(value) if "block" in f.metadata else _frozen(value)
+
+
+@dataclass(frozen=True)
+class Block:
+    """A nested block of settings (`train.augment`, `twin.camera`): a frozen dataclass built from one
+    mapping of the validated config, whose fields carry no defaults either."""
+
+    @classmethod
+    def from_mapping(cls, value: Mapping[str, Any]):
+        return cls(**{f.name: _value(f, value[f.name]) for f in fields(cls)})
 
 
 @dataclass(frozen=True)
@@ -81,7 +101,7 @@ class StepSettings:
         """From a rule's `settings(...)` param (dotted key -> value); lists become tuples."""
         keys = cls._field_keys(section)
         return cls(**{f.name: (f.metadata["nested"].from_selected(selected) if "nested" in f.metadata
-                               else _frozen(lookup(selected, keys[f.name][0], cls.__name__)))
+                               else _value(f, lookup(selected, keys[f.name][0], cls.__name__)))
                       for f in fields(cls)})
 
     @classmethod

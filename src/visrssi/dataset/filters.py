@@ -20,7 +20,7 @@ import pandas as pd
 from filterpy.kalman import KalmanFilter
 from scipy import signal
 
-from visrssi.core.settings import StepSettings, config_key, lookup
+from visrssi.core.settings import Block, StepSettings, block, config_key, lookup
 from visrssi.dataset.io import write_table
 
 log = logging.getLogger(__name__)
@@ -45,6 +45,44 @@ class FilterError(ValueError):
 
 
 @dataclass(frozen=True)
+class KalmanParams(Block):
+    process_var_db2_per_s: float
+    measurement_var_db2: float
+
+
+@dataclass(frozen=True)
+class MovingAverageParams(Block):
+    window_s: float
+
+
+@dataclass(frozen=True)
+class FourierParams(Block):
+    cutoff_hz: float
+    order: int
+    grid_hz: float
+
+
+@dataclass(frozen=True)
+class ParticleParams(Block):
+    particles: int
+    process_sd_db_per_sqrt_s: float
+    measurement_sd_db: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class GreyParams(Block):
+    readings: int
+    offset_db: float
+
+
+# Each method's block of parameters, `filter.<method>` (method none has none).
+PARAMS = {"kalman": KalmanParams, "moving_average": MovingAverageParams, "fourier": FourierParams,
+          "particle": ParticleParams, "grey": GreyParams}
+MethodParams = KalmanParams | MovingAverageParams | FourierParams | ParticleParams | GreyParams
+
+
+@dataclass(frozen=True)
 class FilterSettings(StepSettings):
     """The chosen method, whether it reads only past and present readings, and its own block of
     parameters (`filter.<method>`). The rule selects only these keys, so that another method's
@@ -53,14 +91,13 @@ class FilterSettings(StepSettings):
     section: ClassVar[str] = "filter"
     method: str
     causal: bool
-    params: Mapping[str, Any] | None
+    params: MethodParams | None
     max_gap_s: float = config_key("interpolate.max_gap_s")
 
     @classmethod
     def config_keys(cls, section: str | None = None) -> list[str]:
         """Every key the step may read: the method, the gap, and each method's block."""
-        return ["filter.method", "interpolate.max_gap_s", "filter.causal",
-                *(f"filter.{method}" for method in METHODS if method != "none")]
+        return ["filter.method", "interpolate.max_gap_s", "filter.causal", *(f"filter.{method}" for method in PARAMS)]
 
     @classmethod
     def rule_keys(cls, config: Mapping[str, Any], wildcards: Mapping[str, str] | None = None) -> list[str]:
@@ -75,8 +112,8 @@ class FilterSettings(StepSettings):
         method, max_gap_s = value("filter.method"), value("interpolate.max_gap_s")
         if method == "none":
             return cls(method=method, causal=True, params=None, max_gap_s=max_gap_s)
-        return cls(method=method, causal=bool(value("filter.causal")), params=value(f"filter.{method}"),
-                   max_gap_s=max_gap_s)
+        return cls(method=method, causal=bool(value("filter.causal")),
+                   params=PARAMS[method].from_mapping(value(f"filter.{method}")), max_gap_s=max_gap_s)
 
 
 @dataclass(frozen=True)
@@ -85,11 +122,11 @@ class FilterComparisonSettings(StepSettings):
 
     section: ClassVar[str] = "filter"
     causal: bool
-    kalman: Mapping[str, Any]
-    moving_average: Mapping[str, Any]
-    fourier: Mapping[str, Any]
-    particle: Mapping[str, Any]
-    grey: Mapping[str, Any]
+    kalman: KalmanParams = block(KalmanParams)
+    moving_average: MovingAverageParams = block(MovingAverageParams)
+    fourier: FourierParams = block(FourierParams)
+    particle: ParticleParams = block(ParticleParams)
+    grey: GreyParams = block(GreyParams)
     max_gap_s: float = config_key("interpolate.max_gap_s")
 
     def variants(self) -> list[FilterSettings]:
@@ -107,14 +144,14 @@ def segments(t_ns: np.ndarray, max_gap_s: float) -> np.ndarray:
     return np.concatenate([[0], np.cumsum(np.diff(t_ns) > max_gap_s * 1e9)]).astype(np.int64)
 
 
-def kalman(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], causal: bool) -> np.ndarray:
+def kalman(t: np.ndarray, z: np.ndarray, params: KalmanParams, causal: bool) -> np.ndarray:
     """A random-walk level: variance grows by `process_var_db2_per_s` per second between readings."""
-    r = float(params["measurement_var_db2"])
+    r = params.measurement_var_db2
     dt = np.diff(t, prepend=t[0])
     kf = KalmanFilter(dim_x=1, dim_z=1)
     # A diffuse prior at the first reading: after its update the level is z0 with variance ~ R.
     kf.x, kf.P, kf.F, kf.H, kf.R = np.array([[z[0]]]), np.array([[1e9 * r]]), np.eye(1), np.eye(1), np.array([[r]])
-    qs = (float(params["process_var_db2_per_s"]) * dt).reshape(-1, 1, 1)
+    qs = (params.process_var_db2_per_s * dt).reshape(-1, 1, 1)
     fs = np.ones((len(z), 1, 1))
     means, covs, _, _ = kf.batch_filter(z.reshape(-1, 1, 1), Fs=fs, Qs=qs, update_first=False)
     if causal:
@@ -123,11 +160,11 @@ def kalman(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], causal: bool
     return smoothed[:, 0, 0]
 
 
-def moving_average(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], causal: bool) -> np.ndarray:
+def moving_average(t: np.ndarray, z: np.ndarray, params: MovingAverageParams, causal: bool) -> np.ndarray:
     """Mean of the readings in the last `window_s` (causal) or in `window_s` centred on the reading."""
     index = pd.to_datetime(np.round(t * 1e9).astype(np.int64))
     series = pd.Series(z, index=index)
-    window = pd.Timedelta(seconds=float(params["window_s"]))
+    window = pd.Timedelta(seconds=params.window_s)
     if causal:
         return series.rolling(window, closed="right").mean().to_numpy()
     return series.rolling(window, center=True, closed="both").mean().to_numpy()
@@ -139,7 +176,7 @@ def _grid_steps(t: np.ndarray, grid_hz: float) -> np.ndarray:
     return np.concatenate([[1], steps])
 
 
-def fourier(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], causal: bool) -> np.ndarray:
+def fourier(t: np.ndarray, z: np.ndarray, params: FourierParams, causal: bool) -> np.ndarray:
     """Butterworth low-pass at `cutoff_hz` on a `grid_hz` time grid laid through the readings.
 
     Each reading ends its own run of grid steps (as many as the time since the previous reading
@@ -147,8 +184,8 @@ def fourier(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], causal: boo
     the reading itself enters at its end, so an output never depends on a later reading.
     Offline: the grid is linear between readings and filtered forwards and backwards (zero phase).
     """
-    grid_hz = float(params["grid_hz"])
-    sos = signal.butter(int(params["order"]), float(params["cutoff_hz"]), fs=grid_hz, output="sos")
+    grid_hz = params.grid_hz
+    sos = signal.butter(params.order, params.cutoff_hz, fs=grid_hz, output="sos")
     steps = _grid_steps(t, grid_hz)
     ends = np.cumsum(steps) - 1  # grid index of each reading
     if causal:
@@ -161,15 +198,15 @@ def fourier(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], causal: boo
     return signal.sosfiltfilt(sos, grid, padlen=padlen)[ends]
 
 
-def particle(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+def particle(t: np.ndarray, z: np.ndarray, params: ParticleParams, rng: np.random.Generator) -> np.ndarray:
     """Bootstrap particle filter of a random-walk level; the estimate is the weighted mean.
 
     Hand written (see the module docstring): particles spread by `process_sd_db_per_sqrt_s` times
     the square root of the time step, are weighted by a Gaussian likelihood of sd
     `measurement_sd_db`, and are resampled systematically after every reading.
     """
-    n = int(params["particles"])
-    q, r = float(params["process_sd_db_per_sqrt_s"]), float(params["measurement_sd_db"])
+    n = params.particles
+    q, r = params.process_sd_db_per_sqrt_s, params.measurement_sd_db
     # The first reading is the level's estimate, with the measurement's spread (as the Kalman filter).
     states = z[0] + r * rng.standard_normal(n)
     dt = np.diff(t, prepend=t[0])
@@ -187,7 +224,7 @@ def particle(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any], rng: np.ra
     return out
 
 
-def grey(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any]) -> np.ndarray:
+def grey(t: np.ndarray, z: np.ndarray, params: GreyParams) -> np.ndarray:
     """GM(1,1) on the last `readings` readings, with unequal time steps; hand written.
 
     The series is shifted by `offset_db` to be positive (the model needs it). Accumulated
@@ -195,7 +232,7 @@ def grey(t: np.ndarray, z: np.ndarray, params: Mapping[str, Any]) -> np.ndarray:
     squares over the window's background values (x1(t_k) + x1(t_k-1)) / 2, and the output is
     its derivative at the current reading, dx1/dt = -a (x1(t_1) - b/a) exp(-a (t - t_1)).
     """
-    n, offset = int(params["readings"]), float(params["offset_db"])
+    n, offset = params.readings, params.offset_db
     x0 = z + offset
     out = z.astype(np.float64).copy()
     for k in range(2, len(z)):
@@ -219,9 +256,9 @@ def series_filter(settings: FilterSettings) -> Callable[[np.ndarray, np.ndarray,
     method, params, causal = settings.method, settings.params, settings.causal
     if method not in METHODS:
         raise FilterError(f"filter.method '{method}' is not one of {', '.join(METHODS)}")
-    if method == "fourier" and params["cutoff_hz"] >= params["grid_hz"] / 2:
-        raise FilterError(f"filter.fourier.cutoff_hz ({params['cutoff_hz']}) must be below half of "
-                          f"filter.fourier.grid_hz ({params['grid_hz']}); raise grid_hz or lower the cut-off")
+    if method == "fourier" and params.cutoff_hz >= params.grid_hz / 2:
+        raise FilterError(f"filter.fourier.cutoff_hz ({params.cutoff_hz}) must be below half of "
+                          f"filter.fourier.grid_hz ({params.grid_hz}); raise grid_hz or lower the cut-off")
     if method in ("kalman", "moving_average", "fourier"):
         fn = {"kalman": kalman, "moving_average": moving_average, "fourier": fourier}[method]
         return lambda t, z, rng: fn(t, z, params, causal)
@@ -243,7 +280,7 @@ def apply_filter(readings: pd.DataFrame, settings: FilterSettings) -> pd.DataFra
         return readings
     fn = series_filter(settings)
     # only the particle filter draws at random
-    seed = int(settings.params["seed"]) if settings.method == "particle" else None
+    seed = settings.params.seed if settings.method == "particle" else None
     filtered = np.empty(len(readings))
     t_ns = readings["t"].to_numpy(dtype=np.int64)
     rssi = readings["rssi"].to_numpy(dtype=np.float64)

@@ -43,7 +43,7 @@ def fit(name: str, splits: Splits, settings: NetSettings, training: TrainSetting
     norm = json.loads(Path(dataset["norm"]).read_text())
     rssi_std_db = np.array([norm["std"][c] for c in gateway_columns(splits.train)])
     selection = None
-    if training.search["enabled"]:
+    if training.search.enabled:
         def candidate(chosen: NetSettings) -> tuple[float, tuple]:
             trained = train_once(name, splits, chosen, training, threads, rssi_std_db)
             return trained[1].best_val_error_m, trained

@@ -80,7 +80,7 @@ def select(name: str, settings: NetSettings, training: TrainSettings,
            train: Callable[[NetSettings], tuple[float, Any]]) -> Selection:
     """Search `train.search.trials` candidates of model `name`; `train(settings)` -> (val error, artefacts)."""
     search = training.search
-    sampler = optuna.samplers.TPESampler(seed=training.seed, n_startup_trials=min(5, search["trials"]))
+    sampler = optuna.samplers.TPESampler(seed=training.seed, n_startup_trials=min(5, search.trials))
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(direction="minimize", sampler=sampler)
     searched = searched_keys(name)
@@ -99,13 +99,13 @@ def select(name: str, settings: NetSettings, training: TrainSettings,
         return error
 
     started = time.perf_counter()
-    study.optimize(objective, n_trials=search["trials"], timeout=search["time_cap_s"])
+    study.optimize(objective, n_trials=search.trials, timeout=search.time_cap_s)
     seconds = time.perf_counter() - started
-    stopped_by = "trials" if len(trials) >= search["trials"] else "time_cap"
+    stopped_by = "trials" if len(trials) >= search.trials else "time_cap"
     if stopped_by == "time_cap":
         log.warning("%s: the search's time cap (train.search.time_cap_s) ended it after %d of %d trials; "
                     "the best so far wins and the choice depends on the machine's speed",
-                    name, len(trials), search["trials"])
+                    name, len(trials), search.trials)
     return Selection(settings=best["settings"], chosen=_values(best["settings"], searched),
                      val_mean_m=best["error"], trained=best["trained"], stopped_by=stopped_by,
                      seconds=seconds, trials=trials)

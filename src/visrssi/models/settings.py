@@ -11,11 +11,10 @@ training's, `train`, which every network shares.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
-from visrssi.core.settings import StepSettings
+from visrssi.core.settings import Block, StepSettings, block
 
 
 @dataclass(frozen=True)
@@ -102,12 +101,30 @@ def model_section(name: str) -> str:
 
 
 @dataclass(frozen=True)
-class Augment:
-    """Per-batch perturbations of the z-scored windows (all off at 0)."""
+class AugmentSettings(Block):
+    """`train.augment`: each perturbation's size, 0 for off."""
 
-    receiver_dropout: float = 0.0  # chance that one sample loses one receiver's whole window (set to its mean)
-    rssi_jitter_db: float = 0.0  # std of Gaussian noise added to every RSSI cell, in dB
-    time_shift_steps: int = 0  # the window lags its label by 0..this many steps (uniform)
+    receiver_dropout: float  # chance that one sample loses one receiver's whole window (set to its mean)
+    rssi_jitter_db: float  # std of Gaussian noise added to every RSSI cell, in dB
+    time_shift_s: float  # the window lags its label by 0..this many seconds (uniform)
+
+
+@dataclass(frozen=True)
+class SearchSettings(Block):
+    """`train.search`: the Optuna search on val (models/search.py)."""
+
+    enabled: bool
+    trials: int
+    time_cap_s: float
+
+
+@dataclass(frozen=True)
+class Augment:
+    """Per-batch perturbations of the z-scored windows (all off at 0), the shift in steps of the table."""
+
+    receiver_dropout: float
+    rssi_jitter_db: float
+    time_shift_steps: int
 
     @property
     def active(self) -> bool:
@@ -126,8 +143,8 @@ class TrainSettings(StepSettings):
     batch_size: int
     lr_halve_every: int
     patience: int
-    augment: Mapping[str, float]
-    search: Mapping[str, Any]
+    augment: AugmentSettings = block(AugmentSettings)
+    search: SearchSettings = block(SearchSettings)
 
     def seed_list(self) -> list[int]:
         """The seeds each model trains with: `seed` and the `seeds - 1` after it."""
@@ -135,5 +152,5 @@ class TrainSettings(StepSettings):
 
     def augmentation(self, step_s: float) -> Augment:
         """The augmentations, with the time shift in steps of the training table."""
-        return Augment(self.augment["receiver_dropout"], self.augment["rssi_jitter_db"],
-                       int(round(self.augment["time_shift_s"] / step_s)))
+        return Augment(self.augment.receiver_dropout, self.augment.rssi_jitter_db,
+                       int(round(self.augment.time_shift_s / step_s)))

@@ -111,7 +111,7 @@ def train_epoch(localiser, optimiser, features, targets, batch_size, augment, rs
 
 
 def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSettings, model: NetSettings,
-        step_s: float = 1.0, desc: str = "train", rssi_std_db: np.ndarray | None = None) -> TrainResult:
+        step_s: float, desc: str = "train", rssi_std_db: np.ndarray | None = None) -> TrainResult:
     """Train until max_epochs or `patience` epochs without a better val error (both deterministic).
 
     `model` is the network's own settings (its `lr` and `weight_decay`); `step_s` the windows' time step.
