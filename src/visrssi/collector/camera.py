@@ -23,6 +23,8 @@ from typing import Any
 import cv2
 import numpy as np
 
+from visrssi.collector.settings import CameraSettings
+
 log = logging.getLogger(__name__)
 
 
@@ -46,7 +48,7 @@ class Camera(ABC):
 
 
 class OpenCVCamera(Camera):
-    def __init__(self, device: int | str = 0, width: int = 640, height: int = 480, fps: float = 30):
+    def __init__(self, device: int | str, width: int, height: int, fps: float):
         self._device = device
         self._capture = cv2.VideoCapture(device)
         if not self._capture.isOpened():
@@ -75,7 +77,7 @@ class OpenCVCamera(Camera):
 class RealSenseCamera(Camera):
     """The colour stream of an Intel RealSense through pyrealsense2 (an optional package)."""
 
-    def __init__(self, serial: str | None = None, width: int = 640, height: int = 480, fps: int = 30):
+    def __init__(self, serial: str | None, width: int, height: int, fps: int):
         try:
             import pyrealsense2 as rs
         except ImportError:
@@ -135,7 +137,7 @@ class TwinCamera(Camera):
     trajectory starts over, as a real camera keeps delivering frames.
     """
 
-    def __init__(self, raw_dir: str | Path = "data/raw", session: str = "s01", speed: float = 1.0):
+    def __init__(self, raw_dir: str | Path, session: str, speed: float):
         self._folder = Path(raw_dir) / "sessions" / session
         payloads = self._folder / "payloads.jsonl"
         if not payloads.is_file():
@@ -192,7 +194,7 @@ class FrameFeed:
     `per_payload`: each payload waits for a fresh frame of its own.
     """
 
-    def __init__(self, camera: Camera, mode: str, first_frame_timeout_s: float = 5.0, max_age_s: float = 2.0):
+    def __init__(self, camera: Camera, mode: str, first_frame_timeout_s: float, max_age_s: float):
         self.camera = camera
         self.mode = mode
         self.errors = 0
@@ -254,11 +256,7 @@ def encode_jpeg(pixels: np.ndarray, quality: int) -> bytes:
     return data.tobytes()
 
 
-def open_camera(settings: dict[str, Any]) -> Camera:
-    """The back-end named by the `camera` section of the collector settings."""
-    backend = settings["backend"]
-    if backend == "opencv":
-        return OpenCVCamera(**settings["opencv"])
-    if backend == "realsense":
-        return RealSenseCamera(**settings["realsense"])
-    return TwinCamera(**settings["twin"])
+def open_camera(settings: CameraSettings) -> Camera:
+    """The back-end named by the `camera` section of the collector settings, with its own block."""
+    backend = {"opencv": OpenCVCamera, "realsense": RealSenseCamera, "twin": TwinCamera}[settings.backend]
+    return backend(**vars(getattr(settings, settings.backend)))

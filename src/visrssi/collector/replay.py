@@ -148,7 +148,7 @@ def _main(args: argparse.Namespace) -> int:
     except collector_settings.SettingsError as err:
         log.error("%s", err)
         return 1
-    url = args.url or f"http://{settings.listen['host']}:{settings.listen['port']}"
+    url = args.url or f"http://{settings.listen.host}:{settings.listen.port}"
     posts, skipped = load_posts(args.payloads, settings.gateways)
     log.info("replaying %d posts from %s to %s at speed %s", len(posts), args.payloads, url, args.speed or "max")
     result = asyncio.run(replay(posts, url, {g["name"]: g["token"] for g in settings.gateways}, args.speed))

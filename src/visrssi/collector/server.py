@@ -69,10 +69,10 @@ class Collector:
         cam = settings.camera
         camera = camera or open_camera(cam)  # before the session folder: a bad camera leaves no trace
         self.camera_description = camera.describe()
-        self.feed = FrameFeed(camera, cam["mode"], cam["first_frame_timeout_s"], cam["max_frame_age_s"])
+        self.feed = FrameFeed(camera, cam.mode, cam.first_frame_timeout_s, cam.max_frame_age_s)
         self.folder = SessionFolder(raw_dir, settings.session or default_session_id())
         limits = settings.limits
-        self.access = GatewayAccess(settings.gateways, limits["rate_per_s"], limits["burst"])
+        self.access = GatewayAccess(settings.gateways, limits.rate_per_s, limits.burst)
         self._gateway_macs = {g["name"]: g["mac"] for g in settings.gateways}
         self.counters = Counters(per_gateway={g["name"]: {"stored": 0, "last_seen": None}
                                               for g in settings.gateways})
@@ -81,14 +81,14 @@ class Collector:
         self._saved: SavedImage | None = None  # the newest frame given to a payload
         self._meta_task: asyncio.Task | None = None
         self.live = None
-        if settings.positions["model"]:
+        if settings.positions.model:
             from visrssi.locate.web import LivePositions  # torch and the model load only when asked for
 
             self.live = LivePositions(settings.positions, self.folder.session)
 
     # --- HTTP ---------------------------------------------------------------------------------
     def app(self) -> web.Application:
-        app = web.Application(client_max_size=self.settings.limits["max_body_bytes"])
+        app = web.Application(client_max_size=self.settings.limits.max_body_bytes)
         app.add_routes([
             web.post("/ingest/{token}", self.ingest),
             web.post("/ingest", self.ingest),
@@ -115,7 +115,7 @@ class Collector:
             self.counters.rate_limited += 1
             raise web.HTTPTooManyRequests(headers={"Retry-After": str(math.ceil(bucket.retry_after_s()))},
                                           text=f"gateway {gateway} posts too often\n")
-        limit = self.settings.limits["max_body_bytes"]
+        limit = self.settings.limits.max_body_bytes
         try:
             if request.content_length is not None and request.content_length > limit:
                 raise web.HTTPRequestEntityTooLarge(max_size=limit, actual_size=request.content_length)
@@ -187,7 +187,7 @@ class Collector:
         return self._saved
 
     async def _save(self, name: str, pixels) -> None:
-        quality = self.settings.camera["jpeg_quality"]
+        quality = self.settings.camera.jpeg_quality
         try:
             await asyncio.to_thread(lambda: self.folder.save_image(name, encode_jpeg(pixels, quality)))
         except (OSError, CameraError) as err:
@@ -227,7 +227,7 @@ async def serve(settings: collector_settings.CollectorSettings, on_ready: Callab
     runner = web.AppRunner(collector.app(), access_log=None)
     await runner.setup()
     listen = settings.listen
-    await web.TCPSite(runner, listen["host"], listen["port"]).start()
+    await web.TCPSite(runner, listen.host, listen.port).start()
     host, port = runner.addresses[0][:2]
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()

@@ -11,7 +11,8 @@ from typing import Any
 import yaml
 
 from visrssi.core import config as visrssi_config
-from visrssi.core.settings import StepSettings
+from visrssi.core.settings import Block, StepSettings, block
+from visrssi.locate.settings import PositionSettings
 
 SCHEMA = Path(__file__).with_name("settings.schema.yaml")
 
@@ -21,19 +22,71 @@ class SettingsError(ValueError):
 
 
 @dataclass(frozen=True)
+class ListenSettings(Block):
+    host: str
+    port: int
+
+
+@dataclass(frozen=True)
+class LimitSettings(Block):
+    max_body_bytes: int
+    rate_per_s: float
+    burst: int
+
+
+@dataclass(frozen=True)
+class OpenCVSettings(Block):
+    device: int | str
+    width: int
+    height: int
+    fps: float
+
+
+@dataclass(frozen=True)
+class RealSenseSettings(Block):
+    serial: str | None
+    width: int
+    height: int
+    fps: int
+
+
+@dataclass(frozen=True)
+class TwinCameraSettings(Block):
+    raw_dir: str
+    session: str
+    speed: float
+
+
+@dataclass(frozen=True)
+class CameraSettings(Block):
+    """`camera`: the back-end, how frames pair with payloads, and each back-end's own block."""
+
+    backend: str
+    mode: str
+    jpeg_quality: int
+    first_frame_timeout_s: float
+    max_frame_age_s: float
+    opencv: OpenCVSettings = block(OpenCVSettings)
+    realsense: RealSenseSettings = block(RealSenseSettings)
+    twin: TwinCameraSettings = block(TwinCameraSettings)
+
+
+@dataclass(frozen=True)
 class CollectorSettings(StepSettings):
-    """The service's settings, one field per top-level key of the settings file."""
+    """The service's settings, one field per top-level key of the settings file. `site` and the
+    `gateways` are records of site.json (its keys besides the gateways; each gateway with its token),
+    kept as the file writes them."""
 
     raw_dir: str
     session: str | None
     notes: str
-    listen: Mapping[str, Any]
+    listen: ListenSettings = block(ListenSettings)
     site: Mapping[str, Any]
     gateways: tuple[Mapping[str, Any], ...]
-    limits: Mapping[str, Any]
-    camera: Mapping[str, Any]
+    limits: LimitSettings = block(LimitSettings)
+    camera: CameraSettings = block(CameraSettings)
     session_json_every_s: float
-    positions: Mapping[str, Any]
+    positions: PositionSettings = block(PositionSettings)
 
 
 def validate(settings: dict[str, Any], source: str = "collector settings") -> dict[str, Any]:

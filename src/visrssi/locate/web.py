@@ -17,12 +17,12 @@ import json
 import logging
 import time
 from importlib import resources
-from typing import Any
 
 from aiohttp import web
 
 from visrssi.locate.live import LiveLocator
 from visrssi.locate.model import LocatingModel
+from visrssi.locate.settings import PositionSettings
 
 log = logging.getLogger(__name__)
 
@@ -36,12 +36,12 @@ def _event(kind: str, data: dict) -> bytes:
 class LivePositions:
     """Runs the model on each stored POST, in arrival order, beside the collector's event loop."""
 
-    def __init__(self, settings: dict[str, Any], session: str):
+    def __init__(self, settings: PositionSettings, session: str):
         # The chain runs once a second here; its per-session INFO lines (clock offsets) would flood the log.
         logging.getLogger("visrssi.dataset.window").setLevel(logging.WARNING)
-        self.locator = LiveLocator(LocatingModel(settings["model"]), session, settings["settle_s"],
-                                   settings["track_s"], settings["threads"])
-        self._token = settings["token"].encode()
+        self.locator = LiveLocator(LocatingModel(settings.model), session, settings.settle_s, settings.track_s,
+                                   settings.threads)
+        self._token = settings.token.encode()
         self._pending: asyncio.Queue[tuple[dict, float]] = asyncio.Queue()
         self._streams: set[asyncio.Queue[bytes | None]] = set()
         self._worker: asyncio.Task | None = None
