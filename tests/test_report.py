@@ -44,11 +44,14 @@ def _metrics(name, test_mean, seeds=None):
 
 
 def test_the_model_table_ranks_by_the_mean_over_seeds_and_shows_the_spread_and_ensemble():
-    from visrssi.report.tables import MODEL_COLUMNS, markdown, method_comparison, model_table
+    from visrssi.core import config
+    from visrssi.report.tables import MODEL_COLUMNS, ModelTableSettings, markdown, method_comparison, model_table
 
     metrics = [_metrics("knn", 2.0), _metrics("lstm", 1.0, seeds=[1.0, 1.2, 1.4])]
-    table = model_table(metrics, {"knn": {"window_s": 1}, "lstm": {"window_s": 20}})
+    settings = ModelTableSettings.from_config(config.validate({"models": {"lstm": {"window_s": 30}}}))
+    table = model_table(metrics, settings.models)
     lstm = table.set_index("key").loc["lstm"]
+    assert lstm["window_s"] == 30 and table.set_index("key").loc["knn"]["window_s"] == 1
     assert lstm["seed_mean_m"] == 1.2 and lstm["seed_spread_m"] == 0.2 and lstm["seeds"] == 3
     assert lstm["vs_knn"] == 0.6 and lstm["ensemble_mean_m"] == 1.1 and lstm["tracked_mean_m"] == 1.5
     knn = table.set_index("key").loc["knn"]

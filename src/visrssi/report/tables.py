@@ -9,13 +9,23 @@ from typing import Any, Iterable, Mapping
 
 import pandas as pd
 
-from visrssi.core.settings import StepSettings, config_key
+from visrssi.core.settings import StepSettings, config_key, lookup
 from visrssi.models.catalogue import display_name, original_error_m
+from visrssi.models.families import family
+from visrssi.models.settings import ModelSettings, model_section
 
 
 @dataclass(frozen=True)
 class ModelTableSettings(StepSettings):
-    models: Mapping[str, Any]  # each model's entry, for its window
+    """Every model's settings (`models.<name>`, through its family's class), for its window."""
+
+    models: Mapping[str, ModelSettings]
+
+    @classmethod
+    def from_selected(cls, selected: Mapping[str, Any], section: str | None = None) -> ModelTableSettings:
+        names = lookup(selected, "models", cls.__name__)
+        return cls(models={name: family(name).settings.from_selected(selected, section=model_section(name))
+                           for name in names})
 
 
 @dataclass(frozen=True)
@@ -42,7 +52,7 @@ def _seed_columns(m: Mapping[str, Any]) -> dict:
             "tracked_mean_m": m.get("tracked", {}).get("test", {}).get("mean_m")}
 
 
-def model_table(metrics: list[dict], models_config: Mapping[str, Any]) -> pd.DataFrame:
+def model_table(metrics: list[dict], models: Mapping[str, ModelSettings]) -> pd.DataFrame:
     """One row per model: its window, the first seed's test error statistics, the mean and spread
     over seeds, the ensemble and tracked errors, the ratio to KNN (of the seed means) and the
     original error."""
@@ -52,7 +62,7 @@ def model_table(metrics: list[dict], models_config: Mapping[str, Any]) -> pd.Dat
         name = m["model"]
         seeded = _seed_columns(m)
         rows.append({"model": display_name(name), "key": name,
-                     "window_s": models_config[name].get("window_s"),
+                     "window_s": getattr(models[name], "window_s", None),  # the geometric baseline has none
                      **_error_columns(m["test"]), **seeded,
                      "vs_knn": round(seeded["seed_mean_m"] / knn, 3) if knn else None,
                      "original_mean_m": original_error_m(name), "samples": m["test"]["samples"]})
