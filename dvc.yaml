@@ -630,20 +630,42 @@ stages:
           persist: true
   report_ablation:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_ablation -- results/report/ablation.csv
-      results/report/ablation.md results/report/ablation.png  # deps 4a1891cdf36a'
+      results/report/ablation.md results/report/ablation.png  # deps 018afe9d7814'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
     - results/ablation/train_75/metrics.json
     - results/models/per_gateway_lstm/metrics.json
     - workflow/scripts/report_ablation.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
     - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/evaluate.py
+    - src/visrssi/models/families.py
+    - src/visrssi/models/fitting.py
+    - src/visrssi/models/fused_lstm.py
+    - src/visrssi/models/geometric.py
+    - src/visrssi/models/knn.py
+    - src/visrssi/models/neighbours.py
+    - src/visrssi/models/nets.py
+    - src/visrssi/models/neural.py
+    - src/visrssi/models/regressors.py
+    - src/visrssi/models/search.py
+    - src/visrssi/models/seeds.py
+    - src/visrssi/models/sequences.py
+    - src/visrssi/models/settings.py
+    - src/visrssi/models/train.py
+    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/ablation.py
     - src/visrssi/report/plots.py
@@ -698,7 +720,7 @@ stages:
           persist: true
   report_filters:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_filters -- results/report/filters.csv
-      results/report/filters.md results/report/filters.png  # deps 691241fee747'
+      results/report/filters.md results/report/filters.png  # deps 8c16eeaae95a'
     deps:
     - data/raw/site.json
     - data/raw/truth/rssi/s01.parquet
@@ -714,10 +736,28 @@ stages:
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/filters.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/evaluate.py
+    - src/visrssi/models/families.py
+    - src/visrssi/models/fitting.py
+    - src/visrssi/models/fused_lstm.py
+    - src/visrssi/models/geometric.py
+    - src/visrssi/models/knn.py
+    - src/visrssi/models/neighbours.py
+    - src/visrssi/models/nets.py
+    - src/visrssi/models/neural.py
+    - src/visrssi/models/regressors.py
+    - src/visrssi/models/search.py
+    - src/visrssi/models/seeds.py
+    - src/visrssi/models/sequences.py
+    - src/visrssi/models/settings.py
+    - src/visrssi/models/train.py
+    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/filters.py
     - src/visrssi/report/plots.py
@@ -740,7 +780,7 @@ stages:
         persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps f92919e0b9a8'
+      results/report/models.md results/report/rec_curves.png  # deps 640307f29935'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
@@ -767,13 +807,35 @@ stages:
     - results/models/transformer/metrics.json
     - results/models/transformer/rec.csv
     - workflow/scripts/report_models.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
     - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/evaluate.py
+    - src/visrssi/models/families.py
+    - src/visrssi/models/fitting.py
+    - src/visrssi/models/fused_lstm.py
+    - src/visrssi/models/geometric.py
+    - src/visrssi/models/knn.py
+    - src/visrssi/models/neighbours.py
+    - src/visrssi/models/nets.py
+    - src/visrssi/models/neural.py
+    - src/visrssi/models/regressors.py
+    - src/visrssi/models/search.py
+    - src/visrssi/models/seeds.py
+    - src/visrssi/models/sequences.py
+    - src/visrssi/models/settings.py
+    - src/visrssi/models/train.py
+    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/comparison.py
     - src/visrssi/report/plots.py

@@ -7,6 +7,7 @@ import pytest
 
 from visrssi.core import config
 from visrssi.twin import changes, radio, writer
+from visrssi.twin.settings import TwinSessionSettings
 from visrssi.twin.world import load_world
 
 
@@ -49,8 +50,9 @@ def test_a_box_added_attenuates_the_rays_through_it_by_its_wall_class():
     door = {"name": "door", "min": [7.0, 0.0], "max": [7.1, 5.0], "z": [0, 2.1], "material": "plaster"}
     spec = load_world("office-160m2").spec
     world = load_world("office-160m2", changes=[{"session": "s01", "kind": "add_box", "box": door}])
-    before = radio.wall_loss_maps(load_world("office-160m2"), config.validate({})["twin"]["radio"])
-    after = radio.wall_loss_maps(world, config.validate({})["twin"]["radio"])
+    settings = TwinSessionSettings.from_config(config.validate({})).radio
+    before = radio.wall_loss_maps(load_world("office-160m2"), settings)
+    after = radio.wall_loss_maps(world, settings)
     # gw2 stands at x 6.5 on the south wall: the floor just east of the new partition is 3.4 dB quieter
     east = (slice(75, 80), slice(5, 30))
     assert np.allclose(after[1][east] - before[1][east], 3.4)

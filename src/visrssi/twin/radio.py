@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
 
 import numpy as np
 from scipy import ndimage
 
 from visrssi.twin.processes import ornstein_uhlenbeck
+from visrssi.twin.settings import RadioSettings
 from visrssi.twin.trajectory import Trajectory
 from visrssi.twin.world import World
 
@@ -80,9 +80,9 @@ def shadowing_field(rng: np.random.Generator, width: float, depth: float, sigma_
     return sigma_db * np.array(fields[:count])
 
 
-def wall_loss_maps(world: World, radio: Mapping[str, Any]) -> np.ndarray:
+def wall_loss_maps(world: World, radio: RadioSettings) -> np.ndarray:
     """COST-231 multi-wall loss from each gateway to every floor cell: [gateways, nx, ny] dB."""
-    per_class = np.array([0.0, radio["wall_loss_db"]["light"], radio["wall_loss_db"]["heavy"]])
+    per_class = np.array([0.0, radio.wall_loss_db.light, radio.wall_loss_db.heavy])
     per_box = per_class[world.wall_class_index()]
     walls = np.nonzero(per_box > 0)[0]
     nx, ny = int(round(world.width / WALL_GRID_M)), int(round(world.depth / WALL_GRID_M))
@@ -101,7 +101,7 @@ def _grid_lookup(grid: np.ndarray, points: np.ndarray, cell_m: float) -> np.ndar
     return grid[i, j]
 
 
-def site_radio(world: World, radio: Mapping[str, Any], seed: int) -> SiteRadio:
+def site_radio(world: World, radio: RadioSettings, seed: int) -> SiteRadio:
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5AD10]))
     n_gw = len(world.gateways)
     emitters = [
@@ -113,15 +113,15 @@ def site_radio(world: World, radio: Mapping[str, Any], seed: int) -> SiteRadio:
         position = np.array([rng.uniform(0.5, world.width - 0.5), rng.uniform(0.5, world.depth - 0.5), 1.0])
         mac = "".join(f"{v:02X}" for v in rng.integers(0, 256, 6))
         emitters.append(Emitter(mac, float(rng.uniform(0.3, 1.2)), "Unknown", -1, position, 0))
-    lo, hi = radio["path_loss_exponent"]
+    lo, hi = radio.path_loss_exponent
     return SiteRadio(
         wall_loss=wall_loss_maps(world, radio),
-        p1m=radio["rssi_1m_dbm"] + rng.normal(0.0, radio["rssi_1m_spread_db"], n_gw),
+        p1m=radio.rssi_1m_dbm + rng.normal(0.0, radio.rssi_1m_spread_db, n_gw),
         exponent=rng.uniform(lo, hi, n_gw),
-        channel_offset=rng.normal(0.0, radio["channel_offset_sigma_db"], (n_gw, CHANNELS)),
-        shadow=shadowing_field(rng, world.width, world.depth, radio["shadowing_sigma_db"],
-                               radio["shadowing_decorrelation_m"], n_gw),
-        tx_offset=rng.normal(0.0, radio["tx_power_spread_db"], len(emitters)),
+        channel_offset=rng.normal(0.0, radio.channel_offset_sigma_db, (n_gw, CHANNELS)),
+        shadow=shadowing_field(rng, world.width, world.depth, radio.shadowing_sigma_db,
+                               radio.shadowing_decorrelation_m, n_gw),
+        tx_offset=rng.normal(0.0, radio.tx_power_spread_db, len(emitters)),
         emitters=emitters,
         battery=rng.integers(80, 101, len(emitters)),
         reading_ms=np.arange(n_gw) % 2 == 0,
@@ -192,26 +192,26 @@ def _in_spans(times, spans):
     return np.any((times[:, None] >= spans[None, :, 0]) & (times[:, None] < spans[None, :, 1]), axis=1)
 
 
-def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory: Trajectory,
+def simulate(world: World, site: SiteRadio, radio: RadioSettings, trajectory: Trajectory,
              duration_s: float, rng: np.random.Generator) -> tuple[Receptions, Uploads]:
     """Every reading the gateways upload during [0, duration_s), and every upload that arrives."""
     n_gw = len(world.gateways)
     gw_pos = np.array([g.position for g in world.gateways])
-    interval = radio["upload_interval_s"]
+    interval = radio.upload_interval_s
     t0 = -interval  # the first upload also carries what was heard just before the start
-    clock_offset = rng.normal(0.0, radio["clock_offset_sigma_s"], n_gw)
-    clock_rate = 1.0 + rng.normal(0.0, radio["clock_drift_ppm"] * 1e-6, n_gw)
+    clock_offset = rng.normal(0.0, radio.clock_offset_sigma_s, n_gw)
+    clock_rate = 1.0 + rng.normal(0.0, radio.clock_drift_ppm * 1e-6, n_gw)
     drift_t = np.arange(t0, duration_s + 2.0, 1.0)
-    drift = ornstein_uhlenbeck(rng, drift_t, radio["drift_sigma_db"], radio["drift_tau_s"], n_gw)
-    outages = _dropouts(rng, n_gw, t0, duration_s, radio["dropout_rate_per_h"], radio["dropout_mean_s"])
+    drift = ornstein_uhlenbeck(rng, drift_t, radio.drift_sigma_db, radio.drift_tau_s, n_gw)
+    outages = _dropouts(rng, n_gw, t0, duration_s, radio.dropout_rate_per_h, radio.dropout_mean_s)
     for g, gateway in enumerate(world.gateways):
         if not gateway.powered:  # switched off: one outage as long as the session
             outages[g] = np.array([[t0, duration_s + interval]])
-    k = 10.0 ** (radio["rician_k_db"] / 10.0)
+    k = 10.0 ** (radio.rician_k_db / 10.0)
 
     parts = []
     for e, emitter in enumerate(site.emitters):
-        times = _advert_times(rng, emitter.interval_s, radio["adv_delay_max_ms"] / 1000.0, t0, duration_s)
+        times = _advert_times(rng, emitter.interval_s, radio.adv_delay_max_ms / 1000.0, t0, duration_s)
         pos, lobe = _emitter_positions(world, trajectory, emitter, times)
         n = len(times)
         for g in range(n_gw):
@@ -224,7 +224,7 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
             if lobe is not None:
                 # Antenna pattern plus the robot's body: a cardioid, 0 dB ahead, -depth dB behind.
                 off_axis = np.arctan2(delta[:, 1], delta[:, 0]) - lobe
-                heading = radio["heading_loss_db"] * 0.5 * (1.0 - np.cos(off_axis))
+                heading = radio.heading_loss_db * 0.5 * (1.0 - np.cos(off_axis))
                 rssi -= heading
                 mean = mean - heading
             channel = rng.integers(0, CHANNELS, n)
@@ -234,11 +234,11 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
                                                                       + 1j * rng.standard_normal(n))
             rssi += 20.0 * np.log10(np.abs(h))
             zone = np.maximum(world.interference_weight(pos), world.interference_weight(gw_pos[g])[()])
-            rssi += zone * rng.normal(0.0, radio["interference_noise_db"], n)
-            p_loss = (radio["loss_base"] + (1 - radio["loss_base"])
-                      / (1.0 + np.exp(-(d - radio["loss_d50_m"]) / radio["loss_width_m"])))
-            p_loss = np.clip(p_loss + zone * radio["interference_loss"], 0.0, 1.0)
-            heard = ((rssi >= radio["sensitivity_dbm"]) & (rng.random(n) >= p_loss)
+            rssi += zone * rng.normal(0.0, radio.interference_noise_db, n)
+            p_loss = (radio.loss_base + (1 - radio.loss_base)
+                      / (1.0 + np.exp(-(d - radio.loss_d50_m) / radio.loss_width_m)))
+            p_loss = np.clip(p_loss + zone * radio.interference_loss, 0.0, 1.0)
+            heard = ((rssi >= radio.sensitivity_dbm) & (rng.random(n) >= p_loss)
                      & ~_in_spans(times, outages[g]))
             parts.append((np.full(heard.sum(), g), np.full(heard.sum(), e), times[heard],
                           np.round(rssi[heard]).astype(np.int64), mean[heard], mean[heard] + shadow[heard]))
@@ -248,7 +248,7 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
     up_g, up_t = [], []
     for g in range(n_gw):
         ticks = np.arange(rng.uniform(0.0, interval), duration_s + interval, interval)
-        ticks = np.sort(ticks + rng.normal(0.0, radio["upload_jitter_s"], len(ticks)))
+        ticks = np.sort(ticks + rng.normal(0.0, radio.upload_jitter_s, len(ticks)))
         up_g.append(np.full(len(ticks), g)), up_t.append(ticks)
     up_gateway, up_true = np.concatenate(up_g), np.concatenate(up_t)
     order = np.lexsort((up_true, up_gateway))
@@ -261,11 +261,11 @@ def simulate(world: World, site: SiteRadio, radio: Mapping[str, Any], trajectory
         mine = gateway == g
         upload[mine] = starts[g] + np.searchsorted(up_true[starts[g]:ends[g]], t_true[mine])
     valid = upload < ends[gateway]
-    if radio["duplicate_filter"]:
+    if radio.duplicate_filter:
         valid &= _latest_per_upload(gateway, upload, emitter_idx, t_true, valid)
-    latency = radio["latency_median_s"] * np.exp(rng.normal(0.0, 0.5, len(up_true)))
+    latency = radio.latency_median_s * np.exp(rng.normal(0.0, 0.5, len(up_true)))
     received = np.round(up_true + latency, 3)  # the collector stamps arrivals in milliseconds
-    delivered = ((rng.random(len(up_true)) >= radio["missed_upload_prob"])
+    delivered = ((rng.random(len(up_true)) >= radio.missed_upload_prob)
                  & (received >= 0.0) & (received < duration_s))
     for g in range(n_gw):
         span = slice(starts[g], ends[g])

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
 
 import cv2
 import numpy as np
 
+from visrssi.twin.settings import CameraSettings
 from visrssi.twin.textures import ALONG_Y, HORIZONTAL, Atlas, build_atlas, world_surfaces
 from visrssi.twin.world import World
 
@@ -29,9 +29,9 @@ class Camera:
     cy: float
 
     @classmethod
-    def from_config(cls, camera: Mapping[str, Any]) -> "Camera":
-        w, h = int(camera["width"]), int(camera["height"])
-        f = 0.5 * w / math.tan(math.radians(camera["hfov_deg"]) / 2)
+    def from_config(cls, camera: CameraSettings) -> "Camera":
+        w, h = int(camera.width), int(camera.height)
+        f = 0.5 * w / math.tan(math.radians(camera.hfov_deg) / 2)
         return cls(w, h, f, f, 0.5 * w, 0.5 * h)
 
     def site_json(self, radial_k1: float = 0.0) -> dict:

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
 
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from visrssi.twin.settings import PatrolSettings, RobotSettings
 from visrssi.twin.world import World
 
 CLEARANCE_RES_M = 0.05
@@ -152,7 +152,7 @@ def _wrap(angle: float) -> float:
 class _LeastVisited:
     """Explore goals: a 1 m floor cell visited least (preferring near ones), at its most open node."""
 
-    def __init__(self, world: World, plan: RoutePlan, robot: Mapping[str, Any]):
+    def __init__(self, world: World, plan: RoutePlan, robot: RobotSettings):
         self.cells = world.free_cells(1.0)
         # Each cell's goal is its most open node, so the robot rarely stops nose-to-wall.
         node_cell = np.floor(plan.nodes).astype(int)
@@ -162,7 +162,7 @@ class _LeastVisited:
         self.reachable_cell = plan.node_free[self.cell_node]
         self.cell_index = {tuple(np.floor(c).astype(int)): k for k, c in enumerate(self.cells)}
         self.visits = np.zeros(len(self.cells))
-        self.scale_m = robot["explore_scale_m"]
+        self.scale_m = robot.explore_scale_m
 
     def next_goal(self, dist: np.ndarray, rng: np.random.Generator, arrived: bool) -> tuple[int, float]:
         d_cell = dist[self.cell_node]
@@ -208,7 +208,7 @@ class _Patrol:
     """Patrol goals: the next stop of a fixed loop (this session's start and direction), sometimes
     another stop instead, each reached within `jitter_m` of its point, with occasional pauses."""
 
-    def __init__(self, plan: RoutePlan, stops: np.ndarray, settings: Mapping[str, Any], rng: np.random.Generator):
+    def __init__(self, plan: RoutePlan, stops: np.ndarray, settings: PatrolSettings, rng: np.random.Generator):
         self.plan, self.stops, self.settings = plan, stops, settings
         self.stop = int(rng.integers(len(stops)))
         self.direction = 1 if rng.random() < 0.5 else -1
@@ -216,36 +216,36 @@ class _Patrol:
     def next_goal(self, dist: np.ndarray, rng: np.random.Generator, arrived: bool) -> tuple[int, float]:
         s = self.settings
         if arrived:  # else stalled on the way: try the same stop again from there
-            step = int(rng.integers(1, len(self.stops))) if rng.random() < s["detour_prob"] else self.direction
+            step = int(rng.integers(1, len(self.stops))) if rng.random() < s.detour_prob else self.direction
             self.stop = (self.stop + step) % len(self.stops)
-        point = self.stops[self.stop] + rng.uniform(-s["jitter_m"], s["jitter_m"], 2)
-        pause = rng.uniform(*s["pause_s"]) if rng.random() < s["pause_prob"] else 0.0
+        point = self.stops[self.stop] + rng.uniform(-s.jitter_m, s.jitter_m, 2)
+        pause = rng.uniform(*s.pause_s) if rng.random() < s.pause_prob else 0.0
         return self.plan.nearest_node(point), pause
 
     def moved(self, x: float, y: float) -> None:
         pass
 
 
-def walk(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.random.Generator,
+def walk(world: World, duration_s: float, robot: RobotSettings, rng: np.random.Generator,
          site_seed: int, plan: RoutePlan | None = None) -> Trajectory:
-    """The session's walk as `robot["walk"]` names it: `explore` or `patrol` (stops fixed per site)."""
-    plan = plan or RoutePlan(world, robot["radius_m"] + robot["clearance_m"])
-    if robot["walk"] == "explore":
+    """The session's walk as `robot.walk` names it: `explore` or `patrol` (stops fixed per site)."""
+    plan = plan or RoutePlan(world, robot.radius_m + robot.clearance_m)
+    if robot.walk == "explore":
         return explore(world, duration_s, robot, rng, plan)
-    settings = robot["patrol"]
-    stops = patrol_waypoints(plan, settings["waypoints"], settings["jitter_m"],
+    settings = robot.patrol
+    stops = patrol_waypoints(plan, settings.waypoints, settings.jitter_m,
                              np.random.default_rng([site_seed, 0x9A7]))
     return _drive(world, plan, duration_s, robot, rng, _Patrol(plan, stops, settings, rng))
 
 
-def explore(world: World, duration_s: float, robot: Mapping[str, Any], rng: np.random.Generator,
+def explore(world: World, duration_s: float, robot: RobotSettings, rng: np.random.Generator,
             plan: RoutePlan | None = None) -> Trajectory:
     """Simulate the exploring robot for `duration_s` seconds from a random free start pose."""
-    plan = plan or RoutePlan(world, robot["radius_m"] + robot["clearance_m"])
+    plan = plan or RoutePlan(world, robot.radius_m + robot.clearance_m)
     return _drive(world, plan, duration_s, robot, rng, _LeastVisited(world, plan, robot))
 
 
-def _drive(world: World, plan: RoutePlan, duration_s: float, robot: Mapping[str, Any],
+def _drive(world: World, plan: RoutePlan, duration_s: float, robot: RobotSettings,
            rng: np.random.Generator, goals: _LeastVisited | _Patrol) -> Trajectory:
     """Follow the goals that `goals` picks, one planned path after another, from a random free start.
 
@@ -260,9 +260,9 @@ def _drive(world: World, plan: RoutePlan, duration_s: float, robot: Mapping[str,
     yaw = float(headings[int(np.argmax(reach))])
     omega = 0.0
     here_clear = world.clearance(np.array([[x, y]]))[0]
-    max_turn = math.radians(robot["max_turn_rate_deg_s"])
-    max_accel = math.radians(robot["max_turn_accel_deg_s2"])
-    lookahead = robot["lookahead_m"]
+    max_turn = math.radians(robot.max_turn_rate_deg_s)
+    max_accel = math.radians(robot.max_turn_accel_deg_s2)
+    lookahead = robot.lookahead_m
     steps = int(math.ceil(duration_s / STEP_S)) + 1
     rec = np.zeros((steps, 5))
     k, arrived = 0, True
@@ -273,7 +273,7 @@ def _drive(world: World, plan: RoutePlan, duration_s: float, robot: Mapping[str,
         while pred[chain[-1]] >= 0:
             chain.append(pred[chain[-1]])
         waypoints = plan.straighten([(x, y)] + [tuple(plan.nodes[n]) for n in reversed(chain)])
-        cruise = rng.uniform(robot["speed_min_m_s"], robot["speed_max_m_s"])
+        cruise = rng.uniform(robot.speed_min_m_s, robot.speed_max_m_s)
         # Replan when the robot has not got closer to its waypoint for 10 s (blocked, say).
         target, stalled, best_gap = 1, 0, math.inf
         arrived = False
@@ -282,7 +282,7 @@ def _drive(world: World, plan: RoutePlan, duration_s: float, robot: Mapping[str,
             # Move on to the next waypoint early only when the way there is clear; after a detour
             # the robot first returns to the planned line.
             if (math.hypot(tx - x, ty - y) < lookahead and target < len(waypoints) - 1
-                    and plan.line_is_clear((x, y), waypoints[target + 1], robot["radius_m"] + 0.05)):
+                    and plan.line_is_clear((x, y), waypoints[target + 1], robot.radius_m + 0.05)):
                 target, best_gap = target + 1, math.inf
                 continue
             if target == len(waypoints) - 1 and math.hypot(tx - x, ty - y) < 0.25:
@@ -295,12 +295,12 @@ def _drive(world: World, plan: RoutePlan, duration_s: float, robot: Mapping[str,
             # small enough to reach the waypoint) rather than pivoting, so frames keep a baseline.
             speed = cruise * max(0.0, 1.0 - abs(err) / math.radians(30))
             if here_clear >= plan.inflate_m:
-                speed = max(speed, min(robot["turn_speed_m_s"], 0.5 * math.hypot(tx - x, ty - y) * max_turn))
+                speed = max(speed, min(robot.turn_speed_m_s, 0.5 * math.hypot(tx - x, ty - y) * max_turn))
             nx = x + speed * STEP_S * math.cos(yaw)
             ny = y + speed * STEP_S * math.sin(yaw)
             next_clear = world.clearance(np.array([[nx, ny]]))[0]
-            if next_clear < robot["radius_m"]:
-                nx, ny = _back_off(world, x, y, robot["turn_speed_m_s"] * STEP_S, robot["radius_m"])
+            if next_clear < robot.radius_m:
+                nx, ny = _back_off(world, x, y, robot.turn_speed_m_s * STEP_S, robot.radius_m)
                 speed, next_clear = 0.0, world.clearance(np.array([[nx, ny]]))[0]
             gap = math.hypot(tx - nx, ty - ny)
             stalled, best_gap = (0, gap) if gap < best_gap - 0.01 else (stalled + 1, best_gap)
@@ -317,7 +317,7 @@ def _drive(world: World, plan: RoutePlan, duration_s: float, robot: Mapping[str,
             yaw += omega * STEP_S
             k += 1
     t = np.arange(steps) * STEP_S
-    return Trajectory(t, rec[:, 0], rec[:, 1], rec[:, 2], rec[:, 3], rec[:, 4], robot["camera_forward_m"])
+    return Trajectory(t, rec[:, 0], rec[:, 1], rec[:, 2], rec[:, 3], rec[:, 4], robot.camera_forward_m)
 
 
 def coverage(world: World, trajectory: Trajectory, cell_m: float = 1.0) -> float:

@@ -223,7 +223,3 @@ def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
     if changes:
         spec, _ = site_changes.apply(spec, changes)
     return World(spec, str(path))
-
-
-def world_from_config(twin: Mapping[str, Any]) -> World:
-    return load_world(twin["world"], twin.get("world_overrides"))

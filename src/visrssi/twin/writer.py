@@ -70,7 +70,7 @@ class Twin:
 
     @cached_property
     def renderer(self) -> Renderer:
-        return Renderer(self.world, self.camera, self.seed, self.settings.camera["texels_per_m"])
+        return Renderer(self.world, self.camera, self.seed, self.settings.camera.texels_per_m)
 
     @cached_property
     def degrader(self) -> Degrader:
@@ -93,7 +93,7 @@ class Twin:
                          for g in w.gateways],
             "beacons": [{"mac": b.mac, "role": b.role, "advertising_interval_ms": b.advertising_interval_ms}
                         for b in w.beacons],
-            "camera": self.camera.site_json(self.settings.degrade["radial_k1"] if self.settings.degrade["enabled"]
+            "camera": self.camera.site_json(self.settings.degrade.radial_k1 if self.settings.degrade.enabled
                                             else 0.0),
             "floor_plan": w.floor_plan().as_json(),
         }
