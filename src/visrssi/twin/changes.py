@@ -72,9 +72,11 @@ def apply(spec: Mapping[str, Any], changes: Iterable[Mapping[str, Any]]) -> tupl
             box = change.get("box")
             if not isinstance(box, Mapping) or not {"name", "min", "max", "z", "material"} <= set(box):
                 raise ChangeError(f"{where}: box needs name, min, max, z and material, as the world's boxes")
+            if box["material"] not in spec["materials"]:
+                raise ChangeError(f"{where}: box material {box['material']!r} is not one of the world's materials "
+                                  f"({', '.join(spec['materials'])})")
             spec["boxes"].append(dict(box))
-            wall = spec["materials"].get(box["material"], {}).get("wall", "none")
-            record |= {"box": dict(box), "wall_class": wall}
+            record |= {"box": dict(box), "wall_class": spec["materials"][box["material"]]["wall"]}
         else:
             raise ChangeError(f"{where}: kind must be one of {', '.join(KINDS)}")
         truth.append(record)

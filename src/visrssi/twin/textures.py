@@ -162,16 +162,16 @@ def surface_texture(rng, size_m, material, px_per_m) -> np.ndarray:
     w = max(2, math.ceil(size_m[0] * px_per_m))
     h = max(2, math.ceil(size_m[1] * px_per_m))
     base = np.asarray(material["base"], np.float32)
-    noise = _smooth_noise(rng, h, w, size_m, float(material.get("noise_scale_m", 0.5)))
-    img = base * (1.0 + float(material.get("noise", 0.1)) * noise)
+    noise = _smooth_noise(rng, h, w, size_m, float(material["noise_scale_m"]))
+    img = base * (1.0 + float(material["noise"]) * noise)
     img = np.clip(img, 0, 255).astype(np.uint8)
     area = size_m[0] * size_m[1]
     if "tile_m" in material:
-        _draw_tiles(rng, img, float(material["tile_m"]), float(material.get("lights_per_m2", 0)),
+        _draw_tiles(rng, img, float(material["tile_m"]), float(material["lights_per_m2"]),
                     px_per_m, size_m)
-    _draw_shapes(rng, img, rng.poisson(float(material.get("shapes_per_m2", 0)) * area), px_per_m)
-    _draw_text(rng, img, rng.poisson(float(material.get("text_per_m2", 0)) * area), px_per_m)
-    grain = float(material.get("grain", 0.0))
+    _draw_shapes(rng, img, rng.poisson(float(material["shapes_per_m2"]) * area), px_per_m)
+    _draw_text(rng, img, rng.poisson(float(material["text_per_m2"]) * area), px_per_m)
+    grain = float(material["grain"])
     if grain > 0:
         g = 1.0 + grain * rng.standard_normal((h, w, 1)).astype(np.float32)
         img = np.clip(img * g, 0, 255).astype(np.uint8)

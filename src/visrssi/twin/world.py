@@ -1,7 +1,8 @@
 """The twin's world: one description of the site, shared by the renderer, the radio model and plots.
 
-A world is data (a YAML file under `worlds/`, or any path); this module loads it, applies config
-overrides, checks it and answers geometric questions: which boxes a radio ray crosses, which floor
+A world is data (a YAML file under `worlds/`, or any path) that `world.schema.yaml` describes and
+fills with its defaults; this module loads it, applies config overrides, checks it and answers
+geometric questions: which boxes a radio ray crosses, which floor
 points are free, what the robot may reach.
 """
 
@@ -16,10 +17,11 @@ import numpy as np
 import yaml
 
 from visrssi.contract.site import FloorPlan
-from visrssi.core.config import merge
+from visrssi.core.config import ConfigError, load_schema, merge, validate
 from visrssi.twin import changes as site_changes
 
 WORLDS_DIR = Path(__file__).parent / "worlds"
+SCHEMA = Path(__file__).with_name("world.schema.yaml")
 WALL_CLASSES = ("none", "light", "heavy")
 
 
@@ -42,7 +44,7 @@ class Gateway:
     name: str
     mac: str
     position: np.ndarray  # [x, y, z]
-    powered: bool = True  # false: off for the session (twin.changes gateway_off)
+    powered: bool  # false: off for the session (twin.changes gateway_off)
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,7 @@ class Beacon:
 
 class World:
     def __init__(self, spec: Mapping[str, Any], source: str):
-        self.spec = dict(spec)
+        self.spec = world_spec(spec, source)
         self.source = source
         try:
             self._parse(self.spec)
@@ -78,23 +80,22 @@ class World:
                 float(b["z"][0]), float(b["z"][1]), b["material"])
             for b in s["boxes"]
         ]
-        self.gateways = [Gateway(g["name"], g["mac"].upper(), np.array(g["position"], float),
-                                 bool(g.get("powered", True)))
+        self.gateways = [Gateway(g["name"], g["mac"].upper(), np.array(g["position"], float), g["powered"])
                          for g in s["gateways"]]
         self.beacons = [
             Beacon(
                 mac=b["mac"].upper(),
                 role=b["role"],
                 advertising_interval_ms=float(b["advertising_interval_ms"]),
-                ibeacon=bool(b.get("ibeacon", True)),
-                minor=int(b.get("minor", 0)),
+                ibeacon=b["ibeacon"],
+                minor=b["minor"],
                 position=np.array(b["position"], float) if "position" in b else None,
                 offset=np.array(b["offset"], float) if "offset" in b else None,
-                facing_deg=float(b.get("facing_deg", 0.0)),
+                facing_deg=float(b["facing_deg"]),
             )
             for b in s["beacons"]
         ]
-        self.foreign_devices = int(s.get("foreign_devices", 0))
+        self.foreign_devices = s["foreign_devices"]
         self.camera_height = float(s["camera_height_m"])
         self.reference_poses = np.array(s["reference_poses"], float).reshape(-1, 4)
         zone = s["interference"]
@@ -108,10 +109,6 @@ class World:
                 raise WorldError(f"{where}: box {box.name} uses unknown material {box.material!r}")
             if np.any(box.hi <= box.lo) or box.z1 <= box.z0:
                 raise WorldError(f"{where}: box {box.name} has an empty extent")
-        for name, material in self.materials.items():
-            if material.get("wall", "none") not in WALL_CLASSES:
-                raise WorldError(f"{where}: material {name} has wall class {material.get('wall')!r}, "
-                                 f"expected one of {WALL_CLASSES}")
         for surface in (self.floor_material, self.ceiling_material):
             if surface not in self.materials:
                 raise WorldError(f"{where}: floor/ceiling material {surface!r} is not defined")
@@ -184,7 +181,7 @@ class World:
 
     def wall_class_index(self) -> np.ndarray:
         """Per box: 0 none, 1 light, 2 heavy (COST-231 classes)."""
-        return np.array([WALL_CLASSES.index(self.materials[b.material].get("wall", "none"))
+        return np.array([WALL_CLASSES.index(self.materials[b.material]["wall"])
                          for b in self.boxes])
 
     def interference_weight(self, points: np.ndarray) -> np.ndarray:
@@ -205,6 +202,14 @@ class World:
         return np.column_stack([(ix + 0.5) * cell_m, (iy + 0.5) * cell_m])
 
 
+def world_spec(spec: Mapping[str, Any], source: str) -> dict:
+    """A world description checked against world.schema.yaml, with its defaults filled in."""
+    try:
+        return validate(spec, load_schema(SCHEMA))
+    except ConfigError as err:
+        raise WorldError(f"world {source}: {err}; see docs/twin.md for the format") from None
+
+
 def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
                changes: Iterable[Mapping[str, Any]] = ()) -> World:
     """A bundled world by name (`office-160m2`) or a YAML path, with config overrides merged in and
@@ -218,8 +223,7 @@ def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
                          "(or give a path to a .yaml file)")
     with open(path) as f:
         spec = yaml.safe_load(f)
-    if overrides:
-        spec = merge(spec, overrides)
+    spec = world_spec(merge(spec, overrides or {}), str(path))
     if changes:
         spec, _ = site_changes.apply(spec, changes)
     return World(spec, str(path))
