@@ -1,26 +1,32 @@
 """The one registry of model families: for every model of the `models` section, its settings class,
 its kind, and the module with its fit and predictor.
 
-Training (models/run.py) fits through it, the locator (locate/model.py) rebuilds a predictor through
-it, the search and the ONNX export take only its networks, and the report tells the networks apart
-by it. It imports no torch or scikit-learn, so the rule files can read it at every Snakemake start:
-a family's code is imported when it is first asked to fit or predict.
+Training (models/run.py) fits through it, and the Optuna search runs inside its networks' fit
+(models/neural.py); the locator (locate/model.py) rebuilds a predictor through it; the ONNX export
+takes only its networks, and the report tells the networks apart by it. It imports no torch or
+scikit-learn, so the rule files can read it at every Snakemake start: a family's code is imported
+when it is first asked to fit or predict.
 
-    family(name).settings                         the class of `models.<name>` (ModelJob reads it)
-    family(name).fit(name, splits, job, dataset, threads)  -> Fitted
-    family(name).predictor(checkpoint, recorded, folder)   -> windows -> (samples, 2) positions
+    family(name).settings                                               the class of `models.<name>`
+    family(name).fit(name, splits, settings, training, dataset, threads)   -> Fitted
+    family(name).predictor(name, checkpoint, settings, norm)            -> windows -> (samples, 2) positions
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+import numpy as np
+
+from visrssi.models.fitting import Fitted, Splits
+from visrssi.models.sequences import Windows
 from visrssi.models.settings import (GaussianProcessSettings, GeometricSettings, KNNSettings, MLPSettings,
                                      ModelSettings, PerGatewayLSTMSettings, RandomForestSettings,
-                                     RecurrentSettings, TransformerSettings, model_section)
+                                     RecurrentSettings, TrainSettings, TransformerSettings, model_section)
 
 # The kinds: "neural", trained by gradient descent on the windows (train.*, the search, ONNX export);
 # "fingerprint", fitted in closed form on the flattened windows; "geometric", ranged from the gateways'
@@ -57,11 +63,15 @@ class Family:
     kind: str
     code: Callable[[], ModuleType]  # the module with fit(...) and predictor(...), imported on first use
 
-    def fit(self, *args, **kwargs):
-        return self.code().fit(*args, **kwargs)
+    def fit(self, name: str, splits: Splits, settings: ModelSettings, training: TrainSettings,
+            dataset: Mapping[str, Path | str], threads: int) -> Fitted:
+        """Fit on train (choosing on val), and estimate val and test; `dataset` names norm.json and site.json."""
+        return self.code().fit(name, splits, settings, training, dataset, threads)
 
-    def predictor(self, *args, **kwargs):
-        return self.code().predictor(*args, **kwargs)
+    def predictor(self, name: str, checkpoint: dict, settings: ModelSettings,
+                  norm: dict) -> Callable[[Windows], np.ndarray]:
+        """The fitted model of a model.pt, as a function of windows; `settings` are those it trained with."""
+        return self.code().predictor(name, checkpoint, settings, norm)
 
 
 FAMILIES: dict[str, Family] = {
