@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 7db232c50007'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps a5d888f69883'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -35,10 +35,16 @@ stages:
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
+      - src/visrssi/models/families.py
+      - src/visrssi/models/fitting.py
       - src/visrssi/models/folder.py
       - src/visrssi/models/fused_lstm.py
+      - src/visrssi/models/geometric.py
+      - src/visrssi/models/job.py
+      - src/visrssi/models/knn.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
+      - src/visrssi/models/neural.py
       - src/visrssi/models/regressors.py
       - src/visrssi/models/run.py
       - src/visrssi/models/search.py
@@ -160,7 +166,7 @@ stages:
           persist: true
   coverage:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules coverage -- results/dataset/coverage.csv
-      results/report/coverage.png  # deps 9123b96b321e'
+      results/report/coverage.png  # deps a28642013a8e'
     deps:
     - data/raw/site.json
     - results/dataset/split/test.parquet
@@ -180,6 +186,7 @@ stages:
     - src/visrssi/dataset/plots.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
     outs:
     - results/dataset/coverage.csv:
@@ -246,7 +253,7 @@ stages:
         persist: true
   drift:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_sessions.csv
-      results/survey/drift.json results/report/drift.png  # deps 7f5ef9af2d57'
+      results/survey/drift.json results/report/drift.png  # deps 191d7ca3eec7'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -265,7 +272,8 @@ stages:
     - src/visrssi/dataset/plots.py
     - src/visrssi/dataset/split.py
     - src/visrssi/survey/__init__.py
-    - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/drift.py
+    - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
     outs:
     - results/survey/drift_sessions.csv:
@@ -571,7 +579,9 @@ stages:
       - src/visrssi/parse/writer.py
       params:
       - config.yaml:
-        - parse
+        - parse.rssi_max_dbm
+        - parse.rssi_min_dbm
+        - parse.session_slack_s
       outs:
       - results/readings/${item}.parquet:
           persist: true
@@ -620,21 +630,44 @@ stages:
           persist: true
   report_ablation:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_ablation -- results/report/ablation.csv
-      results/report/ablation.md results/report/ablation.png  # deps ec1111042a94'
+      results/report/ablation.md results/report/ablation.png  # deps 018afe9d7814'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
     - results/ablation/train_75/metrics.json
     - results/models/per_gateway_lstm/metrics.json
     - workflow/scripts/report_ablation.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
     - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/evaluate.py
+    - src/visrssi/models/families.py
+    - src/visrssi/models/fitting.py
+    - src/visrssi/models/fused_lstm.py
+    - src/visrssi/models/geometric.py
+    - src/visrssi/models/knn.py
+    - src/visrssi/models/neighbours.py
+    - src/visrssi/models/nets.py
+    - src/visrssi/models/neural.py
+    - src/visrssi/models/regressors.py
+    - src/visrssi/models/search.py
+    - src/visrssi/models/seeds.py
+    - src/visrssi/models/sequences.py
+    - src/visrssi/models/settings.py
+    - src/visrssi/models/train.py
+    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
+    - src/visrssi/report/ablation.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
     outs:
@@ -650,7 +683,7 @@ stages:
     - s02
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_audit -- results/report/audit/${item}.png  #
-        deps 21052fb7da44'
+        deps ca83808324ec'
       deps:
       - results/sfm/${item}/audit.json
       - results/sfm/${item}/audit.parquet
@@ -670,6 +703,7 @@ stages:
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/report/__init__.py
+      - src/visrssi/report/audit.py
       - src/visrssi/report/labels.py
       - src/visrssi/report/plots.py
       - src/visrssi/sfm/__init__.py
@@ -686,7 +720,7 @@ stages:
           persist: true
   report_filters:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_filters -- results/report/filters.csv
-      results/report/filters.md results/report/filters.png  # deps 691241fee747'
+      results/report/filters.md results/report/filters.png  # deps 8c16eeaae95a'
     deps:
     - data/raw/site.json
     - data/raw/truth/rssi/s01.parquet
@@ -702,10 +736,28 @@ stages:
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/filters.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/evaluate.py
+    - src/visrssi/models/families.py
+    - src/visrssi/models/fitting.py
+    - src/visrssi/models/fused_lstm.py
+    - src/visrssi/models/geometric.py
+    - src/visrssi/models/knn.py
+    - src/visrssi/models/neighbours.py
+    - src/visrssi/models/nets.py
+    - src/visrssi/models/neural.py
+    - src/visrssi/models/regressors.py
+    - src/visrssi/models/search.py
+    - src/visrssi/models/seeds.py
+    - src/visrssi/models/sequences.py
+    - src/visrssi/models/settings.py
+    - src/visrssi/models/train.py
+    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/filters.py
     - src/visrssi/report/plots.py
@@ -728,7 +780,7 @@ stages:
         persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps d4aac8e1bebc'
+      results/report/models.md results/report/rec_curves.png  # deps 640307f29935'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
@@ -755,14 +807,37 @@ stages:
     - results/models/transformer/metrics.json
     - results/models/transformer/rec.csv
     - workflow/scripts/report_models.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
     - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/evaluate.py
+    - src/visrssi/models/families.py
+    - src/visrssi/models/fitting.py
+    - src/visrssi/models/fused_lstm.py
+    - src/visrssi/models/geometric.py
+    - src/visrssi/models/knn.py
+    - src/visrssi/models/neighbours.py
+    - src/visrssi/models/nets.py
+    - src/visrssi/models/neural.py
+    - src/visrssi/models/regressors.py
+    - src/visrssi/models/search.py
+    - src/visrssi/models/seeds.py
+    - src/visrssi/models/sequences.py
+    - src/visrssi/models/settings.py
+    - src/visrssi/models/train.py
+    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
+    - src/visrssi/report/comparison.py
     - src/visrssi/report/plots.py
     - src/visrssi/report/tables.py
     params:
@@ -777,18 +852,40 @@ stages:
         persist: true
   report_training_size:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_training_size -- results/report/training_size.rst  #
-      deps 61c93ba4fba2'
+      deps 86b81fbc9361'
     deps:
     - results/report/ablation.csv
     - results/report/models.csv
     - workflow/scripts/report_training_size.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
     - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
+    - src/visrssi/dataset/__init__.py
+    - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/evaluate.py
+    - src/visrssi/models/families.py
+    - src/visrssi/models/fitting.py
+    - src/visrssi/models/fused_lstm.py
+    - src/visrssi/models/geometric.py
+    - src/visrssi/models/knn.py
+    - src/visrssi/models/neighbours.py
+    - src/visrssi/models/nets.py
+    - src/visrssi/models/neural.py
+    - src/visrssi/models/regressors.py
+    - src/visrssi/models/search.py
+    - src/visrssi/models/seeds.py
+    - src/visrssi/models/sequences.py
+    - src/visrssi/models/settings.py
+    - src/visrssi/models/train.py
+    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/tables.py
     - src/visrssi/report/training_size.py
@@ -859,7 +956,10 @@ stages:
     - src/visrssi/dataset/split.py
     params:
     - config.yaml:
-      - split
+      - split.block_s
+      - split.fractions
+      - split.method
+      - split.seed
     outs:
     - results/dataset/split/train.parquet:
         persist: true
@@ -872,7 +972,7 @@ stages:
   survey:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules survey -- results/survey/cell_errors.csv
       results/survey/waypoints.csv results/report/cell_errors.png results/report/waypoints.png  # deps
-      bfe4a1cfd33a'
+      e0177e7ee23e'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
@@ -905,6 +1005,7 @@ stages:
     - src/visrssi/models/catalogue.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/coverage.py
+    - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
     - src/visrssi/survey/waypoints.py
     outs:
@@ -933,7 +1034,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 7db232c50007'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps a5d888f69883'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -956,10 +1057,16 @@ stages:
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
+      - src/visrssi/models/families.py
+      - src/visrssi/models/fitting.py
       - src/visrssi/models/folder.py
       - src/visrssi/models/fused_lstm.py
+      - src/visrssi/models/geometric.py
+      - src/visrssi/models/job.py
+      - src/visrssi/models/knn.py
       - src/visrssi/models/neighbours.py
       - src/visrssi/models/nets.py
+      - src/visrssi/models/neural.py
       - src/visrssi/models/regressors.py
       - src/visrssi/models/run.py
       - src/visrssi/models/search.py
@@ -1116,7 +1223,8 @@ stages:
       params:
       - config.yaml:
         - interpolate.max_gap_s
-        - window
+        - window.agg
+        - window.seconds
       outs:
       - results/windows/${item}.parquet:
           persist: true

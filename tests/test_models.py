@@ -10,10 +10,10 @@ from torch import nn
 
 from visrssi.core import config
 from visrssi.models import fused_lstm, nets, separate_lstms
-from visrssi.models.catalogue import NEURAL
+from visrssi.models.families import NEURAL, settings_from_config
 from visrssi.models.neighbours import KNNRegressor
 from visrssi.models.sequences import Windows, build_windows, time_prefix
-from visrssi.models.settings import TrainSettings, settings_from_config
+from visrssi.models.settings import TrainSettings
 from visrssi.models.train import Localiser, fit, make_deterministic, predict
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.testing.models_toy import GATEWAYS, rssi_dbm, walk
@@ -193,7 +193,7 @@ def train_small(seed=0, patience=50):
                           train.labels.mean(0), train.labels.std(0))
     settings = defaults(TrainSettings, seed=seed, max_epochs=15, time_budget_s=600, batch_size=16,
                         lr_halve_every=100, patience=patience)
-    return localiser, fit(localiser, train, val, settings, mlp), val
+    return localiser, fit(localiser, train, val, settings, mlp, step_s=1.0), val
 
 
 def test_training_is_deterministic_and_keeps_the_best_epoch():

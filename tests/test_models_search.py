@@ -12,10 +12,10 @@ import torch
 from visrssi.core import config
 from visrssi.models import search
 from visrssi.models.catalogue import MODEL_FILES
-from visrssi.models.evaluate import EvaluateSettings
+from visrssi.models.job import ModelJob
 from visrssi.models.run import main
-from visrssi.models.settings import Augment, TrainSettings, settings_from_config
-from visrssi.models.tracking import TrackSettings
+from visrssi.models.families import settings_from_config
+from visrssi.models.settings import Augment, TrainSettings
 from visrssi.models.train import augmented
 from visrssi.testing.models_toy import write_toy_dataset
 
@@ -30,8 +30,7 @@ def dataset(tmp_path_factory):
 def run(name, dataset, folder, overrides=SEARCH):
     settings = config.validate(overrides)
     outputs = {key: folder / file for key, file in MODEL_FILES.items()}
-    metrics = main(name, settings_from_config(name, settings), TrainSettings.from_config(settings),
-                   EvaluateSettings.from_config(settings), TrackSettings.from_config(settings), dataset, outputs)
+    metrics = main(ModelJob.from_config(settings, name), dataset, outputs)
     return metrics, outputs
 
 
@@ -104,14 +103,14 @@ def test_augmentations_are_seeded_and_keep_the_physics():
 
     assert torch.equal(draw(Augment(0.5, 2.0, 3)), draw(Augment(0.5, 2.0, 3)))
     # Receiver dropout blanks one receiver's whole window (z = 0, its mean) in about that share.
-    dropped = draw(Augment(receiver_dropout=0.5))
+    dropped = draw(Augment(receiver_dropout=0.5, rssi_jitter_db=0.0, time_shift_steps=0))
     blank = (dropped == 0).all(dim=1)
     assert (blank.sum(dim=1) <= 1).all() and 0.35 < blank.any(dim=1).float().mean() < 0.65
     # Jitter in dB becomes jitter / std in z-score units.
-    noise = draw(Augment(rssi_jitter_db=2.0)) - window
+    noise = draw(Augment(receiver_dropout=0.0, rssi_jitter_db=2.0, time_shift_steps=0)) - window
     assert noise.std().item() == pytest.approx(0.5, rel=0.05)
     # A time shift lags the window: every step reads an earlier (or the first) step, in order.
-    shifted = draw(Augment(time_shift_steps=3))
+    shifted = draw(Augment(receiver_dropout=0.0, rssi_jitter_db=0.0, time_shift_steps=3))
     for sample in range(20):
         lag = next(s for s in range(4) if torch.equal(shifted[sample, s:], window[sample, : 10 - s]))
         assert torch.equal(shifted[sample, :lag], window[sample, :1].expand(lag, 5))

@@ -2,7 +2,8 @@
 
 `visrssi locate` and the live positions replay a model from its own folder (model.pt + settings.json),
 never from the current config.yaml, so a model trained under another config still locates right.
-The Snakefile calls input_keys, which asks the filter step for the keys its rule selects.
+A model job's keys (models/job.py) include input_keys, which asks the filter step for the keys its
+rule selects.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from visrssi.dataset.filters import FilterSettings
-from visrssi.models.settings import SETTINGS_CLASSES, GeometricSettings, ModelSettings, model_section
+from visrssi.models.families import FAMILIES
+from visrssi.models.settings import GeometricSettings, ModelSettings, model_section
 
 # The config sections whose values shape a model's input rows; `filter` too where the pipeline has it.
 INPUT_SETTINGS = ("parse", "window", "interpolate")
@@ -30,11 +32,8 @@ class ModelFolderError(ValueError):
 def input_keys(config: Mapping[str, Any]) -> tuple[str, ...]:
     """The dotted config keys the train rule selects for settings.json: the input sections, and of
     the filter only its method and the chosen method's parameters, as the filter rule selects them."""
-    keys = INPUT_SETTINGS
-    if "filter" in config:
-        keys += tuple(key for key in FilterSettings.config_keys(config["filter"]["method"])
-                      if key.partition(".")[0] not in INPUT_SETTINGS)
-    return keys
+    return INPUT_SETTINGS + tuple(key for key in FilterSettings.rule_keys(config)
+                                  if key.partition(".")[0] not in INPUT_SETTINGS)
 
 
 def inputs_from_rule(settings: Mapping[str, Any]) -> dict:
@@ -84,9 +83,9 @@ class Recorded:
 
 def read_model_settings(name: str, recorded: Mapping[str, Any], path: Path | str) -> ModelSettings:
     """Model `name`'s settings as a model file (`path`) recorded them, through the class the job built."""
-    if name not in SETTINGS_CLASSES:
-        raise ModelFolderError(f"{path}: unknown model '{name}'; this version knows {', '.join(SETTINGS_CLASSES)}")
-    settings_class = SETTINGS_CLASSES[name]
+    if name not in FAMILIES:
+        raise ModelFolderError(f"{path}: unknown model '{name}'; this version knows {', '.join(FAMILIES)}")
+    settings_class = FAMILIES[name].settings
     missing = [f.name for f in dataclasses.fields(settings_class) if f.name not in recorded]
     if missing:
         raise ModelFolderError(f"{path}: the settings of model '{name}' lack {', '.join(missing)}: an older version "

@@ -6,6 +6,8 @@
                                                         (poses, per reading the noise-free RSSI, and
                                                         the session's twin.changes as applied)
     write_dataset(settings, 2, raw_dir, threads=2)      all of it: the site and sessions s01, s02
+    main(settings, site_json=...) / main(settings, session_json=..., session="s01")
+                                                        the twin_site and twin_session steps
 
 A session's content depends only on the seed, the session id and the other twin keys, never on
 how many sessions there are.
@@ -68,7 +70,7 @@ class Twin:
 
     @cached_property
     def renderer(self) -> Renderer:
-        return Renderer(self.world, self.camera, self.seed, self.settings.camera["texels_per_m"])
+        return Renderer(self.world, self.camera, self.seed, self.settings.camera.texels_per_m)
 
     @cached_property
     def degrader(self) -> Degrader:
@@ -91,7 +93,7 @@ class Twin:
                          for g in w.gateways],
             "beacons": [{"mac": b.mac, "role": b.role, "advertising_interval_ms": b.advertising_interval_ms}
                         for b in w.beacons],
-            "camera": self.camera.site_json(self.settings.degrade["radial_k1"] if self.settings.degrade["enabled"]
+            "camera": self.camera.site_json(self.settings.degrade.radial_k1 if self.settings.degrade.enabled
                                             else 0.0),
             "floor_plan": w.floor_plan().as_json(),
         }
@@ -281,3 +283,13 @@ def write_dataset(settings: TwinSessionSettings, sessions: int, raw_dir: str | P
     for session in ids:
         write_session(settings, session, raw_dir, threads)
     return ids
+
+
+def main(settings: TwinSiteSettings, threads: int = 1, site_json: str | Path | None = None,
+         session_json: str | Path | None = None, session: str | None = None) -> None:
+    """One twin rule's job, named by its output: the site (`site_json`, <raw>/site.json) or one
+    session (`session_json`, <raw>/sessions/<session>/session.json)."""
+    if session_json is None:
+        write_site(settings, Path(site_json).parent, threads)
+    else:
+        write_session(settings, session, Path(session_json).parents[2], threads)
