@@ -160,7 +160,7 @@ stages:
           persist: true
   coverage:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules coverage -- results/dataset/coverage.csv
-      results/report/coverage.png  # deps 9123b96b321e'
+      results/report/coverage.png  # deps 7c7137f01a66'
     deps:
     - data/raw/site.json
     - results/dataset/split/test.parquet
@@ -176,8 +176,10 @@ stages:
     - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/split.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/coverage.py
     - src/visrssi/survey/plots.py
@@ -188,10 +190,13 @@ stages:
         persist: true
   dataset_card:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_card -- results/dataset/README.md  #
-      deps 5f36b52468e1'
+      deps 3fb60f882dde'
     deps:
-    - data/raw/site.json
     - results/dataset/coverage.csv
+    - results/dataset/data/test.parquet
+    - results/dataset/data/train.parquet
+    - results/dataset/data/val.parquet
+    - results/dataset/site/site.json
     - results/dataset/split.json
     - results/dataset/stats.json
     - results/parse/s01.json
@@ -212,9 +217,12 @@ stages:
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/card.py
     - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/split.py
     params:
     - config.yaml:
+      - parse.rssi_min_dbm
       - poses.source
       - source
       - window.seconds
@@ -275,9 +283,13 @@ stages:
     - results/report/drift.png:
         persist: true
   export:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/csv/train.csv
-      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/stats.json  # deps 3b5ae3a7d667'
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/data/train.parquet
+      results/dataset/data/val.parquet results/dataset/data/test.parquet results/dataset/csv/train.csv
+      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/site/site.json results/dataset/site/reference_locations.txt
+      results/dataset/stats.json  # deps 46e154deb7ea'
     deps:
+    - data/raw/reference/locations.txt
+    - data/raw/site.json
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
@@ -286,6 +298,8 @@ stages:
     - results/poses/s01.parquet
     - results/poses/s02.parquet
     - workflow/scripts/dataset_export.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
     - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
@@ -299,11 +313,21 @@ stages:
     - config.yaml:
       - window.seconds
     outs:
+    - results/dataset/data/train.parquet:
+        persist: true
+    - results/dataset/data/val.parquet:
+        persist: true
+    - results/dataset/data/test.parquet:
+        persist: true
     - results/dataset/csv/train.csv:
         persist: true
     - results/dataset/csv/val.csv:
         persist: true
     - results/dataset/csv/test.csv:
+        persist: true
+    - results/dataset/site/site.json:
+        persist: true
+    - results/dataset/site/reference_locations.txt:
         persist: true
     - results/dataset/stats.json:
         persist: true
@@ -872,7 +896,7 @@ stages:
   survey:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules survey -- results/survey/cell_errors.csv
       results/survey/waypoints.csv results/report/cell_errors.png results/report/waypoints.png  # deps
-      bfe4a1cfd33a'
+      398caa1e46a0'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
@@ -899,8 +923,10 @@ stages:
     - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/split.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/survey/__init__.py

@@ -59,3 +59,23 @@ def test_snakemake_stops_before_any_job_on_a_bad_key(tmp_path):
     output = run.stdout + run.stderr
     assert "config key 'window.seconds'" in output
     assert "Job stats" not in output
+
+
+@pytest.mark.parametrize("override, message", [
+    ({"twin": {"sessions": 2, "changes": [{"session": "s03", "kind": "gateway_off", "gateway": "gw2"}]}},
+     "twin.changes entry 0 (gateway_off) names session 's03', which this build does not have (its sessions: s01, s02)"),
+    ({"twin": {"sessions": 2, "changes": [{"session": "s01", "kind": "move_gateway", "gateway": "gw1", "by_m": [0, 1]},
+                                          {"session": "s02", "kind": "gateway_off", "gateway": "gw9"}]}},
+     "twin.changes entry 1 (gateway_off in s02): no gateway 'gw9' in the world"),
+    ({"publish": {"pseudonymise_macs": True, "mac_key_file": "/nonexistent/key"}},
+     "publish.mac_key_file '/nonexistent/key': no such file"),
+])
+def test_a_setting_naming_what_the_build_lacks_stops_it_before_any_job(tmp_path, override, message):
+    bad = config.merge(yaml.safe_load(PROJECT_CONFIG.read_text()), override)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(bad))
+    run = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--configfile", str(path)],
+                         cwd=REPO_ROOT, capture_output=True, text=True)
+    output = run.stdout + run.stderr
+    assert run.returncode != 0 and message in output, output[-2000:]
+    assert "Job stats" not in output

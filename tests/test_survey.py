@@ -67,3 +67,19 @@ def test_waypoints_rank_unvisited_then_thin_then_high_error_cells():
 def test_the_best_model_has_the_lowest_mean_error():
     models = pd.DataFrame({"key": ["knn", "lstm", "mlp"], "mean_m": [2.0, 1.2, 1.8]})
     assert coverage.best_model(models) == "lstm"
+
+
+def test_waypoints_stand_clear_of_every_obstacle_and_wall():
+    """A desk across the middle of a cell: the waypoint moves off it, keeping the planner's clearance."""
+    room = FloorPlan(walls=ROOM.walls, obstacles=((1.4, 1.4, 3.0, 1.6),))
+    g = coverage.floor_grid(room, np.array([0.5]), np.array([0.5]), cell_m=1.0)
+    table = coverage.coverage_table(g, {"train": pd.DataFrame({"x": [0.5] * 20, "y": [0.5] * 20})}, 10)
+    settings = defaults(waypoints.SurveySettings, waypoints=100)
+    ranked = waypoints.rank_waypoints(table, coverage.cell_errors(g, pd.DataFrame(
+        {"x": [], "y": [], "error_m": []})), settings, room, cell_m=1.0)
+    points = ranked[["x", "y"]].to_numpy()
+    assert (waypoints.clearance(room, points) >= settings.clearance_m - 1e-9).all()
+    assert len(ranked) < table["unvisited"].sum()  # cells with no standing point are not proposed
+    centred = waypoints.rank_waypoints(table, coverage.cell_errors(g, pd.DataFrame(
+        {"x": [], "y": [], "error_m": []})), settings)
+    assert not (waypoints.clearance(room, centred[["x", "y"]].to_numpy()) >= settings.clearance_m).all()  # centres would not

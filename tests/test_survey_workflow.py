@@ -2,12 +2,14 @@
 coverage, waypoints and the dataset card on the tiny twin's full build."""
 
 import json
+import re
 
 import pandas as pd
 import pytest
 import yaml
 
-from visrssi.dataset.contract import SPLITS
+from visrssi.contract.site import load_site
+from visrssi.dataset.contract import SPLITS, dataset_columns, rssi_columns
 
 from visrssi.testing.project import project_copy, run
 
@@ -62,7 +64,50 @@ def test_waypoints_and_the_dataset_card_come_with_the_build(tiny_run):
     card = tiny_run.path("results/dataset/README.md").read_text()
     front = yaml.safe_load(card.split("---")[1])
     assert front["license"] == "" and {s["split"] for s in front["configs"][0]["data_files"]} == set(SPLITS)
+    for section in ("Dataset Details", "Uses", "Out-of-Scope Use", "Dataset Structure", "Dataset Creation",
+                    "Personal and Sensitive Information", "Bias, Risks, and Limitations", "Citation",
+                    "Dataset Card Authors", "Dataset Card Contact"):
+        assert f"# {section}\n" in card, section
+    assert "@misc{" in card and "_to be filled in by the publisher_" in card
     split = json.loads(tiny_run.path("results/dataset/split.json").read_text())
     assert f"{sum(split['rows'].values())} rows" in card
     for figure in ("coverage.png", "cell_errors.png", "waypoints.png", "drift.png"):
         assert tiny_run.path(f"results/report/{figure}").read_bytes()[:4] == b"\x89PNG", figure
+
+
+def test_the_dataset_folder_loads_through_its_cards_configs_as_the_hub_reads_it(tiny_run, tmp_path, monkeypatch):
+    """What a user of the published folder does: `datasets.load_dataset` on it, offline."""
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    monkeypatch.setenv("HF_DATASETS_OFFLINE", "1")
+    import datasets
+
+    folder = tiny_run.path("results/dataset")
+    card = (folder / "README.md").read_text()
+    front = yaml.safe_load(card.split("---")[1])
+    split = json.loads((folder / "split.json").read_text())
+    site = load_site(folder / "site" / "site.json")
+    columns = dataset_columns(site.gateway_names)
+    documented = re.findall(r"^\| `([^`]+)` \|", card, flags=re.MULTILINE)  # the Data Fields table
+    assert documented == columns
+    (config,) = front["configs"]
+    loaded = datasets.load_dataset(str(folder), config["config_name"], cache_dir=str(tmp_path / "cache"))
+    assert set(loaded) == set(SPLITS)
+    for name in SPLITS:
+        assert loaded[name].column_names == columns and loaded[name].num_rows == split["rows"][name] > 0
+        table = loaded[name].to_pandas()
+        for gateway in site.gateway_names:  # a filled value averages no reading, a measured one at least one
+            filled = table[f"filled_rssi_{gateway}"]
+            assert (table.loc[filled, f"count_{gateway}"] == 0).all()
+            assert (table.loc[~filled, f"count_{gateway}"] >= 1).all()
+        assert set(table["beacon"]) <= set(site.target_beacons)
+        paper = pd.read_csv(folder / "csv" / f"{name}.csv")
+        assert list(paper.columns) == rssi_columns(site.gateway_names) + ["x", "y"] and len(paper) == len(table)
+    # the site ships inside: the floor plan, the gateways' positions and the reference survey
+    assert site.floor_plan.walls and all(g.position for g in site.gateways)
+    assert len((folder / "site" / "reference_locations.txt").read_text().splitlines()) >= 3
+    # every link resolves inside the folder, so it can be published on its own
+    links = re.findall(r"\]\(([^)]+)\)", card)
+    assert links and "../" not in card and "results/" not in card
+    for link in links:
+        target = (folder / link).resolve()
+        assert target.is_relative_to(folder.resolve()) and target.exists(), link

@@ -7,7 +7,7 @@ import pytest
 
 from visrssi.core import config
 from visrssi.twin import changes, radio, writer
-from visrssi.twin.world import load_world
+from visrssi.twin.world import check_changes, load_world
 
 
 def session_settings(changes_block, duration_s=20.0):
@@ -70,3 +70,12 @@ def test_a_change_that_does_not_fit_the_world_names_the_entry(change, message):
 def test_the_schema_rejects_an_unknown_kind():
     with pytest.raises(config.ConfigError):
         config.validate({"twin": {"changes": [{"session": "s01", "kind": "flood"}]}})
+
+
+def test_changes_for_a_recorded_build_or_a_missing_session_are_refused():
+    twin = config.validate({"twin": {"changes": [MOVE]}})["twin"]
+    with pytest.raises(changes.ChangeError, match="only a twin build applies .source: recorded"):
+        check_changes("recorded", twin, ["s01"])
+    with pytest.raises(changes.ChangeError, match="names session 's03'.*its sessions: s01, s02.*raise twin.sessions"):
+        check_changes("twin", twin, ["s01", "s02"])
+    check_changes("twin", twin, ["s01", "s02", "s03"])

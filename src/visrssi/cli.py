@@ -1,9 +1,14 @@
-"""The `visrssi` command: one sub-command per tool, each registered by its own module."""
+"""visrssi: the tools around the VisRSSI pipeline (the pipeline itself: `snakemake --cores 2 all`).
+
+Record sessions with the robot, bring in data from other systems, keep DVC in step with the
+workflow, trace where an output came from, and run the trained models on new sessions.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import sys
 
 # Each module defines `register(subparsers)`, which adds its sub-command and sets `func`.
@@ -21,8 +26,10 @@ COMMAND_MODULES = [
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="visrssi", description=__doc__)
-    subparsers = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog="visrssi", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {importlib.metadata.version('visrssi')}")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(subparsers)
     return parser
@@ -30,7 +37,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    try:
+        return int(args.func(args) or 0)
+    except OSError as err:  # a path given on the command line that cannot be read or written
+        reason = "no such file or directory" if isinstance(err, FileNotFoundError) else err.strerror or str(err)
+        where = f"{err.filename}: " if err.filename else ""
+        raise SystemExit(f"visrssi {args.command}: {where}{reason}; check the path") from None
 
 
 if __name__ == "__main__":

@@ -339,6 +339,15 @@ properties:
       min_cells: {type: integer, minimum: 2, default: 10, description: "Cells a session must share with the others for its gateway to be compared; fewer leaves it untested"}
       significance: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.01, description: "Family-wise false-flag rate over all (session, gateway) tested in an unchanged site (Bonferroni: each test at significance / tests)"}
 
+  publish:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: "How results/dataset/ is written for publishing (docs/dataset.md)"
+    properties:
+      pseudonymise_macs: {type: boolean, default: false, description: "Replace every MAC address in the published files (the rows' beacon, site/site.json's beacons and gateways) by its keyed hash (HMAC-SHA256 under the key in mac_key_file, first 12 hex digits); the card says which. Off: the MACs are the robot's own beacons and the site's gateways, no person's device, and a user can match them with the raw data"}
+      mac_key_file: {type: string, default: "", description: "With pseudonymise_macs: a file holding the secret key, kept out of the dataset and the repository (e.g. `openssl rand -hex 32 > ~/.visrssi-mac-key`); the same key gives the same pseudonyms in every build"}
+
   survey:
     type: object
     default: {}

@@ -7,6 +7,9 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
 
 from visrssi.core import config as visrssi_config
+from visrssi.dataset.export import PublishError, PublishSettings, mac_key
+from visrssi.twin.changes import ChangeError
+from visrssi.twin.world import WorldError, check_changes
 from visrssi.provenance import dvc_lock, dvc_sync
 from visrssi.provenance.code_deps import add_code_inputs
 from visrssi.contract.sessions import SESSION_ID, SessionListSettings, session_ids
@@ -31,6 +34,13 @@ if not SESSIONS:
         "with a payloads.jsonl (see docs/data-format.md), or set source: twin"
     )
 
+# Settings that name a session, a gateway or a file the build lacks stop the run before any job.
+try:
+    check_changes(config["source"], config["twin"], SESSIONS)
+    mac_key(PublishSettings.from_config(config))
+except (ChangeError, WorldError, PublishError) as err:
+    raise WorkflowError(f"config.yaml: {err}") from None
+
 
 # `params: settings=settings("sfm", "twin.seed")` hands a rule exactly the config keys it reads;
 # Snakemake reruns on their change and the DVC generator lists them as the stage's params.
@@ -42,6 +52,12 @@ def model_job_keys(model):
     sections its settings.json records."""
     return [*SETTINGS_CLASSES[model].config_keys(model_section(model)), *TrainSettings.config_keys(),
             *TrackSettings.config_keys(), *EvaluateSettings.config_keys(), *input_keys(config)]
+
+
+def mac_key_input():
+    """The MAC pseudonyms' key file as the export's input when pseudonymising, so a new key reruns it."""
+    publish = config["publish"]
+    return {"mac_key": publish["mac_key_file"]} if publish["pseudonymise_macs"] else {}
 
 
 def per_session(pattern):

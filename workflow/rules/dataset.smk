@@ -8,8 +8,13 @@ DATASET = "results/dataset"
 SPLIT_TABLES = {name: f"{DATASET}/split/{name}.parquet" for name in SPLITS}
 DATASET_TABLES = {name: f"{DATASET}/{name}.parquet" for name in SPLITS}
 # What the chain ends in; common.smk's final_targets() asks for it.
+# The published tables (every column, in dBm) the card's `configs` point at, and the site shipped beside them.
+PUBLISHED_TABLES = {name: f"{DATASET}/data/{name}.parquet" for name in SPLITS}
+SHIPPED_SITE = {"site_out": f"{DATASET}/site/site.json", "locations_out": f"{DATASET}/site/reference_locations.txt"}
 DATASET_TARGETS = (
     list(DATASET_TABLES.values())
+    + list(PUBLISHED_TABLES.values())
+    + list(SHIPPED_SITE.values())
     + expand(f"{DATASET}/csv/{{split}}.csv", split=SPLITS)
     + [
         f"{DATASET}/{name}"
@@ -112,13 +117,16 @@ rule export:
         **SPLIT_TABLES,
         poses=per_session("results/poses/{session}.parquet"),
         fill_reports=per_session("results/interpolate/{session}.json"),
+        site=f"{RAW}/site.json",
+        locations=f"{RAW}/reference/locations.txt",
+        **mac_key_input(),
     output:
-        train=f"{DATASET}/csv/train.csv",
-        val=f"{DATASET}/csv/val.csv",
-        test=f"{DATASET}/csv/test.csv",
+        **{f"data_{name}": path for name, path in PUBLISHED_TABLES.items()},
+        **{f"csv_{name}": f"{DATASET}/csv/{name}.csv" for name in SPLITS},
+        **SHIPPED_SITE,
         stats=f"{DATASET}/stats.json",
     params:
-        settings=settings("window.seconds"),
+        settings=settings("window.seconds", "publish"),
     log:
         "results/logs/export/export.log",
     benchmark:
@@ -143,11 +151,13 @@ rule dataset_plots:
             f"{DATASET}/split_histograms.png",
             caption="../report/split_histograms.rst",
             category="Dataset",
+            labels={"figure": "split histograms"},
         ),
         rssi_maps=report(
             f"{DATASET}/rssi_maps.png",
             caption="../report/rssi_maps.rst",
             category="Dataset",
+            labels={"figure": "RSSI per gateway"},
         ),
     log:
         "results/logs/dataset_plots/dataset_plots.log",

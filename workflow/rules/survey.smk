@@ -1,6 +1,9 @@
 # Know the dataset (docs/coverage.md): coverage on the floor plan, drift of the radio map between
 # sessions, where the models fail and where to survey next, and the dataset card.
 
+from visrssi.dataset.card import CardSettings
+from visrssi.survey.waypoints import SurveySettings
+
 SURVEY = "results/survey"
 # The card reads the SfM audits where the labels were audited against truth or a trajectory.
 CARD_AUDITS = [f"results/sfm/{s}/audit.json" for s in audited_sessions()]
@@ -100,7 +103,7 @@ rule survey:
             labels={"figure": "next survey"},
         ),
     params:
-        settings=settings("coverage", "survey"),
+        settings=settings("coverage", *SurveySettings.config_keys()),
         models=ENABLED_MODELS,
     log:
         "results/logs/survey/survey.log",
@@ -118,7 +121,8 @@ rule survey:
 
 rule dataset_card:
     input:
-        site=f"{RAW}/site.json",
+        **{f"data_{name}": path for name, path in PUBLISHED_TABLES.items()},
+        site=SHIPPED_SITE["site_out"],
         parse=per_session("results/parse/{session}.json"),
         poses=per_session("results/poses/{session}.parquet"),
         split=f"{DATASET}/split.json",
@@ -129,8 +133,7 @@ rule dataset_card:
     output:
         card=f"{DATASET}/README.md",
     params:
-        settings=settings("source", "poses.source", "window.seconds", "coverage.cell_m", "drift.cell_m",
-                          "drift.significance"),
+        settings=settings(*CardSettings.config_keys()),
     log:
         "results/logs/dataset_card/dataset_card.log",
     benchmark:

@@ -1,5 +1,6 @@
-from visrssi.dataset import card
 from visrssi.core.logs import to_log_file
+from visrssi.dataset import card
+from visrssi.dataset.contract import SPLITS
 
 with to_log_file(snakemake.log[0]):
     card.main(
@@ -11,6 +12,7 @@ with to_log_file(snakemake.log[0]):
         coverage=snakemake.input.coverage,
         drift=snakemake.input.drift,
         audits=list(snakemake.input.audits),
+        tables={name: snakemake.input[f"data_{name}"] for name in SPLITS},
         card=snakemake.output.card,
         settings=card.CardSettings.from_selected(snakemake.params.settings),
     )

@@ -146,8 +146,9 @@ def _main(args: argparse.Namespace) -> int:
     try:
         settings = collector_settings.load(args.config)
     except collector_settings.SettingsError as err:
-        log.error("%s", err)
-        return 1
+        raise SystemExit(f"visrssi replay: {err}") from None
+    if not args.payloads.is_file():
+        raise SystemExit(f"visrssi replay: {args.payloads}: no such payloads file; give a session's payloads.jsonl")
     url = args.url or f"http://{settings.listen['host']}:{settings.listen['port']}"
     posts, skipped = load_posts(args.payloads, settings.gateways)
     log.info("replaying %d posts from %s to %s at speed %s", len(posts), args.payloads, url, args.speed or "max")

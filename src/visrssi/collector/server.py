@@ -252,8 +252,7 @@ def _main(args: argparse.Namespace) -> int:
         settings = collector_settings.load(args.config, overrides)
         asyncio.run(serve(settings, on_ready=lambda line: print(line, flush=True)))
     except (collector_settings.SettingsError, CameraError, ValueError, OSError) as err:
-        log.error("%s", err)
-        return 1
+        raise SystemExit(f"visrssi collect: {err}") from None
     return 0
 
 

@@ -1,21 +1,26 @@
 """The dataset card that goes with the exported dataset (results/dataset/README.md).
 
-It follows the Hugging Face dataset-card layout (YAML metadata, then Dataset Description, Dataset
-Structure, Dataset Creation, Considerations, Additional Information; huggingface.co/docs/hub/
+It follows the Hugging Face dataset-card template (YAML metadata with `configs` naming the data
+files, then Dataset Details, Uses, Dataset Structure, Dataset Creation, Bias, Risks and Limitations,
+Citation, Glossary, More Information, Card Authors and Contact; huggingface.co/docs/hub/
 datasets-cards), whose sections map onto Gebru et al.'s "Datasheets for Datasets" (2021). Every
-number comes from the pipeline's own reports, and the counts are checked against each other: the
-parse report's readings, the split's rows and the coverage grid's windows.
+number comes from the pipeline's own reports and the published tables, and the counts are checked
+against each other: the parse report's readings, the split's rows and the coverage grid's windows.
+What only the publisher knows (licence, curators, contact) is marked for them to fill in. Every
+link points at a file inside the dataset folder, so it can be uploaded as it stands.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 
 import pandas as pd
 
-from visrssi.dataset.contract import SPLITS
+from visrssi.dataset.contract import SPLITS, gateway_names, rssi_columns
+from visrssi.dataset.drift import format_p
 from visrssi.dataset.io import read_json
 from visrssi.core.settings import StepSettings, config_key
 from visrssi.contract.site import Site, load_site
@@ -29,6 +34,9 @@ class CardSettings(StepSettings):
     cell_m: float = config_key("coverage.cell_m")
     drift_cell_m: float = config_key("drift.cell_m")
     significance: float = config_key("drift.significance")
+    pseudonymised: bool = config_key("publish.pseudonymise_macs")
+    rssi_min_dbm: float = config_key("parse.rssi_min_dbm")
+    twin_radio: Mapping = config_key("twin.radio")
 
 
 class CardError(ValueError):
@@ -102,126 +110,344 @@ def _audit_rows(audits: list[dict]) -> pd.DataFrame:
     } for a in audits])
 
 
+PUBLISHER = "_to be filled in by the publisher_"
+DATA_DIR, CSV_DIR, SITE_DIR = "data", "csv", "site"
+
+
+def data_file(split: str) -> str:
+    """The Parquet table of `split` that the card's `configs` name, relative to the dataset folder."""
+    return f"{DATA_DIR}/{split}.parquet"
+
+
+def paper_csv(split: str) -> str:
+    """The original work's 7-column CSV of `split`, beside the Parquet tables (not in `configs`: the
+    hub reads one format per dataset)."""
+    return f"{CSV_DIR}/{split}.csv"
+
+
+def configs() -> list[dict]:
+    return [{"config_name": "default", "data_files": [{"split": split, "path": data_file(split)} for split in SPLITS]}]
+
+
+def _link(path: str) -> str:
+    return f"[`{path}`]({path})"
+
+
+def _front_matter(site: Site, rows: int) -> str:
+    lines = [f'pretty_name: "VisRSSI BLE fingerprints, {site.name}"',
+             'license: ""  # fill in before publishing, e.g. cc-by-4.0 (huggingface.co/docs/hub/repositories-licenses)',
+             "task_categories:", "  - tabular-regression",
+             "tags:", "  - indoor-positioning", "  - ble", "  - rssi-fingerprinting",
+             "size_categories:", f"  - {_size_category(rows)}", "configs:"]
+    for config in configs():
+        lines += [f"  - config_name: {config['config_name']}", "    data_files:"]
+        lines += [f"      - split: {f['split']}\n        path: {f['path']}" for f in config["data_files"]]
+    return "\n".join(lines)
+
+
+def _extent(values: pd.Series) -> str:
+    return f"{values.min():.1f}-{values.max():.1f} m"
+
+
+def field_rows(table: pd.DataFrame, pseudonymised: bool) -> pd.DataFrame:
+    """Every column of the published tables: its type and what it holds."""
+    described = {
+        "session": "recording session id",
+        "beacon": "target beacon, as its keyed-hash pseudonym (12 hex digits)" if pseudonymised
+                  else "target beacon's MAC address (12 hex digits)",
+        "t": "window centre, ns since the epoch (UTC)",
+        "segment": "gap-free run of rows (same session, beacon and split), numbered across the dataset",
+        "x": "beacon position, metres east in the site frame", "y": "beacon position, metres north in the site frame",
+        "filled_x": "true where x was interpolated in time between labelled images",
+        "filled_y": "true where y was interpolated in time between labelled images",
+    }
+    for gateway in gateway_names(table):
+        described[f"rssi_{gateway}"] = f"mean RSSI of {gateway}'s readings in the window, dBm (as measured or filled)"
+        described[f"filled_rssi_{gateway}"] = f"true where rssi_{gateway} was interpolated, not measured"
+        described[f"count_{gateway}"] = f"readings of {gateway} in the window (0 where filled)"
+    return pd.DataFrame([{"column": f"`{c}`", "type": str(table[c].dtype), "meaning": described[c]}
+                         for c in table.columns])
+
+
+def gateway_rows(site: Site, table: pd.DataFrame, floor_dbm: float) -> pd.DataFrame:
+    """Per gateway: where it stands, how many rows measured or filled it, and the RSSI range."""
+    rows = []
+    for gateway in site.gateways:
+        rssi, filled = table[f"rssi_{gateway.name}"], table[f"filled_rssi_{gateway.name}"].astype(bool)
+        rows.append({
+            "gateway": gateway.name,
+            "position x, y, z (m)": ", ".join(f"{v:.2f}" for v in gateway.position) if gateway.position else "",
+            "rows measured": int((~filled & rssi.notna()).sum()), "rows filled": int(filled.sum()),
+            "min RSSI (dBm)": f"{rssi.min():.1f}", "max RSSI (dBm)": f"{rssi.max():.1f}",
+            f"rows at the floor ({floor_dbm:g} dBm)": int((rssi <= floor_dbm + 0.5).sum()),
+        })
+    return pd.DataFrame(rows)
+
+
+def split_rows(split: dict, tables: Mapping[str, pd.DataFrame], window_s: float) -> pd.DataFrame:
+    rows = []
+    for name in SPLITS:
+        table = tables[name]
+        rows.append({"split": name, "rows": split["rows"][name], "share": f"{split['achieved'][name]:.1%}",
+                     "sessions": ", ".join(sorted(table["session"].unique())),
+                     "seconds": f"{table['t'].nunique() * window_s:g}",
+                     "x range": _extent(table["x"]), "y range": _extent(table["y"]),
+                     "file": _link(data_file(name))})
+    return pd.DataFrame(rows)
+
+
+def drift_rows(drift: pd.DataFrame) -> pd.DataFrame:
+    frame = drift[["session", "gateway", "cells", "mean_shift_db", "mean_shift_se_db", "offset_p", "shape_p",
+                   "flag"]].copy()
+    for column in ("mean_shift_db", "mean_shift_se_db"):
+        frame[column] = frame[column].map(lambda v: "" if pd.isna(v) else f"{v:.2f}")
+    for column in ("offset_p", "shape_p"):
+        frame[column] = frame[column].map(format_p)
+    return frame
+
+
+def _hardware(settings: CardSettings) -> str:
+    if settings.source != "twin":
+        return (f"{PUBLISHER}: the gateways' and beacons' make and model, the beacons' transmit power "
+                "and advertising interval, and the gateways' mounting height.")
+    radio = settings.twin_radio
+    return (f"Simulated (the VisRSSI twin, docs/twin.md): gateways modelled on the Minew G1, uploading once per "
+            f"{radio['upload_interval_s']:g} s; beacons with an RSSI at 1 m of {radio['rssi_1m_dbm']:g} dBm "
+            f"(spread {radio['rssi_1m_spread_db']:g} dB between gateways, {radio['tx_power_spread_db']:g} dB "
+            f"between beacons' transmit powers), receiver sensitivity {radio['sensitivity_dbm']:g} dBm.")
+
+
+def _floor_dbm(settings: CardSettings) -> float:
+    """The lowest RSSI a row can hold: the twin's receiver sensitivity, else the parse step's bound."""
+    return float(settings.twin_radio["sensitivity_dbm"]) if settings.source == "twin" else settings.rssi_min_dbm
+
+
+def _bibtex(site: Site, year: int) -> str:
+    key = "".join(ch if ch.isalnum() else "_" for ch in site.name.lower())
+    return f"""```bibtex
+@misc{{visrssi_{key}_{year},
+  title        = {{VisRSSI BLE fingerprints, {site.name}}},
+  author       = {{TO BE FILLED IN by the publisher}},
+  year         = {{{year}}},
+  howpublished = {{TO BE FILLED IN: the dataset's URL or DOI}},
+  note         = {{Built with VisRSSI after Puglisi et al., Visual RSSI Fingerprinting, SIGMAP 2022}}
+}}
+```"""
+
+
 def render(site: Site, sessions: pd.DataFrame, split: dict, coverage: pd.DataFrame, drift: pd.DataFrame,
-           audits: list[dict], settings: CardSettings) -> str:
+           audits: list[dict], tables: Mapping[str, pd.DataFrame], settings: CardSettings) -> str:
     rows = int(sum(split["rows"].values()))
+    everything = pd.concat(list(tables.values()), ignore_index=True)
     gateways = ", ".join(g.name for g in site.gateways)
     free = coverage[coverage["free"]]
     flags = drift[drift["flag"].fillna("") != ""]
+    twin = settings.source == "twin"
+    floor = _floor_dbm(settings)
+    year = datetime.fromtimestamp(int(everything["t"].min()) / 1e9, tz=timezone.utc).year
     label_how = {"sfm": "Structure-from-Motion (pycolmap) on the robot's camera images, scaled to metres "
                         "by surveyed reference images (Sim3 alignment)",
                  "truth": "the synthetic twin's true camera poses (no SfM)",
                  "trajectory": "the robot's own localisation (trajectory file)"}[settings.poses_source]
     flag_text = ("No gateway's radio map changed beyond the between-session noise of the site."
-                 if flags.empty else _table(flags[["session", "gateway", "flag", "mean_shift_db", "mean_shift_se_db",
-                                                   "offset_p", "chi2", "dof", "shape_p"]].round(6)))
+                 if flags.empty else "Flagged: " + ", ".join(f"{r.session}/{r.gateway} ({r.flag})"
+                                                              for r in flags.itertuples()) + ".")
     audit_text = (_table(_audit_rows(audits)) if audits else
                   "The labels were not audited (no ground truth or independent trajectory for them).")
-    split_table = pd.DataFrame([{"split": name, "rows": split["rows"][name],
-                                 "share": f"{split['achieved'][name]:.1%}", "file": f"csv/{name}.csv"}
-                                for name in SPLITS])
+    test = tables["test"]
+    filled_share = {g: float(everything[f"filled_rssi_{g}"].mean()) for g in site.gateway_names}
+    most_filled = max(filled_share, key=filled_share.get)
+    paper_columns = ", ".join(f"`{c}`" for c in rssi_columns(site.gateway_names) + ["x", "y"])
+    pseudonyms = ("**yes**: every MAC address (the `beacon` column, the beacons and gateways in "
+                  "`site/site.json`) is a keyed hash (HMAC-SHA256, first 12 hex digits) under a key kept by "
+                  "the curators; the same device has the same pseudonym in every file"
+                  if settings.pseudonymised else
+                  "**no**: the `beacon` column and `site/site.json` hold the MAC addresses as broadcast "
+                  "(set `publish.pseudonymise_macs` to replace them by keyed hashes)")
     return f"""---
-pretty_name: "VisRSSI BLE fingerprints, {site.name}"
-license: ""  # fill in before publishing, e.g. cc-by-4.0 (huggingface.co/docs/hub/repositories-licenses)
-task_categories:
-  - tabular-regression
-tags:
-  - indoor-positioning
-  - ble
-  - rssi-fingerprinting
-size_categories:
-  - {_size_category(rows)}
-configs:
-  - config_name: default
-    data_files:
-{chr(10).join(f'      - split: {name}{chr(10)}        path: csv/{name}.csv' for name in SPLITS)}
+{_front_matter(site, rows)}
 ---
 
 # Dataset Card for VisRSSI BLE fingerprints, {site.name}
 
-## Dataset Description
-
-- **Licence:** _to be filled in by the publisher_ (the `license` field above)
-- **Built with:** VisRSSI, after Puglisi et al., "Visual RSSI Fingerprinting", SIGMAP 2022
-- **Source:** {"synthetic twin (simulated radio and camera, with ground truth)" if settings.source == "twin"
-               else "recorded by the robot and the site's BLE gateways"}
-
-### Dataset Summary
-
 BLE RSSI fingerprints labelled with floor positions: {rows} rows, one per target beacon and
 {settings.window_s:g}-s window, from {len(sessions)} session(s) at site `{site.name}` with
-{len(site.gateways)} gateways ({gateways}). Each row holds the mean RSSI per gateway in the window and the
-beacon's position (x, y in metres, site frame).
+{len(site.gateways)} gateways ({gateways}).
+
+## Dataset Details
+
+### Dataset Description
+
+Each row holds, per gateway, the mean RSSI of the beacon's adverts heard in the window (dBm), whether
+that value was measured or interpolated, and how many readings it averages, with the beacon's position
+(x, y in metres, site frame) and the session, beacon and time it comes from.
+{"The data are synthetic: the VisRSSI twin simulates the radio (log-distance path loss, COST-231 wall losses, correlated shadowing, fading, gateway drift and drop-outs) and the robot's walk, with ground truth."
+ if twin else "The data were recorded by a robot carrying the target beacons through the site's BLE gateways."}
+
+- **Curated by:** {PUBLISHER}
+- **Funded by:** {PUBLISHER}
+- **Shared by:** {PUBLISHER}
+- **License:** {PUBLISHER} (the `license` field above)
+- **Built with:** VisRSSI, after Puglisi et al., "Visual RSSI Fingerprinting", SIGMAP 2022
+
+### Dataset Sources
+
+- **Repository:** {PUBLISHER} (where this folder is published)
+- **Paper:** Puglisi et al., "Visual RSSI Fingerprinting", SIGMAP 2022 (the method)
+
+## Uses
+
+### Direct Use
+
+Training and comparing fingerprint localisation (k-nearest neighbours, Gaussian processes, recurrent
+networks over window sequences, trilateration from the gateways' positions in `site/site.json`) on this
+site; studying RSSI filters, interpolation of missing readings and radio-map drift between sessions.
+
+### Out-of-Scope Use
+
+- Positioning in another building or floor: the fingerprints describe this site's radio map only.
+- Height or 3-D positioning: the beacons ride a ground robot at one height.
+- Tracking or identifying people: the beacons are the robot's own.
+{"- Claims about real hardware: the radio is simulated." if twin else ""}
 
 ## Dataset Structure
 
+The card's `configs` name the data files: one Parquet table per split with the columns below. Beside
+them, `csv/` holds the same rows in the original work's layout (columns {paper_columns}; RSSI in dBm,
+metres), without the flags, counts and keys.
+
 ### Data Fields
 
-`session`, `beacon`, `t` (window centre, ns since the epoch, UTC), `segment` (gap-free run), `x`, `y`
-(metres), `rssi_<gateway>` (dBm), `filled_rssi_<gateway>` (true where interpolated, not measured),
-`count_<gateway>` (readings in the window), `filled_x`, `filled_y`.
+{_table(field_rows(tables["train"], settings.pseudonymised))}
 
 ### Data Splits
 
 Split method: `{split['method']}`; Bhattacharyya coefficient of the label histograms:
-{", ".join(f"{pair} {v['coefficient']:.3f}" for pair, v in split['bhattacharyya'].items())}.
+{", ".join(f"{pair} {v['coefficient']:.3f}" for pair, v in split['bhattacharyya'].items())}. Rows at the
+same moment are always in one split.
 
-{_table(split_table)}
+{_table(split_rows(split, tables, settings.window_s))}
+
+### Gateways and the RSSI floor
+
+{_table(gateway_rows(site, everything, floor))}
+
+A gateway hears nothing below {floor:g} dBm ({"the twin's receiver sensitivity" if twin else
+"`parse.rssi_min_dbm`, the lowest reading accepted"}), so values at the floor mean "barely heard",
+not "absent". A gateway heard in no reading of a window is filled by interpolation over gaps up to
+the pipeline's `interpolate.max_gap_s` and flagged in `filled_rssi_<gateway>` ({most_filled}: the most
+filled, {filled_share[most_filled]:.1%} of rows); longer gaps drop the window.
+
+### Files
+
+- `data/`: the tables the `configs` name: {", ".join(_link(data_file(n)) for n in SPLITS)}.
+- `csv/`: the original work's layout: {", ".join(_link(paper_csv(n)) for n in SPLITS)}.
+- `site/`: the site: {_link(f"{SITE_DIR}/site.json")} (floor plan: walls and obstacles; the gateways'
+  positions and MACs; the beacons) and {_link(f"{SITE_DIR}/reference_locations.txt")} (the surveyed
+  reference spots, `<image> X Y Z` in metres, that fix the labels' frame).
+- {_link("coverage.csv")}: labelled windows per grid cell and split; {_link("split.json")}: the split's report;
+  {_link("stats.json")}: pairs, images and seconds per session; {_link("split_histograms.png")} and
+  {_link("rssi_maps.png")}: the splits and each gateway's RSSI on the floor plan.
+- The top-level `train/val/test.parquet`, {_link("norm.json")} and `split/` are VisRSSI's working
+  copies for its own models (RSSI normalised by `norm.json`; MACs as recorded): leave them out of the
+  upload when the MACs are pseudonymised.
 
 ## Dataset Creation
 
-### Source Data, per session
+### Curation Rationale
 
-The counts reconcile: every raw line and reading is accepted or quarantined with a reason
-(results/parse/&lt;session&gt;.json), and the sessions' pairs add up to each split's rows.
+A labelled BLE fingerprint dataset whose positions come from the robot's camera instead of a manual
+survey, so a site can be fingerprinted by driving through it.
+
+### Source Data
+
+#### Data Collection and Processing
+
+The gateways upload every advert they hear; readings are parsed and checked (every raw line and reading
+is accepted or quarantined with a reason), filtered per (gateway, beacon) series, averaged per
+{settings.window_s:g}-s window, interpolated over short gaps (flagged), and split in time.
 
 {_table(sessions)}
 
-### Annotations: label source and audit
+#### Who are the source data producers?
+
+{"The VisRSSI twin (simulation); no person is recorded." if twin else PUBLISHER + ": who drove the robot, where and when."}
+
+### Annotations
+
+#### Annotation process
 
 Positions come from {label_how}.
 
 {audit_text}
 
-## Coverage
+#### Who are the annotators?
 
-On a {settings.cell_m:g} m grid over the floor plan, {int((free['windows'] > 0).sum())} of
-{len(free)} free cells hold labelled windows; {int(free['unvisited'].sum())} were never reached and
-{int(free['thin'].sum())} are thinly covered (coverage.csv; the report draws them, and
-../survey/waypoints.csv proposes where to drive next).
+No person: the labels are computed by the pipeline.
 
-## Drift between sessions
+### Hardware and transmit power
 
-Each session against the others at the same places ({settings.drift_cell_m:g} m cells), gateway by
-gateway (../survey/drift_sessions.csv). A (session, gateway) is flagged `shape` when its map changed
-shape beyond the site's between-session noise (chi-square test, dispersion estimated from all
-sessions), `offset` when its mean shift against every other session exceeds the spread of the
-site's mean shifts, both at a family-wise significance of {settings.significance:g}, and `silent`
-when the gateway was not heard at all.
+{_hardware(settings)}
 
-{flag_text}
+### Personal and Sensitive Information
 
-## Considerations for Using the Data
+The rows carry BLE MAC addresses: the target beacons' (the robot's own devices, not a person's); the
+site file adds the gateways' and the site's beacons'. No camera image ships with the dataset.
+Pseudonymised: {pseudonyms}.
 
+## Bias, Risks, and Limitations
+
+- {"Synthetic data: a model that does well here has met simulated radio, not a real building's." if twin
+   else "One building, recorded over the sessions listed above: other days, crowds or furniture change the radio map."}
+- The test split is {tables["test"]["t"].nunique() * settings.window_s:g} s of session(s)
+  {", ".join(sorted(test["session"].unique()))}, covering x {_extent(test["x"])} and y {_extent(test["y"])}
+  of the site: errors measured on it speak for those places only.
+- Coverage: on a {settings.cell_m:g} m grid over the floor plan, {int((free['windows'] > 0).sum())} of
+  {len(free)} free cells hold labelled windows; {int(free['unvisited'].sum())} were never reached and
+  {int(free['thin'].sum())} are thinly covered ({_link("coverage.csv")}). A model cannot be expected to
+  work where no fingerprint was taken.
 - Positions are labels with the error given under *Annotations*, not survey truth.
-- Cells never reached carry no fingerprint: a model cannot be expected to work there.
-- A flagged gateway's fingerprints changed between sessions; pooling those sessions mixes two radio
-  maps.
+- Drift between sessions (each session against the others at the same places, {settings.drift_cell_m:g} m
+  cells, family-wise significance {settings.significance:g}): {flag_text} A flagged gateway's
+  fingerprints changed between sessions; pooling those sessions mixes two radio maps.
 
-## Additional Information
+{_table(drift_rows(drift))}
 
-### Licensing Information
+### Recommendations
 
-_To be filled in by the publisher._
+Report errors per split and per session; keep the split (rows at one moment share a split); use the
+`filled_rssi_*` flags and `count_*` to weigh or drop interpolated values.
 
-### Citation Information
+## Citation
 
-Puglisi, M. et al., "Visual RSSI Fingerprinting", SIGMAP 2022 (the method this dataset follows).
+**BibTeX:**
+
+{_bibtex(site, year)}
+
+The method: Puglisi et al., "Visual RSSI Fingerprinting", SIGMAP 2022.
+
+## Glossary
+
+- **RSSI**: received signal strength indicator, dBm. **Window**: the {settings.window_s:g} s a row averages.
+- **Filled**: interpolated in time between measured windows. **Segment**: a gap-free run of windows.
+
+## More Information
+
+Built by the VisRSSI pipeline (Snakemake + DVC); rebuilding it from its config and seed gives the
+same files byte for byte.
+
+## Dataset Card Authors
+
+Generated by VisRSSI; {PUBLISHER}.
+
+## Dataset Card Contact
+
+{PUBLISHER}
 """
 
 
 def main(site: str, parse: list[str], poses: list[str], split: str, stats: str, coverage: str, drift: str,
-         audits: list[str], card: str, settings: CardSettings) -> None:
+         audits: list[str], tables: Mapping[str, str], card: str, settings: CardSettings) -> None:
     parse_reports = {r["session"]: r for r in map(read_json, parse)}
     pose_tables = {Path(p).stem: pd.read_parquet(p, columns=["source"]) for p in poses}
     split_report, coverage_table = read_json(split), pd.read_csv(coverage)
@@ -229,5 +455,5 @@ def main(site: str, parse: list[str], poses: list[str], split: str, stats: str, 
     check_counts(sessions, parse_reports, split_report, coverage_table)
     text = render(load_site(site), sessions, split_report, coverage_table,
                   pd.read_csv(drift, keep_default_na=False, na_values=[""]), [read_json(a) for a in audits],
-                  settings)
+                  {name: pd.read_parquet(path) for name, path in tables.items()}, settings)
     Path(card).write_text(text)

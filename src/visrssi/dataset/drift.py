@@ -48,6 +48,20 @@ MAD_TO_SD = 1.4826  # MAD of a normal sample times this estimates its standard d
 RSSI_BIN_DB = 1.0  # the gateways report whole dB
 
 
+SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def format_p(p: float) -> str:
+    """A p-value as papers print it, to two significant digits: 0.45, 0.012, 0.0031, and 7.6 × 10⁻⁴
+    below 0.001 (where the Bonferroni levels lie); blank where untested."""
+    if p is None or not np.isfinite(p):
+        return ""
+    if p >= 0.001:
+        return f"{p:.2g}"
+    mantissa, exponent = f"{p:.1e}".split("e")
+    return f"{mantissa} \u00d7 10{str(int(exponent)).translate(SUPERSCRIPT)}"
+
+
 @dataclass(frozen=True)
 class DriftSettings(StepSettings):
     section: ClassVar[str] = "drift"

@@ -1,22 +1,38 @@
-"""Write the dataset: Parquet per split, CSV in the original 7-column layout, and statistics.
+"""Write the dataset as it is published: Parquet per split with every column, the CSV in the
+original 7-column layout, the site it was recorded at, and statistics.
 
-The CSV files keep the original work's layout: one column per gateway (RSSI in dBm, as measured
-or filled, not normalised), then x and y in metres.
+- `data/<split>.parquet`: the dataset tables (docs/dataset.md) with RSSI in dBm as measured or
+  filled (not normalised), the filled-value flags and the reading counts: what the card's `configs`
+  point at, and what the Hugging Face hub reads.
+- `csv/<split>.csv`: the original work's layout, one column per gateway then x and y in metres.
+- `site/site.json` and `site/reference_locations.txt`: the floor plan, the gateways' positions and
+  the surveyed reference spots, so a user can run a geometric baseline or draw the data on the plan.
+
+With `publish.pseudonymise_macs`, every MAC address (the rows' `beacon`, the site's beacons and
+gateways) is replaced by a keyed hash (HMAC-SHA256 under the key in `publish.mac_key_file`, first
+12 hex digits): the same MAC gets the same pseudonym in every file and build, and without the key
+nobody can tell which device it was.
 """
 
 from __future__ import annotations
 
+import hashlib
+import hmac
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import pandas as pd
 
+from visrssi.contract.site import normalise_mac
 from visrssi.core.settings import StepSettings, config_key
-from visrssi.dataset.contract import LABELS, SPLITS, gateway_names, rssi_columns
+from visrssi.dataset.contract import LABELS, SPLITS, gateway_names, rssi_columns, write_dataset_table
 from visrssi.dataset.io import read_json, write_json
 
 CSV_FLOAT_FORMAT = "%.4f"
+PSEUDONYM_HEX_DIGITS = 12  # as long as a MAC: the shipped site.json still meets the site contract
 
 
 @dataclass(frozen=True)
@@ -24,11 +40,58 @@ class ExportSettings(StepSettings):
     window_s: float = config_key("window.seconds")
 
 
+@dataclass(frozen=True)
+class PublishSettings(StepSettings):
+    section: ClassVar[str] = "publish"
+    pseudonymise_macs: bool
+    mac_key_file: str
+
+
+class PublishError(ValueError):
+    """The pseudonymisation key cannot be used; the message names the setting and the file."""
+
+
+def mac_key(settings: PublishSettings) -> bytes | None:
+    """The secret key of the MAC pseudonyms, or None when MACs are published as they are."""
+    if not settings.pseudonymise_macs:
+        return None
+    path = Path(settings.mac_key_file)
+    if not settings.mac_key_file or not path.is_file():
+        raise PublishError(f"publish.mac_key_file {settings.mac_key_file!r}: no such file; with "
+                           "publish.pseudonymise_macs: true, name a file holding a secret key "
+                           "(e.g. `openssl rand -hex 32 > ~/.visrssi-mac-key`), kept out of the dataset")
+    key = path.read_bytes().strip()
+    if not key:
+        raise PublishError(f"publish.mac_key_file {settings.mac_key_file!r}: the file is empty; "
+                           "write a secret key into it")
+    return key
+
+
+def pseudonym(mac: str, key: bytes | None) -> str:
+    """The MAC itself without a key, else its keyed hash in the same 12-hex-digit form."""
+    if key is None:
+        return mac
+    return hmac.new(key, normalise_mac(mac).encode(), hashlib.sha256).hexdigest()[:PSEUDONYM_HEX_DIGITS].upper()
+
+
 def write_csv(table: pd.DataFrame, path: Path | str) -> None:
     """Gateway RSSI columns then x, y, with a header naming them."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     columns = rssi_columns(gateway_names(table)) + LABELS
     table[columns].to_csv(path, index=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
+
+
+def published_table(table: pd.DataFrame, key: bytes | None) -> pd.DataFrame:
+    """A split table as published: every contract column, the beacons under their pseudonyms."""
+    return table.assign(beacon=table["beacon"].map(lambda mac: pseudonym(mac, key)))
+
+
+def published_site(site: dict, key: bytes | None) -> dict:
+    """site.json with every MAC under its pseudonym."""
+    site = json.loads(json.dumps(site))
+    for entry in site.get("gateways", []) + site.get("beacons", []):
+        entry["mac"] = pseudonym(entry["mac"], key)
+    return site
 
 
 def statistics(tables: Mapping[str, pd.DataFrame], poses: Mapping[str, pd.DataFrame],
@@ -54,11 +117,16 @@ def statistics(tables: Mapping[str, pd.DataFrame], poses: Mapping[str, pd.DataFr
     return {"sessions": sessions, "total": total}
 
 
-def main(inputs: Mapping[str, str], poses: list[str], fill_reports: list[str], csv: Mapping[str, str],
-         stats: str, settings: ExportSettings) -> None:
+def main(inputs: Mapping[str, str], poses: list[str], fill_reports: list[str], data: Mapping[str, str],
+         csv: Mapping[str, str], site: str, locations: str, site_out: str, locations_out: str, stats: str,
+         settings: ExportSettings, publish: PublishSettings) -> None:
+    key = mac_key(publish)
     tables = {name: pd.read_parquet(path) for name, path in inputs.items()}
     for name, table in tables.items():
+        write_dataset_table(published_table(table, key), data[name])
         write_csv(table, csv[name])
+    write_json(published_site(read_json(site), key), site_out)
+    Path(locations_out).write_bytes(Path(locations).read_bytes())
     stats_data = statistics(tables, {Path(p).stem: pd.read_parquet(p) for p in poses},
                             {Path(p).stem: read_json(p) for p in fill_reports}, settings.window_s)
     write_json(stats_data, stats)

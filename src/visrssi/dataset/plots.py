@@ -33,19 +33,41 @@ def save_figure(fig, path: Path | str) -> None:
     plt.close(fig)
 
 
-def split_histograms(tables: Mapping[str, pd.DataFrame], report: dict, path: Path | str) -> None:
-    """One 2-D label histogram (density) per split, titled with rows and the pair coefficients."""
+def frame_site(ax, site: Site, points: list[tuple[float, float]]) -> None:
+    """Equal-aspect axes around the floor plan, the gateways and `points` (the data's extent)."""
+    corners = list(points) + [g.position[:2] for g in site.gateways if g.position is not None]
+    corners += plan_points(site.floor_plan)
+    (x_lo, y_lo), (x_hi, y_hi) = np.min(corners, axis=0) - 0.3, np.max(corners, axis=0) + 0.3
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(y_lo, y_hi)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal")
+
+
+def _site_edges(site: Site, x: np.ndarray, y: np.ndarray, cell_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bin edges covering the floor plan and every label, so a histogram shows the whole site."""
+    points = np.array(plan_points(site.floor_plan) + list(zip(x, y)), float)
+    return _grid(points[:, 0], points[:, 1], cell_m)
+
+
+def split_histograms(tables: Mapping[str, pd.DataFrame], report: dict, site: Site, path: Path | str) -> None:
+    """One 2-D label histogram per split on the floor plan, on one colour scale (share of the split's
+    rows per square metre, so splits of different sizes compare), titled with rows and the pair
+    coefficients."""
     everything = pd.concat(tables.values())
-    x_edges, y_edges = _grid(everything["x"].to_numpy(), everything["y"].to_numpy(), report["bin_m"])
-    fig, axes = plt.subplots(1, len(tables), figsize=(5 * len(tables), 4), constrained_layout=True)
-    for ax, (name, table) in zip(np.atleast_1d(axes), tables.items()):
-        density, _, _ = np.histogram2d(table["x"], table["y"], bins=[x_edges, y_edges], density=True)
-        mesh = ax.pcolormesh(x_edges, y_edges, density.T, cmap="viridis")
-        ax.set_title(f"{name}: {len(table)} rows ({report['achieved'][name]:.1%})")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_aspect("equal")
-        fig.colorbar(mesh, ax=ax, shrink=0.8, label="density")
+    x_edges, y_edges = _site_edges(site, everything["x"].to_numpy(), everything["y"].to_numpy(), report["bin_m"])
+    densities = {name: np.histogram2d(t["x"], t["y"], bins=[x_edges, y_edges], density=True)[0]
+                 for name, t in tables.items()}
+    vmax = max(float(d.max()) for d in densities.values()) or 1.0
+    fig, axes = plt.subplots(1, len(tables), figsize=(5.2 * len(tables), 3.9), constrained_layout=True,
+                             squeeze=False)
+    for ax, (name, density) in zip(axes.ravel(), densities.items()):
+        mesh = ax.pcolormesh(x_edges, y_edges, np.ma.masked_equal(density, 0).T, cmap="viridis", vmin=0, vmax=vmax)
+        draw_floor_plan(ax, site.floor_plan)
+        frame_site(ax, site, [(x_edges[0], y_edges[0]), (x_edges[-1], y_edges[-1])])
+        ax.set_title(f"{name}: {len(tables[name])} rows ({report['achieved'][name]:.1%})")
+    fig.colorbar(mesh, ax=axes.ravel().tolist(), shrink=0.8, label="share of the split's rows per m²")
     pairs = ", ".join(f"{pair} {v['coefficient']:.3f}" for pair, v in report["bhattacharyya"].items())
     fig.suptitle(f"{report['method']} split; Bhattacharyya coefficient {pairs}")
     save_figure(fig, path)
@@ -92,23 +114,14 @@ def rssi_maps(tables: Mapping[str, pd.DataFrame], site: Site, path: Path | str) 
     finite = np.concatenate([m[np.isfinite(m)] for m in means])
     low, high = (np.percentile(finite, [2, 98]) if len(finite) else (-100, -40))
     positions = {g.name: g.position for g in site.gateways}
-    # One frame for every panel: the floor plan, the visited cells and the gateways.
-    corners = [(x_edges[0], y_edges[0]), (x_edges[-1], y_edges[-1])]
-    corners += [p[:2] for p in positions.values() if p is not None]
-    corners += plan_points(site.floor_plan)
-    (x_lo, y_lo), (x_hi, y_hi) = np.min(corners, axis=0) - 0.3, np.max(corners, axis=0) + 0.3
     for ax, name, mean in zip(axes.ravel(), gateways, means):
         mesh = ax.pcolormesh(x_edges, y_edges, mean.T, cmap="magma", vmin=low, vmax=high)
         draw_floor_plan(ax, site.floor_plan)
         if positions.get(name) is not None:
             gx, gy, _ = positions[name]
             ax.plot(gx, gy, marker="^", markersize=10, color="cyan", markeredgecolor="black")
-        ax.set_xlim(x_lo, x_hi)
-        ax.set_ylim(y_lo, y_hi)
+        frame_site(ax, site, [(x_edges[0], y_edges[0]), (x_edges[-1], y_edges[-1])])
         ax.set_title(f"{name}: mean RSSI")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_aspect("equal")
         fig.colorbar(mesh, ax=ax, shrink=0.8, label="dBm")
     for ax in axes.ravel()[len(gateways):]:
         ax.set_visible(False)
@@ -117,5 +130,6 @@ def rssi_maps(tables: Mapping[str, pd.DataFrame], site: Site, path: Path | str) 
 
 def main(inputs: Mapping[str, str], report: str, site: str, histograms: str, rssi_maps_png: str) -> None:
     tables = {name: pd.read_parquet(path) for name, path in inputs.items()}
-    split_histograms(tables, read_json(report), histograms)
-    rssi_maps(tables, load_site(site), rssi_maps_png)
+    the_site = load_site(site)
+    split_histograms(tables, read_json(report), the_site, histograms)
+    rssi_maps(tables, the_site, rssi_maps_png)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import warnings
 from pathlib import Path
 
@@ -26,7 +25,6 @@ from visrssi.models.folder import ModelFolderError
 from visrssi.models.separate_lstms import SeparatePerGatewayLSTM
 from visrssi.models.train import Localiser
 
-log = logging.getLogger(__name__)
 
 OPSET = 17
 INPUT, OUTPUT = "rssi_dbm", "xy_m"
@@ -94,13 +92,11 @@ def export_onnx(model: LocatingModel, output: Path | str) -> Path:
 
 
 def _main(args: argparse.Namespace) -> int:
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     try:
         model = LocatingModel(args.model_dir)
         output = export_onnx(model, args.output or model.folder / "model.onnx")
-    except (ModelFolderError, FileNotFoundError) as err:
-        log.error("%s", err)
-        return 1
+    except ModelFolderError as err:
+        raise SystemExit(f"visrssi export: {err}") from None
     print(f"{output}: {model.name}, input {INPUT} (batch, {model.checkpoint['steps']}, {len(model.columns)}) dBm")
     return 0
 

@@ -56,6 +56,11 @@ def locate(model_dir: Path | str, payloads: Path | str, session_json: Path | str
            poses: Path | str | None = None, session: str | None = None) -> Located:
     model = LocatingModel(model_dir)
     payloads = Path(payloads)
+    for path, what in ((payloads, "payloads file; give a session's payloads.jsonl, e.g. "
+                                  "data/raw/sessions/s01/payloads.jsonl"),
+                       (poses, "poses table; give one the pipeline wrote, e.g. results/poses/s01.parquet")):
+        if path is not None and not Path(path).is_file():
+            raise SessionError(f"{path}: no such {what}")
     session_json = Path(session_json) if session_json else payloads.parent / "session.json"
     session = session or payloads.parent.name
     parsed = parse_lines(read_lines(payloads), session, model.site, load_session_span(session_json),
@@ -100,15 +105,13 @@ def read_metadata(path: Path | str) -> dict:
 
 
 def _main(args: argparse.Namespace) -> int:
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.output.suffix not in FORMATS:
-        log.error("%s: the output must end in %s", args.output, " or ".join(FORMATS))
-        return 1
+        raise SystemExit(f"visrssi locate: {args.output}: the output must end in {' or '.join(FORMATS)}")
     try:
         located = locate(args.model_dir, args.payloads, args.session_json, args.poses, args.session)
-    except (ModelFolderError, SessionError, SiteError, FileNotFoundError, ValueError) as err:
-        log.error("%s", err)
-        return 1
+    except (ModelFolderError, SessionError, SiteError) as err:
+        raise SystemExit(f"visrssi locate: {err}") from None
     write(located, args.output)
     print(f"{args.output}: {len(located.positions)} positions ({located.metadata['model']})")
     return 0

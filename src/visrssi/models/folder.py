@@ -95,6 +95,9 @@ def read_model_settings(name: str, recorded: Mapping[str, Any], path: Path | str
 
 
 def read(folder: Path | str) -> Recorded:
+    if not Path(folder).is_dir():
+        raise ModelFolderError(f"{folder}: no such model folder; give a trained one such as results/models/knn "
+                               "(`snakemake --cores 2 all` trains them)")
     path = Path(folder) / FILE
     try:
         data = json.loads(path.read_text())

@@ -50,7 +50,8 @@ def keep_in_step(root: Path = Path(".")) -> None:
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("dvc-sync", help="regenerate dvc.yaml from the Snakefile")
+    what = "regenerate dvc.yaml from the Snakemake workflow, so `dvc repro` and `dvc status` see its stages"
+    parser = subparsers.add_parser("dvc-sync", help=what, description=what[0].upper() + what[1:] + " (docs/lineage.md).")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 if dvc.yaml differs from what the Snakefile implies")
     parser.set_defaults(func=_run)

@@ -285,7 +285,9 @@ def format_text(lineage: Lineage) -> str:
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
-        "lineage", help="trace an artifact back to the raw inputs through dvc.lock")
+        "lineage", help="show which raw files, code and settings an output was built from",
+        description="Trace an output of the pipeline back through dvc.lock to the raw files, code and "
+                    "config values it was built from, and say which of them changed since (docs/lineage.md).")
     parser.add_argument("artifact", help="an output path of the pipeline, e.g. "
                                          "results/models/knn/metrics.json")
     parser.add_argument("--json", action="store_true", help="machine-readable output")

@@ -80,13 +80,15 @@ def remove_session(session: str, root: Path = Path(".")) -> Path:
 
 
 def register(subparsers) -> None:
-    add = subparsers.add_parser("add-session", help="copy a recorded session folder into the "
-                                "project, track it with DVC and bring dvc.yaml in step")
+    what = "copy a recorded session folder into the project, track it with DVC and bring dvc.yaml in step"
+    add = subparsers.add_parser("add-session", help=what,
+                                description=what[0].upper() + what[1:] + "; the next build includes it.")
     add.add_argument("folder", type=Path, help="the session folder (payloads.jsonl, session.json, images/)")
     add.add_argument("--id", dest="session", help="its session id (default: the folder's name)")
     add.set_defaults(func=_add)
-    remove = subparsers.add_parser("remove-session", help="untrack and delete a recorded session "
-                                   "and bring dvc.yaml and dvc.lock in step")
+    what = "untrack and delete a recorded session and bring dvc.yaml and dvc.lock in step"
+    remove = subparsers.add_parser("remove-session", help=what,
+                                   description=what[0].upper() + what[1:] + "; the next build leaves it out.")
     remove.add_argument("session", help="the session id (its folder name under <raw_dir>/sessions)")
     remove.set_defaults(func=_remove)
 

@@ -16,11 +16,24 @@ from visrssi.models.catalogue import display_name  # noqa: E402
 PNG_METADATA = {"Software": None}
 
 
+# One look per model: ten colours, then the same colours dashed, then dotted (matplotlib's tab10
+# alone repeats after ten, and the catalogue holds more models).
+COLOURS = [f"C{k}" for k in range(10)]
+LINE_STYLES = ["-", "--", ":", "-."]
+
+
+def model_styles(names: list[str]) -> dict[str, dict]:
+    """A distinct colour and line style per model, in the given order."""
+    return {name: {"color": COLOURS[k % len(COLOURS)], "linestyle": LINE_STYLES[(k // len(COLOURS)) % len(LINE_STYLES)]}
+            for k, name in enumerate(names)}
+
+
 def rec_figure(rec_paths: dict[str, Path | str], out: Path | str) -> None:
     figure, axes = plt.subplots(figsize=(7, 4.5))
+    styles = model_styles(list(rec_paths))
     for name, path in rec_paths.items():
         curve = pd.read_csv(path)
-        axes.step(curve["error_m"], curve["fraction"], where="post", label=display_name(name))
+        axes.step(curve["error_m"], curve["fraction"], where="post", label=display_name(name), **styles[name])
     axes.set(xlabel="error threshold (m)", ylabel="fraction of test samples within",
              title="REC curves (test split)", ylim=(0, 1.01), xlim=(0, None))
     axes.grid(alpha=0.3)

@@ -15,7 +15,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
-from visrssi.dataset.plots import save_figure, draw_floor_plan, plan_points  # noqa: E402
+from visrssi.dataset.drift import format_p  # noqa: E402
+from visrssi.dataset.plots import draw_floor_plan, frame_site, save_figure  # noqa: E402
 from visrssi.contract.site import Site  # noqa: E402
 
 if TYPE_CHECKING:
@@ -23,6 +24,8 @@ if TYPE_CHECKING:
 
 UNVISITED = ListedColormap(["none", "#d62728"])
 REASON_COLOURS = {"unvisited": "#d62728", "thin": "#ff7f0e", "high_error": "#9467bd"}
+# Errors from pale yellow to dark red: the worst cells stay coloured, never the grey-black of walls.
+ERROR_CMAP = "YlOrRd"
 
 
 def _panel(ax, grid: Grid, values: np.ndarray, site: Site, title: str, cmap: str, label: str, fig,
@@ -37,15 +40,8 @@ def _panel(ax, grid: Grid, values: np.ndarray, site: Site, title: str, cmap: str
             ax.plot(*gateway.position[:2], marker="^", markersize=9, color="cyan", markeredgecolor="black")
             ax.annotate(gateway.name, gateway.position[:2], xytext=(4, 4), textcoords="offset points",
                         fontsize=7)
-    corners = [(grid.x_edges[0], grid.y_edges[0]), (grid.x_edges[-1], grid.y_edges[-1])]
-    corners += [g.position[:2] for g in site.gateways if g.position is not None] + plan_points(site.floor_plan)
-    (x_lo, y_lo), (x_hi, y_hi) = np.min(corners, axis=0) - 0.3, np.max(corners, axis=0) + 0.3
-    ax.set_xlim(x_lo, x_hi)
-    ax.set_ylim(y_lo, y_hi)
+    frame_site(ax, site, [(grid.x_edges[0], grid.y_edges[0]), (grid.x_edges[-1], grid.y_edges[-1])])
     ax.set_title(title, fontsize=10)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_aspect("equal")
 
 
 def _on_grid(grid: Grid, table: pd.DataFrame, column: str) -> np.ndarray:
@@ -80,7 +76,7 @@ def cell_error_figure(grid: Grid, errors: Mapping[str, pd.DataFrame], site: Site
                              squeeze=False)
     vmax = max(float(np.nanpercentile(pd.concat(errors.values())["mean_error_m"], 95)), 0.1)
     for ax, (title, table) in zip(axes.ravel(), errors.items()):
-        _panel(ax, grid, _on_grid(grid, table, "mean_error_m"), site, title, "inferno_r",
+        _panel(ax, grid, _on_grid(grid, table, "mean_error_m"), site, title, ERROR_CMAP,
                "mean test error (m)", fig, vmax=vmax)
     save_figure(fig, path)
 
@@ -106,37 +102,42 @@ def waypoint_figure(grid: Grid, coverage: pd.DataFrame, waypoints: pd.DataFrame,
 
 def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
     """Per session and gateway against the other sessions: the shape statistic chi2 / dof with the
-    test's p-value and the mean shift's z-score (flags outlined), and the mean shift with its
-    standard error."""
+    test's p-value and the mean shift's (flags outlined), and the mean shift with its standard
+    error. With two sessions each is the other's only reference and both rows say the same, so one
+    row shows the later session against the earlier."""
     order = list(dict.fromkeys(sessions["session"]))
     gateways = list(dict.fromkeys(sessions["gateway"]))
     index = sessions.set_index(["session", "gateway"])
+    pair = len(order) == 2
+    shown = order[1:] if pair else order
+    row_labels = [f"{order[1]} against {order[0]}"] if pair else [f"{s} against the others" for s in order]
     ratio = np.array([[index.loc[(s, g), "chi2"] / max(index.loc[(s, g), "dof"], 1) for g in gateways]
-                      for s in order], float)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 0.6 * len(order) + 3.2), constrained_layout=True)
+                      for s in shown], float)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 0.6 * len(shown) + 3.2), constrained_layout=True)
     mesh = left.imshow(ratio, cmap="magma_r", aspect="auto", vmin=0)
     fig.colorbar(mesh, ax=left, label="shape change: chi2 / degrees of freedom")
-    for a, s in enumerate(order):
+    for a, s in enumerate(shown):
         for b, g in enumerate(gateways):
             row = index.loc[(s, g)]
-            text = (f"shape p {row['shape_p']:.1e}\noffset p {row['offset_p']:.1e}" if row["dof"] > 0
-                    else f"untested\n{int(row['cells'])} cells")
+            text = (f"shape p = {format_p(row['shape_p'])}\noffset p = {format_p(row['offset_p'])}"
+                    if row["dof"] > 0 else f"untested\n{int(row['cells'])} cells")
             if row["flag"]:
                 text += f"\n{row['flag'].upper()}"
                 left.add_patch(plt.Rectangle((b - 0.5, a - 0.5), 1, 1, fill=False, edgecolor="cyan", lw=3))
             left.text(b, a, text, ha="center", va="center", fontsize=7, color="black",
                       bbox={"facecolor": "white", "alpha": 0.6, "linewidth": 0})
     left.set_xticks(range(len(gateways)), gateways)
-    left.set_yticks(range(len(order)), order)
-    left.set_title("Each session against the others at the same places; flagged cells outlined", fontsize=10)
-    width = 0.8 / max(len(order), 1)
-    for a, s in enumerate(order):
+    left.set_yticks(range(len(shown)), row_labels)
+    left.set_title("Two sessions: each is the other's reference, one row shows both" if pair else
+                   "Each session against the others at the same places; flagged cells outlined", fontsize=10)
+    width = 0.8 / max(len(shown), 1)
+    for a, (s, label) in enumerate(zip(shown, row_labels)):
         mine = sessions[sessions["session"] == s].set_index("gateway").reindex(gateways)
-        right.errorbar(np.arange(len(gateways)) + (a - (len(order) - 1) / 2) * width, mine["mean_shift_db"],
-                       yerr=mine["mean_shift_se_db"], fmt="o", capsize=3, label=s)
+        right.errorbar(np.arange(len(gateways)) + (a - (len(shown) - 1) / 2) * width, mine["mean_shift_db"],
+                       yerr=mine["mean_shift_se_db"], fmt="o", capsize=3, label=label)
     right.axhline(0, color="0.5", lw=0.8)
     right.set_xticks(range(len(gateways)), gateways)
-    right.set_ylabel("mean shift (dB), +- 1 standard error")
-    right.set_title("Mean RSSI shift against the other sessions, same cells", fontsize=10)
+    right.set_ylabel("mean shift (dB), ± 1 standard error")
+    right.set_title("Mean RSSI shift, same cells", fontsize=10)
     right.legend(fontsize=8)
     save_figure(fig, path)

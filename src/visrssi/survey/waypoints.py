@@ -3,6 +3,10 @@
 First the cells the robot never reached (largest holes first: farthest from any visited cell),
 then the thinly covered ones (fewest windows first), then the test cells where the best model
 fails (largest mean error first). A cell appears once, under its first reason.
+
+A waypoint is a place the robot can stand: the point of its cell nearest the cell's centre that
+keeps the path planner's clearance (the robot's radius plus the planner's margin, twin.robot) from
+every wall and obstacle of the floor plan. A cell with no such point is not proposed.
 """
 
 from __future__ import annotations
@@ -16,11 +20,12 @@ import numpy as np
 import pandas as pd
 
 from visrssi.models.catalogue import display_name
-from visrssi.core.settings import StepSettings
-from visrssi.contract.site import load_site
+from visrssi.core.settings import StepSettings, config_key
+from visrssi.contract.site import FloorPlan, load_site
 from visrssi.survey.coverage import Grid, best_model, cell_errors
 
 REASONS = ("unvisited", "thin", "high_error")
+LATTICE = 10  # candidate standing points per cell side
 
 
 @dataclass(frozen=True)
@@ -28,6 +33,45 @@ class SurveySettings(StepSettings):
     section: ClassVar[str] = "survey"
     waypoints: int
     error_quantile: float
+    robot_radius_m: float = config_key("twin.robot.radius_m")
+    planner_margin_m: float = config_key("twin.robot.clearance_m")
+
+    @property
+    def clearance_m(self) -> float:
+        return self.robot_radius_m + self.planner_margin_m
+
+
+def clearance(plan: FloorPlan, points: np.ndarray) -> np.ndarray:
+    """Per point [N, 2]: the distance in metres to the nearest wall segment or obstacle box (0 inside one)."""
+    px, py = points[:, 0], points[:, 1]
+    nearest = np.full(len(points), np.inf)
+    for x0, y0, x1, y1 in plan.obstacles:
+        dx, dy = np.maximum(np.maximum(x0 - px, px - x1), 0), np.maximum(np.maximum(y0 - py, py - y1), 0)
+        nearest = np.minimum(nearest, np.hypot(dx, dy))
+    for wall in plan.walls:
+        for (ax, ay), (bx, by) in zip(wall[:-1], wall[1:]):
+            length2 = (bx - ax) ** 2 + (by - ay) ** 2
+            s = np.clip(((px - ax) * (bx - ax) + (py - ay) * (by - ay)) / length2, 0, 1) if length2 else 0.0
+            nearest = np.minimum(nearest, np.hypot(px - ax - s * (bx - ax), py - ay - s * (by - ay)))
+    return nearest
+
+
+def standing_points(table: pd.DataFrame, plan: FloorPlan | None, cell_m: float, clearance_m: float) -> pd.DataFrame:
+    """`table`'s cells (centres x, y) moved to the point nearest the centre that keeps `clearance_m`
+    from the floor plan; cells without one are left out."""
+    if plan is None or table.empty:
+        return table
+    offsets = ((np.arange(LATTICE) + 0.5) / LATTICE - 0.5) * cell_m
+    ox, oy = (o.ravel() for o in np.meshgrid(offsets, offsets, indexing="ij"))
+    order = np.argsort(np.hypot(ox, oy), kind="stable")  # nearest the centre first
+    ox, oy = ox[order], oy[order]
+    centres = table[["x", "y"]].to_numpy(float)
+    points = np.stack([centres[:, None, 0] + ox, centres[:, None, 1] + oy], axis=-1)
+    ok = (clearance(plan, points.reshape(-1, 2)) >= clearance_m).reshape(len(table), -1)
+    first = ok.argmax(axis=1)
+    keep = ok.any(axis=1)
+    chosen = points[np.arange(len(table)), first]
+    return table.assign(x=chosen[:, 0], y=chosen[:, 1])[keep]
 
 
 def _distance_to_visited(coverage: pd.DataFrame) -> np.ndarray:
@@ -38,9 +82,11 @@ def _distance_to_visited(coverage: pd.DataFrame) -> np.ndarray:
     return np.sqrt(((points[:, None, :] - visited[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
 
 
-def rank_waypoints(coverage: pd.DataFrame, errors: pd.DataFrame, settings: SurveySettings) -> pd.DataFrame:
-    """The next session's waypoints, best first: rank, floor position (cell centre), reason, and the
-    cell's windows and mean test error of the best model (NaN where it has no test window)."""
+def rank_waypoints(coverage: pd.DataFrame, errors: pd.DataFrame, settings: SurveySettings,
+                   plan: FloorPlan | None = None, cell_m: float = 1.0) -> pd.DataFrame:
+    """The next session's waypoints, best first: rank, floor position (where the robot can stand in
+    the cell, see the module docstring), reason, and the cell's windows and mean test error of the
+    best model (NaN where it has no test window)."""
     table = coverage.merge(errors[["i", "j", "mean_error_m"]], on=["i", "j"], how="left")
     table["distance_to_visited_m"] = _distance_to_visited(table)
     limit = errors["mean_error_m"].quantile(settings.error_quantile) if len(errors) else np.inf
@@ -52,7 +98,8 @@ def rank_waypoints(coverage: pd.DataFrame, errors: pd.DataFrame, settings: Surve
     table["within"] = np.select(
         [table["reason"] == "unvisited", table["reason"] == "thin"],
         [-table["distance_to_visited_m"], table["windows"].astype(float)], default=-table["mean_error_m"])
-    table = table.sort_values(["priority", "within", "i", "j"]).head(settings.waypoints)
+    table = table.sort_values(["priority", "within", "i", "j"])
+    table = standing_points(table, plan, cell_m, settings.clearance_m).head(settings.waypoints)
     table.insert(0, "rank", np.arange(1, len(table) + 1))
     return table[["rank", "x", "y", "reason", "windows", "mean_error_m", "distance_to_visited_m"]]
 
@@ -70,10 +117,10 @@ def main(coverage: str, site: str, models: str, predictions: Mapping[str, str], 
     errors = {name: cell_errors(grid, pd.read_parquet(predictions[name])) for name in shown}
     pd.concat([e.assign(model=name) for name, e in errors.items()], ignore_index=True).to_csv(
         errors_csv, index=False, float_format="%.4f")
-    waypoints = rank_waypoints(cells, errors[best], settings)
+    the_site = load_site(site)
+    waypoints = rank_waypoints(cells, errors[best], settings, the_site.floor_plan, cell_m)
     Path(waypoints_csv).parent.mkdir(parents=True, exist_ok=True)
     waypoints.to_csv(waypoints_csv, index=False, float_format="%.3f")
-    the_site = load_site(site)
     titles = {f"{display_name(name)}{' (best)' if name == best else ''}: mean error per test cell": e
               for name, e in errors.items()}
     plots.cell_error_figure(grid, titles, the_site, error_figure)

@@ -40,12 +40,28 @@ def _gateway(spec: dict, change: Mapping[str, Any], where: str) -> dict:
     raise ChangeError(f"{where}: no gateway {change.get('gateway')!r} in the world (it has {names})")
 
 
-def apply(spec: Mapping[str, Any], changes: Iterable[Mapping[str, Any]]) -> tuple[dict, list[dict]]:
+def check(changes: Iterable[Mapping[str, Any]], sessions: Iterable[str], spec: Mapping[str, Any]) -> None:
+    """Raise ChangeError unless every change names a session of the build and fits the world, so
+    that a mistyped session or gateway stops the run before any job instead of being dropped."""
+    changes, sessions = list(changes), list(sessions)
+    for i, change in enumerate(changes):
+        if change["session"] not in sessions:
+            raise ChangeError(f"twin.changes entry {i} ({change.get('kind')}) names session {change['session']!r}, "
+                              f"which this build does not have (its sessions: {', '.join(sessions)}); "
+                              "fix the session or raise twin.sessions")
+    for session in sessions:
+        apply(spec, for_session(changes, session),
+              indices=[i for i, c in enumerate(changes) if c["session"] == session])
+
+
+def apply(spec: Mapping[str, Any], changes: Iterable[Mapping[str, Any]],
+          indices: Iterable[int] | None = None) -> tuple[dict, list[dict]]:
     """The world description with `changes` applied, and their truth record (positions before and
-    after, in world metres)."""
+    after, in world metres). `indices` number the changes in errors as in twin.changes."""
     spec = copy.deepcopy(dict(spec))
     truth = []
-    for i, change in enumerate(changes):
+    changes = list(changes)
+    for i, change in zip(indices if indices is not None else range(len(changes)), changes):
         where = f"twin.changes entry {i} ({change.get('kind')} in {change.get('session')})"
         kind = change.get("kind")
         record = {"session": change["session"], "kind": kind}

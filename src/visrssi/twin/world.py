@@ -209,6 +209,14 @@ def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
                changes: Iterable[Mapping[str, Any]] = ()) -> World:
     """A bundled world by name (`office-160m2`) or a YAML path, with config overrides merged in and
     then one session's `twin.changes` applied (visrssi.twin.changes)."""
+    spec, path = world_spec(name_or_path, overrides)
+    if changes:
+        spec, _ = site_changes.apply(spec, changes)
+    return World(spec, str(path))
+
+
+def world_spec(name_or_path: str, overrides: Mapping[str, Any] | None = None) -> tuple[dict, Path]:
+    """The world description (as in its YAML file, with config overrides merged in) and its path."""
     path = Path(name_or_path)
     if not path.suffix:
         path = WORLDS_DIR / f"{name_or_path}.yaml"
@@ -220,9 +228,18 @@ def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
         spec = yaml.safe_load(f)
     if overrides:
         spec = merge(spec, overrides)
-    if changes:
-        spec, _ = site_changes.apply(spec, changes)
-    return World(spec, str(path))
+    return spec, path
+
+
+def check_changes(source: str, twin: Mapping[str, Any], sessions: Iterable[str]) -> None:
+    """Raise ChangeError unless `twin.changes` fits the build: only with source: twin, each naming
+    one of its sessions and the world's gateways (visrssi.twin.changes.check)."""
+    if not twin["changes"]:
+        return
+    if source != "twin":
+        raise site_changes.ChangeError(f"twin.changes lists {len(twin['changes'])} change(s), which only a twin "
+                                       f"build applies (source: {source}); remove them or set source: twin")
+    site_changes.check(twin["changes"], sessions, world_spec(twin["world"], twin.get("world_overrides"))[0])
 
 
 def world_from_config(twin: Mapping[str, Any]) -> World:
