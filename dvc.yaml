@@ -254,8 +254,9 @@ stages:
         persist: true
   drift:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_sessions.csv
-      results/survey/drift.json results/report/drift.png  # deps 7f5ef9af2d57'
+      results/survey/drift.json results/report/drift.png  # deps cdf5820cb0f4'
     deps:
+    - data/raw/site.json
     - results/filled/s01.parquet
     - results/filled/s02.parquet
     - workflow/scripts/survey_drift.py
@@ -286,7 +287,7 @@ stages:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/data/train.parquet
       results/dataset/data/val.parquet results/dataset/data/test.parquet results/dataset/csv/train.csv
       results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/site/site.json results/dataset/site/reference_locations.txt
-      results/dataset/stats.json  # deps 46e154deb7ea'
+      results/dataset/stats.json  # deps 9fc180bb7435'
     deps:
     - data/raw/reference/locations.txt
     - data/raw/site.json
@@ -309,6 +310,7 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/export.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/publish.py
     params:
     - config.yaml:
       - window.seconds

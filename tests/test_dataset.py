@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from visrssi.contract.site import Beacon, Gateway, Site
-from visrssi.dataset import export, normalize, split
+from visrssi.contract.site import Beacon, Gateway, Site, site_from_json
+from visrssi.dataset import export, normalize, publish, split
 from visrssi.dataset.contract import SPLITS
 from visrssi.dataset.interpolate import InterpolateSettings, fill_session
 from visrssi.dataset.io import write_table
@@ -285,3 +285,20 @@ def test_statistics_count_pairs_images_and_seconds():
     assert [stats["sessions"][s]["registered_images"] for s in walk] == [7, 8]
     assert stats["total"] == {"pairs": len(table), "images": 20, "registered_images": 15, "seconds": 120}
     assert sum(stats["sessions"]["s02"]["pairs_per_split"].values()) == (table["session"] == "s02").sum()
+
+
+def test_pseudonymised_macs_are_keyed_stable_and_keep_the_site_contract(tmp_path):
+    key_file = tmp_path / "key"
+    key_file.write_text("a secret\n")
+    on = defaults(publish.PublishSettings, pseudonymise_macs=True, mac_key_file=str(key_file))
+    key = publish.mac_key(on)
+    site = {"site": "test", "gateways": [{"mac": "AC:23:3F:C0:00:01", "name": "gw1"}],
+            "beacons": [{"mac": TARGET, "role": "target"}]}
+    shipped = export.published_site(site, key)
+    table = export.published_table(pd.DataFrame({"beacon": [TARGET, TARGET]}), key)
+    assert table["beacon"].nunique() == 1 and table["beacon"].iloc[0] == shipped["beacons"][0]["mac"] != TARGET
+    assert site_from_json(shipped, tmp_path / "site.json").gateways[0].mac != GW1  # still a valid site
+    assert publish.pseudonym(TARGET, b"another key") != publish.pseudonym(TARGET, key)
+    assert export.published_site(site, publish.mac_key(defaults(publish.PublishSettings))) == site  # off: as is
+    with pytest.raises(publish.PublishError, match="publish.mac_key_file .*no such file"):
+        publish.mac_key(defaults(publish.PublishSettings, pseudonymise_macs=True, mac_key_file=str(tmp_path / "no")))

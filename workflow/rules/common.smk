@@ -7,7 +7,7 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
 
 from visrssi.core import config as visrssi_config
-from visrssi.dataset.export import PublishError, PublishSettings, mac_key
+from visrssi.dataset.publish import PublishError, PublishSettings, mac_key
 from visrssi.twin.changes import ChangeError
 from visrssi.twin.world import WorldError, check_changes
 from visrssi.provenance import dvc_lock, dvc_sync

@@ -1,9 +1,6 @@
 # Know the dataset (docs/coverage.md): coverage on the floor plan, drift of the radio map between
 # sessions, where the models fail and where to survey next, and the dataset card.
 
-from visrssi.dataset.card import CardSettings
-from visrssi.survey.waypoints import SurveySettings
-
 SURVEY = "results/survey"
 # The card reads the SfM audits where the labels were audited against truth or a trajectory.
 CARD_AUDITS = [f"results/sfm/{s}/audit.json" for s in audited_sessions()]
@@ -23,6 +20,7 @@ SURVEY_TARGETS = [
 rule drift:
     input:
         filled=per_session("results/filled/{session}.parquet"),
+        site=f"{RAW}/site.json",
     output:
         sessions=report(
             f"{SURVEY}/drift_sessions.csv",
@@ -103,7 +101,7 @@ rule survey:
             labels={"figure": "next survey"},
         ),
     params:
-        settings=settings("coverage", *SurveySettings.config_keys()),
+        settings=settings("coverage", "survey", "twin.robot.radius_m", "twin.robot.clearance_m"),
         models=ENABLED_MODELS,
     log:
         "results/logs/survey/survey.log",
@@ -133,7 +131,8 @@ rule dataset_card:
     output:
         card=f"{DATASET}/README.md",
     params:
-        settings=settings(*CardSettings.config_keys()),
+        settings=settings("source", "poses.source", "window.seconds", "coverage.cell_m", "drift.cell_m",
+                          "drift.significance", "publish.pseudonymise_macs", "parse.rssi_min_dbm", "twin.radio"),
     log:
         "results/logs/dataset_card/dataset_card.log",
     benchmark:

@@ -5,6 +5,7 @@ from visrssi.survey import plots
 with to_log_file(snakemake.log[0]):
     sessions = drift.main(
         filled=list(snakemake.input.filled),
+        site=snakemake.input.site,
         sessions_csv=snakemake.output.sessions,
         summary=snakemake.output.summary,
         settings=drift.DriftSettings.from_selected(snakemake.params.settings),

@@ -102,7 +102,7 @@ def waypoint_figure(grid: Grid, coverage: pd.DataFrame, waypoints: pd.DataFrame,
 
 def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
     """Per session and gateway against the other sessions: the shape statistic chi2 / dof with the
-    test's p-value and the mean shift's (flags outlined), and the mean shift with its standard
+    move, shape and offset tests' p-values (flags outlined), and the mean shift with its standard
     error. With two sessions each is the other's only reference and both rows say the same, so one
     row shows the later session against the earlier."""
     order = list(dict.fromkeys(sessions["session"]))
@@ -113,13 +113,14 @@ def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
     row_labels = [f"{order[1]} against {order[0]}"] if pair else [f"{s} against the others" for s in order]
     ratio = np.array([[index.loc[(s, g), "chi2"] / max(index.loc[(s, g), "dof"], 1) for g in gateways]
                       for s in shown], float)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 0.6 * len(shown) + 3.2), constrained_layout=True)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 0.8 * len(shown) + 3.2), constrained_layout=True)
     mesh = left.imshow(ratio, cmap="magma_r", aspect="auto", vmin=0)
     fig.colorbar(mesh, ax=left, label="shape change: chi2 / degrees of freedom")
     for a, s in enumerate(shown):
         for b, g in enumerate(gateways):
             row = index.loc[(s, g)]
-            text = (f"shape p = {format_p(row['shape_p'])}\noffset p = {format_p(row['offset_p'])}"
+            text = (f"moved p = {format_p(row['move_p'])}\nshape p = {format_p(row['shape_p'])}\n"
+                    f"offset p = {format_p(row['offset_p'])}"
                     if row["dof"] > 0 else f"untested\n{int(row['cells'])} cells")
             if row["flag"]:
                 text += f"\n{row['flag'].upper()}"
