@@ -169,3 +169,17 @@ def test_a_model_trained_on_filtered_rssi_is_fed_filtered_rssi(tiny_run, tmp_pat
     unfiltered = LocatingModel(tiny_run.path("results/models/knn")).input_rows(
         pd.read_parquet(readings), "s01", pd.read_parquet(poses)).table
     assert not np.allclose(rows["rssi_gw1"].to_numpy()[:50], unfiltered["rssi_gw1"].to_numpy()[:50])
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("args, message", [
+    (["results/models/knn", "data/raw/sessions/s09/payloads.jsonl"],
+     "visrssi locate: data/raw/sessions/s09/payloads.jsonl: no such payloads file; give a session's payloads.jsonl"),
+    (["results/models/knn", "data/raw/sessions/s01/payloads.jsonl", "--poses", "results/poses/s09.parquet"],
+     "visrssi locate: results/poses/s09.parquet: no such poses table"),
+])
+def test_a_missing_input_of_the_command_is_named_in_one_line(tiny_run, args, message):
+    result = subprocess.run([sys.executable, "-m", "visrssi.cli", "locate", *args], cwd=tiny_run.root,
+                            capture_output=True, text=True)
+    assert result.returncode == 1 and result.stderr.startswith(message) and result.stderr.count("\n") == 1
+    assert "Traceback" not in result.stderr and "ERROR" not in result.stderr

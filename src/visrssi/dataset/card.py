@@ -249,9 +249,15 @@ def render(site: Site, sessions: pd.DataFrame, split: dict, coverage: pd.DataFra
                         "by surveyed reference images (Sim3 alignment)",
                  "truth": "the synthetic twin's true camera poses (no SfM)",
                  "trajectory": "the robot's own localisation (trajectory file)"}[settings.poses_source]
-    flag_text = ("No gateway's radio map changed beyond the between-session noise of the site."
-                 if flags.empty else "Flagged: " + ", ".join(f"{r.session}/{r.gateway} ({r.flag})"
-                                                              for r in flags.itertuples()) + ".")
+    tested = drift[drift["dof"] > 0]
+    if tested.empty:
+        flag_text = ("Untested: no session shares enough cells with the others (`drift.min_cells`), so "
+                     "whether the radio map changed between sessions is not known.")
+    elif flags.empty:
+        flag_text = "No gateway's radio map changed beyond the between-session noise of the site."
+    else:
+        flag_text = "Flagged: " + ", ".join(f"{r.session}/{r.gateway} ({r.flag})" for r in flags.itertuples()) + "."
+    drift_table = _table(drift_rows(drift)) if not tested.empty else ""
     audit_text = (_table(_audit_rows(audits)) if audits else
                   "The labels were not audited (no ground truth or independent trajectory for them).")
     test = tables["test"]
@@ -411,7 +417,7 @@ Pseudonymised: {pseudonyms}.
   cells, family-wise significance {settings.significance:g}): {flag_text} A flagged gateway's
   fingerprints changed between sessions; pooling those sessions mixes two radio maps.
 
-{_table(drift_rows(drift))}
+{drift_table}
 
 ### Recommendations
 

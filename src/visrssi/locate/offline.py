@@ -107,7 +107,8 @@ def read_metadata(path: Path | str) -> dict:
 def _main(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.output.suffix not in FORMATS:
-        raise SystemExit(f"visrssi locate: {args.output}: the output must end in {' or '.join(FORMATS)}")
+        raise SystemExit(f"visrssi locate: {args.output}: the output must end in {' or '.join(FORMATS)}; "
+                         "e.g. -o positions.parquet")
     try:
         located = locate(args.model_dir, args.payloads, args.session_json, args.poses, args.session)
     except (ModelFolderError, SessionError, SiteError) as err:

@@ -113,14 +113,16 @@ def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
     row_labels = [f"{order[1]} against {order[0]}"] if pair else [f"{s} against the others" for s in order]
     ratio = np.array([[index.loc[(s, g), "chi2"] / max(index.loc[(s, g), "dof"], 1) for g in gateways]
                       for s in shown], float)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 0.8 * len(shown) + 3.2), constrained_layout=True)
-    mesh = left.imshow(ratio, cmap="magma_r", aspect="auto", vmin=0)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(15, 0.9 * len(shown) + 3.2), constrained_layout=True,
+                                      width_ratios=[3, 2])
+    vmax = float(np.nanmax(ratio)) if np.isfinite(ratio).any() else 1.0
+    mesh = left.imshow(ratio, cmap="magma_r", aspect="auto", vmin=0, vmax=max(vmax, 1.0))
     fig.colorbar(mesh, ax=left, label="shape change: chi2 / degrees of freedom")
     for a, s in enumerate(shown):
         for b, g in enumerate(gateways):
             row = index.loc[(s, g)]
-            text = (f"moved p = {format_p(row['move_p'])}\nshape p = {format_p(row['shape_p'])}\n"
-                    f"offset p = {format_p(row['offset_p'])}"
+            text = (f"p moved {format_p(row['move_p'])}\np shape {format_p(row['shape_p'])}\n"
+                    f"p offset {format_p(row['offset_p'])}"
                     if row["dof"] > 0 else f"untested\n{int(row['cells'])} cells")
             if row["flag"]:
                 text += f"\n{row['flag'].upper()}"
