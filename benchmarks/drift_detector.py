@@ -58,12 +58,12 @@ def bench_config(seed: int, duration_s: float) -> dict:
 
 
 def build(workdir: Path, seed: int, duration_s: float, cores: int) -> dict[str, Path]:
-    """The filled window tables of the seed's 9 sessions (built unless already there)."""
+    """The window tables of the seed's 9 sessions, what the drift rule reads (built unless already there)."""
     workdir.mkdir(parents=True, exist_ok=True)
     config = workdir / "bench.yaml"
     config.write_text(yaml.safe_dump(bench_config(seed, duration_s)))
     sessions = [f"s{k:02d}" for k in range(1, 10)]
-    targets = {s: workdir / "results" / "filled" / f"{s}.parquet" for s in sessions}
+    targets = {s: workdir / "results" / "windows" / f"{s}.parquet" for s in sessions}
     if not all(path.is_file() for path in targets.values()):
         command = [sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "-d", str(workdir),
                    "--configfile", str(REPO_ROOT / "config.yaml"), str(config), "--cores", str(cores),

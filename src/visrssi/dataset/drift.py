@@ -257,10 +257,14 @@ def gateway_positions(site: Site) -> dict[str, tuple[float, float, float]]:
     return {g.name: g.position for g in site.gateways if g.position is not None}
 
 
-def main(filled: list[str], site: str, sessions_csv: str, summary: str, settings: DriftSettings) -> pd.DataFrame:
-    """Write the session table and a summary with the noise model and the flags; returns the table."""
+def main(windows: list[str], site: str, sessions_csv: str, summary: str, settings: DriftSettings) -> pd.DataFrame:
+    """Write the session table and a summary with the noise model and the flags; returns the table.
+
+    It reads the sessions' windows before interpolation: every measured window counts, also those a
+    gateway missing for longer than interpolate.max_gap_s keeps out of the dataset (a gateway off
+    for a whole session leaves that session no complete window, yet the others' maps still compare)."""
     tables = {}
-    for path in filled:
+    for path in windows:
         table = pd.read_parquet(path)
         tables[str(table["session"].iloc[0]) if len(table) else Path(path).stem] = table
     sessions, noise = session_table(tables, settings, gateway_positions(load_site(site)))
