@@ -25,7 +25,7 @@ from visrssi.contract.site import FloorPlan, load_site
 from visrssi.survey.coverage import Grid, best_model, cell_errors
 
 REASONS = ("unvisited", "thin", "high_error")
-LATTICE = 10  # candidate standing points per cell side
+LATTICE = 11  # candidate standing points per cell side, odd so that the centre is one
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ def standing_points(table: pd.DataFrame, plan: FloorPlan | None, cell_m: float, 
     from the floor plan; cells without one are left out."""
     if plan is None or table.empty:
         return table
-    offsets = ((np.arange(LATTICE) + 0.5) / LATTICE - 0.5) * cell_m
+    offsets = np.linspace(-0.5, 0.5, LATTICE) * cell_m
     ox, oy = (o.ravel() for o in np.meshgrid(offsets, offsets, indexing="ij"))
     order = np.argsort(np.hypot(ox, oy), kind="stable")  # nearest the centre first
     ox, oy = ox[order], oy[order]
