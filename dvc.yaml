@@ -254,9 +254,10 @@ stages:
         persist: true
   drift:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_sessions.csv
-      results/survey/drift.json results/report/drift.png  # deps 55b4cc5c30bb'
+      results/survey/drift.json results/report/drift.png  # deps 6169bf1d46c0'
     deps:
-    - data/raw/site.json
+    - results/filled/s01.parquet
+    - results/filled/s02.parquet
     - results/windows/s01.parquet
     - results/windows/s02.parquet
     - workflow/scripts/survey_drift.py

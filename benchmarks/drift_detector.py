@@ -34,8 +34,7 @@ import pandas as pd
 import yaml
 
 from visrssi.core import config as visrssi_config
-from visrssi.contract.site import load_site
-from visrssi.dataset.drift import DriftSettings, gateway_positions, session_table
+from visrssi.dataset.drift import DriftSettings, session_table
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SURVEYED = ["s01", "s02", "s03"]
@@ -58,12 +57,12 @@ def bench_config(seed: int, duration_s: float) -> dict:
 
 
 def build(workdir: Path, seed: int, duration_s: float, cores: int) -> dict[str, Path]:
-    """The window tables of the seed's 9 sessions, what the drift rule reads (built unless already there)."""
+    """The filled tables of the seed's 9 sessions (built unless already there); their windows lie beside."""
     workdir.mkdir(parents=True, exist_ok=True)
     config = workdir / "bench.yaml"
     config.write_text(yaml.safe_dump(bench_config(seed, duration_s)))
     sessions = [f"s{k:02d}" for k in range(1, 10)]
-    targets = {s: workdir / "results" / "windows" / f"{s}.parquet" for s in sessions}
+    targets = {s: workdir / "results" / "filled" / f"{s}.parquet" for s in sessions}
     if not all(path.is_file() for path in targets.values()):
         command = [sys.executable, "-m", "snakemake", "-s", str(REPO_ROOT / "Snakefile"), "-d", str(workdir),
                    "--configfile", str(REPO_ROOT / "config.yaml"), str(config), "--cores", str(cores),
@@ -100,9 +99,10 @@ def main(argv=None) -> int:
     for seed in range(args.first_seed, args.first_seed + args.seeds):
         workdir = args.workdir / f"seed{seed}"
         tables = {s: pd.read_parquet(p) for s, p in build(workdir, seed, args.duration_s, args.cores).items()}
-        positions = gateway_positions(load_site(workdir / "data" / "raw" / "site.json"))
+        windows = {s: pd.read_parquet(workdir / "results" / "windows" / f"{s}.parquet") for s in tables}
         for name, (session, change, gateway) in SCENARIOS.items():
-            table, _ = session_table({s: tables[s] for s in [*SURVEYED, session]}, settings, positions)
+            chosen = [*SURVEYED, session]
+            table, _ = session_table({s: tables[s] for s in chosen}, settings, {s: windows[s] for s in chosen})
             flags = {(r.session, r.gateway) for r in table.itertuples() if r.flag}
             mine = table[(table["session"] == session) & (table["gateway"] == (gateway or ""))]
             rows.append({"seed": seed, "scenario": name, "outcome": outcome(flags, session, gateway, change is not None),

@@ -11,21 +11,14 @@ from visrssi.testing.project import defaults
 GATEWAYS = ("gw1", "gw2", "gw3", "gw4", "gw5")
 
 
-POSITIONS = {g: (2.0 * k, 3.0, 2.5) for k, g in enumerate(GATEWAYS)}  # where the maps below centre
-
-
-def session(name, rng, change=None, offsets=None, n=900, moved=None):
+def session(name, rng, change=None, offsets=None, n=900):
     """A walk over a 10 x 6 m floor; each gateway's map is smooth in space, each window adds 4-dB
-    noise; `change(gateway, x, y)` adds dB, `offsets` a per-gateway gain offset, `moved` maps a
-    gateway to its [dx, dy] move in metres."""
+    noise; `change(gateway, x, y)` adds dB, `offsets` a per-gateway gain offset."""
     x, y = rng.uniform(0, 10, n), rng.uniform(0, 6, n)
     table = pd.DataFrame({"session": name, "beacon": rng.choice(["b1", "b2"], n), "t": np.arange(n),
                           "segment": 0, "x": x, "y": y})
     for k, g in enumerate(GATEWAYS):
-        dx, dy = (moved or {}).get(g, (0.0, 0.0))
-        gx, gy, gz = POSITIONS[g]
-        distance = np.sqrt((x - gx - dx) ** 2 + (y - gy - dy) ** 2 + gz ** 2)
-        base = -60 - 25 * np.log10(distance) + 2 * np.sin(x + k)
+        base = -60 - 3 * np.hypot(x - 2 * k, y - 3) + 2 * np.sin(x + k)
         value = base + rng.normal(0, 4, n) + (offsets or {}).get(g, 0.0)
         if change is not None:
             value = value + change(g, x, y)
@@ -39,8 +32,8 @@ def tilt(gateway, x, y):
     return np.where(x < 5, 3.0, -3.0) if gateway == "gw2" else 0.0
 
 
-def flags(tables, positions=None, **section):
-    table, noise = drift.session_table(tables, defaults(drift.DriftSettings, **section), positions)
+def flags(tables, **section):
+    table, noise = drift.session_table(tables, defaults(drift.DriftSettings, **section))
     return table, {(r.session, r.gateway, r.flag) for r in table.itertuples() if r.flag}
 
 
@@ -57,7 +50,7 @@ def test_unchanged_sessions_with_gain_offsets_raise_no_flag():
     rng = np.random.default_rng(2)
     tables = {f"s0{k}": session(f"s0{k}", rng, offsets={g: rng.normal(0, 2.0) for g in GATEWAYS})
               for k in range(1, 4)}
-    table, raised = flags(tables, POSITIONS)
+    table, raised = flags(tables)
     assert raised == set() and (table["dof"] > 0).all()
 
 
@@ -88,17 +81,19 @@ def test_the_mean_shift_and_its_error_recover_a_uniform_offset():
 
 
 def test_only_cells_both_sessions_visited_are_compared():
-    here = pd.DataFrame({"rssi": [-60.0, -62.0, -70.0, -71.0], "cell": [1, 1, 2, 2], "x": 0.5, "y": [1.5, 1.5, 2.5, 2.5]})
-    there = pd.DataFrame({"rssi": [-65.0, -67.0, -80.0, -82.0], "cell": [1, 1, 3, 3], "x": 0.5, "y": [1.5, 1.5, 3.5, 3.5]})
+    here = pd.DataFrame({"rssi": [-60.0, -62.0, -70.0, -71.0], "cell": [1, 1, 2, 2]})
+    there = pd.DataFrame({"rssi": [-65.0, -67.0, -80.0, -82.0], "cell": [1, 1, 3, 3]})
     result = drift.compare(here, there, min_cells=1)
     assert result["cells"] == 1 and result["mean_shift_db"] == 5.0 and result["dof"] == 0
     assert drift.compare(here, there, min_cells=2)["dof"] == 0  # too few shared cells: untested
 
 
-def test_a_gateway_moved_2_m_is_flagged_moved_in_its_session_only():
-    rng = np.random.default_rng(7)
-    tables = {f"s0{k}": session(f"s0{k}", rng, moved={"gw2": (2.0, 0.0)} if k == 4 else None) for k in range(1, 5)}
-    table, raised = flags(tables, POSITIONS)
-    assert {(s, g) for s, g, _ in raised} == {("s04", "gw2")} and "moved" in next(iter(raised))[2]
-    moved = table.set_index(["session", "gateway"]).loc[("s04", "gw2")]
-    assert moved["move_p"] < moved["shape_p"]  # the 2-dof test gathers the move's pattern
+def test_a_gateway_off_for_a_whole_session_is_the_only_one_silent():
+    """Without gw4 no window of s02 is complete, so its filled table is empty; its windows still
+    show the other gateways heard."""
+    rng = np.random.default_rng(5)
+    windows = {f"s0{k}": session(f"s0{k}", rng) for k in range(1, 4)}
+    windows["s02"]["rssi_gw4"] = np.nan
+    filled = {**windows, "s02": windows["s02"].iloc[:0]}
+    table, _ = drift.session_table(filled, defaults(drift.DriftSettings), windows)
+    assert {(r.session, r.gateway, r.flag) for r in table.itertuples() if r.flag} == {("s02", "gw4", "silent")}

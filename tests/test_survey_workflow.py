@@ -37,7 +37,7 @@ def test_a_gateway_moved_3_m_in_session_3_is_flagged_there_and_nowhere_else(tmp_
     table, summary = drift_run(tmp_path, {"seed": 3, "sessions": 4, "changes": [MOVED]})
     assert len(table) == 5 * 4  # the office twin has 5 gateways
     assert flagged(table) == {("s03", "gw2")}
-    assert summary["flags"][0]["flag"] in ("moved", "shape", "moved+shape") and summary["noise"]["tests"] == 20
+    assert summary["flags"][0]["flag"] == "shape" and summary["noise"]["tests"] == 20
     print(table.to_string(), summary["noise"])
 
 

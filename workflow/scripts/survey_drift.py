@@ -4,8 +4,8 @@ from visrssi.survey import plots
 
 with to_log_file(snakemake.log[0]):
     sessions = drift.main(
+        filled=list(snakemake.input.filled),
         windows=list(snakemake.input.windows),
-        site=snakemake.input.site,
         sessions_csv=snakemake.output.sessions,
         summary=snakemake.output.summary,
         settings=drift.DriftSettings.from_selected(snakemake.params.settings),

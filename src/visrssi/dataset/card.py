@@ -197,11 +197,11 @@ def split_rows(split: dict, tables: Mapping[str, pd.DataFrame], window_s: float)
 
 
 def drift_rows(drift: pd.DataFrame) -> pd.DataFrame:
-    frame = drift[["session", "gateway", "cells", "mean_shift_db", "mean_shift_se_db", "move_p", "shape_p",
-                   "offset_p", "flag"]].copy()
+    frame = drift[["session", "gateway", "cells", "mean_shift_db", "mean_shift_se_db", "shape_p", "offset_p",
+                   "flag"]].copy()
     for column in ("mean_shift_db", "mean_shift_se_db"):
         frame[column] = frame[column].map(lambda v: "" if pd.isna(v) else f"{v:.2f}")
-    for column in ("move_p", "shape_p", "offset_p"):
+    for column in ("shape_p", "offset_p"):
         frame[column] = frame[column].map(format_p)
     return frame
 

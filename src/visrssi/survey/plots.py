@@ -102,7 +102,7 @@ def waypoint_figure(grid: Grid, coverage: pd.DataFrame, waypoints: pd.DataFrame,
 
 def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
     """Per session and gateway against the other sessions: the shape statistic chi2 / dof with the
-    move, shape and offset tests' p-values (flags outlined), and the mean shift with its standard
+    shape and offset tests' p-values (flags outlined), and the mean shift with its standard
     error. With two sessions each is the other's only reference and both rows say the same, so one
     row shows the later session against the earlier."""
     order = list(dict.fromkeys(sessions["session"]))
@@ -121,8 +121,7 @@ def drift_figure(sessions: pd.DataFrame, path: Path | str) -> None:
     for a, s in enumerate(shown):
         for b, g in enumerate(gateways):
             row = index.loc[(s, g)]
-            text = (f"p moved {format_p(row['move_p'])}\np shape {format_p(row['shape_p'])}\n"
-                    f"p offset {format_p(row['offset_p'])}"
+            text = (f"p shape {format_p(row['shape_p'])}\np offset {format_p(row['offset_p'])}"
                     if row["dof"] > 0 else f"untested\n{int(row['cells'])} cells")
             if row["flag"]:
                 text += f"\n{row['flag'].upper()}"
