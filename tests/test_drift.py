@@ -86,3 +86,14 @@ def test_only_cells_both_sessions_visited_are_compared():
     result = drift.compare(here, there, min_cells=1)
     assert result["cells"] == 1 and result["mean_shift_db"] == 5.0 and result["dof"] == 0
     assert drift.compare(here, there, min_cells=2)["dof"] == 0  # too few shared cells: untested
+
+
+def test_a_gateway_off_for_a_whole_session_is_the_only_one_silent():
+    """Without gw4 no window of s02 is complete, so its filled table is empty; its windows still
+    show the other gateways heard."""
+    rng = np.random.default_rng(5)
+    windows = {f"s0{k}": session(f"s0{k}", rng) for k in range(1, 4)}
+    windows["s02"]["rssi_gw4"] = np.nan
+    filled = {**windows, "s02": windows["s02"].iloc[:0]}
+    table, _ = drift.session_table(filled, defaults(drift.DriftSettings), windows)
+    assert {(r.session, r.gateway, r.flag) for r in table.itertuples() if r.flag} == {("s02", "gw4", "silent")}

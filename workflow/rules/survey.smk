@@ -25,6 +25,7 @@ SURVEY_TARGETS = [
 rule drift:
     input:
         filled=per_session("results/filled/{session}.parquet"),
+        windows=per_session("results/windows/{session}.parquet"),
     output:
         sessions=report(
             f"{SURVEY}/drift_sessions.csv",
@@ -122,7 +123,8 @@ rule survey:
 
 rule dataset_card:
     input:
-        site=f"{RAW}/site.json",
+        **{f"data_{name}": path for name, path in PUBLISHED_TABLES.items()},
+        site=SHIPPED_SITE["site_out"],
         parse=per_session("results/parse/{session}.json"),
         poses=per_session("results/poses/{session}.parquet"),
         split=f"{DATASET}/split.json",

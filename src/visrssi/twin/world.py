@@ -210,10 +210,9 @@ def world_spec(spec: Mapping[str, Any], source: str) -> dict:
         raise WorldError(f"world {source}: {err}; see docs/twin.md for the format") from None
 
 
-def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
-               changes: Iterable[Mapping[str, Any]] = ()) -> World:
-    """A bundled world by name (`office-160m2`) or a YAML path, with config overrides merged in and
-    then one session's `twin.changes` applied (visrssi.twin.changes)."""
+def world_file_spec(name_or_path: str, overrides: Mapping[str, Any] | None = None) -> tuple[dict, Path]:
+    """A bundled world by name (`office-160m2`) or a YAML path: its description with config overrides
+    merged in and checked, and its path."""
     path = Path(name_or_path)
     if not path.suffix:
         path = WORLDS_DIR / f"{name_or_path}.yaml"
@@ -223,7 +222,24 @@ def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
                          "(or give a path to a .yaml file)")
     with open(path) as f:
         spec = yaml.safe_load(f)
-    spec = world_spec(merge(spec, overrides or {}), str(path))
+    return world_spec(merge(spec, overrides or {}), str(path)), path
+
+
+def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
+               changes: Iterable[Mapping[str, Any]] = ()) -> World:
+    """The world (world_file_spec) with one session's `twin.changes` applied (visrssi.twin.changes)."""
+    spec, path = world_file_spec(name_or_path, overrides)
     if changes:
         spec, _ = site_changes.apply(spec, changes)
     return World(spec, str(path))
+
+
+def check_changes(source: str, twin: Mapping[str, Any], sessions: Iterable[str]) -> None:
+    """Raise ChangeError unless `twin.changes` fits the build: only with source: twin, each naming
+    one of its sessions and the world's gateways (visrssi.twin.changes.check)."""
+    if not twin["changes"]:
+        return
+    if source != "twin":
+        raise site_changes.ChangeError(f"twin.changes lists {len(twin['changes'])} change(s), which only a twin "
+                                       f"build applies (source: {source}); remove them or set source: twin")
+    site_changes.check(twin["changes"], sessions, world_file_spec(twin["world"], twin.get("world_overrides"))[0])
