@@ -166,7 +166,7 @@ stages:
           persist: true
   coverage:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules coverage -- results/dataset/coverage.csv
-      results/report/coverage.png  # deps a28642013a8e'
+      results/report/coverage.png  # deps e700e186f3dd'
     deps:
     - data/raw/site.json
     - results/dataset/split/test.parquet
@@ -182,8 +182,10 @@ stages:
     - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/split.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/coverage.py
     - src/visrssi/survey/grid.py
@@ -195,10 +197,13 @@ stages:
         persist: true
   dataset_card:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_card -- results/dataset/README.md  #
-      deps 5f36b52468e1'
+      deps 3fb60f882dde'
     deps:
-    - data/raw/site.json
     - results/dataset/coverage.csv
+    - results/dataset/data/test.parquet
+    - results/dataset/data/train.parquet
+    - results/dataset/data/val.parquet
+    - results/dataset/site/site.json
     - results/dataset/split.json
     - results/dataset/stats.json
     - results/parse/s01.json
@@ -219,9 +224,12 @@ stages:
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/card.py
     - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/split.py
     params:
     - config.yaml:
+      - parse.rssi_min_dbm
       - poses.source
       - source
       - window.seconds
@@ -253,10 +261,12 @@ stages:
         persist: true
   drift:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_sessions.csv
-      results/survey/drift.json results/report/drift.png  # deps 191d7ca3eec7'
+      results/survey/drift.json results/report/drift.png  # deps cc352e28322c'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
+    - results/windows/s01.parquet
+    - results/windows/s02.parquet
     - workflow/scripts/survey_drift.py
     - src/visrssi/contract/__init__.py
     - src/visrssi/contract/site.py
@@ -283,9 +293,13 @@ stages:
     - results/report/drift.png:
         persist: true
   export:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/csv/train.csv
-      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/stats.json  # deps 3b5ae3a7d667'
+    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/data/train.parquet
+      results/dataset/data/val.parquet results/dataset/data/test.parquet results/dataset/csv/train.csv
+      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/site/site.json results/dataset/site/reference_locations.txt
+      results/dataset/stats.json  # deps 9fc180bb7435'
     deps:
+    - data/raw/reference/locations.txt
+    - data/raw/site.json
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
@@ -294,6 +308,8 @@ stages:
     - results/poses/s01.parquet
     - results/poses/s02.parquet
     - workflow/scripts/dataset_export.py
+    - src/visrssi/contract/__init__.py
+    - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
     - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
@@ -303,15 +319,26 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/export.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/publish.py
     params:
     - config.yaml:
       - window.seconds
     outs:
+    - results/dataset/data/train.parquet:
+        persist: true
+    - results/dataset/data/val.parquet:
+        persist: true
+    - results/dataset/data/test.parquet:
+        persist: true
     - results/dataset/csv/train.csv:
         persist: true
     - results/dataset/csv/val.csv:
         persist: true
     - results/dataset/csv/test.csv:
+        persist: true
+    - results/dataset/site/site.json:
+        persist: true
+    - results/dataset/site/reference_locations.txt:
         persist: true
     - results/dataset/stats.json:
         persist: true
@@ -972,7 +999,7 @@ stages:
   survey:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules survey -- results/survey/cell_errors.csv
       results/survey/waypoints.csv results/report/cell_errors.png results/report/waypoints.png  # deps
-      e0177e7ee23e'
+      55245d15c8fa'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
@@ -999,8 +1026,10 @@ stages:
     - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
+    - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/split.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/survey/__init__.py

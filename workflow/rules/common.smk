@@ -6,6 +6,9 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
 
 from visrssi.core import config as visrssi_config
+from visrssi.dataset.publish import PublishError, PublishSettings, mac_key
+from visrssi.twin.changes import ChangeError
+from visrssi.twin.world import WorldError, check_changes
 from visrssi.provenance import dvc_lock, dvc_sync
 from visrssi.provenance.code_deps import add_code_inputs
 from visrssi.contract.sessions import SESSION_ID, SessionListSettings, session_ids
@@ -26,6 +29,13 @@ if not SESSIONS:
         "with a payloads.jsonl (see docs/data-format.md), or set source: twin"
     )
 
+# Settings that name a session, a gateway or a file the build lacks stop the run before any job.
+try:
+    check_changes(config["source"], config["twin"], SESSIONS)
+    mac_key(PublishSettings.from_config(config))
+except (ChangeError, WorldError, PublishError) as err:
+    raise WorkflowError(f"config.yaml: {err}") from None
+
 
 # `params: settings=settings_of(WindowSettings)` hands a rule exactly the config keys its script's
 # settings classes read (Class.rule_keys); Snakemake reruns on their change and the DVC generator
@@ -33,6 +43,12 @@ if not SESSIONS:
 def settings_of(*classes, **wildcards):
     keys = (key for settings_class in classes for key in settings_class.rule_keys(config, wildcards))
     return visrssi_config.select(config, *dict.fromkeys(keys))
+
+
+def mac_key_input():
+    """The MAC pseudonyms' key file as the export's input when pseudonymising, so a new key reruns it."""
+    publish = config["publish"]
+    return {"mac_key": publish["mac_key_file"]} if publish["pseudonymise_macs"] else {}
 
 
 def per_session(pattern):

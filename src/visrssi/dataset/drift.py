@@ -24,7 +24,9 @@ Both medians hold while fewer than half of the (session, gateway) changed.
 gateway the most changed session is then set aside and the others tested again without it, so a
 changed session does not leak into their reference. `offset`: the mean shift against every other
 session beyond the normal quantile (an intersection-union test, Berger 1982: an offset only if it
-differs from all of them). `silent`: heard in other sessions but in no window of this one. With
+differs from all of them). `silent`: heard in other sessions but in no window of this one, counted
+in the windows before interpolation (a gateway off for a whole session leaves that session no
+complete window to test, yet only that gateway is silent). With
 two sessions the two cannot be told apart, and both carry the same flags.
 """
 
@@ -46,6 +48,20 @@ from visrssi.core.settings import StepSettings
 
 MAD_TO_SD = 1.4826  # MAD of a normal sample times this estimates its standard deviation
 RSSI_BIN_DB = 1.0  # the gateways report whole dB
+
+
+SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def format_p(p: float) -> str:
+    """A p-value as papers print it, to two significant digits: 0.45, 0.012, 0.0031, and 7.6 × 10⁻⁴
+    below 0.001 (where the Bonferroni levels lie); blank where untested."""
+    if p is None or not np.isfinite(p):
+        return ""
+    if p >= 0.001:
+        return f"{p:.2g}"
+    mantissa, exponent = f"{p:.1e}".split("e")
+    return f"{mantissa} \u00d7 10{str(int(exponent)).translate(SUPERSCRIPT)}"
 
 
 @dataclass(frozen=True)
@@ -173,10 +189,20 @@ def shape_tests(tables: dict[str, pd.DataFrame], settings: DriftSettings) -> tup
     return table.reset_index(drop=True), dispersion, level
 
 
-def session_table(tables: dict[str, pd.DataFrame], settings: DriftSettings) -> tuple[pd.DataFrame, dict]:
+def windows_heard(windows: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Per session and gateway: the windows (before interpolation) in which the gateway was measured."""
+    return pd.DataFrame([{"session": s, "gateway": g, "windows_heard": int(t[rssi_columns([g])[0]].notna().sum())}
+                         for s, t in windows.items() for g in gateway_names(t)])
+
+
+def session_table(tables: dict[str, pd.DataFrame], settings: DriftSettings,
+                  windows: dict[str, pd.DataFrame] | None = None) -> tuple[pd.DataFrame, dict]:
     """One row per session and gateway: its comparison with the other sessions, both tests and the
-    flag; and the noise model estimated from all of them."""
+    flag; and the noise model estimated from all of them. `windows`, the sessions' windows before
+    interpolation, count where each gateway was heard (else the filled `tables` do)."""
     table, dispersion, level = shape_tests(tables, settings)
+    if windows is not None:
+        table = table.drop(columns="windows_heard").merge(windows_heard(windows), on=["session", "gateway"], how="left")
     pairs = pair_shifts(tables, settings).dropna(subset=["mean_shift_db"])
     # a pair's shift is a difference of two sessions' offsets: centred on 0, spread by its MAD about 0
     shift_sd = MAD_TO_SD * float(pairs["mean_shift_db"].abs().median()) if len(pairs) else float("nan")
@@ -195,13 +221,19 @@ def session_table(tables: dict[str, pd.DataFrame], settings: DriftSettings) -> t
     return table, noise
 
 
-def main(filled: list[str], sessions_csv: str, summary: str, settings: DriftSettings) -> pd.DataFrame:
-    """Write the session table and a summary with the noise model and the flags; returns the table."""
+def _by_session(paths: list[str]) -> dict[str, pd.DataFrame]:
     tables = {}
-    for path in filled:
+    for path in paths:
         table = pd.read_parquet(path)
         tables[str(table["session"].iloc[0]) if len(table) else Path(path).stem] = table
-    sessions, noise = session_table(tables, settings)
+    return tables
+
+
+def main(filled: list[str], windows: list[str], sessions_csv: str, summary: str, settings: DriftSettings
+         ) -> pd.DataFrame:
+    """Write the session table and a summary with the noise model and the flags; returns the table."""
+    tables = _by_session(filled)
+    sessions, noise = session_table(tables, settings, _by_session(windows))
     Path(sessions_csv).parent.mkdir(parents=True, exist_ok=True)
     sessions.to_csv(sessions_csv, index=False, float_format="%.6g")
     write_json({

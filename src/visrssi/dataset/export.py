@@ -1,11 +1,20 @@
-"""Write the dataset: Parquet per split, CSV in the original 7-column layout, and statistics.
+"""Write the dataset as it is published: Parquet per split with every column, the CSV in the
+original 7-column layout, the site it was recorded at, and statistics.
 
-The CSV files keep the original work's layout: one column per gateway (RSSI in dBm, as measured
-or filled, not normalised), then x and y in metres.
+- `data/<split>.parquet`: the dataset tables (docs/dataset.md) with RSSI in dBm as measured or
+  filled (not normalised), the filled-value flags and the reading counts: what the card's `configs`
+  point at, and what the Hugging Face hub reads.
+- `csv/<split>.csv`: the original work's layout, one column per gateway then x and y in metres.
+- `site/site.json` and `site/reference_locations.txt`: the floor plan, the gateways' positions and
+  the surveyed reference spots, so a user can run a geometric baseline or draw the data on the plan.
+
+With `publish.pseudonymise_macs`, every MAC address (the rows' `beacon`, the site's beacons and
+gateways) is replaced by its keyed hash (visrssi.dataset.publish).
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,8 +22,9 @@ from pathlib import Path
 import pandas as pd
 
 from visrssi.core.settings import StepSettings, config_key
-from visrssi.dataset.contract import LABELS, SPLITS, gateway_names, rssi_columns
+from visrssi.dataset.contract import LABELS, SPLITS, gateway_names, rssi_columns, write_dataset_table
 from visrssi.dataset.io import read_json, write_json
+from visrssi.dataset.publish import PublishSettings, mac_key, pseudonym
 
 CSV_FLOAT_FORMAT = "%.4f"
 
@@ -29,6 +39,19 @@ def write_csv(table: pd.DataFrame, path: Path | str) -> None:
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     columns = rssi_columns(gateway_names(table)) + LABELS
     table[columns].to_csv(path, index=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
+
+
+def published_table(table: pd.DataFrame, key: bytes | None) -> pd.DataFrame:
+    """A split table as published: every contract column, the beacons under their pseudonyms."""
+    return table.assign(beacon=table["beacon"].map(lambda mac: pseudonym(mac, key)))
+
+
+def published_site(site: dict, key: bytes | None) -> dict:
+    """site.json with every MAC under its pseudonym."""
+    site = json.loads(json.dumps(site))
+    for entry in site.get("gateways", []) + site.get("beacons", []):
+        entry["mac"] = pseudonym(entry["mac"], key)
+    return site
 
 
 def statistics(tables: Mapping[str, pd.DataFrame], poses: Mapping[str, pd.DataFrame],
@@ -54,11 +77,16 @@ def statistics(tables: Mapping[str, pd.DataFrame], poses: Mapping[str, pd.DataFr
     return {"sessions": sessions, "total": total}
 
 
-def main(inputs: Mapping[str, str], poses: list[str], fill_reports: list[str], csv: Mapping[str, str],
-         stats: str, settings: ExportSettings) -> None:
+def main(inputs: Mapping[str, str], poses: list[str], fill_reports: list[str], data: Mapping[str, str],
+         csv: Mapping[str, str], site: str, locations: str, site_out: str, locations_out: str, stats: str,
+         settings: ExportSettings, publish: PublishSettings) -> None:
+    key = mac_key(publish)
     tables = {name: pd.read_parquet(path) for name, path in inputs.items()}
     for name, table in tables.items():
+        write_dataset_table(published_table(table, key), data[name])
         write_csv(table, csv[name])
+    write_json(published_site(read_json(site), key), site_out)
+    Path(locations_out).write_bytes(Path(locations).read_bytes())
     stats_data = statistics(tables, {Path(p).stem: pd.read_parquet(p) for p in poses},
                             {Path(p).stem: read_json(p) for p in fill_reports}, settings.window_s)
     write_json(stats_data, stats)
