@@ -36,7 +36,12 @@ class CardSettings(StepSettings):
     significance: float = config_key("drift.significance")
     pseudonymised: bool = config_key("publish.pseudonymise_macs")
     rssi_min_dbm: float = config_key("parse.rssi_min_dbm")
-    twin_radio: Mapping = config_key("twin.radio")
+    # the twin's radio, for the hardware section and the RSSI floor
+    upload_interval_s: float = config_key("twin.radio.upload_interval_s")
+    rssi_1m_dbm: float = config_key("twin.radio.rssi_1m_dbm")
+    rssi_1m_spread_db: float = config_key("twin.radio.rssi_1m_spread_db")
+    tx_power_spread_db: float = config_key("twin.radio.tx_power_spread_db")
+    sensitivity_dbm: float = config_key("twin.radio.sensitivity_dbm")
 
 
 class CardError(ValueError):
@@ -210,16 +215,15 @@ def _hardware(settings: CardSettings) -> str:
     if settings.source != "twin":
         return (f"{PUBLISHER}: the gateways' and beacons' make and model, the beacons' transmit power "
                 "and advertising interval, and the gateways' mounting height.")
-    radio = settings.twin_radio
     return (f"Simulated (the VisRSSI twin, docs/twin.md): gateways modelled on the Minew G1, uploading once per "
-            f"{radio['upload_interval_s']:g} s; beacons with an RSSI at 1 m of {radio['rssi_1m_dbm']:g} dBm "
-            f"(spread {radio['rssi_1m_spread_db']:g} dB between gateways, {radio['tx_power_spread_db']:g} dB "
-            f"between beacons' transmit powers), receiver sensitivity {radio['sensitivity_dbm']:g} dBm.")
+            f"{settings.upload_interval_s:g} s; beacons with an RSSI at 1 m of {settings.rssi_1m_dbm:g} dBm "
+            f"(spread {settings.rssi_1m_spread_db:g} dB between gateways, {settings.tx_power_spread_db:g} dB "
+            f"between beacons' transmit powers), receiver sensitivity {settings.sensitivity_dbm:g} dBm.")
 
 
 def _floor_dbm(settings: CardSettings) -> float:
     """The lowest RSSI a row can hold: the twin's receiver sensitivity, else the parse step's bound."""
-    return float(settings.twin_radio["sensitivity_dbm"]) if settings.source == "twin" else settings.rssi_min_dbm
+    return settings.sensitivity_dbm if settings.source == "twin" else settings.rssi_min_dbm
 
 
 def _bibtex(site: Site, year: int) -> str:
