@@ -10,8 +10,8 @@ stages:
     - '50'
     - '75'
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
-        results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
+      cmd: 'visrssi run-job ablation -- results/ablation/train_${item}/model.pt results/ablation/train_${item}/metrics.json
+        results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
         results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps a5d888f69883'
       deps:
       - data/raw/site.json
@@ -97,8 +97,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules align -- results/sfm/${item}/aligned
-        results/align/${item}.json  # deps e628e4ac2ca6'
+      cmd: 'visrssi run-job align -- results/sfm/${item}/aligned results/align/${item}.json  # deps e628e4ac2ca6'
       deps:
       - data/raw/reference/locations.txt
       - results/sfm/${item}/keyframes.parquet
@@ -137,8 +136,8 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
-        results/sfm/${item}/audit.parquet  # deps 820501834fc1'
+      cmd: 'visrssi run-job audit -- results/sfm/${item}/audit.json results/sfm/${item}/audit.parquet  #
+        deps 820501834fc1'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
@@ -165,8 +164,8 @@ stages:
       - results/sfm/${item}/audit.parquet:
           persist: true
   coverage:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules coverage -- results/dataset/coverage.csv
-      results/report/coverage.png  # deps e700e186f3dd'
+    cmd: 'visrssi run-job coverage -- results/dataset/coverage.csv results/report/coverage.png  # deps
+      e700e186f3dd'
     deps:
     - data/raw/site.json
     - results/dataset/split/test.parquet
@@ -196,8 +195,7 @@ stages:
     - results/report/coverage.png:
         persist: true
   dataset_card:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_card -- results/dataset/README.md  #
-      deps 3fb60f882dde'
+    cmd: 'visrssi run-job dataset_card -- results/dataset/README.md  # deps 3fb60f882dde'
     deps:
     - results/dataset/coverage.csv
     - results/dataset/data/test.parquet
@@ -237,8 +235,8 @@ stages:
     - results/dataset/README.md:
         persist: true
   dataset_plots:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_plots -- results/dataset/split_histograms.png
-      results/dataset/rssi_maps.png  # deps eff99bf7fa01'
+    cmd: 'visrssi run-job dataset_plots -- results/dataset/split_histograms.png results/dataset/rssi_maps.png  #
+      deps eff99bf7fa01'
     deps:
     - data/raw/site.json
     - results/dataset/split.json
@@ -260,8 +258,8 @@ stages:
     - results/dataset/rssi_maps.png:
         persist: true
   drift:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_sessions.csv
-      results/survey/drift.json results/report/drift.png  # deps cc352e28322c'
+    cmd: 'visrssi run-job drift -- results/survey/drift_sessions.csv results/survey/drift.json results/report/drift.png  #
+      deps cc352e28322c'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -293,10 +291,10 @@ stages:
     - results/report/drift.png:
         persist: true
   export:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/data/train.parquet
-      results/dataset/data/val.parquet results/dataset/data/test.parquet results/dataset/csv/train.csv
-      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/site/site.json results/dataset/site/reference_locations.txt
-      results/dataset/stats.json  # deps 9fc180bb7435'
+    cmd: 'visrssi run-job export -- results/dataset/data/train.parquet results/dataset/data/val.parquet
+      results/dataset/data/test.parquet results/dataset/csv/train.csv results/dataset/csv/val.csv results/dataset/csv/test.csv
+      results/dataset/site/site.json results/dataset/site/reference_locations.txt results/dataset/stats.json  #
+      deps 9fc180bb7435'
     deps:
     - data/raw/reference/locations.txt
     - data/raw/site.json
@@ -347,8 +345,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules features -- results/sfm/${item}/features.db  #
-        deps 4c31ff389adf'
+      cmd: 'visrssi run-job features -- results/sfm/${item}/features.db  # deps 4c31ff389adf'
       deps:
       - data/raw/reference/images
       - data/raw/sessions/${item}/images
@@ -385,8 +382,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules filter -- results/filtered/${item}.parquet  #
-        deps 074fcdd7704f'
+      cmd: 'visrssi run-job filter -- results/filtered/${item}.parquet  # deps 074fcdd7704f'
       deps:
       - results/readings/${item}.parquet
       - workflow/scripts/dataset_filter.py
@@ -410,8 +406,8 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules interpolate -- results/filled/${item}.parquet
-        results/interpolate/${item}.json  # deps b0d3ce4f4355'
+      cmd: 'visrssi run-job interpolate -- results/filled/${item}.parquet results/interpolate/${item}.json  #
+        deps b0d3ce4f4355'
       deps:
       - results/windows/${item}.parquet
       - workflow/scripts/dataset_interpolate.py
@@ -437,8 +433,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules keyframes -- results/sfm/${item}/keyframes.parquet  #
-        deps 1781181b5641'
+      cmd: 'visrssi run-job keyframes -- results/sfm/${item}/keyframes.parquet  # deps 1781181b5641'
       deps:
       - data/raw/sessions/${item}/images
       - data/raw/site.json
@@ -471,8 +466,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules map -- results/sfm/${item}/sparse
-        results/sfm/${item}/map.json  # deps 987d3b1f7275'
+      cmd: 'visrssi run-job map -- results/sfm/${item}/sparse results/sfm/${item}/map.json  # deps 987d3b1f7275'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
@@ -520,8 +514,8 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules match -- results/sfm/${item}/database.db
-        results/sfm/${item}/pairs.txt  # deps 0edad152a847'
+      cmd: 'visrssi run-job match -- results/sfm/${item}/database.db results/sfm/${item}/pairs.txt  #
+        deps 0edad152a847'
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
@@ -556,8 +550,8 @@ stages:
       - results/sfm/${item}/pairs.txt:
           persist: true
   normalize:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules normalize -- results/dataset/train.parquet
-      results/dataset/val.parquet results/dataset/test.parquet results/dataset/norm.json  # deps 9acc3af64ddf'
+    cmd: 'visrssi run-job normalize -- results/dataset/train.parquet results/dataset/val.parquet results/dataset/test.parquet
+      results/dataset/norm.json  # deps 9acc3af64ddf'
     deps:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
@@ -583,9 +577,8 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
-        results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps d84a5a14819b'
+      cmd: 'visrssi run-job parse -- results/readings/${item}.parquet results/quarantine/${item}.parquet
+        results/images/${item}.parquet results/parse/${item}.json  # deps d84a5a14819b'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
@@ -623,8 +616,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps 1c43b2fac4f5'
+      cmd: 'visrssi run-job poses -- results/poses/${item}.parquet  # deps 1c43b2fac4f5'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
@@ -656,8 +648,8 @@ stages:
       - results/poses/${item}.parquet:
           persist: true
   report_ablation:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_ablation -- results/report/ablation.csv
-      results/report/ablation.md results/report/ablation.png  # deps 018afe9d7814'
+    cmd: 'visrssi run-job report_ablation -- results/report/ablation.csv results/report/ablation.md results/report/ablation.png  #
+      deps 018afe9d7814'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
@@ -709,8 +701,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_audit -- results/report/audit/${item}.png  #
-        deps ca83808324ec'
+      cmd: 'visrssi run-job report_audit -- results/report/audit/${item}.png  # deps ca83808324ec'
       deps:
       - results/sfm/${item}/audit.json
       - results/sfm/${item}/audit.parquet
@@ -746,8 +737,8 @@ stages:
       - results/report/audit/${item}.png:
           persist: true
   report_filters:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_filters -- results/report/filters.csv
-      results/report/filters.md results/report/filters.png  # deps 8c16eeaae95a'
+    cmd: 'visrssi run-job report_filters -- results/report/filters.csv results/report/filters.md results/report/filters.png  #
+      deps 8c16eeaae95a'
     deps:
     - data/raw/site.json
     - data/raw/truth/rssi/s01.parquet
@@ -806,8 +797,8 @@ stages:
     - results/report/filters.png:
         persist: true
   report_models:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps 640307f29935'
+    cmd: 'visrssi run-job report_models -- results/report/models.csv results/report/models.md results/report/rec_curves.png  #
+      deps 640307f29935'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
@@ -878,8 +869,7 @@ stages:
     - results/report/rec_curves.png:
         persist: true
   report_training_size:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_training_size -- results/report/training_size.rst  #
-      deps 86b81fbc9361'
+    cmd: 'visrssi run-job report_training_size -- results/report/training_size.rst  # deps 86b81fbc9361'
     deps:
     - results/report/ablation.csv
     - results/report/models.csv
@@ -924,8 +914,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_trajectory -- results/report/trajectories/${item}.png  #
-        deps 4ecf9cac9ece'
+      cmd: 'visrssi run-job report_trajectory -- results/report/trajectories/${item}.png  # deps 4ecf9cac9ece'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
@@ -965,9 +954,8 @@ stages:
       - results/report/trajectories/${item}.png:
           persist: true
   split:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules split -- results/dataset/split/train.parquet
-      results/dataset/split/val.parquet results/dataset/split/test.parquet results/dataset/split.json  #
-      deps f10584e77367'
+    cmd: 'visrssi run-job split -- results/dataset/split/train.parquet results/dataset/split/val.parquet
+      results/dataset/split/test.parquet results/dataset/split.json  # deps f10584e77367'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -997,9 +985,8 @@ stages:
     - results/dataset/split.json:
         persist: true
   survey:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules survey -- results/survey/cell_errors.csv
-      results/survey/waypoints.csv results/report/cell_errors.png results/report/waypoints.png  # deps
-      55245d15c8fa'
+    cmd: 'visrssi run-job survey -- results/survey/cell_errors.csv results/survey/waypoints.csv results/report/cell_errors.png
+      results/report/waypoints.png  # deps 55245d15c8fa'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
@@ -1061,9 +1048,9 @@ stages:
     - rnn
     - transformer
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
-        results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps a5d888f69883'
+      cmd: 'visrssi run-job train -- results/models/${item}/model.pt results/models/${item}/metrics.json
+        results/models/${item}/timing.json results/models/${item}/predictions.parquet results/models/${item}/rec.csv
+        results/models/${item}/settings.json  # deps a5d888f69883'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -1145,9 +1132,9 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
-        data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet
-        data/raw/truth/rssi/${item}.parquet data/raw/truth/changes/${item}.json  # deps b27a9db56e7a'
+      cmd: 'visrssi run-job twin_session -- data/raw/sessions/${item}/session.json data/raw/sessions/${item}/payloads.jsonl
+        data/raw/sessions/${item}/images data/raw/truth/${item}.parquet data/raw/truth/rssi/${item}.parquet
+        data/raw/truth/changes/${item}.json  # deps b27a9db56e7a'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/contract/__init__.py
@@ -1191,8 +1178,8 @@ stages:
       - data/raw/truth/changes/${item}.json:
           persist: true
   twin_site:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
-      data/raw/reference/locations.txt  # deps d97f6f6c47f0'
+    cmd: 'visrssi run-job twin_site -- data/raw/site.json data/raw/reference/images data/raw/reference/locations.txt  #
+      deps d97f6f6c47f0'
     deps:
     - workflow/scripts/twin_site.py
     - src/visrssi/contract/__init__.py
@@ -1231,8 +1218,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules window -- results/windows/${item}.parquet  #
-        deps 395deacdce81'
+      cmd: 'visrssi run-job window -- results/windows/${item}.parquet  # deps 395deacdce81'
       deps:
       - data/raw/site.json
       - results/filtered/${item}.parquet

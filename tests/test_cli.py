@@ -41,3 +41,13 @@ def test_a_missing_path_is_named_as_missing_in_one_line(tmp_path, args, message)
     assert result.returncode == 1 and result.stdout == ""
     assert result.stderr.startswith(message) and result.stderr.count("\n") == 1
     assert "Traceback" not in result.stderr and "ERROR" not in result.stderr
+
+
+def test_each_command_is_registered_by_the_module_that_the_cli_imports_for_it():
+    # `visrssi run-job` imports only its own module; a command listed under the wrong one would
+    # be missing from its parser
+    for name in cli.COMMAND_MODULES:
+        commands = cli.build_parser(name)._subparsers._group_actions[0].choices
+        assert name in commands, name
+    everything = cli.build_parser()._subparsers._group_actions[0].choices
+    assert set(everything) == set(cli.COMMAND_MODULES)

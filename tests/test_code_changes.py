@@ -6,14 +6,13 @@ which jobs ran is read from the benchmark files Snakemake writes for every job.
 
 from __future__ import annotations
 
-import json
-import re
 from pathlib import Path
 
 import pytest
 
 from visrssi.provenance.dvc_yaml import stage_name
-from visrssi.testing.project import NOTHING_TO_DO, built_copy, dag, dvc_is_clean, ran, run, with_downstream
+from visrssi.testing.project import (NOTHING_TO_DO, built_copy, changed_by_dvc, dag, dvc_is_clean,
+                                     planned_by_snakemake, ran, run, with_downstream)
 
 
 pytestmark = pytest.mark.e2e
@@ -23,28 +22,6 @@ def edit(root: Path, module: str) -> None:
     """What a developer does to a module: change its text (a comment keeps the artifacts the same)."""
     path = root / module
     path.write_text(path.read_text() + "# edited by tests/test_code_changes.py\n")
-
-
-def planned_by_snakemake(root: Path) -> set[str]:
-    """The jobs `snakemake -n` would run (those with a benchmark: every rule's job but `all`).
-
-    Its `reason:` names one cause only, so a job that ran the module and also sits downstream of
-    another job that did reads "Input files updated by another job"; the plan as a whole is compared.
-    """
-    names = set()
-    dry_run = run(["snakemake", "-n", "all"], root).stdout
-    for rule, body in re.findall(r"^(?:local)?rule (\w+):\n((?:    .*\n?)*)", dry_run, re.M):
-        fields = dict(re.findall(r"^    (\w+): (.*)$", body, re.M))
-        if "benchmark" not in fields:
-            continue
-        wildcards = dict(p.split("=", 1) for p in fields["wildcards"].split(", ")) \
-            if "wildcards" in fields else {}
-        names.add(stage_name(rule, wildcards))
-    return names
-
-
-def changed_by_dvc(root: Path) -> set[str]:
-    return set(json.loads(run(["dvc", "status", "--json"], root).stdout))
 
 
 def ran_module(jobs, module: str) -> set:

@@ -11,32 +11,39 @@ import importlib
 import importlib.metadata
 import sys
 
-# Each module defines `register(subparsers)`, which adds its sub-command and sets `func`.
-COMMAND_MODULES = [
-    "visrssi.provenance.dvc_sync",
-    "visrssi.provenance.session_folders",
-    "visrssi.provenance.lineage",
-    "visrssi.collector.server",
-    "visrssi.collector.replay",
-    "visrssi.locate.offline",
-    "visrssi.locate.export",
-    "visrssi.imports.table",
-    "visrssi.imports.bag",
-]
+# Each module defines `register(subparsers)`, which adds its sub-commands and sets `func`. Only the
+# module of the command given is imported: the others pull in torch, pandas and aiohttp, seconds of
+# start-up for every `visrssi run-job` and `visrssi dvc-sync --check` that a `dvc repro` runs.
+COMMAND_MODULES = {
+    "dvc-sync": "visrssi.provenance.dvc_sync",
+    "run-job": "visrssi.provenance.run_job",
+    "add-session": "visrssi.provenance.session_folders",
+    "remove-session": "visrssi.provenance.session_folders",
+    "lineage": "visrssi.provenance.lineage",
+    "collect": "visrssi.collector.server",
+    "replay": "visrssi.collector.replay",
+    "locate": "visrssi.locate.offline",
+    "export": "visrssi.locate.export",
+    "import-table": "visrssi.imports.table",
+    "trajectory-from-bag": "visrssi.imports.bag",
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser with every command, or with only `command` when it is one of them."""
     parser = argparse.ArgumentParser(prog="visrssi", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"%(prog)s {importlib.metadata.version('visrssi')}")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMAND_MODULES:
+    modules = [COMMAND_MODULES[command]] if command in COMMAND_MODULES else COMMAND_MODULES.values()
+    for name in dict.fromkeys(modules):
         importlib.import_module(name).register(subparsers)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser(argv[0] if argv else None).parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except OSError as err:  # a path given on the command line that cannot be read or written

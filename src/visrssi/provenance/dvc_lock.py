@@ -14,7 +14,7 @@ def commit_built(dag_jobs, root: Path = Path(".")) -> None:
     """Record the finished jobs of a Snakemake run in dvc.lock, as `dvc commit --force` would.
 
     Called from the Snakefile's `onsuccess`, so that after `snakemake` DVC sees exactly what was
-    built. Stages DVC runs itself pass --no-hooks, so this never runs inside `dvc repro`.
+    built. Stages DVC runs itself run no hooks (`visrssi run-job`), so this never runs inside `dvc repro`.
     """
     if not (root / ".dvc").is_dir() or not (root / "dvc.yaml").is_file():
         return

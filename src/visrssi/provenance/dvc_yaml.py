@@ -1,7 +1,7 @@
 """dvc.yaml as a faithful mirror of the Snakemake DAG: building it from the jobs, and reading it back.
 
 Each Snakemake rule becomes one DVC stage; a rule with wildcards becomes a `foreach` stage over the
-wildcard values. A stage's `cmd` asks Snakemake for exactly that job's outputs, its `deps` are the
+wildcard values. A stage's `cmd` has Snakemake run exactly that job (`visrssi run-job`), its `deps` are the
 job's inputs, the rule script and the package modules it imports (visrssi.provenance.code_deps), and its `params` are the dotted config keys the rule declares through
 `params: settings=settings(...)`. One more stage, GUARD_STAGE, exists only in DVC: it stops
 `dvc repro` when dvc.yaml has fallen out of step with the session list.
@@ -24,7 +24,8 @@ HEADER = ("# Generated from the Snakefile by `visrssi dvc-sync`; do not edit by 
           "# A cmd ends in `# deps <digest>` of its dep list: DVC reruns a stage for a changed cmd,\n"
           "# but not for a dep that left dvc.yaml (a removed session). Outs `persist`, which turns\n"
           "# off DVC's run-cache: a run-cache restore would leave Snakemake's metadata behind.\n")
-SNAKEMAKE_CMD = "snakemake --cores all --no-hooks --force --allowed-rules {rule} --"
+# Snakemake runs the job (visrssi.provenance.run_job), so that it leaves Snakemake its record.
+RUN_JOB_CMD = "visrssi run-job {rule} --"
 # A DVC-only stage that fails `dvc repro` when the session list changed since the last sync.
 # DVC runs no hooks, and a stale dvc.yaml's foreach lists would otherwise make it build nothing
 # for a new session, and say nothing. It has no outs, so passing it reruns nothing downstream.
@@ -83,7 +84,7 @@ def _stage_body(job: Job, single: bool, written: dict, cut: str | None = None) -
     # code paths are not templated: a wildcard value may also name a package folder (`models`)
     deps = [t(d) for d in job.inputs] + ([job.script] if job.script else []) + job.code
     digest = hashlib.md5("\n".join(sorted(deps)).encode()).hexdigest()[:12]
-    body: dict = {"cmd": f"{SNAKEMAKE_CMD.format(rule=job.rule)} {targets}  # deps {digest}",
+    body: dict = {"cmd": f"{RUN_JOB_CMD.format(rule=job.rule)} {targets}  # deps {digest}",
                   "deps": deps}
     params = tracked_params(job, written, cut)
     if params:

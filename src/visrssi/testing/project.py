@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -20,6 +21,7 @@ from filelock import FileLock
 from visrssi.core import config
 from visrssi.provenance import dvc_sync
 from visrssi.provenance.dag import loaded_workflow
+from visrssi.provenance.dvc_yaml import stage_name
 
 # This module lives in the checkout's src/visrssi/testing/: the tests run from a checkout.
 REPO_ROOT = Path(__file__).resolve().parents[3]
@@ -160,3 +162,26 @@ def ran(root: Path, command: list[str]) -> set[str]:
 
 def dvc_is_clean(root: Path) -> bool:
     return "up to date" in run(["dvc", "status"], root).stdout
+
+
+def planned_by_snakemake(root: Path) -> set[str]:
+    """The jobs `snakemake -n` would run (those with a benchmark: every rule's job but `all`).
+
+    Its `reason:` names one cause only (a job whose code changed and that also sits downstream of
+    another such job reads "Input files updated by another job"), so callers compare the plan as a whole.
+    """
+    names = set()
+    dry_run = run(["snakemake", "-n", "all"], root).stdout
+    for rule, body in re.findall(r"^(?:local)?rule (\w+):\n((?:    .*\n?)*)", dry_run, re.M):
+        fields = dict(re.findall(r"^    (\w+): (.*)$", body, re.M))
+        if "benchmark" not in fields:
+            continue
+        wildcards = dict(p.split("=", 1) for p in fields["wildcards"].split(", ")) \
+            if "wildcards" in fields else {}
+        names.add(stage_name(rule, wildcards))
+    return names
+
+
+def changed_by_dvc(root: Path) -> set[str]:
+    """The stages `dvc status` names as changed."""
+    return set(json.loads(run(["dvc", "status", "--json"], root).stdout))

@@ -1,0 +1,71 @@
+"""A DVC stage runs its one Snakemake job as `snakemake` would, and leaves Snakemake its record.
+
+On a copy of the radio-only build (made by `snakemake`), DVC reruns a few stages by force: a model
+trained with one thread (its bytes depend on the BLAS and OpenMP thread variables Snakemake sets)
+and a per-session job. Each must run that job and no other, write the same bytes as Snakemake did,
+and leave both tools clean; a changed input or setting is then caught by both.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from visrssi.provenance.dvc_yaml import expand_stages, stage_outputs
+from visrssi.testing.project import (NOTHING_TO_DO, built_copy, changed_by_dvc, dag, dvc_is_clean,
+                                     planned_by_snakemake, ran, run)
+
+
+pytestmark = pytest.mark.e2e
+STAGES = ("train@mlp", "window@s01")
+# files whose content is when and how long the job ran
+TIMINGS = ("timing.json",)
+
+
+def outputs(root: Path, stage: str) -> list[str]:
+    return stage_outputs(expand_stages(yaml.safe_load((root / "dvc.yaml").read_text()))[stage])
+
+
+@pytest.fixture(scope="module")
+def rerun(radio_run, tmp_path_factory) -> dict:
+    root = built_copy(radio_run, tmp_path_factory.mktemp("run_job") / "project")
+    # a job's benchmark file is results/benchmarks/<rule>/<wildcard value>.tsv
+    jobs = {f"{j.rule}@{Path(j.benchmark).stem}": j for j in dag(root)}
+    ran_jobs = ran(root, ["dvc", "repro", "--force", "--single-item", *STAGES])
+    return {"root": root, "jobs": jobs, "ran": ran_jobs,
+            "dry_run": run(["snakemake", "-n", "all"], root).stdout, "clean": dvc_is_clean(root)}
+
+
+def test_a_stage_runs_exactly_its_one_job(rerun):
+    assert rerun["ran"] == {rerun["jobs"][stage].benchmark for stage in STAGES}
+
+
+def test_its_outputs_are_the_bytes_snakemake_wrote(rerun, radio_run):
+    for stage in STAGES:
+        for path in outputs(rerun["root"], stage):
+            if not path.endswith(TIMINGS):
+                assert (rerun["root"] / path).read_bytes() == radio_run.path(path).read_bytes(), path
+
+
+def test_afterwards_both_tools_are_clean(rerun):
+    assert NOTHING_TO_DO in rerun["dry_run"]
+    assert rerun["clean"]
+
+
+def test_a_changed_setting_or_input_is_caught_by_both_tools(rerun):
+    root = rerun["root"]
+    config = root / "config.yaml"
+    written = yaml.safe_load(config.read_text())
+    written["train"]["max_epochs"] += 1
+    config.write_text(yaml.safe_dump(written, sort_keys=False))
+    assert "train@mlp" in planned_by_snakemake(root) & changed_by_dvc(root)
+    assert "window@s01" not in planned_by_snakemake(root) | changed_by_dvc(root)
+    written["train"]["max_epochs"] -= 1
+    config.write_text(yaml.safe_dump(written, sort_keys=False))
+
+    readings = root / "results" / "readings" / "s01.parquet"
+    readings.write_bytes(readings.read_bytes() + b"\0")
+    assert "window@s01" in planned_by_snakemake(root) & changed_by_dvc(root)
+    assert "train@mlp" not in changed_by_dvc(root)
