@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'visrssi run-job ablation -- results/ablation/train_${item}/model.pt results/ablation/train_${item}/metrics.json
         results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps a5d888f69883'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps f2f82196e9a1'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -29,9 +29,9 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/normalize.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
@@ -97,14 +97,12 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job align -- results/sfm/${item}/aligned results/align/${item}.json  # deps e628e4ac2ca6'
+      cmd: 'visrssi run-job align -- results/sfm/${item}/aligned results/align/${item}.json  # deps 17cc4126218b'
       deps:
       - data/raw/reference/locations.txt
       - results/sfm/${item}/keyframes.parquet
       - results/sfm/${item}/sparse
       - workflow/scripts/sfm_align.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -117,8 +115,7 @@ stages:
       - src/visrssi/sfm/settings.py
       - src/visrssi/sfm/track.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -137,7 +134,7 @@ stages:
     - s02
     do:
       cmd: 'visrssi run-job audit -- results/sfm/${item}/audit.json results/sfm/${item}/audit.parquet  #
-        deps 820501834fc1'
+        deps 7d24a9d707cd'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
@@ -145,6 +142,7 @@ stages:
       - workflow/scripts/sfm_audit.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/poses.py
+      - src/visrssi/contract/sessions.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -155,6 +153,7 @@ stages:
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - poses.max_gap_s
@@ -165,7 +164,7 @@ stages:
           persist: true
   coverage:
     cmd: 'visrssi run-job coverage -- results/dataset/coverage.csv results/report/coverage.png  # deps
-      e700e186f3dd'
+      a1b1dc3882cd'
     deps:
     - data/raw/site.json
     - results/dataset/split/test.parquet
@@ -184,18 +183,20 @@ stages:
     - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/coverage.py
     - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
+    - src/visrssi/survey/settings.py
     outs:
     - results/dataset/coverage.csv:
         persist: true
     - results/report/coverage.png:
         persist: true
   dataset_card:
-    cmd: 'visrssi run-job dataset_card -- results/dataset/README.md  # deps 3fb60f882dde'
+    cmd: 'visrssi run-job dataset_card -- results/dataset/README.md  # deps 0b0eec6d4e70'
     deps:
     - results/dataset/coverage.csv
     - results/dataset/data/test.parquet
@@ -224,6 +225,7 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     params:
     - config.yaml:
@@ -236,7 +238,7 @@ stages:
         persist: true
   dataset_plots:
     cmd: 'visrssi run-job dataset_plots -- results/dataset/split_histograms.png results/dataset/rssi_maps.png  #
-      deps eff99bf7fa01'
+      deps ff7368e17ff3'
     deps:
     - data/raw/site.json
     - results/dataset/split.json
@@ -247,11 +249,15 @@ stages:
     - src/visrssi/contract/__init__.py
     - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/settings.py
     outs:
     - results/dataset/split_histograms.png:
         persist: true
@@ -259,7 +265,7 @@ stages:
         persist: true
   drift:
     cmd: 'visrssi run-job drift -- results/survey/drift_sessions.csv results/survey/drift.json results/report/drift.png  #
-      deps cc352e28322c'
+      deps 1f8792682cd4'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -278,6 +284,7 @@ stages:
     - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/drift.py
@@ -294,7 +301,7 @@ stages:
     cmd: 'visrssi run-job export -- results/dataset/data/train.parquet results/dataset/data/val.parquet
       results/dataset/data/test.parquet results/dataset/csv/train.csv results/dataset/csv/val.csv results/dataset/csv/test.csv
       results/dataset/site/site.json results/dataset/site/reference_locations.txt results/dataset/stats.json  #
-      deps 9fc180bb7435'
+      deps b9eebf73a163'
     deps:
     - data/raw/reference/locations.txt
     - data/raw/site.json
@@ -318,6 +325,7 @@ stages:
     - src/visrssi/dataset/export.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/publish.py
+    - src/visrssi/dataset/settings.py
     params:
     - config.yaml:
       - window.seconds
@@ -345,7 +353,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job features -- results/sfm/${item}/features.db  # deps 4c31ff389adf'
+      cmd: 'visrssi run-job features -- results/sfm/${item}/features.db  # deps 620d2ee83628'
       deps:
       - data/raw/reference/images
       - data/raw/sessions/${item}/images
@@ -353,7 +361,6 @@ stages:
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_features.py
       - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/contract/site.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
@@ -367,8 +374,7 @@ stages:
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/settings.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - keyframes.others
@@ -382,7 +388,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job filter -- results/filtered/${item}.parquet  # deps 074fcdd7704f'
+      cmd: 'visrssi run-job filter -- results/filtered/${item}.parquet  # deps b00f08bd2c84'
       deps:
       - results/readings/${item}.parquet
       - workflow/scripts/dataset_filter.py
@@ -394,6 +400,7 @@ stages:
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
+      - src/visrssi/dataset/settings.py
       params:
       - config.yaml:
         - filter.method
@@ -407,7 +414,7 @@ stages:
     - s02
     do:
       cmd: 'visrssi run-job interpolate -- results/filled/${item}.parquet results/interpolate/${item}.json  #
-        deps b0d3ce4f4355'
+        deps 8405098c4f20'
       deps:
       - results/windows/${item}.parquet
       - workflow/scripts/dataset_interpolate.py
@@ -420,6 +427,7 @@ stages:
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/interpolate.py
       - src/visrssi/dataset/io.py
+      - src/visrssi/dataset/settings.py
       params:
       - config.yaml:
         - interpolate.max_gap_s
@@ -433,14 +441,13 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job keyframes -- results/sfm/${item}/keyframes.parquet  # deps 1781181b5641'
+      cmd: 'visrssi run-job keyframes -- results/sfm/${item}/keyframes.parquet  # deps 6365fe6a4096'
       deps:
       - data/raw/sessions/${item}/images
       - data/raw/site.json
       - results/images/${item}.parquet
       - workflow/scripts/sfm_keyframes.py
       - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/contract/site.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
@@ -452,8 +459,7 @@ stages:
       - src/visrssi/sfm/keyframes.py
       - src/visrssi/sfm/settings.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - keyframes.interval_s
@@ -466,15 +472,13 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job map -- results/sfm/${item}/sparse results/sfm/${item}/map.json  # deps 987d3b1f7275'
+      cmd: 'visrssi run-job map -- results/sfm/${item}/sparse results/sfm/${item}/map.json  # deps c32f6fcf8cdc'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
       - results/sfm/${item}/database.db
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_map.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -488,8 +492,7 @@ stages:
       - src/visrssi/sfm/settings.py
       - src/visrssi/sfm/track.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -515,13 +518,11 @@ stages:
     - s02
     do:
       cmd: 'visrssi run-job match -- results/sfm/${item}/database.db results/sfm/${item}/pairs.txt  #
-        deps 0edad152a847'
+        deps 898786a0964c'
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_match.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -534,8 +535,7 @@ stages:
       - src/visrssi/sfm/retrieval.py
       - src/visrssi/sfm/settings.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - keyframes.others
@@ -551,18 +551,22 @@ stages:
           persist: true
   normalize:
     cmd: 'visrssi run-job normalize -- results/dataset/train.parquet results/dataset/val.parquet results/dataset/test.parquet
-      results/dataset/norm.json  # deps 9acc3af64ddf'
+      results/dataset/norm.json  # deps 79da8f448be5'
     deps:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
     - workflow/scripts/dataset_normalize.py
     - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     outs:
     - results/dataset/train.parquet:
         persist: true
@@ -578,7 +582,7 @@ stages:
     - s02
     do:
       cmd: 'visrssi run-job parse -- results/readings/${item}.parquet results/quarantine/${item}.parquet
-        results/images/${item}.parquet results/parse/${item}.json  # deps d84a5a14819b'
+        results/images/${item}.parquet results/parse/${item}.json  # deps 1ba2a0d63ab7'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
@@ -595,6 +599,7 @@ stages:
       - src/visrssi/parse/checks.py
       - src/visrssi/parse/decode.py
       - src/visrssi/parse/reasons.py
+      - src/visrssi/parse/settings.py
       - src/visrssi/parse/step.py
       - src/visrssi/parse/writer.py
       params:
@@ -616,7 +621,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job poses -- results/poses/${item}.parquet  # deps 1c43b2fac4f5'
+      cmd: 'visrssi run-job poses -- results/poses/${item}.parquet  # deps bf561d3fb39c'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
@@ -624,6 +629,7 @@ stages:
       - workflow/scripts/sfm_poses.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/poses.py
+      - src/visrssi/contract/sessions.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -638,6 +644,7 @@ stages:
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -649,7 +656,7 @@ stages:
           persist: true
   report_ablation:
     cmd: 'visrssi run-job report_ablation -- results/report/ablation.csv results/report/ablation.md results/report/ablation.png  #
-      deps 018afe9d7814'
+      deps 0e72cbbf8b68'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
@@ -667,6 +674,7 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/models/evaluate.py
@@ -688,6 +696,7 @@ stages:
     - src/visrssi/report/__init__.py
     - src/visrssi/report/ablation.py
     - src/visrssi/report/plots.py
+    - src/visrssi/report/settings.py
     - src/visrssi/report/tables.py
     outs:
     - results/report/ablation.csv:
@@ -701,13 +710,14 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job report_audit -- results/report/audit/${item}.png  # deps ca83808324ec'
+      cmd: 'visrssi run-job report_audit -- results/report/audit/${item}.png  # deps 193fd3f39199'
       deps:
       - results/sfm/${item}/audit.json
       - results/sfm/${item}/audit.parquet
       - workflow/scripts/report_audit.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/poses.py
+      - src/visrssi/contract/sessions.py
       - src/visrssi/contract/site.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
@@ -718,6 +728,7 @@ stages:
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/plots.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/report/__init__.py
@@ -733,12 +744,13 @@ stages:
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       outs:
       - results/report/audit/${item}.png:
           persist: true
   report_filters:
     cmd: 'visrssi run-job report_filters -- results/report/filters.csv results/report/filters.md results/report/filters.png  #
-      deps 8c16eeaae95a'
+      deps 2c29b9c28828'
     deps:
     - data/raw/site.json
     - data/raw/truth/rssi/s01.parquet
@@ -754,28 +766,12 @@ stages:
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/filters.py
     - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
-    - src/visrssi/models/evaluate.py
-    - src/visrssi/models/families.py
-    - src/visrssi/models/fitting.py
-    - src/visrssi/models/fused_lstm.py
-    - src/visrssi/models/geometric.py
-    - src/visrssi/models/knn.py
-    - src/visrssi/models/neighbours.py
-    - src/visrssi/models/nets.py
-    - src/visrssi/models/neural.py
-    - src/visrssi/models/regressors.py
-    - src/visrssi/models/search.py
-    - src/visrssi/models/seeds.py
-    - src/visrssi/models/sequences.py
     - src/visrssi/models/settings.py
-    - src/visrssi/models/train.py
-    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/filters.py
     - src/visrssi/report/plots.py
@@ -798,7 +794,7 @@ stages:
         persist: true
   report_models:
     cmd: 'visrssi run-job report_models -- results/report/models.csv results/report/models.md results/report/rec_curves.png  #
-      deps 640307f29935'
+      deps 1cbd5a68ca56'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
@@ -836,6 +832,7 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/models/evaluate.py
@@ -857,6 +854,7 @@ stages:
     - src/visrssi/report/__init__.py
     - src/visrssi/report/comparison.py
     - src/visrssi/report/plots.py
+    - src/visrssi/report/settings.py
     - src/visrssi/report/tables.py
     params:
     - config.yaml:
@@ -869,7 +867,7 @@ stages:
     - results/report/rec_curves.png:
         persist: true
   report_training_size:
-    cmd: 'visrssi run-job report_training_size -- results/report/training_size.rst  # deps 86b81fbc9361'
+    cmd: 'visrssi run-job report_training_size -- results/report/training_size.rst  # deps ac315048fa2f'
     deps:
     - results/report/ablation.csv
     - results/report/models.csv
@@ -885,6 +883,7 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/models/evaluate.py
@@ -904,7 +903,7 @@ stages:
     - src/visrssi/models/train.py
     - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
-    - src/visrssi/report/tables.py
+    - src/visrssi/report/settings.py
     - src/visrssi/report/training_size.py
     outs:
     - results/report/training_size.rst:
@@ -914,7 +913,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job report_trajectory -- results/report/trajectories/${item}.png  # deps 4ecf9cac9ece'
+      cmd: 'visrssi run-job report_trajectory -- results/report/trajectories/${item}.png  # deps 475737cc2fc2'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
@@ -923,6 +922,7 @@ stages:
       - workflow/scripts/report_trajectory.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/poses.py
+      - src/visrssi/contract/sessions.py
       - src/visrssi/contract/site.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
@@ -933,6 +933,7 @@ stages:
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/plots.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/report/__init__.py
@@ -947,6 +948,7 @@ stages:
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - poses.max_gap_s
@@ -955,7 +957,7 @@ stages:
           persist: true
   split:
     cmd: 'visrssi run-job split -- results/dataset/split/train.parquet results/dataset/split/val.parquet
-      results/dataset/split/test.parquet results/dataset/split.json  # deps f10584e77367'
+      results/dataset/split/test.parquet results/dataset/split.json  # deps 221093002f73'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -968,6 +970,7 @@ stages:
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     params:
     - config.yaml:
@@ -986,7 +989,7 @@ stages:
         persist: true
   survey:
     cmd: 'visrssi run-job survey -- results/survey/cell_errors.csv results/survey/waypoints.csv results/report/cell_errors.png
-      results/report/waypoints.png  # deps 55245d15c8fa'
+      results/report/waypoints.png  # deps fff1ad32eeb3'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
@@ -1016,6 +1019,7 @@ stages:
     - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
@@ -1023,6 +1027,7 @@ stages:
     - src/visrssi/survey/coverage.py
     - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
+    - src/visrssi/survey/settings.py
     - src/visrssi/survey/waypoints.py
     outs:
     - results/survey/cell_errors.csv:
@@ -1050,7 +1055,7 @@ stages:
     do:
       cmd: 'visrssi run-job train -- results/models/${item}/model.pt results/models/${item}/metrics.json
         results/models/${item}/timing.json results/models/${item}/predictions.parquet results/models/${item}/rec.csv
-        results/models/${item}/settings.json  # deps a5d888f69883'
+        results/models/${item}/settings.json  # deps f2f82196e9a1'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -1067,9 +1072,9 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/normalize.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
@@ -1218,7 +1223,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job window -- results/windows/${item}.parquet  # deps 395deacdce81'
+      cmd: 'visrssi run-job window -- results/windows/${item}.parquet  # deps 63de469df4fb'
       deps:
       - data/raw/site.json
       - results/filtered/${item}.parquet
@@ -1234,6 +1239,7 @@ stages:
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/dataset/window.py
       params:
       - config.yaml:

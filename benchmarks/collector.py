@@ -28,7 +28,8 @@ from aiohttp import web
 from visrssi.collector import settings as collector_settings
 from visrssi.collector.replay import load_posts, replay
 from visrssi.core import config as pipeline_config
-from visrssi.parse import ParseSettings, parse_session
+from visrssi.parse import parse_session
+from visrssi.parse.settings import ParseSettings
 from visrssi.testing.service import READY_MARK, ServiceProcess
 from visrssi.twin import writer
 from visrssi.twin.settings import TwinSessionSettings

@@ -78,7 +78,8 @@ def decode_only(payloads: Path) -> tuple[int, int, float]:
 def chain_session(raw: Path, work: Path, session: str, settings: dict) -> dict:
     """The per-session jobs, through the same functions and files as the workflow's rules."""
     from visrssi.dataset import interpolate, window
-    from visrssi.parse import ParseSettings, parse_session, write_result
+    from visrssi.parse import parse_session, write_result
+    from visrssi.parse.settings import ParseSettings
     from visrssi.contract.poses import write_poses
     from visrssi.sfm.poses import truth_poses
 

@@ -34,7 +34,8 @@ import pandas as pd
 import yaml
 
 from visrssi.core import config as visrssi_config
-from visrssi.dataset.drift import DriftSettings, session_table
+from visrssi.dataset.drift import session_table
+from visrssi.dataset.settings import DriftSettings
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SURVEYED = ["s01", "s02", "s03"]

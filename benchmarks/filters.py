@@ -31,7 +31,8 @@ import yaml
 
 from visrssi.contract.site import load_site
 from visrssi.core import config as visrssi_config
-from visrssi.dataset.filters import METHODS, FilterComparisonSettings, apply_filter
+from visrssi.dataset.filters import apply_filter
+from visrssi.dataset.settings import METHODS, FilterComparisonSettings
 from visrssi.models.catalogue import MODELS
 from visrssi.report import filters as compare
 from visrssi.testing.timing import fastest_per_call

@@ -20,7 +20,8 @@ import pandas as pd
 
 from visrssi.contract.site import Beacon, Gateway, Site
 from visrssi.core import config
-from visrssi.parse import ParseSettings, parse_lines
+from visrssi.parse import parse_lines
+from visrssi.parse.settings import ParseSettings
 from visrssi.testing.timing import fastest
 
 START = pd.Timestamp("2026-12-01T10:00:00Z")

@@ -32,7 +32,8 @@ import pandas as pd
 import pycolmap
 
 from visrssi.core import config
-from visrssi.parse import ParseSettings, parse_session
+from visrssi.parse import parse_session
+from visrssi.parse.settings import ParseSettings
 from visrssi.sfm import align, features, keyframes, mapping, matching, poses
 from visrssi.sfm.names import database_images, in_database, is_reference
 from visrssi.sfm.settings import (AlignSettings, FeatureSettings, KeyframeSettings, MapSettings, MatchSettings,

@@ -17,7 +17,8 @@ import pytest
 from visrssi.collector.replay import Post, load_posts, replay
 from visrssi.collector.settings import validate
 from visrssi.core import config as pipeline_config
-from visrssi.parse import ParseSettings, parse_session
+from visrssi.parse import parse_session
+from visrssi.parse.settings import ParseSettings
 from visrssi.testing.collector import GATEWAYS, collector_settings_for, minew_body, write_settings
 from visrssi.testing.project import defaults
 from visrssi.testing.service import ServiceProcess

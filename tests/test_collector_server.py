@@ -15,7 +15,8 @@ from aiohttp.test_utils import TestClient, TestServer
 from visrssi.collector.camera import Camera, CameraError
 from visrssi.collector.server import Collector
 from visrssi.collector.settings import CollectorSettings
-from visrssi.parse import ParseSettings, parse_session
+from visrssi.parse import parse_session
+from visrssi.parse.settings import ParseSettings
 from visrssi.testing.collector import GATEWAYS, STATIC, collector_settings_for, minew_body
 from visrssi.testing.project import defaults
 

@@ -9,10 +9,13 @@ import pytest
 from visrssi.contract.site import Beacon, Gateway, Site, site_from_json
 from visrssi.dataset import export, normalize, publish, split
 from visrssi.dataset.contract import SPLITS
-from visrssi.dataset.interpolate import InterpolateSettings, fill_session
+from visrssi.dataset.interpolate import fill_session
+from visrssi.dataset.settings import InterpolateSettings
 from visrssi.dataset.io import write_table
-from visrssi.dataset.split import SplitError, SplitSettings, assign_splits
-from visrssi.dataset.window import WindowSettings, window_session
+from visrssi.dataset.split import SplitError, assign_splits
+from visrssi.dataset.settings import SplitSettings
+from visrssi.dataset.window import window_session
+from visrssi.dataset.settings import WindowSettings
 from visrssi.testing.project import defaults
 
 S = 1_000_000_000  # one second in ns

@@ -11,7 +11,8 @@ import pytest
 
 from visrssi.core import config as visrssi_config
 from visrssi.dataset import filters
-from visrssi.parse import ParseSettings, parse_session
+from visrssi.parse import parse_session
+from visrssi.parse.settings import ParseSettings
 from visrssi.provenance import dag
 from visrssi.report.filters import approaching, lag_s, with_truth
 from visrssi.testing.project import REPO_ROOT

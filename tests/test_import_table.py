@@ -9,7 +9,8 @@ import pytest
 from visrssi.cli import main
 from visrssi.contract.site import load_site
 from visrssi.imports.table import Columns, TableError, import_table
-from visrssi.parse import ParseSettings, parse_session
+from visrssi.parse import parse_session
+from visrssi.parse.settings import ParseSettings
 from visrssi.testing.project import defaults
 from visrssi.trajectory.io import read_trajectory
 

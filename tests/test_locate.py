@@ -19,7 +19,8 @@ from visrssi.models.evaluate import euclidean_errors
 from visrssi.models.folder import ModelFolderError
 from visrssi.models.sequences import build_windows
 from visrssi.models.train import predict
-from visrssi.parse import ParseSettings, parse_session, write_result
+from visrssi.parse import parse_session, write_result
+from visrssi.parse.settings import ParseSettings
 from visrssi.sfm.poses import truth_poses
 from visrssi.testing.project import built_copy, run
 from visrssi.twin import writer

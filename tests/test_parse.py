@@ -9,7 +9,8 @@ import pytest
 
 from visrssi import parse
 from visrssi.contract.site import SiteError, load_site
-from visrssi.parse import ParseSettings, parse_lines, parse_session
+from visrssi.parse import parse_lines, parse_session
+from visrssi.parse.settings import ParseSettings
 from visrssi.testing.minew import FIXTURE, GW1, GW2, SPAN, STATIC, TARGET
 from visrssi.testing.project import defaults
 

@@ -7,7 +7,8 @@ import pandas as pd
 import pytest
 
 from visrssi import parse
-from visrssi.parse import ParseSettings, parse_lines
+from visrssi.parse import parse_lines
+from visrssi.parse.settings import ParseSettings
 from visrssi.testing.minew import GW1, GW2, SPAN, STATIC, TARGET
 from visrssi.testing.project import defaults
 

@@ -45,7 +45,8 @@ def _metrics(name, test_mean, seeds=None):
 
 def test_the_model_table_ranks_by_the_mean_over_seeds_and_shows_the_spread_and_ensemble():
     from visrssi.core import config
-    from visrssi.report.tables import MODEL_COLUMNS, ModelTableSettings, markdown, method_comparison, model_table
+    from visrssi.report.tables import MODEL_COLUMNS, markdown, method_comparison, model_table
+    from visrssi.report.settings import ModelTableSettings
 
     metrics = [_metrics("knn", 2.0), _metrics("lstm", 1.0, seeds=[1.0, 1.2, 1.4])]
     settings = ModelTableSettings.from_config(config.validate({"models": {"lstm": {"window_s": 30}}}))

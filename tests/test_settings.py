@@ -8,8 +8,8 @@ import pytest
 
 from visrssi.core import config
 from visrssi.core.settings import StepSettings, config_key
-from visrssi.dataset.split import SplitSettings
-from visrssi.dataset.window import WindowSettings
+from visrssi.dataset.settings import SplitSettings
+from visrssi.dataset.settings import WindowSettings
 from visrssi.models.catalogue import MODELS
 from visrssi.models.folder import ModelFolderError, read_model_settings
 from visrssi.models.families import FAMILIES, settings_from_config

@@ -12,7 +12,8 @@ from visrssi.locate.model import LocatingModel
 from visrssi.models.catalogue import MODEL_FILES
 from visrssi.models.job import ModelJob
 from visrssi.models.run import main
-from visrssi.models.tracking import Tracker, TrackSettings, crosses_wall, track, wall_segments
+from visrssi.models.tracking import Tracker, crosses_wall, track, wall_segments
+from visrssi.models.settings import TrackSettings
 
 SETTINGS = TrackSettings.from_config(config.validate({}))
 WALL_AT_X5 = wall_segments([[[5.0, -100.0], [5.0, 100.0]]])

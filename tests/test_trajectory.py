@@ -7,8 +7,10 @@ import pytest
 from visrssi.report import labels
 from visrssi.report.labels import trajectory_axes
 from visrssi.testing.minew import FIXTURE as MINEW
-from visrssi.trajectory.io import TrajectoryError, find_trajectory, read_trajectory
-from visrssi.trajectory.labels import TrajectoryLabelSettings, TrajectorySettings, beacon_track, trajectory_poses
+from visrssi.contract.sessions import TrajectoryError, find_trajectory
+from visrssi.trajectory.io import read_trajectory
+from visrssi.trajectory.labels import beacon_track, trajectory_poses
+from visrssi.trajectory.settings import TrajectoryLabelSettings, TrajectorySettings
 
 T0_S = 1_765_533_600  # 2025-12-12T10:00:00Z
 

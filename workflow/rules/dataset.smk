@@ -1,12 +1,8 @@
 # The dataset chain (docs/dataset.md): filtered readings + poses -> windows -> filled -> split -> normalised
 # tables, the paper-format CSV, statistics and the report plots.
 
-from visrssi.dataset.contract import SPLITS
-from visrssi.dataset.export import ExportSettings
 from visrssi.dataset.publish import PublishSettings
-from visrssi.dataset.interpolate import InterpolateSettings
-from visrssi.dataset.split import SplitSettings
-from visrssi.dataset.window import WindowSettings
+from visrssi.dataset.settings import SPLITS, ExportSettings, InterpolateSettings, SplitSettings, WindowSettings
 
 DATASET = "results/dataset"
 # Unnormalised split tables (the split rule's output), then the normalised ones models read.

@@ -2,7 +2,7 @@
 # by `filter.method`; window reads the result. A rule hands the job only the keys of the chosen
 # method, so changing another method's parameters reruns nothing.
 
-from visrssi.dataset.filters import FilterSettings
+from visrssi.dataset.settings import FilterSettings
 
 
 rule filter:

@@ -1,7 +1,7 @@
 # Which label source each session uses, and what its SfM labels are audited against (docs/real-data.md).
 # Included before sfm.smk, whose poses and audit rules read these.
 
-from visrssi.trajectory.io import TrajectoryError, find_trajectory
+from visrssi.contract.sessions import TrajectoryError, find_trajectory
 
 
 def session_dir(session):

@@ -1,4 +1,4 @@
-from visrssi.parse import ParseSettings
+from visrssi.parse.settings import ParseSettings
 
 
 rule parse:

@@ -1,9 +1,9 @@
 # The comparison of the models and the ablation, and each session's labels, as files and as
 # `snakemake --report` entries.
 
-from visrssi.dataset.filters import FilterComparisonSettings
-from visrssi.report.tables import AblationSettings, ModelTableSettings
-from visrssi.trajectory.labels import TrajectorySettings
+from visrssi.dataset.settings import FilterComparisonSettings
+from visrssi.report.settings import AblationSettings, ModelTableSettings
+from visrssi.trajectory.settings import TrajectorySettings
 
 REPORT = "results/report"
 # The twin's truth, where there is one, is drawn under the labels; the audit needs it and SfM.

@@ -4,7 +4,7 @@
 
 from visrssi.sfm.settings import (AlignSettings, FeatureSettings, KeyframeSettings, MapSettings, MatchSettings,
                                   PoseSettings)
-from visrssi.trajectory.labels import TrajectorySettings
+from visrssi.trajectory.settings import TrajectorySettings
 
 SFM = "results/sfm/{session}"
 # Features run threaded whatever sfm.deterministic says: each image's features do not depend on

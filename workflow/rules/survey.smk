@@ -1,10 +1,8 @@
 # Know the dataset (docs/coverage.md): coverage on the floor plan, drift of the radio map between
 # sessions, where the models fail and where to survey next, and the dataset card.
 
-from visrssi.dataset.card import CardSettings
-from visrssi.dataset.drift import DriftSettings
-from visrssi.survey.coverage import CoverageSettings
-from visrssi.survey.waypoints import SurveySettings
+from visrssi.dataset.settings import CardSettings, DriftSettings
+from visrssi.survey.settings import CoverageSettings, SurveySettings
 
 SURVEY = "results/survey"
 # The card reads the SfM audits where the labels were audited against truth or a trajectory.

@@ -1,5 +1,6 @@
 from visrssi.core.logs import to_log_file
-from visrssi.parse import ParseSettings, step
+from visrssi.parse import step
+from visrssi.parse.settings import ParseSettings
 
 with to_log_file(snakemake.log[0]):
     step.main(

@@ -1,6 +1,6 @@
 from visrssi.core.logs import to_log_file
 from visrssi.report import labels
-from visrssi.trajectory.labels import TrajectorySettings
+from visrssi.trajectory.settings import TrajectorySettings
 
 with to_log_file(snakemake.log[0]):
     labels.main(

@@ -1,6 +1,6 @@
 from visrssi.core.logs import to_log_file
 from visrssi.sfm import audit
-from visrssi.trajectory.labels import TrajectorySettings
+from visrssi.trajectory.settings import TrajectorySettings
 
 # The rule's inputs name the reference (labels.smk): the session's trajectory, or the twin's truth.
 with to_log_file(snakemake.log[0]):

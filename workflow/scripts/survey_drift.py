@@ -1,5 +1,5 @@
 from visrssi.core.logs import to_log_file
-from visrssi.dataset.drift import DriftSettings
+from visrssi.dataset.settings import DriftSettings
 from visrssi.survey import drift
 
 with to_log_file(snakemake.log[0]):

@@ -1,6 +1,6 @@
 from visrssi.core.logs import to_log_file
 from visrssi.survey import waypoints
-from visrssi.survey.coverage import CoverageSettings
+from visrssi.survey.settings import CoverageSettings
 
 with to_log_file(snakemake.log[0]):
     waypoints.main(

@@ -1,4 +1,4 @@
-"""Which recording sessions the pipeline builds."""
+"""Which recording sessions the pipeline builds, and which file of a session folder is its trajectory."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ from pathlib import Path
 from visrssi.core.settings import StepSettings, config_key
 
 SESSION_ID = r"[A-Za-z0-9][A-Za-z0-9_-]*"
+# A recorded session may bring its robot's trajectory (docs/data-format.md), in one of these.
+TRAJECTORY_FILES = ("trajectory.csv", "trajectory.parquet")
 
 
 def twin_session_ids(count: int) -> list[str]:
@@ -45,3 +47,15 @@ def session_ids(settings: SessionListSettings) -> list[str]:
     if settings.source == "twin":
         return twin_session_ids(settings.twin_sessions)
     return recorded_session_ids(settings.raw_dir)
+
+
+class TrajectoryError(ValueError):
+    """A trajectory file breaks its format; the message names the file and what to fix."""
+
+
+def find_trajectory(session_dir: Path | str) -> Path | None:
+    """The session's trajectory file, or None when it has none."""
+    found = [Path(session_dir) / name for name in TRAJECTORY_FILES if (Path(session_dir) / name).is_file()]
+    if len(found) > 1:
+        raise TrajectoryError(f"{session_dir}: both trajectory.csv and trajectory.parquet; keep one")
+    return found[0] if found else None

@@ -13,7 +13,6 @@ link points at a file inside the dataset folder, so it can be uploaded as it sta
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -22,26 +21,8 @@ import pandas as pd
 from visrssi.dataset.contract import SPLITS, gateway_names, rssi_columns
 from visrssi.dataset.drift import format_p
 from visrssi.dataset.io import read_json
-from visrssi.core.settings import StepSettings, config_key
 from visrssi.contract.site import Site, load_site
-
-
-@dataclass(frozen=True)
-class CardSettings(StepSettings):
-    source: str = config_key("source")
-    poses_source: str = config_key("poses.source")
-    window_s: float = config_key("window.seconds")
-    cell_m: float = config_key("coverage.cell_m")
-    drift_cell_m: float = config_key("drift.cell_m")
-    significance: float = config_key("drift.significance")
-    pseudonymised: bool = config_key("publish.pseudonymise_macs")
-    rssi_min_dbm: float = config_key("parse.rssi_min_dbm")
-    # the twin's radio, for the hardware section and the RSSI floor
-    upload_interval_s: float = config_key("twin.radio.upload_interval_s")
-    rssi_1m_dbm: float = config_key("twin.radio.rssi_1m_dbm")
-    rssi_1m_spread_db: float = config_key("twin.radio.rssi_1m_spread_db")
-    tx_power_spread_db: float = config_key("twin.radio.tx_power_spread_db")
-    sensitivity_dbm: float = config_key("twin.radio.sensitivity_dbm")
+from visrssi.dataset.settings import CardSettings
 
 
 class CardError(ValueError):

@@ -32,10 +32,8 @@ two sessions the two cannot be told apart, and both carry the same flags.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from itertools import permutations
-from typing import ClassVar
 
 import numpy as np
 import pandas as pd
@@ -44,7 +42,7 @@ from scipy import stats
 from visrssi.dataset.contract import flag_columns, gateway_names, rssi_columns
 from visrssi.dataset.io import write_json
 from visrssi.dataset.split import bhattacharyya
-from visrssi.core.settings import StepSettings
+from visrssi.dataset.settings import DriftSettings
 
 MAD_TO_SD = 1.4826  # MAD of a normal sample times this estimates its standard deviation
 RSSI_BIN_DB = 1.0  # the gateways report whole dB
@@ -62,14 +60,6 @@ def format_p(p: float) -> str:
         return f"{p:.2g}"
     mantissa, exponent = f"{p:.1e}".split("e")
     return f"{mantissa} \u00d7 10{str(int(exponent)).translate(SUPERSCRIPT)}"
-
-
-@dataclass(frozen=True)
-class DriftSettings(StepSettings):
-    section: ClassVar[str] = "drift"
-    cell_m: float
-    min_cells: int
-    significance: float
 
 
 def heard(table: pd.DataFrame, gateway: str, cell_m: float) -> pd.DataFrame:

@@ -16,22 +16,16 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
-from visrssi.core.settings import StepSettings, config_key
 from visrssi.dataset.contract import LABELS, SPLITS, gateway_names, rssi_columns, write_dataset_table
 from visrssi.dataset.io import read_json, write_json
 from visrssi.dataset.publish import PublishSettings, mac_key, pseudonym
+from visrssi.dataset.settings import ExportSettings
 
 CSV_FLOAT_FORMAT = "%.4f"
-
-
-@dataclass(frozen=True)
-class ExportSettings(StepSettings):
-    window_s: float = config_key("window.seconds")
 
 
 def write_csv(table: pd.DataFrame, path: Path | str) -> None:

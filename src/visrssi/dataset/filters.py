@@ -11,22 +11,18 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from typing import Any, ClassVar
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
 from filterpy.kalman import KalmanFilter
 from scipy import signal
 
-from visrssi.core.settings import Block, StepSettings, block, config_key, lookup
 from visrssi.dataset.io import write_table
+from visrssi.dataset.settings import METHODS, CAUSAL_ONLY, KalmanParams, MovingAverageParams, FourierParams, ParticleParams, GreyParams, FilterSettings
 
 log = logging.getLogger(__name__)
 
-METHODS = ("none", "kalman", "moving_average", "fourier", "particle", "grey")
-CAUSAL_ONLY = ("particle", "grey")
 SERIES = ["gateway", "beacon"]
 
 # What each method does at a segment's start (after a gap or at the first reading).
@@ -42,101 +38,6 @@ METHOD_DOCS = {
 
 class FilterError(ValueError):
     """The filter settings cannot be used; the message names the key."""
-
-
-@dataclass(frozen=True)
-class KalmanParams(Block):
-    process_var_db2_per_s: float
-    measurement_var_db2: float
-
-
-@dataclass(frozen=True)
-class MovingAverageParams(Block):
-    window_s: float
-
-
-@dataclass(frozen=True)
-class FourierParams(Block):
-    cutoff_hz: float
-    order: int
-    grid_hz: float
-
-
-@dataclass(frozen=True)
-class ParticleParams(Block):
-    particles: int
-    process_sd_db_per_sqrt_s: float
-    measurement_sd_db: float
-    seed: int
-
-
-@dataclass(frozen=True)
-class GreyParams(Block):
-    readings: int
-    offset_db: float
-
-
-# Each method's block of parameters, `filter.<method>` (method none has none).
-PARAMS = {"kalman": KalmanParams, "moving_average": MovingAverageParams, "fourier": FourierParams,
-          "particle": ParticleParams, "grey": GreyParams}
-MethodParams = KalmanParams | MovingAverageParams | FourierParams | ParticleParams | GreyParams
-
-
-@dataclass(frozen=True)
-class FilterSettings(StepSettings):
-    """The chosen method, whether it reads only past and present readings, and its own block of
-    parameters (`filter.<method>`). The rule selects only these keys, so that another method's
-    parameters rerun nothing; method none reads no block (and passing readings through is causal)."""
-
-    section: ClassVar[str] = "filter"
-    method: str
-    causal: bool
-    params: MethodParams | None
-    max_gap_s: float = config_key("interpolate.max_gap_s")
-
-    @classmethod
-    def config_keys(cls, section: str | None = None) -> list[str]:
-        """Every key the step may read: the method, the gap, and each method's block."""
-        return ["filter.method", "interpolate.max_gap_s", "filter.causal", *(f"filter.{method}" for method in PARAMS)]
-
-    @classmethod
-    def rule_keys(cls, config: Mapping[str, Any], wildcards: Mapping[str, str] | None = None) -> list[str]:
-        """The keys the step reads under `config`'s method: method none reads no block and is causal."""
-        method = lookup(config, "filter.method", cls.__name__)
-        return ["filter.method", "interpolate.max_gap_s"] + (
-            [] if method == "none" else ["filter.causal", f"filter.{method}"])
-
-    @classmethod
-    def from_selected(cls, selected: Mapping[str, Any], section: str | None = None) -> FilterSettings:
-        value = lambda key: lookup(selected, key, cls.__name__)  # noqa: E731
-        method, max_gap_s = value("filter.method"), value("interpolate.max_gap_s")
-        if method == "none":
-            return cls(method=method, causal=True, params=None, max_gap_s=max_gap_s)
-        return cls(method=method, causal=bool(value("filter.causal")),
-                   params=PARAMS[method].from_mapping(value(f"filter.{method}")), max_gap_s=max_gap_s)
-
-
-@dataclass(frozen=True)
-class FilterComparisonSettings(StepSettings):
-    """Every method's parameters, but not `filter.method`: the comparison runs them all."""
-
-    section: ClassVar[str] = "filter"
-    causal: bool
-    kalman: KalmanParams = block(KalmanParams)
-    moving_average: MovingAverageParams = block(MovingAverageParams)
-    fourier: FourierParams = block(FourierParams)
-    particle: ParticleParams = block(ParticleParams)
-    grey: GreyParams = block(GreyParams)
-    max_gap_s: float = config_key("interpolate.max_gap_s")
-
-    def variants(self) -> list[FilterSettings]:
-        """Every method, in each variant it has (causal, and offline where there is one)."""
-        out = []
-        for method in METHODS:
-            for causal in ((True,) if method == "none" or method in CAUSAL_ONLY else (True, False)):
-                params = None if method == "none" else getattr(self, method)
-                out.append(FilterSettings(method=method, causal=causal, params=params, max_gap_s=self.max_gap_s))
-        return out
 
 
 def segments(t_ns: np.ndarray, max_gap_s: float) -> np.ndarray:

@@ -11,25 +11,18 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
-from visrssi.core.settings import StepSettings
 from visrssi.dataset.contract import LABELS, flag_columns, gateway_names, rssi_columns
 from visrssi.dataset.io import write_json, write_table
+from visrssi.dataset.settings import InterpolateSettings
 
 log = logging.getLogger(__name__)
 
 NO_LABEL = "no_label"
 NO_RSSI = "no_rssi"
-
-
-@dataclass(frozen=True)
-class InterpolateSettings(StepSettings):
-    section: ClassVar[str] = "interpolate"
-    max_gap_s: float
 
 
 @dataclass

@@ -18,14 +18,13 @@ import itertools
 import logging
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
-from visrssi.core.settings import StepSettings
 from visrssi.dataset.contract import SPLITS
 from visrssi.dataset.io import write_json, write_table
+from visrssi.dataset.settings import SplitSettings
 
 log = logging.getLogger(__name__)
 
@@ -36,23 +35,6 @@ SWAP_CANDIDATES = 24  # per split pair and side: the blocks whose single move sc
 
 class SplitError(ValueError):
     """The split cannot meet its settings; the message says which setting to change."""
-
-
-@dataclass(frozen=True)
-class SplitSettings(StepSettings):
-    section: ClassVar[str] = "split"
-    method: str
-    fractions: tuple[float, float, float]
-    block_s: float
-    seed: int
-    tolerance: float
-    bin_m: float
-
-    def __post_init__(self):
-        # The one check the schema cannot express.
-        if abs(sum(self.fractions) - 1) > 1e-6:
-            raise ValueError(f"split.fractions {list(self.fractions)} must sum to 1")
-        object.__setattr__(self, "fractions", tuple(float(f) for f in self.fractions))
 
 
 @dataclass

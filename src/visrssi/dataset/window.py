@@ -11,35 +11,19 @@ a POST is the one closest to the upload, which keeps the bias of the estimate to
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
 from visrssi.contract.site import Site, load_site
-from visrssi.core.settings import StepSettings, config_key
 from visrssi.dataset.contract import count_columns, rssi_columns
 from visrssi.dataset.io import write_table
+from visrssi.dataset.settings import WindowSettings
 
 log = logging.getLogger(__name__)
 
 class WindowError(ValueError):
     """The session cannot be windowed; the message names it and says what to check."""
-
-
-@dataclass(frozen=True)
-class WindowSettings(StepSettings):
-    section: ClassVar[str] = "window"
-    seconds: float
-    agg: str
-    clock: str
-    # Also bounds the image spacing a window's label may be interpolated over.
-    max_gap_s: float = config_key("interpolate.max_gap_s")
-
-    @property
-    def ns(self) -> int:
-        return int(round(self.seconds * 1e9))
 
 
 def clock_offsets(readings: pd.DataFrame, gateway_macs: list[str]) -> np.ndarray:

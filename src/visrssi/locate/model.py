@@ -16,15 +16,19 @@ import torch
 
 from visrssi.contract.site import Site, site_from_json
 from visrssi.dataset import normalize
-from visrssi.dataset.filters import FilterSettings, apply_filter
-from visrssi.dataset.interpolate import InterpolateSettings, fill_session
-from visrssi.dataset.window import WindowSettings, window_session
+from visrssi.dataset.filters import apply_filter
+from visrssi.dataset.settings import FilterSettings
+from visrssi.dataset.interpolate import fill_session
+from visrssi.dataset.settings import InterpolateSettings
+from visrssi.dataset.window import window_session
+from visrssi.dataset.settings import WindowSettings
 from visrssi.models import folder as recorded
 from visrssi.models.folder import ModelFolderError
 from visrssi.models.families import family
 from visrssi.models.sequences import Windows, build_windows
-from visrssi.models.tracking import Tracker, TrackSettings, wall_segments
-from visrssi.parse import ParseSettings
+from visrssi.models.tracking import Tracker, wall_segments
+from visrssi.models.settings import TrackSettings
+from visrssi.parse.settings import ParseSettings
 
 log = logging.getLogger(__name__)
 

@@ -2,19 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
-from visrssi.core.settings import StepSettings
-
-
-@dataclass(frozen=True)
-class EvaluateSettings(StepSettings):
-    section: ClassVar[str] = "evaluate"
-    rec_step_m: float
 
 
 def euclidean_errors(predicted: np.ndarray, truth: np.ndarray) -> np.ndarray:

@@ -18,15 +18,17 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from visrssi.models.fitting import Fitted, Splits
-from visrssi.models.sequences import Windows
 from visrssi.models.settings import (GaussianProcessSettings, GeometricSettings, KNNSettings, MLPSettings,
                                      ModelSettings, PerGatewayLSTMSettings, RandomForestSettings,
                                      RecurrentSettings, TrainSettings, TransformerSettings, model_section)
+
+if TYPE_CHECKING:  # for the annotations only: numpy and pandas are not imported at Snakemake's start
+    import numpy as np
+
+    from visrssi.models.fitting import Fitted, Splits
+    from visrssi.models.sequences import Windows
 
 # The kinds: "neural", trained by gradient descent on the windows (train.*, the search, ONNX export);
 # "fingerprint", fitted in closed form on the flattened windows; "geometric", ranged from the gateways'

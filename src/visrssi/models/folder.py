@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from visrssi.dataset.filters import FilterSettings
+from visrssi.dataset.settings import FilterSettings
 from visrssi.models.families import FAMILIES
 from visrssi.models.settings import GeometricSettings, ModelSettings, model_section
 

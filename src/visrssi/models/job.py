@@ -12,11 +12,9 @@ from typing import Any
 
 from visrssi.core.config import select
 from visrssi.core.settings import lookup
-from visrssi.models.evaluate import EvaluateSettings
 from visrssi.models.folder import input_keys, inputs_from_rule
 from visrssi.models.families import family
-from visrssi.models.settings import ModelSettings, TrainSettings, model_section
-from visrssi.models.tracking import TrackSettings
+from visrssi.models.settings import EvaluateSettings, ModelSettings, TrackSettings, TrainSettings, model_section
 
 ABLATION_MODEL = "evaluate.ablation_model"
 

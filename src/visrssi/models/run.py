@@ -26,7 +26,7 @@ from visrssi.models.families import family
 from visrssi.models.fitting import Fitted, Splits
 from visrssi.models.job import ModelJob
 from visrssi.models.sequences import gateway_columns, step_seconds
-from visrssi.models.tracking import TrackSettings
+from visrssi.models.settings import TrackSettings
 
 log = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from visrssi.core.settings import Block, StepSettings, block
+from visrssi.core.settings import Block, StepSettings, block, config_key
 
 
 @dataclass(frozen=True)
@@ -154,3 +154,19 @@ class TrainSettings(StepSettings):
         """The augmentations, with the time shift in steps of the training table."""
         return Augment(self.augment.receiver_dropout, self.augment.rssi_jitter_db,
                        int(round(self.augment.time_shift_s / step_s)))
+
+
+@dataclass(frozen=True)
+class EvaluateSettings(StepSettings):
+    section: ClassVar[str] = "evaluate"
+    rec_step_m: float
+
+
+@dataclass(frozen=True)
+class TrackSettings(StepSettings):
+    section: ClassVar[str] = "track"
+    enabled: bool
+    particles: int
+    motion_sd_m_per_sqrt_s: float
+    seed: int
+    max_speed_m_s: float = config_key("align.max_speed_m_s")

@@ -11,23 +11,12 @@ present and the past, so the live locator runs the same `Tracker`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar, Sequence
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
 
-from visrssi.core.settings import StepSettings, config_key
-
-
-@dataclass(frozen=True)
-class TrackSettings(StepSettings):
-    section: ClassVar[str] = "track"
-    enabled: bool
-    particles: int
-    motion_sd_m_per_sqrt_s: float
-    seed: int
-    max_speed_m_s: float = config_key("align.max_speed_m_s")
+from visrssi.models.settings import TrackSettings
 
 
 def wall_segments(walls: Sequence[Sequence[Sequence[float]]]) -> np.ndarray:

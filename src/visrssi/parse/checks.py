@@ -4,9 +4,7 @@ each one quarantined (visrssi.parse.reasons); the image checks."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 import pandas as pd
@@ -14,21 +12,13 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from visrssi.contract.site import MAC, Site, normalise_mac
-from visrssi.core.settings import StepSettings
 from visrssi.parse.decode import NAT, READING_FIELDS, framed, to_utc_ns
 from visrssi.parse.reasons import (BAD_MAC, BAD_TIMESTAMP, DUPLICATE_POST, DUPLICATE_SEQ, GATEWAY_MISMATCH,
                                    MISSING_FIELD, MISTYPED_FIELD, NO_GATEWAY_ELEMENT, OUTSIDE_SESSION,
                                    READING_NOT_OBJECT, READING_REASONS, RSSI_OUT_OF_RANGE, UNKNOWN_BEACON,
                                    UNKNOWN_GATEWAY)
 from visrssi.parse.writer import strings
-
-
-@dataclass(frozen=True)
-class ParseSettings(StepSettings):
-    section: ClassVar[str] = "parse"
-    rssi_min_dbm: int
-    rssi_max_dbm: int
-    session_slack_s: float
+from visrssi.parse.settings import ParseSettings
 
 
 # One encoder for every quarantined element (json.dumps with options builds a new one per call).

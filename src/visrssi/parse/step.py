@@ -15,8 +15,8 @@ import pandas as pd
 import pyarrow as pa
 
 from visrssi.contract.site import Site, load_site, read_metadata
-from visrssi.parse.checks import (ParseSettings, check_posts, gateway_of_posts, image_checks, raw_elements,
-                                  reading_reasons)
+from visrssi.parse.checks import check_posts, gateway_of_posts, image_checks, raw_elements, reading_reasons
+from visrssi.parse.settings import ParseSettings
 from visrssi.parse.decode import NAT, decode, read_lines, to_utc_ns, without_zone
 from visrssi.parse.reasons import LINE_BAD_FIELDS, LINE_REASONS, READING_REASONS
 from visrssi.parse.writer import IMAGES_SCHEMA, READINGS_SCHEMA, ParseResult, Quarantine, strings, write_result

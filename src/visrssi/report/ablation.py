@@ -9,7 +9,8 @@ import pandas as pd
 
 from visrssi.models.catalogue import display_name
 from visrssi.report.plots import ablation_figure
-from visrssi.report.tables import ABLATION_COLUMNS, AblationSettings, ablation_table, markdown, read_metrics
+from visrssi.report.tables import ABLATION_COLUMNS, ablation_table, markdown, read_metrics
+from visrssi.report.settings import AblationSettings
 
 
 def main(metrics: Sequence[Path | str], csv: Path | str, md: Path | str, plot: Path | str,

@@ -8,7 +8,8 @@ from pathlib import Path
 import pandas as pd
 
 from visrssi.report.plots import rec_figure
-from visrssi.report.tables import MODEL_COLUMNS, ModelTableSettings, markdown, model_table, read_metrics
+from visrssi.report.tables import MODEL_COLUMNS, markdown, model_table, read_metrics
+from visrssi.report.settings import ModelTableSettings
 
 
 def main(metrics: Sequence[Path | str], rec: Sequence[Path | str], csv: Path | str, md: Path | str,

@@ -24,8 +24,8 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from visrssi.dataset.filters import (CAUSAL_ONLY, SERIES, FilterComparisonSettings, FilterSettings,  # noqa: E402
-                                     apply_filter, segments)
+from visrssi.dataset.filters import SERIES, apply_filter, segments  # noqa: E402
+from visrssi.dataset.settings import CAUSAL_ONLY, FilterComparisonSettings, FilterSettings  # noqa: E402
 from visrssi.contract.site import load_site  # noqa: E402
 from visrssi.report.plots import PNG_METADATA  # noqa: E402
 from visrssi.report.tables import markdown  # noqa: E402

@@ -16,7 +16,8 @@ from visrssi.dataset.plots import draw_floor_plan  # noqa: E402
 from visrssi.report.plots import PNG_METADATA  # noqa: E402
 from visrssi.sfm.align import read_locations  # noqa: E402
 from visrssi.trajectory.io import read_trajectory  # noqa: E402
-from visrssi.trajectory.labels import TrajectorySettings, beacon_track  # noqa: E402
+from visrssi.trajectory.labels import beacon_track  # noqa: E402
+from visrssi.trajectory.settings import TrajectorySettings  # noqa: E402
 
 # How each label source is drawn; sources not listed (an unlabelled image: "none") are left out.
 SOURCE_STYLE = {

@@ -3,34 +3,13 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import pandas as pd
 
-from visrssi.core.settings import StepSettings, config_key, lookup
 from visrssi.models.catalogue import display_name, original_error_m
-from visrssi.models.families import family
-from visrssi.models.settings import ModelSettings, model_section
-
-
-@dataclass(frozen=True)
-class ModelTableSettings(StepSettings):
-    """Every model's settings (`models.<name>`, through its family's class), for its window."""
-
-    models: Mapping[str, ModelSettings]
-
-    @classmethod
-    def from_selected(cls, selected: Mapping[str, Any], section: str | None = None) -> ModelTableSettings:
-        names = lookup(selected, "models", cls.__name__)
-        return cls(models={name: family(name).settings.from_selected(selected, section=model_section(name))
-                           for name in names})
-
-
-@dataclass(frozen=True)
-class AblationSettings(StepSettings):
-    model: str = config_key("evaluate.ablation_model")
+from visrssi.models.settings import ModelSettings
 
 
 def read_metrics(paths: Iterable[Path | str]) -> list[dict]:

@@ -12,7 +12,7 @@ import pandas as pd
 
 from visrssi.models.catalogue import display_name
 from visrssi.models.families import NEURAL
-from visrssi.report.tables import AblationSettings
+from visrssi.report.settings import AblationSettings
 
 # The accuracy benchmark (docs/measurements/models.md, benchmarks/accuracy.py, measured
 # 2026-12-13: 14 twin sessions x 10 min, patrol walk, per-gateway LSTMs): with 3437 training windows

@@ -18,7 +18,8 @@ import pandas as pd
 from evo.core import metrics
 from evo.core.trajectory import PoseTrajectory3D
 
-from visrssi.trajectory.labels import TrajectorySettings, reference_at_images
+from visrssi.trajectory.labels import reference_at_images
+from visrssi.trajectory.settings import TrajectorySettings
 
 # The accuracy the labels must reach on the default twin (docs/sfm.md).
 TARGETS = {"registered_keyframes_min": 0.98, "median_2d_m_max": 0.05, "p95_2d_m_max": 0.15}

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from visrssi.core.settings import StepSettings, config_key, nested
-from visrssi.trajectory.labels import TrajectoryLabelSettings
+from visrssi.trajectory.settings import TrajectoryLabelSettings
 
 
 @dataclass(frozen=True)

@@ -4,23 +4,14 @@ never reached, and each test cell's mean model error."""
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
-from visrssi.core.settings import StepSettings
 from visrssi.contract.site import Site, load_site
 from visrssi.survey.grid import Grid, counts, floor_grid
-
-@dataclass(frozen=True)
-class CoverageSettings(StepSettings):
-    section: ClassVar[str] = "coverage"
-    cell_m: float
-    thin_windows: int
-
+from visrssi.survey.settings import CoverageSettings
 
 def coverage_table(grid: Grid, splits: Mapping[str, pd.DataFrame], thin_windows: int) -> pd.DataFrame:
     """One row per cell: its centre, whether it is free floor, the labelled windows of each split

@@ -4,7 +4,7 @@ a figure."""
 from __future__ import annotations
 
 from visrssi.dataset import drift
-from visrssi.dataset.drift import DriftSettings
+from visrssi.dataset.settings import DriftSettings
 from visrssi.survey import plots
 
 

@@ -12,34 +12,20 @@ every wall and obstacle of the floor plan. A cell with no such point is not prop
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
 from visrssi.models.catalogue import display_name
-from visrssi.core.settings import StepSettings, config_key
 from visrssi.contract.site import FloorPlan, load_site
-from visrssi.survey.coverage import CoverageSettings, best_model, cell_errors
+from visrssi.survey.coverage import best_model, cell_errors
+from visrssi.survey.settings import CoverageSettings
 from visrssi.survey.grid import Grid
+from visrssi.survey.settings import SurveySettings
 
 REASONS = ("unvisited", "thin", "high_error")
 LATTICE = 11  # candidate standing points per cell side, odd so that the centre is one
-
-
-@dataclass(frozen=True)
-class SurveySettings(StepSettings):
-    section: ClassVar[str] = "survey"
-    waypoints: int
-    error_quantile: float
-    robot_radius_m: float = config_key("twin.robot.radius_m")
-    planner_margin_m: float = config_key("twin.robot.clearance_m")
-
-    @property
-    def clearance_m(self) -> float:
-        return self.robot_radius_m + self.planner_margin_m
 
 
 def clearance(plan: FloorPlan, points: np.ndarray) -> np.ndarray:

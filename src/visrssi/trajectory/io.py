@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-TRAJECTORY_FILES = ("trajectory.csv", "trajectory.parquet")
+from visrssi.contract.sessions import TrajectoryError
+
 REQUIRED = ("t", "x", "y")
 OPTIONAL = ("z", "yaw")
 TIME_UNITS = ("auto", "iso", "s", "ms", "us", "ns")
@@ -20,18 +21,6 @@ _NS_PER = {"s": 10**9, "ms": 10**6, "us": 10**3, "ns": 1}
 # by size and refuses what lies between (ms, us), which a file must then name.
 _AUTO_SECONDS_BELOW = 1e11
 _AUTO_NS_ABOVE = 1e16
-
-
-class TrajectoryError(ValueError):
-    """A trajectory file breaks its format; the message names the file and what to fix."""
-
-
-def find_trajectory(session_dir: Path | str) -> Path | None:
-    """The session's trajectory file, or None when it has none."""
-    found = [Path(session_dir) / name for name in TRAJECTORY_FILES if (Path(session_dir) / name).is_file()]
-    if len(found) > 1:
-        raise TrajectoryError(f"{session_dir}: both trajectory.csv and trajectory.parquet; keep one")
-    return found[0] if found else None
 
 
 def to_epoch_ns(values: pd.Series, unit: str = "auto", where: str = "t") -> np.ndarray:

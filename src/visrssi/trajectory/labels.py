@@ -11,37 +11,18 @@ between the two trajectory poses around each window centre, when those are at mo
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 
 from visrssi.contract.poses import POSES_SCHEMA, XYZ
-from visrssi.core.settings import StepSettings, config_key
 from visrssi.trajectory.io import TrajectoryError, read_trajectory
+from visrssi.trajectory.settings import TrajectorySettings, TrajectoryLabelSettings
 
 log = logging.getLogger(__name__)
 
 TRAJECTORY = "trajectory"
-
-
-@dataclass(frozen=True)
-class TrajectorySettings(StepSettings):
-    """How a trajectory maps to the beacon's position, and the longest gap a position bridges."""
-
-    section: ClassVar[str] = "poses.trajectory"
-    beacon_offset_m: tuple[float, float, float]
-    clock_offset_s: float
-    max_gap_s: float = config_key("poses.max_gap_s")
-
-
-@dataclass(frozen=True)
-class TrajectoryLabelSettings(TrajectorySettings):
-    """Also the window width, for labels at the window centres."""
-
-    window_s: float = config_key("window.seconds")
 
 
 def beacon_track(trajectory: pd.DataFrame, beacon_offset_m: tuple[float, float, float],
