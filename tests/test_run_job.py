@@ -65,7 +65,9 @@ def test_a_changed_setting_or_input_is_caught_by_both_tools(rerun):
     written["train"]["max_epochs"] -= 1
     config.write_text(yaml.safe_dump(written, sort_keys=False))
 
-    readings = root / "results" / "readings" / "s01.parquet"
-    readings.write_bytes(readings.read_bytes() + b"\0")
-    assert "window@s01" in planned_by_snakemake(root) & changed_by_dvc(root)
+    readings = "results/readings/s01.parquet"
+    readers = {name for name, job in rerun["jobs"].items() if readings in job.inputs}
+    assert readers and "train@mlp" not in readers
+    (root / readings).write_bytes((root / readings).read_bytes() + b"\0")
+    assert readers <= planned_by_snakemake(root) & changed_by_dvc(root)
     assert "train@mlp" not in changed_by_dvc(root)
