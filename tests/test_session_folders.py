@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from visrssi.provenance.session_folders import SessionError, add_session, remove_session
+from visrssi.provenance.session_folders import SessionError, add_sessions, remove_sessions
 from visrssi.testing.project import project_copy, run
 
 
@@ -29,7 +29,8 @@ def recorded(tiny_run, tmp_path_factory) -> tuple[Path, Path]:
         copy = shutil.copytree if (raw / name).is_dir() else shutil.copy
         (root / "data/raw" / name).parent.mkdir(parents=True, exist_ok=True)
         copy(raw / name, root / "data/raw" / name)
-    shutil.copytree(raw / "sessions/s02", base / "incoming" / "s02")
+    for session in ("s02", "s03"):  # the tiny twin's second session, under two names
+        shutil.copytree(raw / "sessions/s02", base / "incoming" / session)
     (root / "config.yaml").write_text(yaml.safe_dump(RECORDED))
     run(["visrssi", "dvc-sync"], root)  # the twin's stages, which wrote these files, go
     run(["dvc", "add", "data/raw/site.json", "data/raw/reference", "data/raw/sessions/s01"], root)
@@ -61,32 +62,55 @@ def test_a_folder_added_by_hand_without_the_sync_still_fails_loudly(recorded):
     assert not by_hand.exists() and "s09" not in foreach_sessions(root)
 
 
-def test_remove_session_untracks_it_and_drops_it_from_dvc_yaml(recorded):
+def test_remove_session_untracks_it_deletes_its_results_and_drops_it_from_dvc_yaml(recorded):
     root, incoming = recorded
     if not (root / "data/raw/sessions/s02").exists():
         run(["visrssi", "add-session", str(incoming)], root)
+    run(["dvc", "repro", "--single-item", "parse@s01", "parse@s02"], root)
+    results = {s: [p for p in (root / "results").rglob(f"{s}.*")] for s in ("s01", "s02")}
+    # the parse job's outputs, log and benchmark
+    assert len(results["s02"]) == len(results["s01"]) >= 6
     run(["visrssi", "remove-session", "s02"], root)
     assert not (root / "data/raw/sessions/s02").exists()
     assert not (root / "data/raw/sessions/s02.dvc").exists()
     assert "/s02" not in (root / "data/raw/sessions/.gitignore").read_text()
+    assert not any(p.exists() for p in results["s02"]) and all(p.exists() for p in results["s01"])
     assert foreach_sessions(root) == ["s01"]
     run(["visrssi", "dvc-sync", "--check"], root)
+
+
+def test_several_sessions_come_and_go_in_one_command_each(recorded):
+    root, incoming = recorded
+    folders = [str(incoming.with_name(s)) for s in ("s02", "s03")]
+    result = run(["visrssi", "add-session", *folders], root)
+    assert "s02.dvc" in result.stdout and "s03.dvc" in result.stdout
+    assert foreach_sessions(root) == ["s01", "s02", "s03"]
+    run(["visrssi", "remove-session", "s02", "s03"], root)
+    assert foreach_sessions(root) == ["s01"]
+    assert not (root / "data/raw/sessions/s03").exists()
 
 
 def test_what_cannot_be_added_or_removed_is_refused_with_the_fix(recorded, tmp_path):
     root, incoming = recorded
     (tmp_path / "empty").mkdir()
     with pytest.raises(SessionError, match="no payloads.jsonl"):
-        add_session(tmp_path / "empty", root)
+        add_sessions([tmp_path / "empty"], root)
+    # one bad folder among good ones adds none of them
+    with pytest.raises(SessionError, match="no payloads.jsonl"):
+        add_sessions([incoming, tmp_path / "empty"], root)
+    assert not (root / "data/raw/sessions" / incoming.name).exists()
     shutil.copytree(incoming, tmp_path / "bad name")
     with pytest.raises(SessionError, match="--id"):
-        add_session(tmp_path / "bad name", root)
+        add_sessions([tmp_path / "bad name"], root)
     with pytest.raises(SessionError, match="exists already"):
-        add_session(incoming, root, session="s01")
+        add_sessions([incoming], root, session="s01")
+    with pytest.raises(SessionError, match="one session"):
+        add_sessions([incoming, incoming.with_name("s03")], root, session="s09")
     with pytest.raises(SessionError, match="no such session"):
-        remove_session("s77", root)
+        remove_sessions(["s01", "s77"], root)
+    assert (root / "data/raw/sessions/s01").exists()
     twin = root.parent / "twin"
     shutil.copytree(root, twin, symlinks=True)
     (twin / "config.yaml").write_text(yaml.safe_dump({"source": "twin"}))
     with pytest.raises(SessionError, match="twin.sessions"):
-        add_session(incoming, twin)
+        add_sessions([incoming], twin)

@@ -27,6 +27,8 @@ class Job:
     script: str | None
     # the package modules its script runs (visrssi.provenance.code_deps), apart from its data inputs
     code: list[str] = field(default_factory=list)
+    # what Snakemake writes beside the outputs: the job's log and benchmark files
+    records: list[str] = field(default_factory=list)
 
 
 @contextmanager
@@ -82,5 +84,6 @@ def snakemake_jobs(workdir: Path, configfiles: list[Path] | None = None,
                 params=sorted(settings_param),
                 script=script,
                 code=code,
+                records=[str(f) for f in job.log] + ([str(job.benchmark)] if job.benchmark else []),
             ))
     return sorted(jobs, key=lambda j: (j.rule, sorted(j.wildcards.items())))
