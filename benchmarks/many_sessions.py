@@ -1,0 +1,186 @@
+"""Many sessions: what planning, the no-op, a DVC stage and the bookkeeping cost as the site grows.
+
+    .venv/bin/python benchmarks/many_sessions.py [--sessions 7 30 99] [--build 7] [--status-sessions 100]
+        [--repeats 3] [--workdir DIR]
+
+On the radio-only twin (tests/configs/radio.yaml: the subject is the workflow's bookkeeping, not SfM),
+for each session count:
+- plan: `snakemake -n all` of the unbuilt project, which plans every job;
+- no-op: `snakemake -n all` of the built project, against Snakemake's own floor, the no-op of a
+  one-rule workflow, timed in the same rounds;
+- the size of the generated dvc.yaml.
+The --build count is built for real, twice from nothing: by `snakemake --cores 2 all` and by
+`dvc repro`, whose artifacts must come out byte-identical and after which both tools must be clean;
+one forced DVC stage is timed against its job's own seconds (its benchmark file). The larger counts
+are built as stand-ins (each output a small file, then `snakemake --touch` and the DVC record), which
+is all the planning and the bookkeeping read. At --status-sessions, `visrssi lineage` of a dataset
+table and `dvc status` are timed. Times are the fastest of --repeats rounds (visrssi.testing.timing).
+The SLURM comparison is benchmarks/slurm_jobs.py's, on the local cluster (.ci/slurm).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from visrssi.core.config import merge
+from visrssi.provenance.dag import snakemake_jobs
+from visrssi.provenance.dvc_lock import commit_stages
+from visrssi.provenance.dvc_yaml import expand_stages
+from visrssi.testing.project import NOTHING_TO_DO, RADIO_CONFIG, dvc_is_clean, project_copy, run
+from visrssi.testing.timing import fastest
+
+BUILD = ["snakemake", "--cores", "2", "all"]
+DRY_RUN = ["snakemake", "-n", "all"]
+# a per-session stage with a short job, as most of a site's stages are
+FORCED_STAGE = "window@s01"
+# what differs between two builds of the same work: when and how long each job ran
+NOT_ARTIFACTS = ("results/logs/", "results/benchmarks/")
+TIMINGS = "timing.json"
+
+
+def radio_project(dest: Path, sessions: int) -> Path:
+    config = merge(yaml.safe_load(RADIO_CONFIG.read_text()), {"twin": {"sessions": sessions}})
+    config_file = dest.with_name(dest.name + ".yaml")
+    config_file.write_text(yaml.safe_dump(config, sort_keys=False))
+    return project_copy(dest, config_file)
+
+
+def floor_project(dest: Path) -> Path:
+    """A one-rule workflow, built: its no-op is what any `snakemake -n` costs here."""
+    dest.mkdir(parents=True)
+    (dest / "Snakefile").write_text('rule one:\n    output:\n        "one.txt"\n    shell:\n'
+                                    '        "echo 1 > {output}"\n')
+    run(["snakemake", "--cores", "1"], dest)
+    return dest
+
+
+def timed(command: list[str], root: Path) -> float:
+    started = time.perf_counter()
+    run(command, root)
+    return time.perf_counter() - started
+
+
+def stand_in_build(root: Path) -> None:
+    """Every output as a small file (or a folder holding one), put in DAG order by `--touch`, then
+    recorded in dvc.lock as a real run's onsuccess hook records it (`--touch` runs no hooks)."""
+    for job in snakemake_jobs(root):
+        for output in job.outputs:
+            path = root / output
+            if output in job.directories:
+                path.mkdir(parents=True, exist_ok=True)
+                path = path / "stand-in"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(f"stand-in for {output}\n")
+    run(["snakemake", "--touch", "--cores", "1", "all"], root)
+    commit_stages(root, set(expand_stages(yaml.safe_load((root / "dvc.yaml").read_text()))))
+
+
+def artifacts(root: Path) -> dict[str, bytes]:
+    found = {}
+    for top in ("data", "results"):
+        for path in (root / top).rglob("*"):
+            name = str(path.relative_to(root))
+            if path.is_file() and not name.startswith(NOT_ARTIFACTS) and path.name != TIMINGS:
+                found[name] = path.read_bytes()
+    return found
+
+
+def job_seconds(root: Path, stage: str) -> float:
+    rule, _, key = stage.partition("@")
+    header, values = (root / "results" / "benchmarks" / rule / f"{key}.tsv").read_text().splitlines()[:2]
+    return float(values.split("\t")[header.split("\t").index("s")])
+
+
+def planning(root: Path, floor: Path, repeats: int) -> dict[str, float]:
+    best = fastest(repeats, plan=lambda: timed(DRY_RUN, root), floor=lambda: timed(["snakemake", "-n"], floor))
+    return {"plan": best["plan"][1], "plan_floor": best["floor"][1]}
+
+
+def no_op(root: Path, floor: Path, repeats: int) -> dict[str, float]:
+    assert NOTHING_TO_DO in run(DRY_RUN, root).stdout, f"{root}: the build left work to do"
+    best = fastest(repeats, noop=lambda: timed(DRY_RUN, root), floor=lambda: timed(["snakemake", "-n"], floor))
+    return {"noop": best["noop"][1], "noop_floor": best["floor"][1]}
+
+
+def real_builds(workdir: Path, sessions: int, floor: Path, repeats: int) -> dict:
+    by_snakemake = radio_project(workdir / f"snakemake-{sessions}", sessions)
+    by_dvc = radio_project(workdir / f"dvc-{sessions}", sessions)
+    figures = {**planning(by_snakemake, floor, repeats),
+               "dvc_yaml_kb": (by_snakemake / "dvc.yaml").stat().st_size / 1024}
+    figures["snakemake_build"] = timed(BUILD, by_snakemake)
+    figures["dvc_repro"] = timed(["dvc", "repro"], by_dvc)
+    made, reproduced = artifacts(by_snakemake), artifacts(by_dvc)
+    figures["identical"] = made == reproduced
+    figures["differ"] = sorted(name for name in made.keys() | reproduced.keys()
+                               if made.get(name) != reproduced.get(name))[:5]
+    figures["clean_after_repro"] = (NOTHING_TO_DO in run(DRY_RUN, by_dvc).stdout, dvc_is_clean(by_dvc))
+    figures.update(no_op(by_snakemake, floor, repeats))
+    stage_wall = timed(["dvc", "repro", "--force", "--single-item", FORCED_STAGE], by_snakemake)
+    figures["stage"] = (stage_wall, job_seconds(by_snakemake, FORCED_STAGE))
+    return figures
+
+
+def stand_in(workdir: Path, sessions: int, floor: Path, repeats: int) -> tuple[Path, dict]:
+    root = radio_project(workdir / f"stand-in-{sessions}", sessions)
+    figures = {**planning(root, floor, repeats), "dvc_yaml_kb": (root / "dvc.yaml").stat().st_size / 1024}
+    stand_in_build(root)
+    figures.update(no_op(root, floor, repeats))
+    return root, figures
+
+
+def bookkeeping(root: Path, repeats: int) -> dict[str, float]:
+    assert dvc_is_clean(root), f"{root}: DVC does not hold the stand-in build"
+    best = fastest(repeats, lineage=lambda: timed(["visrssi", "lineage", "results/dataset/train.parquet"], root),
+                   status=lambda: timed(["dvc", "status"], root))
+    return {name: seconds for name, (_, seconds) in best.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sessions", type=int, nargs="+", default=[7, 30, 99])
+    parser.add_argument("--build", type=int, default=7, help="the session count built for real")
+    parser.add_argument("--status-sessions", type=int, default=100)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--workdir", type=Path, help="keep the projects here (default: a temp dir)")
+    args = parser.parse_args()
+    workdir = args.workdir or Path(tempfile.mkdtemp(prefix="visrssi-many-sessions-"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    floor = floor_project(workdir / "floor")
+
+    rows = {}
+    for sessions in args.sessions:
+        rows[sessions] = (real_builds(workdir, sessions, floor, args.repeats) if sessions == args.build
+                          else stand_in(workdir, sessions, floor, args.repeats)[1])
+    status_root, _ = stand_in(workdir, args.status_sessions, floor, 1)
+    status = bookkeeping(status_root, args.repeats)
+
+    print(f"{'sessions':>8}  {'plan s':>7}  {'no-op s':>7}  {'floor s':>7}  {'no-op/floor':>11}  {'dvc.yaml KiB':>12}")
+    for sessions, r in rows.items():
+        print(f"{sessions:>8}  {r['plan']:7.2f}  {r['noop']:7.2f}  {r['noop_floor']:7.2f}  "
+              f"{r['noop'] / r['noop_floor']:11.2f}  {r['dvc_yaml_kb']:12.1f}")
+    first, last = min(rows), max(rows)
+    print(f"plan at {last} sessions / plan at {first}: {rows[last]['plan'] / rows[first]['plan']:.2f} (goal <= 3)")
+    print(f"no-op / floor, worst: {max(r['noop'] / r['noop_floor'] for r in rows.values()):.2f} (goal <= 1.5)")
+    if args.build in rows:
+        r = rows[args.build]
+        wall, job = r["stage"]
+        print(f"one DVC stage ({FORCED_STAGE}) at {args.build} sessions: {wall:.2f} s for a {job:.2f}-s job, "
+              f"overhead {wall - job:.2f} s")
+        print(f"from nothing at {args.build} sessions: dvc repro {r['dvc_repro']:.0f} s, "
+              f"snakemake --cores 2 all {r['snakemake_build']:.0f} s: "
+              f"{r['dvc_repro'] / r['snakemake_build']:.2f}x (goal <= 1.3)")
+        print(f"  artifacts byte-identical: {r['identical']}" + (f" (differ: {r['differ']})" if r["differ"] else ""))
+        print(f"  after dvc repro: snakemake -n clean {r['clean_after_repro'][0]}, "
+              f"dvc status clean {r['clean_after_repro'][1]}")
+    print(f"at {args.status_sessions} sessions: visrssi lineage {status['lineage']:.2f} s, "
+          f"dvc status {status['status']:.2f} s")
+    print(f"projects kept under {workdir}")
+
+
+if __name__ == "__main__":
+    main()
