@@ -72,8 +72,9 @@ def module_deps(script: Path, package_dir: Path) -> list[Path]:
 
 
 def _relative(path: Path, project: Path) -> str:
-    """`path` relative to the project when it lies inside, as dvc.yaml needs; absolute otherwise."""
-    path, project = path.resolve(), project.resolve()
+    """`path` relative to the project when it lies inside, as dvc.yaml needs; absolute otherwise.
+    Both are resolved already: resolving each of a workflow's few hundred code paths cost a quarter
+    of a second at every Snakemake start."""
     return os.path.relpath(path, project) if path.is_relative_to(project) else str(path)
 
 
@@ -83,8 +84,8 @@ def add_code_inputs(workflow) -> None:
     The package is looked up next to the Snakefile; the paths are relative to the working directory,
     as every other input is.
     """
-    package_dir = package_source(Path(workflow.basedir))
-    workdir = Path.cwd()
+    package_dir = package_source(Path(workflow.basedir)).resolve()
+    workdir = Path.cwd().resolve()
     for rule in workflow.rules:
         if rule.script is None:
             continue
