@@ -79,3 +79,15 @@ def test_a_setting_naming_what_the_build_lacks_stops_it_before_any_job(tmp_path,
     output = run.stdout + run.stderr
     assert run.returncode != 0 and message in output, output[-2000:]
     assert "Job stats" not in output
+
+
+def test_a_config_checked_once_reads_back_the_same_and_a_bad_one_is_never_kept(tmp_path):
+    written = yaml.safe_load(PROJECT_CONFIG.read_text())
+    first = config.validate_once(written, tmp_path)
+    assert first == config.validate(written) and len(list(tmp_path.iterdir())) == 1
+    assert config.validate_once(written, tmp_path) == first
+    changed = config.merge(written, {"train": {"max_epochs": 7}})
+    assert config.validate_once(changed, tmp_path)["train"]["max_epochs"] == 7
+    with pytest.raises(config.ConfigError, match="train.max_epochs"):
+        config.validate_once(config.merge(written, {"train": {"max_epochs": "many"}}), tmp_path)
+    assert len(list(tmp_path.iterdir())) == 2

@@ -1,6 +1,7 @@
 # Helpers for the rule files (config validation, session listing, the final targets).
 
 import sys
+from pathlib import Path
 
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
@@ -16,7 +17,7 @@ from visrssi.contract.sessions import SESSION_ID, SessionListSettings, session_i
 min_version("9.27")
 
 try:
-    config.update(visrssi_config.validate(config))
+    config.update(visrssi_config.validate_once(config, Path(".snakemake") / "visrssi"))
 except visrssi_config.ConfigError as err:
     raise WorkflowError(f"config.yaml: {err}") from None
 
