@@ -38,6 +38,13 @@ _IMPORT = re.compile(r"^[ \t]*import[ \t]+([^\n]*)", re.M)
 
 
 @cache
+def _package_files(package_dir: Path) -> frozenset[Path]:
+    """The package's modules, listed once: checking each imported name's candidates on disk was
+    about a thousand file checks per Snakemake start."""
+    return frozenset(package_dir.rglob("*.py"))
+
+
+@cache
 def _imports(module: Path, package_dir: Path) -> frozenset[Path]:
     """The package files `module` imports directly (read once per file, however many rules use it)."""
     text = module.read_text()
@@ -49,12 +56,13 @@ def _imports(module: Path, package_dir: Path) -> frozenset[Path]:
     for line in _IMPORT.findall(text):
         names += [n.split()[0] for n in line.split("#")[0].split(",") if n.split()]
     found = set()
+    files = _package_files(package_dir)
     for name in names:
         parts = name.split(".")
         if parts[0] != PACKAGE:
             continue
         base = package_dir.joinpath(*parts[1:])
-        found.update(c for c in (base.with_suffix(".py"), base / "__init__.py") if c.is_file())
+        found.update(c for c in (base.with_suffix(".py"), base / "__init__.py") if c in files)
     return frozenset(found)
 
 
@@ -67,7 +75,8 @@ def module_deps(script: Path, package_dir: Path) -> list[Path]:
             found.add(module)
             pending.append(module)
     # importing a module runs its package's __init__ too
-    inits = {p.parent / "__init__.py" for p in found if (p.parent / "__init__.py").is_file()}
+    files = _package_files(package_dir)
+    inits = {p.parent / "__init__.py" for p in found if p.parent / "__init__.py" in files}
     return sorted(found | inits)
 
 
