@@ -15,7 +15,6 @@ Hooks (onstart, onsuccess) do not run: DVC records the stage itself.
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -25,10 +24,11 @@ def run_job(rule: str, outputs: list[str], root: Path = Path(".")) -> None:
     from snakemake.api import SnakemakeApi
     from snakemake.settings.types import (DAGSettings, ExecutionSettings, OutputSettings,
                                           ResourceSettings)
+    from snakemake.utils import available_cpu_count  # what `--cores all` gives
 
     root = Path(root).resolve()
     with SnakemakeApi(OutputSettings(show_failed_logs=True)) as api:
-        workflow_api = api.workflow(resource_settings=ResourceSettings(cores=os.cpu_count()),
+        workflow_api = api.workflow(resource_settings=ResourceSettings(cores=available_cpu_count()),
                                     snakefile=root / "Snakefile", workdir=root)
         dag_api = workflow_api.dag(DAGSettings(targets=set(outputs), forcetargets=True,
                                                allowed_rules=frozenset({rule})))
