@@ -1139,7 +1139,7 @@ stages:
     do:
       cmd: 'visrssi run-job twin_session -- data/raw/sessions/${item}/session.json data/raw/sessions/${item}/payloads.jsonl
         data/raw/sessions/${item}/images data/raw/truth/${item}.parquet data/raw/truth/rssi/${item}.parquet
-        data/raw/truth/changes/${item}.json  # deps a88666738555'
+        data/raw/truth/changes/${item}.json  # deps b27a9db56e7a'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/contract/__init__.py
@@ -1158,7 +1158,6 @@ stages:
       - src/visrssi/twin/radio.py
       - src/visrssi/twin/render.py
       - src/visrssi/twin/settings.py
-      - src/visrssi/twin/spec.py
       - src/visrssi/twin/textures.py
       - src/visrssi/twin/trajectory.py
       - src/visrssi/twin/world.py
@@ -1185,7 +1184,7 @@ stages:
           persist: true
   twin_site:
     cmd: 'visrssi run-job twin_site -- data/raw/site.json data/raw/reference/images data/raw/reference/locations.txt  #
-      deps 6de1ea1e3961'
+      deps d97f6f6c47f0'
     deps:
     - workflow/scripts/twin_site.py
     - src/visrssi/contract/__init__.py
@@ -1204,7 +1203,6 @@ stages:
     - src/visrssi/twin/radio.py
     - src/visrssi/twin/render.py
     - src/visrssi/twin/settings.py
-    - src/visrssi/twin/spec.py
     - src/visrssi/twin/textures.py
     - src/visrssi/twin/trajectory.py
     - src/visrssi/twin/world.py

@@ -8,8 +8,7 @@ import pytest
 from visrssi.core import config
 from visrssi.twin import changes, radio, writer
 from visrssi.twin.settings import TwinSessionSettings
-from visrssi.twin.spec import check_changes
-from visrssi.twin.world import load_world
+from visrssi.twin.world import check_changes, load_world
 
 
 def session_settings(changes_block, duration_s=20.0):

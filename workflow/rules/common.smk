@@ -9,7 +9,7 @@ from snakemake.utils import min_version
 from visrssi.core import config as visrssi_config
 from visrssi.dataset.publish import PublishError, PublishSettings, mac_key
 from visrssi.twin.changes import ChangeError
-from visrssi.twin.spec import WorldError, check_changes
+from visrssi.twin.world import WorldError, check_changes
 from visrssi.provenance import dvc_lock, dvc_sync
 from visrssi.provenance.code_deps import add_code_inputs
 from visrssi.contract.sessions import SESSION_ID, SessionListSettings, session_ids

@@ -19,6 +19,8 @@ from __future__ import annotations
 import copy
 from typing import Any, Iterable, Mapping
 
+import numpy as np
+
 KINDS = ("move_gateway", "gateway_off", "add_box")
 
 
@@ -56,8 +58,6 @@ def apply(spec: Mapping[str, Any], changes: Iterable[Mapping[str, Any]],
           indices: Iterable[int] | None = None) -> tuple[dict, list[dict]]:
     """The world description with `changes` applied, and their truth record (positions before and
     after, in world metres). `indices` number the changes in errors as in twin.changes."""
-    import numpy as np  # here, not above: the Snakefile's check of the changes imports this module
-
     spec = copy.deepcopy(dict(spec))
     truth = []
     changes = list(changes)

@@ -10,15 +10,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import numpy as np
+import yaml
 
 from visrssi.contract.site import FloorPlan
+from visrssi.core.config import ConfigError, load_schema, merge, validate
 from visrssi.twin import changes as site_changes
-from visrssi.twin.spec import WorldError, world_file_spec, world_spec
 
+WORLDS_DIR = Path(__file__).parent / "worlds"
+SCHEMA = Path(__file__).with_name("world.schema.yaml")
 WALL_CLASSES = ("none", "light", "heavy")
+
+
+class WorldError(ValueError):
+    """The world description is inconsistent; the message names the world and the entry."""
 
 
 @dataclass(frozen=True)
@@ -194,6 +202,29 @@ class World:
         return np.column_stack([(ix + 0.5) * cell_m, (iy + 0.5) * cell_m])
 
 
+def world_spec(spec: Mapping[str, Any], source: str) -> dict:
+    """A world description checked against world.schema.yaml, with its defaults filled in."""
+    try:
+        return validate(spec, load_schema(SCHEMA))
+    except ConfigError as err:
+        raise WorldError(f"world {source}: {err}; see docs/twin.md for the format") from None
+
+
+def world_file_spec(name_or_path: str, overrides: Mapping[str, Any] | None = None) -> tuple[dict, Path]:
+    """A bundled world by name (`office-160m2`) or a YAML path: its description with config overrides
+    merged in and checked, and its path."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = WORLDS_DIR / f"{name_or_path}.yaml"
+    if not path.is_file():
+        bundled = sorted(p.stem for p in WORLDS_DIR.glob("*.yaml"))
+        raise WorldError(f"twin.world {name_or_path!r}: no such world; bundled: {', '.join(bundled)} "
+                         "(or give a path to a .yaml file)")
+    with open(path) as f:
+        spec = yaml.safe_load(f)
+    return world_spec(merge(spec, overrides or {}), str(path)), path
+
+
 def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
                changes: Iterable[Mapping[str, Any]] = ()) -> World:
     """The world (world_file_spec) with one session's `twin.changes` applied (visrssi.twin.changes)."""
@@ -201,3 +232,14 @@ def load_world(name_or_path: str, overrides: Mapping[str, Any] | None = None,
     if changes:
         spec, _ = site_changes.apply(spec, changes)
     return World(spec, str(path))
+
+
+def check_changes(source: str, twin: Mapping[str, Any], sessions: Iterable[str]) -> None:
+    """Raise ChangeError unless `twin.changes` fits the build: only with source: twin, each naming
+    one of its sessions and the world's gateways (visrssi.twin.changes.check)."""
+    if not twin["changes"]:
+        return
+    if source != "twin":
+        raise site_changes.ChangeError(f"twin.changes lists {len(twin['changes'])} change(s), which only a twin "
+                                       f"build applies (source: {source}); remove them or set source: twin")
+    site_changes.check(twin["changes"], sessions, world_file_spec(twin["world"], twin.get("world_overrides"))[0])
