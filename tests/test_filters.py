@@ -15,8 +15,7 @@ from visrssi.parse import parse_session
 from visrssi.parse.settings import ParseSettings
 from visrssi.provenance import dag
 from visrssi.report.filters import approaching, lag_s, with_truth
-from visrssi.testing.project import REPO_ROOT
-from visrssi.testing.project import built_copy, defaults, run
+from visrssi.testing.project import REPO_ROOT, built_copy, defaults, run
 from visrssi.twin.settings import TwinSessionSettings
 from visrssi.twin.writer import Twin, write_session
 

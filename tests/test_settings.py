@@ -1,6 +1,8 @@
 """A step's settings come from exactly the config keys its rule selects, with the schema's defaults."""
 
 import json
+import subprocess
+import sys
 from dataclasses import FrozenInstanceError, asdict, dataclass, fields
 from typing import ClassVar
 
@@ -8,13 +10,13 @@ import pytest
 
 from visrssi.core import config
 from visrssi.core.settings import StepSettings, config_key
-from visrssi.dataset.settings import SplitSettings
-from visrssi.dataset.settings import WindowSettings
+from visrssi.dataset.settings import SplitSettings, WindowSettings
 from visrssi.models.catalogue import MODELS
 from visrssi.models.folder import ModelFolderError, read_model_settings
 from visrssi.models.families import FAMILIES, settings_from_config
 from visrssi.models.settings import RecurrentSettings
 from visrssi.sfm.settings import AlignSettings, MapSettings, PoseSettings
+from visrssi.testing.project import REPO_ROOT
 from visrssi.twin.settings import TwinSessionSettings, TwinSiteSettings
 
 DEFAULTS = config.validate({})
@@ -95,3 +97,18 @@ def test_a_nested_step_is_read_from_its_own_keys_and_listed_once():
     assert PoseSettings.config_keys().count("poses.max_gap_s") == 1
     poses = PoseSettings.from_config(config.validate({"poses": {"max_gap_s": 2}}))
     assert poses.max_gap_s == poses.trajectory.max_gap_s == 2
+
+
+def test_a_snakemake_start_imports_none_of_the_steps_libraries():
+    # the rule files import settings classes only (docs/config.md): each of these costs a tenth of a
+    # second to seconds at every start, and `dvc repro` starts Snakemake once per stage. (numpy is
+    # not among them: Snakemake's own config loader, yte, imports it.)
+    probe = ("import sys; from pathlib import Path; from visrssi.provenance.dag import loaded_workflow\n"
+             f"with loaded_workflow(Path({str(REPO_ROOT)!r})): pass\n"
+             "print(' '.join(sorted(m for m in sys.modules if m.split('.')[0] in "
+             "{'pandas', 'pyarrow', 'scipy', 'filterpy', 'torch', 'sklearn', 'jsonschema'})))")
+    # the first start may check the config against its schema (jsonschema); a start after it reads
+    # the checked config back
+    first, then = (subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+                   for _ in range(2))
+    assert set(first.stdout.split()) <= {"jsonschema"} and then.stdout.split() == []
