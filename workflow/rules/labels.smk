@@ -1,6 +1,8 @@
 # Which label source each session uses, and what its SfM labels are audited against (docs/real-data.md).
 # Included before sfm.smk, whose poses and audit rules read these.
 
+from functools import cache
+
 from visrssi.contract.sessions import TrajectoryError, find_trajectory
 
 
@@ -8,6 +10,9 @@ def session_dir(session):
     return Path(RAW) / "sessions" / session
 
 
+# Each is asked once per session, not once per job and target list that needs it: a session's
+# folder is looked at once per Snakemake start.
+@cache
 def trajectory_of(session):
     """The session's trajectory file; None for the twin, which writes its truth instead."""
     if config["source"] == "twin":
@@ -18,11 +23,13 @@ def trajectory_of(session):
         raise WorkflowError(str(err)) from None
 
 
+@cache
 def has_images(session):
     folder = session_dir(session) / "images"
     return config["source"] == "twin" or (folder.is_dir() and any(folder.iterdir()))
 
 
+@cache
 def label_source(session):
     """poses.source, except that a recorded session with a trajectory and no images is labelled by
     its trajectory (SfM would have nothing to reconstruct)."""
