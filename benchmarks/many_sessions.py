@@ -90,10 +90,15 @@ def artifacts(root: Path) -> dict[str, bytes]:
     return found
 
 
+def benchmark_seconds(path: Path) -> float:
+    """The seconds Snakemake measured for one job (its benchmark file's `s` column)."""
+    header, values = path.read_text().splitlines()[:2]
+    return float(values.split("\t")[header.split("\t").index("s")])
+
+
 def job_seconds(root: Path, stage: str) -> float:
     rule, _, key = stage.partition("@")
-    header, values = (root / "results" / "benchmarks" / rule / f"{key}.tsv").read_text().splitlines()[:2]
-    return float(values.split("\t")[header.split("\t").index("s")])
+    return benchmark_seconds(root / "results" / "benchmarks" / rule / f"{key}.tsv")
 
 
 def planning(root: Path, floor: Path, repeats: int) -> dict[str, float]:
@@ -114,6 +119,8 @@ def real_builds(workdir: Path, sessions: int, floor: Path, repeats: int) -> dict
                "dvc_yaml_kb": (by_snakemake / "dvc.yaml").stat().st_size / 1024}
     figures["snakemake_build"] = timed(BUILD, by_snakemake)
     figures["dvc_repro"] = timed(["dvc", "repro"], by_dvc)
+    # what one job after another costs at best: DVC runs its stages in turn, Snakemake two at once
+    figures["jobs_serial"] = sum(map(benchmark_seconds, (by_dvc / "results" / "benchmarks").rglob("*.tsv")))
     made, reproduced = artifacts(by_snakemake), artifacts(by_dvc)
     figures["identical"] = made == reproduced
     figures["differ"] = sorted(name for name in made.keys() | reproduced.keys()
@@ -174,6 +181,8 @@ def main() -> None:
         print(f"from nothing at {args.build} sessions: dvc repro {r['dvc_repro']:.0f} s, "
               f"snakemake --cores 2 all {r['snakemake_build']:.0f} s: "
               f"{r['dvc_repro'] / r['snakemake_build']:.2f}x (goal <= 1.3)")
+        print(f"  the jobs' own seconds, one after another: {r['jobs_serial']:.0f} s "
+              f"({r['jobs_serial'] / r['snakemake_build']:.2f}x snakemake's wall, the least a serial run needs)")
         print(f"  artifacts byte-identical: {r['identical']}" + (f" (differ: {r['differ']})" if r["differ"] else ""))
         print(f"  after dvc repro: snakemake -n clean {r['clean_after_repro'][0]}, "
               f"dvc status clean {r['clean_after_repro'][1]}")
