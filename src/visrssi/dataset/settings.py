@@ -1,8 +1,7 @@
 """The dataset steps' settings: filter, window, interpolate, split, export, card, drift.
 
-They live apart from the steps' code, which imports numpy, pandas and scipy: the rule files
-import these classes at every Snakemake start (each `dvc repro` stage's too), and a settings class
-needs only the standard library.
+Apart from the steps' code, which needs pandas: the rule files import these at every Snakemake
+start (docs/config.md).
 """
 
 from __future__ import annotations
@@ -20,18 +19,15 @@ METHODS = ("none", "kalman", "moving_average", "fourier", "particle", "grey")
 CAUSAL_ONLY = ("particle", "grey")
 
 
-
 @dataclass(frozen=True)
 class KalmanParams(Block):
     process_var_db2_per_s: float
     measurement_var_db2: float
 
 
-
 @dataclass(frozen=True)
 class MovingAverageParams(Block):
     window_s: float
-
 
 
 @dataclass(frozen=True)
@@ -41,14 +37,12 @@ class FourierParams(Block):
     grid_hz: float
 
 
-
 @dataclass(frozen=True)
 class ParticleParams(Block):
     particles: int
     process_sd_db_per_sqrt_s: float
     measurement_sd_db: float
     seed: int
-
 
 
 @dataclass(frozen=True)
@@ -63,7 +57,6 @@ PARAMS = {"kalman": KalmanParams, "moving_average": MovingAverageParams, "fourie
 
 
 MethodParams = KalmanParams | MovingAverageParams | FourierParams | ParticleParams | GreyParams
-
 
 
 @dataclass(frozen=True)
@@ -100,7 +93,6 @@ class FilterSettings(StepSettings):
                    params=PARAMS[method].from_mapping(value(f"filter.{method}")), max_gap_s=max_gap_s)
 
 
-
 @dataclass(frozen=True)
 class FilterComparisonSettings(StepSettings):
     """Every method's parameters, but not `filter.method`: the comparison runs them all."""
@@ -124,12 +116,10 @@ class FilterComparisonSettings(StepSettings):
         return out
 
 
-
 @dataclass(frozen=True)
 class InterpolateSettings(StepSettings):
     section: ClassVar[str] = "interpolate"
     max_gap_s: float
-
 
 
 @dataclass(frozen=True)
@@ -149,7 +139,6 @@ class SplitSettings(StepSettings):
         object.__setattr__(self, "fractions", tuple(float(f) for f in self.fractions))
 
 
-
 @dataclass(frozen=True)
 class WindowSettings(StepSettings):
     section: ClassVar[str] = "window"
@@ -164,11 +153,9 @@ class WindowSettings(StepSettings):
         return int(round(self.seconds * 1e9))
 
 
-
 @dataclass(frozen=True)
 class ExportSettings(StepSettings):
     window_s: float = config_key("window.seconds")
-
 
 
 @dataclass(frozen=True)
@@ -187,7 +174,6 @@ class CardSettings(StepSettings):
     rssi_1m_spread_db: float = config_key("twin.radio.rssi_1m_spread_db")
     tx_power_spread_db: float = config_key("twin.radio.tx_power_spread_db")
     sensitivity_dbm: float = config_key("twin.radio.sensitivity_dbm")
-
 
 
 @dataclass(frozen=True)

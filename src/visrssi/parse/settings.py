@@ -1,8 +1,7 @@
 """The parse step's settings.
 
-They live apart from the steps' code, which imports numpy, pandas and scipy: the rule files
-import these classes at every Snakemake start (each `dvc repro` stage's too), and a settings class
-needs only the standard library.
+Apart from the steps' code, which needs pandas: the rule files import these at every Snakemake
+start (docs/config.md).
 """
 
 from __future__ import annotations

@@ -1,8 +1,7 @@
 """The report tables' settings.
 
-They live apart from the steps' code, which imports numpy, pandas and scipy: the rule files
-import these classes at every Snakemake start (each `dvc repro` stage's too), and a settings class
-needs only the standard library.
+Apart from the steps' code, which needs pandas: the rule files import these at every Snakemake
+start (docs/config.md).
 """
 
 from __future__ import annotations
@@ -27,7 +26,6 @@ class ModelTableSettings(StepSettings):
         names = lookup(selected, "models", cls.__name__)
         return cls(models={name: family(name).settings.from_selected(selected, section=model_section(name))
                            for name in names})
-
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,7 @@
 """How a trajectory becomes labels: the settings of the trajectory steps.
 
-They live apart from the steps' code, which imports numpy, pandas and scipy: the rule files
-import these classes at every Snakemake start (each `dvc repro` stage's too), and a settings class
-needs only the standard library.
+Apart from the steps' code, which needs pandas: the rule files import these at every Snakemake
+start (docs/config.md).
 """
 
 from __future__ import annotations
@@ -21,7 +20,6 @@ class TrajectorySettings(StepSettings):
     beacon_offset_m: tuple[float, float, float]
     clock_offset_s: float
     max_gap_s: float = config_key("poses.max_gap_s")
-
 
 
 @dataclass(frozen=True)
