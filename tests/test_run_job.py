@@ -31,8 +31,9 @@ def outputs(root: Path, stage: str) -> list[str]:
 @pytest.fixture(scope="module")
 def rerun(radio_run, tmp_path_factory) -> dict:
     root = built_copy(radio_run, tmp_path_factory.mktemp("run_job") / "project")
-    # a job's benchmark file is results/benchmarks/<rule>/<wildcard value>.tsv
-    jobs = {f"{j.rule}@{Path(j.benchmark).stem}": j for j in dag(root)}
+    # a job's benchmark file is results/benchmarks/<rule>/<wildcard value, or the rule>.tsv
+    jobs = {j.rule if Path(j.benchmark).stem == j.rule else f"{j.rule}@{Path(j.benchmark).stem}": j
+            for j in dag(root)}
     ran_jobs = ran(root, ["dvc", "repro", "--force", "--single-item", *STAGES])
     return {"root": root, "jobs": jobs, "ran": ran_jobs,
             "dry_run": run(["snakemake", "-n", "all"], root).stdout, "clean": dvc_is_clean(root)}
