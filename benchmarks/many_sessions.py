@@ -1,6 +1,6 @@
 """Many sessions: what planning, the no-op, a DVC stage and the bookkeeping cost as the site grows.
 
-    .venv/bin/python benchmarks/many_sessions.py [--sessions 7 30 99] [--build 7] [--status-sessions 100]
+    .venv/bin/python benchmarks/many_sessions.py [--sessions 7 30 99] [--build 7] [--status-sessions 99]
         [--repeats 3] [--workdir DIR]
 
 On the radio-only twin (tests/configs/radio.yaml: the subject is the workflow's bookkeeping, not SfM),
@@ -13,8 +13,8 @@ The --build count is built for real, twice from nothing: by `snakemake --cores 2
 `dvc repro`, whose artifacts must come out byte-identical and after which both tools must be clean;
 one forced DVC stage is timed against its job's own seconds (its benchmark file). The larger counts
 are built as stand-ins (each output a small file, then `snakemake --touch` and the DVC record), which
-is all the planning and the bookkeeping read. At --status-sessions, `visrssi lineage` of a dataset
-table and `dvc status` are timed. Times are the fastest of --repeats rounds (visrssi.testing.timing).
+is all the planning and the bookkeeping read. At --status-sessions (99, the most the twin's
+schema allows), `visrssi lineage` of a dataset table and `dvc status` are timed. Times are the fastest of --repeats rounds (visrssi.testing.timing).
 The SLURM comparison is benchmarks/slurm_jobs.py's, on the local cluster (.ci/slurm).
 """
 
@@ -151,7 +151,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sessions", type=int, nargs="+", default=[7, 30, 99])
     parser.add_argument("--build", type=int, default=7, help="the session count built for real")
-    parser.add_argument("--status-sessions", type=int, default=100)
+    # the twin's schema allows at most 99 sessions
+    parser.add_argument("--status-sessions", type=int, default=99)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--workdir", type=Path, help="keep the projects here (default: a temp dir)")
     args = parser.parse_args()
@@ -159,17 +160,18 @@ def main() -> None:
     workdir.mkdir(parents=True, exist_ok=True)
     floor = floor_project(workdir / "floor")
 
-    rows = {}
+    # each row as soon as it is measured: the larger counts take minutes
+    print(f"{'sessions':>8}  {'plan s':>7}  {'no-op s':>7}  {'floor s':>7}  {'no-op/floor':>11}  {'dvc.yaml KiB':>12}",
+          flush=True)
+    rows, stand_ins = {}, {}
     for sessions in args.sessions:
-        rows[sessions] = (real_builds(workdir, sessions, floor, args.repeats) if sessions == args.build
-                          else stand_in(workdir, sessions, floor, args.repeats)[1])
-    status_root, _ = stand_in(workdir, args.status_sessions, floor, 1)
-    status = bookkeeping(status_root, args.repeats)
-
-    print(f"{'sessions':>8}  {'plan s':>7}  {'no-op s':>7}  {'floor s':>7}  {'no-op/floor':>11}  {'dvc.yaml KiB':>12}")
-    for sessions, r in rows.items():
+        if sessions == args.build:
+            rows[sessions] = real_builds(workdir, sessions, floor, args.repeats)
+        else:
+            stand_ins[sessions], rows[sessions] = stand_in(workdir, sessions, floor, args.repeats)
+        r = rows[sessions]
         print(f"{sessions:>8}  {r['plan']:7.2f}  {r['noop']:7.2f}  {r['noop_floor']:7.2f}  "
-              f"{r['noop'] / r['noop_floor']:11.2f}  {r['dvc_yaml_kb']:12.1f}")
+              f"{r['noop'] / r['noop_floor']:11.2f}  {r['dvc_yaml_kb']:12.1f}", flush=True)
     first, last = min(rows), max(rows)
     print(f"plan at {last} sessions / plan at {first}: {rows[last]['plan'] / rows[first]['plan']:.2f} (goal <= 3)")
     print(f"no-op / floor, worst: {max(r['noop'] / r['noop_floor'] for r in rows.values()):.2f} (goal <= 1.5)")
@@ -185,7 +187,9 @@ def main() -> None:
               f"({r['jobs_serial'] / r['snakemake_build']:.2f}x snakemake's wall, the least a serial run needs)")
         print(f"  artifacts byte-identical: {r['identical']}" + (f" (differ: {r['differ']})" if r["differ"] else ""))
         print(f"  after dvc repro: snakemake -n clean {r['clean_after_repro'][0]}, "
-              f"dvc status clean {r['clean_after_repro'][1]}")
+              f"dvc status clean {r['clean_after_repro'][1]}", flush=True)
+    status_root = stand_ins.get(args.status_sessions) or stand_in(workdir, args.status_sessions, floor, 1)[0]
+    status = bookkeeping(status_root, args.repeats)
     print(f"at {args.status_sessions} sessions: visrssi lineage {status['lineage']:.2f} s, "
           f"dvc status {status['status']:.2f} s")
     print(f"projects kept under {workdir}")
