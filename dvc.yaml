@@ -10,9 +10,9 @@ stages:
     - '50'
     - '75'
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
-        results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps a5d888f69883'
+      cmd: 'visrssi run-job ablation -- results/ablation/train_${item}/model.pt results/ablation/train_${item}/metrics.json
+        results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps f2f82196e9a1'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -29,9 +29,9 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/normalize.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
@@ -97,15 +97,12 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules align -- results/sfm/${item}/aligned
-        results/align/${item}.json  # deps e628e4ac2ca6'
+      cmd: 'visrssi run-job align -- results/sfm/${item}/aligned results/align/${item}.json  # deps 17cc4126218b'
       deps:
       - data/raw/reference/locations.txt
       - results/sfm/${item}/keyframes.parquet
       - results/sfm/${item}/sparse
       - workflow/scripts/sfm_align.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -118,8 +115,7 @@ stages:
       - src/visrssi/sfm/settings.py
       - src/visrssi/sfm/track.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -137,8 +133,8 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules audit -- results/sfm/${item}/audit.json
-        results/sfm/${item}/audit.parquet  # deps 820501834fc1'
+      cmd: 'visrssi run-job audit -- results/sfm/${item}/audit.json results/sfm/${item}/audit.parquet  #
+        deps 7d24a9d707cd'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
@@ -146,6 +142,7 @@ stages:
       - workflow/scripts/sfm_audit.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/poses.py
+      - src/visrssi/contract/sessions.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -156,6 +153,7 @@ stages:
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - poses.max_gap_s
@@ -165,8 +163,8 @@ stages:
       - results/sfm/${item}/audit.parquet:
           persist: true
   coverage:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules coverage -- results/dataset/coverage.csv
-      results/report/coverage.png  # deps e700e186f3dd'
+    cmd: 'visrssi run-job coverage -- results/dataset/coverage.csv results/report/coverage.png  # deps
+      a1b1dc3882cd'
     deps:
     - data/raw/site.json
     - results/dataset/split/test.parquet
@@ -185,19 +183,20 @@ stages:
     - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/coverage.py
     - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
+    - src/visrssi/survey/settings.py
     outs:
     - results/dataset/coverage.csv:
         persist: true
     - results/report/coverage.png:
         persist: true
   dataset_card:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_card -- results/dataset/README.md  #
-      deps 3fb60f882dde'
+    cmd: 'visrssi run-job dataset_card -- results/dataset/README.md  # deps 0b0eec6d4e70'
     deps:
     - results/dataset/coverage.csv
     - results/dataset/data/test.parquet
@@ -226,6 +225,7 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     params:
     - config.yaml:
@@ -237,8 +237,8 @@ stages:
     - results/dataset/README.md:
         persist: true
   dataset_plots:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules dataset_plots -- results/dataset/split_histograms.png
-      results/dataset/rssi_maps.png  # deps eff99bf7fa01'
+    cmd: 'visrssi run-job dataset_plots -- results/dataset/split_histograms.png results/dataset/rssi_maps.png  #
+      deps ff7368e17ff3'
     deps:
     - data/raw/site.json
     - results/dataset/split.json
@@ -249,19 +249,23 @@ stages:
     - src/visrssi/contract/__init__.py
     - src/visrssi/contract/site.py
     - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/settings.py
     outs:
     - results/dataset/split_histograms.png:
         persist: true
     - results/dataset/rssi_maps.png:
         persist: true
   drift:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules drift -- results/survey/drift_sessions.csv
-      results/survey/drift.json results/report/drift.png  # deps cc352e28322c'
+    cmd: 'visrssi run-job drift -- results/survey/drift_sessions.csv results/survey/drift.json results/report/drift.png  #
+      deps 1f8792682cd4'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -280,6 +284,7 @@ stages:
     - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     - src/visrssi/survey/__init__.py
     - src/visrssi/survey/drift.py
@@ -293,10 +298,10 @@ stages:
     - results/report/drift.png:
         persist: true
   export:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules export -- results/dataset/data/train.parquet
-      results/dataset/data/val.parquet results/dataset/data/test.parquet results/dataset/csv/train.csv
-      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/site/site.json results/dataset/site/reference_locations.txt
-      results/dataset/stats.json  # deps 9fc180bb7435'
+    cmd: 'visrssi run-job export -- results/dataset/data/train.parquet results/dataset/data/val.parquet
+      results/dataset/data/test.parquet results/dataset/csv/train.csv results/dataset/csv/val.csv results/dataset/csv/test.csv
+      results/dataset/site/site.json results/dataset/site/reference_locations.txt results/dataset/stats.json  #
+      deps b9eebf73a163'
     deps:
     - data/raw/reference/locations.txt
     - data/raw/site.json
@@ -320,6 +325,7 @@ stages:
     - src/visrssi/dataset/export.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/publish.py
+    - src/visrssi/dataset/settings.py
     params:
     - config.yaml:
       - window.seconds
@@ -347,8 +353,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules features -- results/sfm/${item}/features.db  #
-        deps 4c31ff389adf'
+      cmd: 'visrssi run-job features -- results/sfm/${item}/features.db  # deps 620d2ee83628'
       deps:
       - data/raw/reference/images
       - data/raw/sessions/${item}/images
@@ -356,7 +361,6 @@ stages:
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_features.py
       - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/contract/site.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
@@ -370,8 +374,7 @@ stages:
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/settings.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - keyframes.others
@@ -385,8 +388,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules filter -- results/filtered/${item}.parquet  #
-        deps 074fcdd7704f'
+      cmd: 'visrssi run-job filter -- results/filtered/${item}.parquet  # deps b00f08bd2c84'
       deps:
       - results/readings/${item}.parquet
       - workflow/scripts/dataset_filter.py
@@ -398,6 +400,7 @@ stages:
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
+      - src/visrssi/dataset/settings.py
       params:
       - config.yaml:
         - filter.method
@@ -410,8 +413,8 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules interpolate -- results/filled/${item}.parquet
-        results/interpolate/${item}.json  # deps b0d3ce4f4355'
+      cmd: 'visrssi run-job interpolate -- results/filled/${item}.parquet results/interpolate/${item}.json  #
+        deps 8405098c4f20'
       deps:
       - results/windows/${item}.parquet
       - workflow/scripts/dataset_interpolate.py
@@ -424,6 +427,7 @@ stages:
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/interpolate.py
       - src/visrssi/dataset/io.py
+      - src/visrssi/dataset/settings.py
       params:
       - config.yaml:
         - interpolate.max_gap_s
@@ -437,15 +441,13 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules keyframes -- results/sfm/${item}/keyframes.parquet  #
-        deps 1781181b5641'
+      cmd: 'visrssi run-job keyframes -- results/sfm/${item}/keyframes.parquet  # deps 6365fe6a4096'
       deps:
       - data/raw/sessions/${item}/images
       - data/raw/site.json
       - results/images/${item}.parquet
       - workflow/scripts/sfm_keyframes.py
       - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/contract/site.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
@@ -457,8 +459,7 @@ stages:
       - src/visrssi/sfm/keyframes.py
       - src/visrssi/sfm/settings.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - keyframes.interval_s
@@ -471,16 +472,13 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules map -- results/sfm/${item}/sparse
-        results/sfm/${item}/map.json  # deps 987d3b1f7275'
+      cmd: 'visrssi run-job map -- results/sfm/${item}/sparse results/sfm/${item}/map.json  # deps c32f6fcf8cdc'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
       - results/sfm/${item}/database.db
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_map.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -494,8 +492,7 @@ stages:
       - src/visrssi/sfm/settings.py
       - src/visrssi/sfm/track.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -520,14 +517,12 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules match -- results/sfm/${item}/database.db
-        results/sfm/${item}/pairs.txt  # deps 0edad152a847'
+      cmd: 'visrssi run-job match -- results/sfm/${item}/database.db results/sfm/${item}/pairs.txt  #
+        deps 898786a0964c'
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_match.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -540,8 +535,7 @@ stages:
       - src/visrssi/sfm/retrieval.py
       - src/visrssi/sfm/settings.py
       - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - keyframes.others
@@ -556,19 +550,23 @@ stages:
       - results/sfm/${item}/pairs.txt:
           persist: true
   normalize:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules normalize -- results/dataset/train.parquet
-      results/dataset/val.parquet results/dataset/test.parquet results/dataset/norm.json  # deps 9acc3af64ddf'
+    cmd: 'visrssi run-job normalize -- results/dataset/train.parquet results/dataset/val.parquet results/dataset/test.parquet
+      results/dataset/norm.json  # deps 79da8f448be5'
     deps:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
     - workflow/scripts/dataset_normalize.py
     - src/visrssi/core/__init__.py
+    - src/visrssi/core/config.py
     - src/visrssi/core/logs.py
+    - src/visrssi/core/paths.py
+    - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     outs:
     - results/dataset/train.parquet:
         persist: true
@@ -583,9 +581,8 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules parse -- results/readings/${item}.parquet
-        results/quarantine/${item}.parquet results/images/${item}.parquet results/parse/${item}.json  #
-        deps d84a5a14819b'
+      cmd: 'visrssi run-job parse -- results/readings/${item}.parquet results/quarantine/${item}.parquet
+        results/images/${item}.parquet results/parse/${item}.json  # deps 1ba2a0d63ab7'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
@@ -602,6 +599,7 @@ stages:
       - src/visrssi/parse/checks.py
       - src/visrssi/parse/decode.py
       - src/visrssi/parse/reasons.py
+      - src/visrssi/parse/settings.py
       - src/visrssi/parse/step.py
       - src/visrssi/parse/writer.py
       params:
@@ -623,8 +621,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules poses -- results/poses/${item}.parquet  #
-        deps 1c43b2fac4f5'
+      cmd: 'visrssi run-job poses -- results/poses/${item}.parquet  # deps bf561d3fb39c'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
@@ -632,6 +629,7 @@ stages:
       - workflow/scripts/sfm_poses.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/poses.py
+      - src/visrssi/contract/sessions.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
       - src/visrssi/core/logs.py
@@ -646,6 +644,7 @@ stages:
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - align.max_error_m
@@ -656,8 +655,8 @@ stages:
       - results/poses/${item}.parquet:
           persist: true
   report_ablation:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_ablation -- results/report/ablation.csv
-      results/report/ablation.md results/report/ablation.png  # deps 018afe9d7814'
+    cmd: 'visrssi run-job report_ablation -- results/report/ablation.csv results/report/ablation.md results/report/ablation.png  #
+      deps 0e72cbbf8b68'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
@@ -675,6 +674,7 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/models/evaluate.py
@@ -696,6 +696,7 @@ stages:
     - src/visrssi/report/__init__.py
     - src/visrssi/report/ablation.py
     - src/visrssi/report/plots.py
+    - src/visrssi/report/settings.py
     - src/visrssi/report/tables.py
     outs:
     - results/report/ablation.csv:
@@ -709,14 +710,14 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_audit -- results/report/audit/${item}.png  #
-        deps ca83808324ec'
+      cmd: 'visrssi run-job report_audit -- results/report/audit/${item}.png  # deps 193fd3f39199'
       deps:
       - results/sfm/${item}/audit.json
       - results/sfm/${item}/audit.parquet
       - workflow/scripts/report_audit.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/poses.py
+      - src/visrssi/contract/sessions.py
       - src/visrssi/contract/site.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
@@ -727,6 +728,7 @@ stages:
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/plots.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/report/__init__.py
@@ -742,12 +744,13 @@ stages:
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       outs:
       - results/report/audit/${item}.png:
           persist: true
   report_filters:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_filters -- results/report/filters.csv
-      results/report/filters.md results/report/filters.png  # deps 8c16eeaae95a'
+    cmd: 'visrssi run-job report_filters -- results/report/filters.csv results/report/filters.md results/report/filters.png  #
+      deps 2c29b9c28828'
     deps:
     - data/raw/site.json
     - data/raw/truth/rssi/s01.parquet
@@ -763,28 +766,12 @@ stages:
     - src/visrssi/core/paths.py
     - src/visrssi/core/settings.py
     - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/filters.py
     - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
-    - src/visrssi/models/evaluate.py
-    - src/visrssi/models/families.py
-    - src/visrssi/models/fitting.py
-    - src/visrssi/models/fused_lstm.py
-    - src/visrssi/models/geometric.py
-    - src/visrssi/models/knn.py
-    - src/visrssi/models/neighbours.py
-    - src/visrssi/models/nets.py
-    - src/visrssi/models/neural.py
-    - src/visrssi/models/regressors.py
-    - src/visrssi/models/search.py
-    - src/visrssi/models/seeds.py
-    - src/visrssi/models/sequences.py
     - src/visrssi/models/settings.py
-    - src/visrssi/models/train.py
-    - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
     - src/visrssi/report/filters.py
     - src/visrssi/report/plots.py
@@ -806,8 +793,8 @@ stages:
     - results/report/filters.png:
         persist: true
   report_models:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps 640307f29935'
+    cmd: 'visrssi run-job report_models -- results/report/models.csv results/report/models.md results/report/rec_curves.png  #
+      deps 1cbd5a68ca56'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
@@ -845,6 +832,7 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/models/evaluate.py
@@ -866,6 +854,7 @@ stages:
     - src/visrssi/report/__init__.py
     - src/visrssi/report/comparison.py
     - src/visrssi/report/plots.py
+    - src/visrssi/report/settings.py
     - src/visrssi/report/tables.py
     params:
     - config.yaml:
@@ -878,8 +867,7 @@ stages:
     - results/report/rec_curves.png:
         persist: true
   report_training_size:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_training_size -- results/report/training_size.rst  #
-      deps 86b81fbc9361'
+    cmd: 'visrssi run-job report_training_size -- results/report/training_size.rst  # deps ac315048fa2f'
     deps:
     - results/report/ablation.csv
     - results/report/models.csv
@@ -895,6 +883,7 @@ stages:
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/normalize.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
     - src/visrssi/models/evaluate.py
@@ -914,7 +903,7 @@ stages:
     - src/visrssi/models/train.py
     - src/visrssi/models/trilateration.py
     - src/visrssi/report/__init__.py
-    - src/visrssi/report/tables.py
+    - src/visrssi/report/settings.py
     - src/visrssi/report/training_size.py
     outs:
     - results/report/training_size.rst:
@@ -924,8 +913,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_trajectory -- results/report/trajectories/${item}.png  #
-        deps 4ecf9cac9ece'
+      cmd: 'visrssi run-job report_trajectory -- results/report/trajectories/${item}.png  # deps 475737cc2fc2'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
@@ -934,6 +922,7 @@ stages:
       - workflow/scripts/report_trajectory.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/poses.py
+      - src/visrssi/contract/sessions.py
       - src/visrssi/contract/site.py
       - src/visrssi/core/__init__.py
       - src/visrssi/core/config.py
@@ -944,6 +933,7 @@ stages:
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/plots.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/report/__init__.py
@@ -958,6 +948,7 @@ stages:
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
+      - src/visrssi/trajectory/settings.py
       params:
       - config.yaml:
         - poses.max_gap_s
@@ -965,9 +956,8 @@ stages:
       - results/report/trajectories/${item}.png:
           persist: true
   split:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules split -- results/dataset/split/train.parquet
-      results/dataset/split/val.parquet results/dataset/split/test.parquet results/dataset/split.json  #
-      deps f10584e77367'
+    cmd: 'visrssi run-job split -- results/dataset/split/train.parquet results/dataset/split/val.parquet
+      results/dataset/split/test.parquet results/dataset/split.json  # deps 221093002f73'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -980,6 +970,7 @@ stages:
     - src/visrssi/dataset/__init__.py
     - src/visrssi/dataset/contract.py
     - src/visrssi/dataset/io.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     params:
     - config.yaml:
@@ -997,9 +988,8 @@ stages:
     - results/dataset/split.json:
         persist: true
   survey:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules survey -- results/survey/cell_errors.csv
-      results/survey/waypoints.csv results/report/cell_errors.png results/report/waypoints.png  # deps
-      55245d15c8fa'
+    cmd: 'visrssi run-job survey -- results/survey/cell_errors.csv results/survey/waypoints.csv results/report/cell_errors.png
+      results/report/waypoints.png  # deps fff1ad32eeb3'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
@@ -1029,6 +1019,7 @@ stages:
     - src/visrssi/dataset/drift.py
     - src/visrssi/dataset/io.py
     - src/visrssi/dataset/plots.py
+    - src/visrssi/dataset/settings.py
     - src/visrssi/dataset/split.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
@@ -1036,6 +1027,7 @@ stages:
     - src/visrssi/survey/coverage.py
     - src/visrssi/survey/grid.py
     - src/visrssi/survey/plots.py
+    - src/visrssi/survey/settings.py
     - src/visrssi/survey/waypoints.py
     outs:
     - results/survey/cell_errors.csv:
@@ -1061,9 +1053,9 @@ stages:
     - rnn
     - transformer
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
-        results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps a5d888f69883'
+      cmd: 'visrssi run-job train -- results/models/${item}/model.pt results/models/${item}/metrics.json
+        results/models/${item}/timing.json results/models/${item}/predictions.parquet results/models/${item}/rec.csv
+        results/models/${item}/settings.json  # deps f2f82196e9a1'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -1080,9 +1072,9 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/filters.py
       - src/visrssi/dataset/io.py
       - src/visrssi/dataset/normalize.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
       - src/visrssi/models/evaluate.py
@@ -1145,9 +1137,9 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_session -- data/raw/sessions/${item}/session.json
-        data/raw/sessions/${item}/payloads.jsonl data/raw/sessions/${item}/images data/raw/truth/${item}.parquet
-        data/raw/truth/rssi/${item}.parquet data/raw/truth/changes/${item}.json  # deps b27a9db56e7a'
+      cmd: 'visrssi run-job twin_session -- data/raw/sessions/${item}/session.json data/raw/sessions/${item}/payloads.jsonl
+        data/raw/sessions/${item}/images data/raw/truth/${item}.parquet data/raw/truth/rssi/${item}.parquet
+        data/raw/truth/changes/${item}.json  # deps b27a9db56e7a'
       deps:
       - workflow/scripts/twin_session.py
       - src/visrssi/contract/__init__.py
@@ -1191,8 +1183,8 @@ stages:
       - data/raw/truth/changes/${item}.json:
           persist: true
   twin_site:
-    cmd: 'snakemake --cores all --no-hooks --force --allowed-rules twin_site -- data/raw/site.json data/raw/reference/images
-      data/raw/reference/locations.txt  # deps d97f6f6c47f0'
+    cmd: 'visrssi run-job twin_site -- data/raw/site.json data/raw/reference/images data/raw/reference/locations.txt  #
+      deps d97f6f6c47f0'
     deps:
     - workflow/scripts/twin_site.py
     - src/visrssi/contract/__init__.py
@@ -1231,8 +1223,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'snakemake --cores all --no-hooks --force --allowed-rules window -- results/windows/${item}.parquet  #
-        deps 395deacdce81'
+      cmd: 'visrssi run-job window -- results/windows/${item}.parquet  # deps 63de469df4fb'
       deps:
       - data/raw/site.json
       - results/filtered/${item}.parquet
@@ -1248,6 +1239,7 @@ stages:
       - src/visrssi/dataset/__init__.py
       - src/visrssi/dataset/contract.py
       - src/visrssi/dataset/io.py
+      - src/visrssi/dataset/settings.py
       - src/visrssi/dataset/window.py
       params:
       - config.yaml:

@@ -38,6 +38,13 @@ _IMPORT = re.compile(r"^[ \t]*import[ \t]+([^\n]*)", re.M)
 
 
 @cache
+def _package_files(package_dir: Path) -> frozenset[Path]:
+    """The package's modules, listed once: checking each imported name's candidates on disk was
+    about a thousand file checks per Snakemake start."""
+    return frozenset(package_dir.rglob("*.py"))
+
+
+@cache
 def _imports(module: Path, package_dir: Path) -> frozenset[Path]:
     """The package files `module` imports directly (read once per file, however many rules use it)."""
     text = module.read_text()
@@ -49,12 +56,13 @@ def _imports(module: Path, package_dir: Path) -> frozenset[Path]:
     for line in _IMPORT.findall(text):
         names += [n.split()[0] for n in line.split("#")[0].split(",") if n.split()]
     found = set()
+    files = _package_files(package_dir)
     for name in names:
         parts = name.split(".")
         if parts[0] != PACKAGE:
             continue
         base = package_dir.joinpath(*parts[1:])
-        found.update(c for c in (base.with_suffix(".py"), base / "__init__.py") if c.is_file())
+        found.update(c for c in (base.with_suffix(".py"), base / "__init__.py") if c in files)
     return frozenset(found)
 
 
@@ -67,13 +75,15 @@ def module_deps(script: Path, package_dir: Path) -> list[Path]:
             found.add(module)
             pending.append(module)
     # importing a module runs its package's __init__ too
-    inits = {p.parent / "__init__.py" for p in found if (p.parent / "__init__.py").is_file()}
+    files = _package_files(package_dir)
+    inits = {p.parent / "__init__.py" for p in found if p.parent / "__init__.py" in files}
     return sorted(found | inits)
 
 
 def _relative(path: Path, project: Path) -> str:
-    """`path` relative to the project when it lies inside, as dvc.yaml needs; absolute otherwise."""
-    path, project = path.resolve(), project.resolve()
+    """`path` relative to the project when it lies inside, as dvc.yaml needs; absolute otherwise.
+    Both are resolved already: resolving each of a workflow's few hundred code paths cost a quarter
+    of a second at every Snakemake start."""
     return os.path.relpath(path, project) if path.is_relative_to(project) else str(path)
 
 
@@ -83,8 +93,8 @@ def add_code_inputs(workflow) -> None:
     The package is looked up next to the Snakefile; the paths are relative to the working directory,
     as every other input is.
     """
-    package_dir = package_source(Path(workflow.basedir))
-    workdir = Path.cwd()
+    package_dir = package_source(Path(workflow.basedir)).resolve()
+    workdir = Path.cwd().resolve()
     for rule in workflow.rules:
         if rule.script is None:
             continue
