@@ -74,6 +74,7 @@ split:
 # Localisation models (docs/models.md lists every setting). Set `enabled: false` to skip one.
 models:
   knn: {window_s: 1}
+  centroid: {}   # the training labels' mean: the floor every model must beat (no settings)
   mlp: {window_s: 3, hidden: 128, fc_layers: 3}
   rnn: {window_s: 20, hidden: 64, fc_layers: 2}
   gru: {window_s: 15, hidden: 64, fc_layers: 2}

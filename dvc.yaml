@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules ablation -- results/ablation/train_${item}/model.pt
         results/ablation/train_${item}/metrics.json results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps a5d888f69883'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 8d2353fe6d87'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -34,6 +34,7 @@ stages:
       - src/visrssi/dataset/normalize.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
+      - src/visrssi/models/centroid.py
       - src/visrssi/models/evaluate.py
       - src/visrssi/models/families.py
       - src/visrssi/models/fitting.py
@@ -657,7 +658,7 @@ stages:
           persist: true
   report_ablation:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_ablation -- results/report/ablation.csv
-      results/report/ablation.md results/report/ablation.png  # deps 018afe9d7814'
+      results/report/ablation.md results/report/ablation.png  # deps 807d47af788d'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
@@ -677,6 +678,7 @@ stages:
     - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/centroid.py
     - src/visrssi/models/evaluate.py
     - src/visrssi/models/families.py
     - src/visrssi/models/fitting.py
@@ -747,7 +749,7 @@ stages:
           persist: true
   report_filters:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_filters -- results/report/filters.csv
-      results/report/filters.md results/report/filters.png  # deps 8c16eeaae95a'
+      results/report/filters.md results/report/filters.png  # deps f3b302102933'
     deps:
     - data/raw/site.json
     - data/raw/truth/rssi/s01.parquet
@@ -769,6 +771,7 @@ stages:
     - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/centroid.py
     - src/visrssi/models/evaluate.py
     - src/visrssi/models/families.py
     - src/visrssi/models/fitting.py
@@ -807,12 +810,14 @@ stages:
         persist: true
   report_models:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_models -- results/report/models.csv
-      results/report/models.md results/report/rec_curves.png  # deps 640307f29935'
+      results/report/models.md results/report/rec_curves.png  # deps 308889416ed1'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
     - results/models/bilstm/metrics.json
     - results/models/bilstm/rec.csv
+    - results/models/centroid/metrics.json
+    - results/models/centroid/rec.csv
     - results/models/gaussian_process/metrics.json
     - results/models/gaussian_process/rec.csv
     - results/models/geometric/metrics.json
@@ -847,6 +852,7 @@ stages:
     - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/centroid.py
     - src/visrssi/models/evaluate.py
     - src/visrssi/models/families.py
     - src/visrssi/models/fitting.py
@@ -879,8 +885,9 @@ stages:
         persist: true
   report_training_size:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules report_training_size -- results/report/training_size.rst  #
-      deps 86b81fbc9361'
+      deps 591b03f617a8'
     deps:
+    - results/dataset/split.json
     - results/report/ablation.csv
     - results/report/models.csv
     - workflow/scripts/report_training_size.py
@@ -897,6 +904,7 @@ stages:
     - src/visrssi/dataset/normalize.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/centroid.py
     - src/visrssi/models/evaluate.py
     - src/visrssi/models/families.py
     - src/visrssi/models/fitting.py
@@ -999,12 +1007,13 @@ stages:
   survey:
     cmd: 'snakemake --cores all --no-hooks --force --allowed-rules survey -- results/survey/cell_errors.csv
       results/survey/waypoints.csv results/report/cell_errors.png results/report/waypoints.png  # deps
-      55245d15c8fa'
+      a90736a542fd'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
     - results/models/bigru/predictions.parquet
     - results/models/bilstm/predictions.parquet
+    - results/models/centroid/predictions.parquet
     - results/models/gaussian_process/predictions.parquet
     - results/models/geometric/predictions.parquet
     - results/models/gru/predictions.parquet
@@ -1050,6 +1059,7 @@ stages:
     foreach:
     - bigru
     - bilstm
+    - centroid
     - gaussian_process
     - geometric
     - gru
@@ -1063,7 +1073,7 @@ stages:
     do:
       cmd: 'snakemake --cores all --no-hooks --force --allowed-rules train -- results/models/${item}/model.pt
         results/models/${item}/metrics.json results/models/${item}/timing.json results/models/${item}/predictions.parquet
-        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps a5d888f69883'
+        results/models/${item}/rec.csv results/models/${item}/settings.json  # deps 8d2353fe6d87'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -1085,6 +1095,7 @@ stages:
       - src/visrssi/dataset/normalize.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
+      - src/visrssi/models/centroid.py
       - src/visrssi/models/evaluate.py
       - src/visrssi/models/families.py
       - src/visrssi/models/fitting.py
@@ -1276,6 +1287,9 @@ plots:
     x: error_m
     y: fraction
 - results/models/bilstm/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/centroid/rec.csv:
     x: error_m
     y: fraction
 - results/models/gaussian_process/rec.csv:

@@ -232,6 +232,26 @@ def test_balanced_split_beats_the_sequential_one_on_a_drifting_walk():
     assert again == balanced  # deterministic from the seed
 
 
+def _stations(x_per_row):
+    """Filled windows of one session whose labels sit at the given x (y 1.5 m), one row per second."""
+    n = len(x_per_row)
+    values = {gw: [np.full(n, -70.0)] for gw in GATEWAYS}
+    return fill_session(windows_frame(values, x_per_row, np.full(n, 1.5)), defaults(InterpolateSettings)).table
+
+
+def test_a_split_whose_val_and_test_lie_where_train_has_no_data_says_so_in_valid_json():
+    # Train stands at x 0.5 m, val at 5.5 m, test at 9.5 m: three disjoint places.
+    table = _stations(np.repeat([0.5, 5.5, 9.5], [70, 15, 15]))
+    report = assign_splits(table, defaults(SplitSettings)).report
+    assert report["train_coverage"] == {"val": 0.0, "test": 0.0}
+    assert report["bhattacharyya"]["val-test"] == {"coefficient": 0.0, "distance": None}
+    json.dumps(report, allow_nan=False)  # no Infinity: every reader of JSON can read it
+    # A walk that keeps coming back puts val and test where train has been.
+    again = assign_splits(_stations(np.tile([0.5, 5.5, 9.5], 40)), defaults(SplitSettings)).report
+    assert again["train_coverage"] == {"val": 1.0, "test": 1.0}
+    assert again["bhattacharyya"]["val-test"]["distance"] == pytest.approx(0.0, abs=1e-6)
+
+
 # --- normalize and export -------------------------------------------------------------------
 
 def test_val_and_test_data_leave_norm_json_unchanged(tmp_path):

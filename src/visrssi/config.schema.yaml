@@ -454,6 +454,13 @@ properties:
           fc_hidden: {type: integer, minimum: 1, default: 64}
           lr: {type: number, exclusiveMinimum: 0, default: 5.0e-4}
           weight_decay: {type: number, minimum: 0, default: 0, description: "Adam L2 penalty"}
+      centroid:
+        description: The training labels' mean for every window; it learns nothing from the radio, so every model must beat it (the model table says which do on val).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, default: true}
       geometric:
         description: Log-distance ranging plus trilateration; needs gateway positions in site.json, no training.
         type: object

@@ -92,6 +92,7 @@ rule report_training_size:
     input:
         models=f"{REPORT}/models.csv",
         ablation=f"{REPORT}/ablation.csv",
+        split=f"{DATASET}/split.json",
     output:
         note=f"{REPORT}/training_size.rst",
     params:

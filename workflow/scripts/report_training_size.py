@@ -4,4 +4,5 @@ from visrssi.report.tables import AblationSettings
 
 with to_log_file(snakemake.log[0]):
     training_size.main(models_csv=snakemake.input.models, ablation_csv=snakemake.input.ablation,
+                       split_json=snakemake.input.split,
                        settings=AblationSettings.from_selected(snakemake.params.settings), out=snakemake.output.note)

@@ -9,8 +9,9 @@ import pandas as pd
 
 
 def write_json(data: dict, path: Path | str) -> None:
+    """`data` as indented JSON; a NaN or infinity fails here (JSON has neither) rather than in a reader."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(data, indent=2) + "\n")
+    Path(path).write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
 def read_json(path: Path | str) -> dict:

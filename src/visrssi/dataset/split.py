@@ -245,6 +245,14 @@ def assign_splits(table: pd.DataFrame, settings: SplitSettings) -> SplitResult:
     return SplitResult(tables=tables, report=report)
 
 
+def train_coverage(hist: np.ndarray) -> dict[str, float]:
+    """Per held-out split, the share of its rows in `bin_m` cells where train has rows: a model can
+    only interpolate there, so a low share means val or test lie where train has no data."""
+    visited = hist[0] > 0
+    return {name: round(float(hist[k][visited].sum() / max(hist[k].sum(), 1)), 6)
+            for k, name in enumerate(SPLITS) if k > 0}
+
+
 def _report(ordered: pd.DataFrame, split: np.ndarray, block: np.ndarray, hist: np.ndarray,
             settings: SplitSettings) -> dict:
     rows = np.bincount(split, minlength=len(SPLITS))
@@ -253,7 +261,8 @@ def _report(ordered: pd.DataFrame, split: np.ndarray, block: np.ndarray, hist: n
         coefficient = float(bhattacharyya(hist[i], hist[j]))
         pairs[f"{SPLITS[i]}-{SPLITS[j]}"] = {
             "coefficient": round(coefficient, 6),
-            "distance": round(float(-np.log(coefficient)) if coefficient > 0 else float("inf"), 6),
+            # -ln(0) is infinite, which JSON cannot hold: disjoint histograms have no distance (null).
+            "distance": round(float(-np.log(coefficient)), 6) if coefficient > 0 else None,
         }
     # Runs of consecutive time that went to the same split, as [session, first t, last t].
     by_time = ordered.assign(split=split, block=block).sort_values(["block", "t"], kind="stable")
@@ -275,6 +284,7 @@ def _report(ordered: pd.DataFrame, split: np.ndarray, block: np.ndarray, hist: n
         "blocks": {name: int(len(np.unique(block[split == k]))) for k, name in enumerate(SPLITS)},
         "segments": {name: int(ordered["segment"][split == k].nunique()) for k, name in enumerate(SPLITS)},
         "bhattacharyya": pairs,
+        "train_coverage": train_coverage(hist),
         "time_ranges": ranges,
     }
 
@@ -282,8 +292,9 @@ def _report(ordered: pd.DataFrame, split: np.ndarray, block: np.ndarray, hist: n
 def main(filled: list[str], outputs: Mapping[str, str], report: str, settings: SplitSettings) -> None:
     table = pd.concat([pd.read_parquet(path) for path in filled], ignore_index=True)
     result = assign_splits(table, settings)
-    log.info("split %s: achieved %s, Bhattacharyya %s", settings.method, result.report["achieved"],
-             {pair: v["coefficient"] for pair, v in result.report["bhattacharyya"].items()})
+    log.info("split %s: achieved %s, Bhattacharyya %s, rows in cells train visits %s", settings.method,
+             result.report["achieved"], {pair: v["coefficient"] for pair, v in result.report["bhattacharyya"].items()},
+             result.report["train_coverage"])
     for name in SPLITS:
         write_table(result.tables[name], outputs[name])
     write_json(result.report, report)

@@ -9,6 +9,7 @@ MODEL_FILES = {"model": "model.pt", "metrics": "metrics.json", "timing": "timing
 # Table order; the error is the original work's test mean (Puglisi et al. 2022, Table 4.2).
 MODELS = {
     "knn": ("KNN", 1.99),
+    "centroid": ("Centroid (training mean)", None),
     "mlp": ("MLP", 1.80),
     "rnn": ("RNN", 1.32),
     "gru": ("GRU", 1.28),

@@ -24,13 +24,13 @@ import numpy as np
 
 from visrssi.models.fitting import Fitted, Splits
 from visrssi.models.sequences import Windows
-from visrssi.models.settings import (GaussianProcessSettings, GeometricSettings, KNNSettings, MLPSettings,
-                                     ModelSettings, PerGatewayLSTMSettings, RandomForestSettings,
+from visrssi.models.settings import (CentroidSettings, GaussianProcessSettings, GeometricSettings, KNNSettings,
+                                     MLPSettings, ModelSettings, PerGatewayLSTMSettings, RandomForestSettings,
                                      RecurrentSettings, TrainSettings, TransformerSettings, model_section)
 
 # The kinds: "neural", trained by gradient descent on the windows (train.*, the search, ONNX export);
 # "fingerprint", fitted in closed form on the flattened windows; "geometric", ranged from the gateways'
-# positions, with nothing trained.
+# positions, with nothing trained; "baseline", the training labels' mean, which every model must beat.
 
 
 def _knn() -> ModuleType:
@@ -49,6 +49,12 @@ def _geometric() -> ModuleType:
     from visrssi.models import geometric
 
     return geometric
+
+
+def _centroid() -> ModuleType:
+    from visrssi.models import centroid
+
+    return centroid
 
 
 def _networks() -> ModuleType:
@@ -76,6 +82,7 @@ class Family:
 
 FAMILIES: dict[str, Family] = {
     "knn": Family(KNNSettings, "fingerprint", _knn),
+    "centroid": Family(CentroidSettings, "baseline", _centroid),
     "mlp": Family(MLPSettings, "neural", _networks),
     **dict.fromkeys(("rnn", "gru", "lstm", "bigru", "bilstm"), Family(RecurrentSettings, "neural", _networks)),
     "per_gateway_lstm": Family(PerGatewayLSTMSettings, "neural", _networks),

@@ -17,7 +17,7 @@ from typing import Any
 
 from visrssi.dataset.filters import FilterSettings
 from visrssi.models.families import FAMILIES
-from visrssi.models.settings import GeometricSettings, ModelSettings, model_section
+from visrssi.models.settings import ModelSettings, model_section
 
 # The config sections whose values shape a model's input rows; `filter` too where the pipeline has it.
 INPUT_SETTINGS = ("parse", "window", "interpolate")
@@ -60,7 +60,7 @@ def model_settings(name: str, model: ModelSettings, inputs: Mapping[str, Any], s
 
 
 def write(settings: dict, path: Path | str) -> None:
-    Path(path).write_text(json.dumps(settings, indent=2, sort_keys=True) + "\n")
+    Path(path).write_text(json.dumps(settings, indent=2, sort_keys=True, allow_nan=False) + "\n")
 
 
 @dataclass(frozen=True)
@@ -77,8 +77,8 @@ class Recorded:
 
     @property
     def window_s(self) -> float:
-        """The model's own window (sequence length, seconds); one step for the geometric baseline."""
-        return self.step_s if isinstance(self.model_settings, GeometricSettings) else self.model_settings.window_s
+        """The model's own window (sequence length, seconds); one step for the baselines, which have none."""
+        return getattr(self.model_settings, "window_s", self.step_s)
 
 
 def read_model_settings(name: str, recorded: Mapping[str, Any], path: Path | str) -> ModelSettings:

@@ -37,7 +37,9 @@ class ModelJob:
     @classmethod
     def rule_keys(cls, config: Mapping[str, Any], wildcards: Mapping[str, str] | None = None) -> list[str]:
         name = cls._name(config, wildcards)
-        keys = [*family(name).settings.config_keys(model_section(name)), *TrainSettings.config_keys(),
+        # `enabled` is read by no settings class, but the job exists by it (and the centroid has no other key).
+        keys = [f"{model_section(name)}.enabled", *family(name).settings.config_keys(model_section(name)),
+                *TrainSettings.config_keys(),
                 *TrackSettings.config_keys(), *EvaluateSettings.config_keys(), *input_keys(config)]
         return list(dict.fromkeys(keys + ([] if (wildcards or {}).get("model") else [ABLATION_MODEL])))
 

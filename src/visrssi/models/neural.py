@@ -72,6 +72,7 @@ def fit(name: str, splits: Splits, settings: NetSettings, training: TrainSetting
               "seconds_per_epoch": round(result.seconds / max(result.epochs, 1), 4)}
     if len(trainings) > 1:
         details["seed_epochs"] = [t[1].epochs for t in trainings]
+        details["seed_best_epochs"] = [t[1].best_epoch for t in trainings]
         details["seed_stopped_by"] = [t[1].stopped_by for t in trainings]
     if selection is not None:
         details["search"] = selection.summary()

@@ -74,8 +74,8 @@ def main(job: ModelJob, dataset: Mapping[str, Path | str], outputs: Mapping[str,
     torch.save({"model": name, "settings": dataclasses.asdict(fitted.settings),
                 "gateways": gateway_columns(splits.train), "train_percent": train_percent, "tracker": tracker,
                 **fitted.checkpoint}, outputs["model"])
-    Path(outputs["metrics"]).write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
-    Path(outputs["timing"]).write_text(json.dumps(timing, indent=2, sort_keys=True) + "\n")
+    Path(outputs["metrics"]).write_text(json.dumps(metrics, indent=2, sort_keys=True, allow_nan=False) + "\n")
+    Path(outputs["timing"]).write_text(json.dumps(timing, indent=2, sort_keys=True, allow_nan=False) + "\n")
     predictions_table(fitted.test.keys, fitted.test.labels, fitted.predicted).to_parquet(
         outputs["predictions"], index=False)
     rec_curve(errors, job.evaluation.rec_step_m).to_csv(outputs["rec"], index=False)

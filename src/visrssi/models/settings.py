@@ -78,6 +78,11 @@ class GeometricSettings(StepSettings):
 
 
 @dataclass(frozen=True)
+class CentroidSettings(StepSettings):
+    """The training labels' mean for every window: nothing to set, one step per sample."""
+
+
+@dataclass(frozen=True)
 class GaussianProcessSettings(StepSettings):
     window_s: float
     length_scale: float
@@ -92,7 +97,7 @@ class RandomForestSettings(StepSettings):
     max_features: float
 
 
-ModelSettings = (KNNSettings | NetSettings | GeometricSettings | GaussianProcessSettings
+ModelSettings = (KNNSettings | NetSettings | GeometricSettings | CentroidSettings | GaussianProcessSettings
                  | RandomForestSettings)
 
 def model_section(name: str) -> str:

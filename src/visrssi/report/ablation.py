@@ -17,7 +17,7 @@ def main(metrics: Sequence[Path | str], csv: Path | str, md: Path | str, plot: P
     table = ablation_table(read_metrics(metrics))
     table.to_csv(csv, index=False)
     Path(md).write_text(markdown(table, ABLATION_COLUMNS, f"{display_name(settings.model)}: test error by "
-                                                          "training-set size"))
+                                                          f"training-set size, over {int(table['seeds'].max())} seeds"))
     print(table.to_string(index=False))
     ablation_figure(table=table, model=settings.model, out=plot)
     return table

@@ -44,9 +44,11 @@ def rec_figure(rec_paths: dict[str, Path | str], out: Path | str) -> None:
 
 
 def ablation_figure(table: pd.DataFrame, model: str, out: Path | str) -> None:
+    """The test mean error over seeds at each share, its error bars the spread over seeds."""
     figure, axes = plt.subplots(figsize=(5, 3.5))
-    axes.errorbar(table["train_percent"], table["mean_m"], yerr=table["std_m"], marker="o", capsize=3)
-    axes.set(xlabel="share of the training data (%)", ylabel="test error (m), mean ± std",
+    axes.errorbar(table["train_percent"], table["seed_mean_m"], yerr=table["seed_spread_m"], marker="o", capsize=3)
+    seeds = int(table["seeds"].max())
+    axes.set(xlabel="share of the training data (%)", ylabel=f"test mean error (m) over {seeds} seeds ± spread",
              title=f"{display_name(model)}: training-size ablation")
     axes.grid(alpha=0.3)
     figure.tight_layout()

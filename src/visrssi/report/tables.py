@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+import numpy as np
 import pandas as pd
 
 from visrssi.core.settings import StepSettings, config_key, lookup
@@ -42,38 +43,49 @@ def _error_columns(test: Mapping[str, Any]) -> dict:
             "p90_m": test["p90_m"]}
 
 
+def _over_seeds(m: Mapping[str, Any], split: str) -> tuple[float, float]:
+    """The mean and spread over seeds of a split's mean error (one seed: its own mean, spread 0)."""
+    seeded = m.get("seeds", {}).get(split)
+    if seeded:
+        return seeded["mean_m"], seeded["spread_m"]
+    return (m["test"]["mean_m"] if split == "test" else m["val_mean_m"]), 0.0
+
+
+def best_epochs(m: Mapping[str, Any]) -> str | None:
+    """Each seed's best val epoch, "3, 5, 4" (None for a model trained without epochs)."""
+    epochs = m.get("seed_best_epochs", [m["best_epoch"]] if "best_epoch" in m else None)
+    return ", ".join(str(e) for e in epochs) if epochs else None
+
+
 def _seed_columns(m: Mapping[str, Any]) -> dict:
-    """The mean and spread of the test mean over seeds (one seed: its own mean, spread 0), the
-    seeds' ensemble and the map-aware tracked mean over seeds."""
-    over_seeds = m.get("seeds", {}).get("test", {"mean_m": m["test"]["mean_m"], "spread_m": 0.0})
-    return {"seed_mean_m": over_seeds["mean_m"], "seed_spread_m": over_seeds["spread_m"],
-            "seeds": len(m.get("seeds", {}).get("seeds", [None])),
+    """The val and test means and the test spread over seeds, the seeds' count, best epochs and
+    ensemble, and the map-aware tracked mean over seeds."""
+    (test_mean, test_spread), (val_mean, _) = _over_seeds(m, "test"), _over_seeds(m, "val")
+    return {"seed_mean_m": test_mean, "seed_spread_m": test_spread, "val_seed_mean_m": val_mean,
+            "seeds": len(m.get("seeds", {}).get("seeds", [None])), "best_epochs": best_epochs(m),
             "ensemble_mean_m": m.get("ensemble", {}).get("test", {}).get("mean_m"),
             "tracked_mean_m": m.get("tracked", {}).get("test", {}).get("mean_m")}
 
 
 def model_table(metrics: list[dict], models: Mapping[str, ModelSettings]) -> pd.DataFrame:
     """One row per model: its window, the first seed's test error statistics, the mean and spread
-    over seeds, the ensemble and tracked errors, the ratio to KNN (of the seed means) and the
+    over seeds, the ensemble and tracked errors, the ratio to KNN (of the seed means), whether it
+    beats the centroid (the training mean) on val (means over seeds), its best epochs and the
     original error."""
-    knn = next((m["test"]["mean_m"] for m in metrics if m["model"] == "knn"), None)
+    knn = next((_over_seeds(m, "test")[0] for m in metrics if m["model"] == "knn"), None)
+    centroid = next((_over_seeds(m, "val")[0] for m in metrics if m["model"] == "centroid"), None)
     rows = []
     for m in metrics:
         name = m["model"]
         seeded = _seed_columns(m)
+        beats = None if centroid is None or name == "centroid" else bool(seeded["val_seed_mean_m"] < centroid)
         rows.append({"model": display_name(name), "key": name,
-                     "window_s": getattr(models[name], "window_s", None),  # the geometric baseline has none
+                     "window_s": getattr(models[name], "window_s", None),  # the baselines have none
                      **_error_columns(m["test"]), **seeded,
                      "vs_knn": round(seeded["seed_mean_m"] / knn, 3) if knn else None,
+                     "beats_centroid_val": beats,
                      "original_mean_m": original_error_m(name), "samples": m["test"]["samples"]})
     return pd.DataFrame(rows)
-
-
-def _over_seeds(m: Mapping[str, Any], split: str) -> tuple[float, float]:
-    seeded = m.get("seeds", {}).get(split)
-    if seeded:
-        return seeded["mean_m"], seeded["spread_m"]
-    return (m["test"]["mean_m"] if split == "test" else m["val_mean_m"]), 0.0
 
 
 def method_comparison(metrics: list[dict]) -> str:
@@ -96,15 +108,18 @@ def method_comparison(metrics: list[dict]) -> str:
 
 
 def ablation_table(metrics: list[dict]) -> pd.DataFrame:
-    """One row per share of the training data, smallest first."""
+    """One row per share of the training data, smallest first: the test mean and spread over seeds,
+    the seeds' best epochs, and the first seed's error statistics."""
     rows = [{"train_percent": m["train_percent"], "train_samples": m.get("train_samples"),
-             **_error_columns(m["test"])} for m in metrics]
+             **_seed_columns(m), **_error_columns(m["test"])} for m in metrics]
     return pd.DataFrame(rows).sort_values("train_percent", kind="stable").reset_index(drop=True)
 
 
 def _cell(value, style: str) -> str:
     if value is None or pd.isna(value):
         return "–"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "**no**"
     return style.format(value) if style else str(value)
 
 
@@ -129,10 +144,14 @@ def markdown(table: pd.DataFrame, columns: Mapping[str, tuple[str, str]], title:
 METRES = "{:.2f}"
 MODEL_COLUMNS = {"model": ("Model", ""), "window_s": ("Window (s)", "{:g}"),
                  "seed_mean_m": ("Mean over seeds ± spread (m) (seeds)", ""),
+                 "val_seed_mean_m": ("Val mean over seeds (m)", METRES),
+                 "beats_centroid_val": ("Beats centroid on val", ""), "best_epochs": ("Best epoch per seed", ""),
                  "ensemble_mean_m": ("Seed ensemble (m)", METRES), "tracked_mean_m": ("Tracked (m)", METRES),
                  "mean_m": ("First seed: mean ± std (m)", ""), "median_m": ("Median (m)", METRES),
                  "p90_m": ("p90 (m)", METRES), "vs_knn": ("× KNN", METRES),
                  "original_mean_m": ("Original mean (m)", METRES)}
 ABLATION_COLUMNS = {"train_percent": ("Train data (%)", "{:.0f}"),
-                    "train_samples": ("Train samples", "{:.0f}"), "mean_m": ("Mean ± std (m)", ""),
+                    "train_samples": ("Train samples", "{:.0f}"),
+                    "seed_mean_m": ("Mean over seeds ± spread (m) (seeds)", ""),
+                    "best_epochs": ("Best epoch per seed", ""), "mean_m": ("First seed: mean ± std (m)", ""),
                     "median_m": ("Median (m)", METRES), "p90_m": ("p90 (m)", METRES)}
