@@ -65,10 +65,13 @@ window:
 interpolate:
   max_gap_s: 10
 
+# Contiguous 10-s blocks dealt so that the splits' label histograms match: a sequential cut of a few
+# sessions puts val and test in the last stretch of the walk, where train has hardly been
+# (split.json's train_coverage; docs/dataset.md).
 split:
-  method: sequential
+  method: bhattacharyya
   fractions: [0.7, 0.15, 0.15]
-  block_s: 30
+  block_s: 10
   seed: 0
 
 # Localisation models (docs/models.md lists every setting). Set `enabled: false` to skip one.
@@ -87,12 +90,13 @@ models:
   gaussian_process: {window_s: 1, max_train_samples: 3000}   # Kolakowski 2021's models (scikit-learn)
   random_forest: {window_s: 1, trees: 100}
 
-# Training stops by epochs or patience (deterministic); the time budget is only a safety cap
-# (docs/models.md, "Training"). The search is off: it costs `trials` trainings per model.
+# Training stops by patience on val (deterministic); max_epochs is far enough not to cut a network
+# that still learns, and the time budget is only a safety cap (docs/models.md, "Training"). The
+# search is off: it costs `trials` trainings per model.
 train:
   seed: 0
   seeds: 3   # trainings per model: the tables give their mean and spread, and their ensemble
-  max_epochs: 30
+  max_epochs: 200
   time_budget_s: 1800
   batch_size: 64
   lr_halve_every: 100

@@ -10,7 +10,7 @@ from visrssi.contract.site import Beacon, Gateway, Site, site_from_json
 from visrssi.dataset import export, normalize, publish, split
 from visrssi.dataset.contract import SPLITS
 from visrssi.dataset.interpolate import InterpolateSettings, fill_session
-from visrssi.dataset.io import write_table
+from visrssi.dataset.io import write_json, write_table
 from visrssi.dataset.split import SplitError, SplitSettings, assign_splits
 from visrssi.dataset.window import WindowSettings, window_session
 from visrssi.testing.project import defaults
@@ -250,6 +250,12 @@ def test_a_split_whose_val_and_test_lie_where_train_has_no_data_says_so_in_valid
     again = assign_splits(_stations(np.tile([0.5, 5.5, 9.5], 40)), defaults(SplitSettings)).report
     assert again["train_coverage"] == {"val": 1.0, "test": 1.0}
     assert again["bhattacharyya"]["val-test"]["distance"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_value_that_is_not_a_number_is_written_as_null(tmp_path):
+    write_json({"shift": float("nan"), "cells": [1.5, float("inf")], "per": {"g1": -float("inf")}},
+               tmp_path / "a.json")
+    assert json.loads((tmp_path / "a.json").read_text()) == {"shift": None, "cells": [1.5, None], "per": {"g1": None}}
 
 
 # --- normalize and export -------------------------------------------------------------------

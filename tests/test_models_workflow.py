@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 from visrssi.models.catalogue import MODEL_FILES, MODELS
+from visrssi.models.families import NEURAL
 from visrssi.testing.project import run
 
 pytestmark = pytest.mark.e2e
@@ -37,10 +38,30 @@ def test_the_tables_list_every_model_and_share(tiny_run):
     table = pd.read_csv(tiny_run.path("results/report/models.csv"))
     assert list(table["key"]) == list(MODELS)
     assert table.loc[table["key"] == "knn", "vs_knn"].item() == 1.0
+    # Every model but the centroid itself says whether it beat the centroid on val.
+    beats = table.set_index("key")["beats_centroid_val"]
+    assert pd.isna(beats["centroid"]) and beats.drop("centroid").isin([True, False]).all()
+    networks = table[table["key"].isin(NEURAL)]
+    assert (networks["seeds"] == 3).all() and networks["best_epochs"].str.count(",").eq(2).all()
     ablation = pd.read_csv(tiny_run.path("results/report/ablation.csv"))
     assert list(ablation["train_percent"]) == [25, 50, 75, 100]
     assert ablation["train_samples"].is_monotonic_increasing
+    assert (ablation["seeds"] == 3).all() and (ablation["seed_spread_m"] >= 0).all()
     assert "± " in tiny_run.path("results/report/models.md").read_text()
+
+
+def _no_constant(name):
+    raise ValueError(f"{name} is not JSON")
+
+
+def test_every_json_artifact_is_valid_json(tiny_run):
+    paths = sorted(tiny_run.path("results").rglob("*.json"))
+    assert tiny_run.path("results/dataset/split.json") in paths
+    for path in paths:
+        json.loads(path.read_text(), parse_constant=_no_constant)  # Infinity and NaN are not JSON
+    split = json.loads(tiny_run.path("results/dataset/split.json").read_text())
+    assert set(split["train_coverage"]) == {"val", "test"}
+    assert all(0 <= share <= 1 for share in split["train_coverage"].values())
 
 
 def test_the_html_report_holds_the_model_figures(tiny_run, tmp_path):
