@@ -22,6 +22,7 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from visrssi.models.families import NEURAL
 from visrssi.report.tables import method_comparison, read_metrics
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -45,7 +46,7 @@ def goals(table: pd.DataFrame) -> list[tuple[str, bool, str]]:
     """The goals on the means over seeds."""
     mean = dict(zip(table["key"], table["seed_mean_m"]))
     knn = mean["knn"]
-    learned = {k: v for k, v in mean.items() if k not in ("knn", "geometric", "gaussian_process", "random_forest")}
+    learned = {k: v for k, v in mean.items() if k in NEURAL}
     best = min(learned, key=learned.get)
     recurrent = ["rnn", "gru", "lstm", "bigru", "bilstm", "per_gateway_lstm"]
     return [

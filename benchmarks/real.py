@@ -86,7 +86,7 @@ def fractions(workdir: Path, learn: list[str], test: list[str], val_fraction: fl
 def model_rows(workdir: Path, settings: dict) -> list[str]:
     table = pd.read_csv(workdir / "results" / "report" / "models.csv")
     lines = ["| model | mean over seeds ± spread (m) | x KNN | settings (chosen by the search where marked *) | "
-             "epochs | stopped by | train s (all seeds) |", "|---|---|---|---|---|---|---|"]
+             "epochs | best epochs | stopped by | train s (all seeds) |", "|---|---|---|---|---|---|---|---|"]
     knn = float(table.loc[table["key"] == "knn", "seed_mean_m"].iloc[0])
     for key, mean, spread in zip(table["key"], table["seed_mean_m"], table["seed_spread_m"]):
         folder = workdir / "results" / "models" / key
@@ -105,7 +105,8 @@ def model_rows(workdir: Path, settings: dict) -> list[str]:
         seconds = timing.get("search_seconds", timing.get("train_seconds", timing["job_seconds"]))
         lines.append(f"| {key} | {mean:.3f} ± {spread:.3f} | {mean / knn:.3f} | {described} | "
                      f"{metrics.get('seed_epochs', metrics.get('epochs', '–'))} | "
-                     f"{metrics.get('stopped_by', '–')} | {seconds} |")
+                     f"{metrics.get('seed_best_epochs', metrics.get('best_epoch', '–'))} | "
+                     f"{metrics.get('seed_stopped_by', metrics.get('stopped_by', '–'))} | {seconds} |")
     return lines
 
 
@@ -157,7 +158,7 @@ def main(argv=None) -> int:
     settings = config.validate(yaml.safe_load((REPO_ROOT / "config.yaml").read_text()))
     table = pd.read_csv(args.workdir / "results" / "report" / "models.csv")
     print(f"train/val: {', '.join(learn)}; test: {', '.join(test)}; split rows "
-          f"{ {k: v for k, v in report.items() if k in ('rows', 'achieved')} }")
+          f"{ {k: v for k, v in report.items() if k in ('rows', 'achieved', 'train_coverage')} }")
     print("\n".join(model_rows(args.workdir, settings)))
     print("\nVal and test mean error over the seeds, their ensemble and the map-aware tracker (m):\n")
     print(method_comparison(read_metrics(args.workdir / "results" / "models" / key / "metrics.json"
