@@ -502,7 +502,7 @@ properties:
     properties:
       seed: {type: integer, minimum: 0, default: 0}
       seeds: {type: integer, minimum: 1, default: 3, description: "Trainings per model, seeds seed .. seed + seeds - 1: metrics.json gives their mean and spread and their averaged (ensemble) estimates; the first seed's model is saved"}
-      max_epochs: {type: integer, minimum: 1, default: 30, description: "Training stops here or by patience, both deterministic"}
+      max_epochs: {type: integer, minimum: 1, default: 200, description: "A cap far enough that patience, the rule, stops a network that has converged; both deterministic"}
       time_budget_s: {type: number, exclusiveMinimum: 0, default: 1800, description: "Per model, a safety cap only: a stop by it depends on the machine and is reported in metrics.json (stopped_by: time_budget)"}
       batch_size: {type: integer, minimum: 1, default: 64}
       lr_halve_every: {type: integer, minimum: 1, default: 100, description: "StepLR: epochs between halvings of the lr"}
