@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'visrssi run-job ablation -- results/ablation/train_${item}/model.pt results/ablation/train_${item}/metrics.json
         results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps f2f82196e9a1'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 121855354efc'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -34,6 +34,7 @@ stages:
       - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
+      - src/visrssi/models/centroid.py
       - src/visrssi/models/evaluate.py
       - src/visrssi/models/families.py
       - src/visrssi/models/fitting.py
@@ -656,7 +657,7 @@ stages:
           persist: true
   report_ablation:
     cmd: 'visrssi run-job report_ablation -- results/report/ablation.csv results/report/ablation.md results/report/ablation.png  #
-      deps 0e72cbbf8b68'
+      deps a24f01e1379d'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
@@ -677,6 +678,7 @@ stages:
     - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/centroid.py
     - src/visrssi/models/evaluate.py
     - src/visrssi/models/families.py
     - src/visrssi/models/fitting.py
@@ -794,12 +796,14 @@ stages:
         persist: true
   report_models:
     cmd: 'visrssi run-job report_models -- results/report/models.csv results/report/models.md results/report/rec_curves.png  #
-      deps 1cbd5a68ca56'
+      deps 54a9649500c8'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
     - results/models/bilstm/metrics.json
     - results/models/bilstm/rec.csv
+    - results/models/centroid/metrics.json
+    - results/models/centroid/rec.csv
     - results/models/gaussian_process/metrics.json
     - results/models/gaussian_process/rec.csv
     - results/models/geometric/metrics.json
@@ -835,6 +839,7 @@ stages:
     - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/centroid.py
     - src/visrssi/models/evaluate.py
     - src/visrssi/models/families.py
     - src/visrssi/models/fitting.py
@@ -867,8 +872,9 @@ stages:
     - results/report/rec_curves.png:
         persist: true
   report_training_size:
-    cmd: 'visrssi run-job report_training_size -- results/report/training_size.rst  # deps ac315048fa2f'
+    cmd: 'visrssi run-job report_training_size -- results/report/training_size.rst  # deps 0ba0e4e41a23'
     deps:
+    - results/dataset/split.json
     - results/report/ablation.csv
     - results/report/models.csv
     - workflow/scripts/report_training_size.py
@@ -886,6 +892,7 @@ stages:
     - src/visrssi/dataset/settings.py
     - src/visrssi/models/__init__.py
     - src/visrssi/models/catalogue.py
+    - src/visrssi/models/centroid.py
     - src/visrssi/models/evaluate.py
     - src/visrssi/models/families.py
     - src/visrssi/models/fitting.py
@@ -989,12 +996,13 @@ stages:
         persist: true
   survey:
     cmd: 'visrssi run-job survey -- results/survey/cell_errors.csv results/survey/waypoints.csv results/report/cell_errors.png
-      results/report/waypoints.png  # deps fff1ad32eeb3'
+      results/report/waypoints.png  # deps b6eb5e542fbb'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
     - results/models/bigru/predictions.parquet
     - results/models/bilstm/predictions.parquet
+    - results/models/centroid/predictions.parquet
     - results/models/gaussian_process/predictions.parquet
     - results/models/geometric/predictions.parquet
     - results/models/gru/predictions.parquet
@@ -1042,6 +1050,7 @@ stages:
     foreach:
     - bigru
     - bilstm
+    - centroid
     - gaussian_process
     - geometric
     - gru
@@ -1055,7 +1064,7 @@ stages:
     do:
       cmd: 'visrssi run-job train -- results/models/${item}/model.pt results/models/${item}/metrics.json
         results/models/${item}/timing.json results/models/${item}/predictions.parquet results/models/${item}/rec.csv
-        results/models/${item}/settings.json  # deps f2f82196e9a1'
+        results/models/${item}/settings.json  # deps 121855354efc'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -1077,6 +1086,7 @@ stages:
       - src/visrssi/dataset/settings.py
       - src/visrssi/models/__init__.py
       - src/visrssi/models/catalogue.py
+      - src/visrssi/models/centroid.py
       - src/visrssi/models/evaluate.py
       - src/visrssi/models/families.py
       - src/visrssi/models/fitting.py
@@ -1268,6 +1278,9 @@ plots:
     x: error_m
     y: fraction
 - results/models/bilstm/rec.csv:
+    x: error_m
+    y: fraction
+- results/models/centroid/rec.csv:
     x: error_m
     y: fraction
 - results/models/gaussian_process/rec.csv:

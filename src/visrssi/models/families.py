@@ -20,8 +20,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
-from visrssi.models.settings import (GaussianProcessSettings, GeometricSettings, KNNSettings, MLPSettings,
-                                     ModelSettings, PerGatewayLSTMSettings, RandomForestSettings,
+from visrssi.models.settings import (CentroidSettings, GaussianProcessSettings, GeometricSettings, KNNSettings,
+                                     MLPSettings, ModelSettings, PerGatewayLSTMSettings, RandomForestSettings,
                                      RecurrentSettings, TrainSettings, TransformerSettings, model_section)
 
 if TYPE_CHECKING:  # for the annotations only: numpy and pandas are not imported at Snakemake's start
@@ -32,7 +32,7 @@ if TYPE_CHECKING:  # for the annotations only: numpy and pandas are not imported
 
 # The kinds: "neural", trained by gradient descent on the windows (train.*, the search, ONNX export);
 # "fingerprint", fitted in closed form on the flattened windows; "geometric", ranged from the gateways'
-# positions, with nothing trained.
+# positions, with nothing trained; "baseline", the training labels' mean, which every model must beat.
 
 
 def _knn() -> ModuleType:
@@ -51,6 +51,12 @@ def _geometric() -> ModuleType:
     from visrssi.models import geometric
 
     return geometric
+
+
+def _centroid() -> ModuleType:
+    from visrssi.models import centroid
+
+    return centroid
 
 
 def _networks() -> ModuleType:
@@ -78,6 +84,7 @@ class Family:
 
 FAMILIES: dict[str, Family] = {
     "knn": Family(KNNSettings, "fingerprint", _knn),
+    "centroid": Family(CentroidSettings, "baseline", _centroid),
     "mlp": Family(MLPSettings, "neural", _networks),
     **dict.fromkeys(("rnn", "gru", "lstm", "bigru", "bilstm"), Family(RecurrentSettings, "neural", _networks)),
     "per_gateway_lstm": Family(PerGatewayLSTMSettings, "neural", _networks),
