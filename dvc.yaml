@@ -135,7 +135,7 @@ stages:
     - s02
     do:
       cmd: 'visrssi run-job audit -- results/sfm/${item}/audit.json results/sfm/${item}/audit.parquet  #
-        deps 7d24a9d707cd'
+        deps 1b31ec1fc778'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
@@ -151,6 +151,10 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/audit.py
+      - src/visrssi/sfm/flags.py
+      - src/visrssi/sfm/names.py
+      - src/visrssi/sfm/settings.py
+      - src/visrssi/sfm/track.py
       - src/visrssi/trajectory/__init__.py
       - src/visrssi/trajectory/io.py
       - src/visrssi/trajectory/labels.py
@@ -473,7 +477,7 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job map -- results/sfm/${item}/sparse results/sfm/${item}/map.json  # deps c32f6fcf8cdc'
+      cmd: 'visrssi run-job map -- results/sfm/${item}/sparse results/sfm/${item}/map.json  # deps 79b40d403e2b'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
@@ -487,7 +491,9 @@ stages:
       - src/visrssi/core/settings.py
       - src/visrssi/sfm/__init__.py
       - src/visrssi/sfm/align.py
+      - src/visrssi/sfm/chunks.py
       - src/visrssi/sfm/mapping.py
+      - src/visrssi/sfm/merge.py
       - src/visrssi/sfm/names.py
       - src/visrssi/sfm/planar.py
       - src/visrssi/sfm/settings.py
@@ -506,7 +512,6 @@ stages:
         - sfm.chunk_images
         - sfm.chunk_overlap
         - sfm.deterministic
-        - sfm.global_above
         - sfm.mapper
       outs:
       - results/sfm/${item}/sparse:
@@ -622,10 +627,11 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job poses -- results/poses/${item}.parquet  # deps bf561d3fb39c'
+      cmd: 'visrssi run-job poses -- results/poses/${item}.parquet  # deps efe491fabfdf'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
+      - results/sfm/${item}/map.json
       - results/sfm/${item}/sparse
       - workflow/scripts/sfm_poses.py
       - src/visrssi/contract/__init__.py

@@ -7,9 +7,9 @@ fraction and the label error (median, p95, max) against the twin's truth.
 
 1. `--scaling 300 900 1800`: one session at each length through SfM to its audit; prints the
    exponent of SfM CPU time (features, match, map, align) against keyframes (goal <= 1.1).
-   With `--compare-mappers`, the longest of those sessions is also mapped by each of pycolmap's
-   mappers (incremental, global, hierarchical: chunked, merged and bundle-adjusted) from the same
-   database, each without the fallback, and aligned and audited the same way. With
+   With `--compare-mappers`, the longest of those sessions is also mapped whole by each of
+   pycolmap's mappers (incremental, global) from the same database, each without the fallback, and
+   aligned and audited the same way as the workflow's own chunks. With
    `--compare-loops` it is matched and mapped again without loop-closure pairs, and the label
    error of both is printed by the time since the robot last saw a reference image.
 2. `--full`: 7 sessions x 30 min through the whole pipeline to the model table (goal <= 1 h).
@@ -50,7 +50,7 @@ from visrssi.sfm.settings import AlignSettings, MapSettings, MatchSettings, Pose
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 OUT = REPO_ROOT / "benchmarks" / "out" / "paper_scale"
-SFM_STAGES = ("features", "match", "map", "align")
+SFM_STAGES = ("features", "match", "map_chunk", "map", "align")
 MODEL_TABLE = "results/report/models.csv"
 
 
@@ -121,21 +121,33 @@ def twin(sessions: int, duration_s: float, camera_hz: float = 1.0) -> dict:
     return {"source": "twin", "twin": {"sessions": sessions, "duration_s": float(duration_s), "camera_hz": camera_hz}}
 
 
+# The stages of the scaling table: a chunked session's mapping is its chunk jobs plus the merge.
+SCALING_STAGES = {"features": ["features"], "match": ["match"], "map": ["map_chunk", "map"], "align": ["align"]}
+
+
 def scaling(durations: list[float], cores: int) -> Path:
-    keyframes, cpu = [], []
+    """Each duration's session through SfM to its audit, then CPU seconds per keyframe per stage,
+    each against the shortest session's, and the exponent of CPU time against keyframes."""
+    keyframes, per_stage = [], []
     for duration in durations:
         name = f"scaling-{duration:.0f}s"
         workdir, wall = run_workflow(name, twin(1, duration), ["results/sfm/s01/audit.json"], cores)
         stages = print_run(name, workdir, wall)
         keyframes.append(json.loads((workdir / "results/sfm/s01/audit.json").read_text())["keyframes"])
-        cpu.append(stages.loc[[s for s in SFM_STAGES if s in stages.index], "cpu_s"].sum())
-    print("\n| keyframes | SfM CPU s | CPU s per keyframe |\n|---|---|---|")
-    for count, seconds in zip(keyframes, cpu):
-        print(f"| {count} | {seconds:.0f} | {seconds / count:.3f} |")
+        cpu = {stage: stages.reindex(rules)["cpu_s"].fillna(0).sum() for stage, rules in SCALING_STAGES.items()}
+        per_stage.append({**cpu, "SfM in all": sum(cpu.values())})
+    table = pd.DataFrame(per_stage, index=[f"{d:.0f} s ({k})" for d, k in zip(durations, keyframes)])
+    per_keyframe = table.div(keyframes, axis=0)
+    print("\nCPU s per keyframe (rows: session length and keyframes):")
+    print(per_keyframe.round(3).to_string())
+    print(f"\nEach against {table.index[0]}:")
+    print(per_keyframe.div(per_keyframe.iloc[0]).round(2).to_string())
     if len(durations) > 1:
-        exponent = np.polyfit(np.log(keyframes), np.log(cpu), 1)[0]
-        print(f"\nSfM CPU time ~ keyframes^{exponent:.2f} over {keyframes[0]}-{keyframes[-1]} keyframes "
-              f"({'met' if exponent <= 1.1 else 'MISSED'}: goal <= 1.1)")
+        exponents = {stage: np.polyfit(np.log(keyframes), np.log(table[stage].clip(lower=1e-9)), 1)[0]
+                     for stage in table.columns}
+        print("\nExponent of CPU time against keyframes: "
+              + ", ".join(f"{stage} {value:.2f}" for stage, value in exponents.items())
+              + f" (SfM in all: {'met' if exponents['SfM in all'] <= 1.1 else 'MISSED'}, goal <= 1.1)")
     return workdir
 
 
@@ -146,8 +158,8 @@ def run_config(workdir: Path) -> dict:
 
 def poses_and_audit(out: Path, sfm: Path, raw: Path, settings: PoseSettings) -> dict:
     """The poses and audit steps on the aligned model in `out`, as the workflow runs them."""
-    write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", settings, out / "sparse"),
-                out / "poses.parquet")
+    write_poses(poses.sfm_poses(out / "aligned", sfm / "keyframes.parquet", "s01", settings, out / "sparse",
+                                out / "map.json"), out / "poses.parquet")
     return audit.audit(out / "poses.parquet", pd.read_parquet(raw / "truth/s01.parquet"), sfm / "keyframes.parquet",
                        "s01", out / "audit.json", out / "audit.parquet")
 
@@ -239,7 +251,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scaling", type=float, nargs="*", default=[], metavar="SECONDS")
     parser.add_argument("--compare-mappers", nargs="*", default=None, metavar="MAPPER",
-                        help="map the longest --scaling session with each (default: incremental global hierarchical)")
+                        help="map the longest --scaling session whole with each (default: incremental global); "
+                             "the workflow itself maps it in chunks")
     parser.add_argument("--compare-loops", action="store_true",
                         help="the longest --scaling session again without loop-closure pairs")
     parser.add_argument("--full", action="store_true", help="7 x 30 min to the model table")
@@ -252,7 +265,7 @@ def main(argv=None) -> int:
     if args.scaling:
         longest = scaling(sorted(args.scaling), args.cores)
         if args.compare_mappers is not None:
-            compare_mappers(longest, args.compare_mappers or ["incremental", "global", "hierarchical"])
+            compare_mappers(longest, args.compare_mappers or ["incremental", "global"])
         if args.compare_loops:
             compare_loops(longest)
     if args.full:

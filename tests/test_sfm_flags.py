@@ -7,7 +7,7 @@ import pandas as pd
 import pycolmap
 
 from visrssi.sfm.audit import flag_report
-from visrssi.sfm.flags import image_evidence, label_flags, off_floor_flags
+from visrssi.sfm.flags import chunk_spread_m, image_evidence, label_flags, off_floor_flags
 from visrssi.sfm.poses import extrapolate_ends
 from visrssi.sfm.settings import PoseSettings
 from visrssi.testing.project import defaults
@@ -24,8 +24,9 @@ def track(n=20, speed=0.4, height=1.2):
                          "x": speed * np.arange(n), "y": np.full(n, 4.0), "z": np.full(n, height)})
 
 
-def evidence(table, points=200, error=0.5):
-    return pd.DataFrame({"image": table["image"], "points": points, "reprojection_px": error})
+def evidence(table, points=200, error=0.5, chunk_spread_m=np.nan):
+    return pd.DataFrame({"image": table["image"], "points": points, "reprojection_px": error,
+                         "chunk_spread_m": chunk_spread_m})
 
 
 def test_good_labels_are_not_flagged():
@@ -36,6 +37,13 @@ def test_good_labels_are_not_flagged():
 def test_a_label_metres_off_its_neighbours_is_flagged_as_a_jump_and_only_it():
     table = track()
     table.loc[7, ["x", "y"]] = [2.8 + 3.1, 4.0]  # 3.1 m ahead of where the robot was
+    flags = label_flags(table, evidence(table), SETTINGS)
+    assert flags[7] == "jump" and (flags.drop(7) == "").all()
+
+
+def test_a_label_half_a_metre_off_at_walking_pace_is_flagged_though_no_step_is_too_fast():
+    table = track()
+    table.loc[7, "y"] += 0.6  # its steps (0.72 m in 1 s) stay under the 1.25 m the speed test allows
     flags = label_flags(table, evidence(table), SETTINGS)
     assert flags[7] == "jump" and (flags.drop(7) == "").all()
 
@@ -54,6 +62,43 @@ def test_a_camera_off_the_floor_plane_is_flagged_even_on_a_tilted_plane():
     flags = label_flags(table, evidence(table), SETTINGS)
     assert flags[5] == "off_floor" and (flags.drop(5) == "").all()
     assert not off_floor_flags(table[["x", "y", "z"]].to_numpy()[:2], 0.15).any()  # too few for a plane
+
+
+def test_an_image_that_overlapping_chunks_place_apart_is_flagged_chunks_and_only_it():
+    table = track()
+    spread = np.full(len(table), np.nan)
+    spread[[8, 9, 10]] = [0.02, 0.6, 0.2]  # held by two chunks each; they disagree on 9 by 0.6 m
+    flags = label_flags(table, evidence(table, chunk_spread_m=spread), SETTINGS)
+    assert flags[9] == "chunks" and (flags.drop(9) == "").all()
+
+
+def test_the_chunks_spread_is_scaled_to_metres_by_the_alignment():
+    aligned = track(n=5)
+    mapped = aligned.assign(x=aligned["x"] / 4, y=aligned["y"] / 4, z=aligned["z"] / 4)  # a model at 1/4 scale
+    spread = [{"name": "sessions/s01/images/000002.jpg", "chunks": 2, "spread": 0.1},
+              {"name": "reference/images/ref01.jpg", "chunks": 3, "spread": 0.3}]
+    table = chunk_spread_m(spread, mapped, aligned, "s01")
+    assert table["image"].tolist() == ["images/000002.jpg"]  # the reference is no label of the session
+    np.testing.assert_allclose(table["chunk_spread_m"], [0.4])
+
+
+def test_a_hand_held_cameras_heights_widen_the_bound_yet_a_label_far_off_is_still_flagged():
+    # Camera heights spread +-0.22 m about the plane, as in a hand-held phone capture of street photos.
+    table = track(n=40)
+    table["z"] = 1.4 + np.random.default_rng(0).uniform(-0.22, 0.22, len(table))
+    assert (label_flags(table, evidence(table), SETTINGS) == "").all()
+    table.loc[20, "z"] += 1.2
+    flags = label_flags(table, evidence(table), SETTINGS)
+    assert flags[20] == "off_floor" and (flags.drop(20) == "").all()
+
+
+def test_a_session_whose_images_all_reproject_worse_flags_only_its_outlier():
+    table = track(n=40)
+    errors = 2.6 + np.random.default_rng(1).normal(0, 0.1, len(table))  # above the 2 px setting, all alike
+    assert (label_flags(table, evidence(table, error=errors), SETTINGS) == "").all()
+    errors[12] = 6.0
+    flags = label_flags(table, evidence(table, error=errors), SETTINGS)
+    assert flags[12] == "reprojection" and (flags.drop(12) == "").all()
 
 
 def test_weak_evidence_is_flagged_with_every_reason_that_applies():
@@ -120,7 +165,7 @@ def test_the_audit_counts_flags_per_reason_and_scores_what_they_catch_and_lose()
         "flag": ["", "", "jump", "off_floor+reprojection", "few_points", "", ""],
         "error_2d_m": [0.01, 0.9, 3.1, 0.02, 0.7, 0.6, np.nan]})
     report = flag_report(table)
-    assert report["by_reason"] == {"jump": 1, "off_floor": 1, "reprojection": 1, "few_points": 1}
+    assert report["by_reason"] == {"jump": 1, "off_floor": 1, "reprojection": 1, "few_points": 1, "chunks": 0}
     # Of the model's labels with a reference, 3 are over 0.5 m off (0.9 kept, 3.1 and 0.7 caught)
     # and 2 are good (0.01 kept, 0.02 lost); the interpolated image is no label of the model.
     assert (report["flagged"], report["bad_labels"], report["bad_caught"]) == (3, 3, 2)

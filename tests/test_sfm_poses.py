@@ -7,7 +7,6 @@ import pycolmap
 import pytest
 
 from visrssi.core import config
-from visrssi.sfm.mapping import choose_mapper
 from visrssi.sfm.poses import camera_centres, interpolate_by_time
 from visrssi.sfm.settings import MapSettings
 
@@ -63,11 +62,3 @@ def test_interpolation_is_linear_in_time_and_stops_at_long_gaps_and_the_ends():
 def test_interpolation_with_nothing_registered_fills_nothing():
     out, filled = interpolate_by_time(np.arange(3), np.zeros(3, bool), np.full((3, 3), np.nan), 5)
     assert not filled.any() and np.isnan(out).all()
-
-
-@pytest.mark.parametrize("mapper, keyframes, expected", [
-    ("auto", 1000, "incremental"), ("auto", 1001, "global"), ("incremental", 5000, "incremental"),
-    ("global", 10, "global")])
-def test_auto_mapper_switches_to_global_above_the_threshold(mapper, keyframes, expected):
-    settings = replace(MapSettings.from_config(config.validate({})), mapper=mapper, global_above=1000)
-    assert choose_mapper(settings, keyframes) == expected

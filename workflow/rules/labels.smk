@@ -58,7 +58,8 @@ def poses_input(wildcards):
         return {"trajectory": str(trajectory_of(wildcards.session))}
     return {"aligned": f"results/sfm/{wildcards.session}/aligned",
             "sparse": f"results/sfm/{wildcards.session}/sparse",
-            "keyframes": f"results/sfm/{wildcards.session}/keyframes.parquet"}
+            "keyframes": f"results/sfm/{wildcards.session}/keyframes.parquet",
+            "map_report": f"results/sfm/{wildcards.session}/map.json"}
 
 
 def audit_reference(wildcards):

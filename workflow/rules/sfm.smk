@@ -88,8 +88,40 @@ rule match:
         "../scripts/sfm_match.py"
 
 
+# A session longer than one chunk: each chunk is mapped as its own job, so two cores or a cluster's
+# nodes map one session at once, and the map job merges them (docs/sfm.md, "Long sessions").
+rule map_chunk:
+    input:
+        database=f"{SFM}/database.db",
+        keyframes=f"{SFM}/keyframes.parquet",
+        site=f"{RAW}/site.json",
+        locations=f"{RAW}/reference/locations.txt",
+    output:
+        sparse=directory(f"{SFM}/chunks/{{chunk}}"),
+        report=f"{SFM}/chunks/{{chunk}}.json",
+    params:
+        settings=settings_of(MapSettings),
+        span=lambda wildcards: [chunk_plan(wildcards.session)[wildcards.chunk].start_s,
+                                chunk_plan(wildcards.session)[wildcards.chunk].end_s],
+    wildcard_constraints:
+        chunk=r"c\d\d",
+    log:
+        "results/logs/map_chunk/{session}/{chunk}.log",
+    benchmark:
+        "results/benchmarks/map_chunk/{session}-{chunk}.tsv"
+    threads: MATCH_MAP_THREADS
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    conda:
+        "../envs/visrssi.yaml"
+    script:
+        "../scripts/sfm_map_chunk.py"
+
+
 rule map:
     input:
+        unpack(chunk_models),
         database=f"{SFM}/database.db",
         keyframes=f"{SFM}/keyframes.parquet",
         site=f"{RAW}/site.json",
@@ -101,6 +133,7 @@ rule map:
         # sfm.fallback judges a model by the alignment's check, and by the gaps the poses step
         # can bridge, so map reads those settings too (MapSettings).
         settings=settings_of(MapSettings),
+        chunks=chunk_spans,
     log:
         "results/logs/map/{session}.log",
     benchmark:

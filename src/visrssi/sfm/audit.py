@@ -18,6 +18,7 @@ import pandas as pd
 from evo.core import metrics
 from evo.core.trajectory import PoseTrajectory3D
 
+from visrssi.sfm.flags import REASONS
 from visrssi.trajectory.labels import reference_at_images
 from visrssi.trajectory.settings import TrajectorySettings
 
@@ -81,7 +82,7 @@ def flag_report(table: pd.DataFrame) -> dict:
     model = table.loc[table["source"].isin(["sfm", "flagged"]) & table["error_2d_m"].notna()]
     bad = model["error_2d_m"] > BAD_LABEL_M
     caught, lost = (bad & (model["source"] == "flagged")), (~bad & (model["source"] == "flagged"))
-    return {"flagged": int(flagged.sum()), "by_reason": {k: int(v) for k, v in reasons.items()},
+    return {"flagged": int(flagged.sum()), "by_reason": {k: int(reasons.get(k, 0)) for k in REASONS},
             "bad_label_m": BAD_LABEL_M, "bad_labels": int(bad.sum()), "bad_caught": int(caught.sum()),
             "good_labels": int((~bad).sum()), "good_lost": int(lost.sum())}
 

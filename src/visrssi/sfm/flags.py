@@ -4,11 +4,17 @@ unregistered (the windows do not use it; docs/sfm.md, "Flagged labels").
 
 Reasons, each a test on the aligned labels or the model they come from:
 - `jump`: the label, alone or with at most `JUMP_MAX_LABELS - 1` others, is cut off from the
-  labels before and after it by jumps faster than `align.max_speed_m_s` (plus `align.max_error_m`);
+  labels before and after it by jumps faster than `align.max_speed_m_s` (plus `align.max_error_m`),
+  or lies off the track between its neighbours by more than `align.max_error_m` and the
+  session's own spread;
 - `off_floor`: the camera centre lies more than `poses.max_off_floor_m` off the plane through the
-  session's camera centres (a ground robot's camera keeps its height);
+  session's camera centres (a ground robot's camera keeps its height), and further than the
+  session's own heights spread about it (a hand-held camera or an uneven floor spreads wider);
 - `few_points`: the image sees fewer than `poses.min_points` of the model's 3-D points;
-- `reprojection`: its observations reproject with a mean error above `poses.max_reprojection_px`.
+- `reprojection`: its observations reproject with a mean error above `poses.max_reprojection_px`
+  and above the session's own spread of those errors;
+- `chunks`: the overlapping chunks of a long session put its image more than `align.max_error_m`
+  apart (merge.py keeps the spread; it is scaled to metres here).
 """
 
 from __future__ import annotations
@@ -17,17 +23,21 @@ import numpy as np
 import pandas as pd
 import pycolmap
 
-from visrssi.sfm.names import session_images
+from visrssi.sfm.names import in_session, session_images
 from visrssi.sfm.settings import PoseSettings
 from visrssi.sfm.track import drivable_pieces
 
-REASONS = ("jump", "off_floor", "few_points", "reprojection")
+REASONS = ("jump", "off_floor", "few_points", "reprojection", "chunks")
 # The most labels in a row that one jump test flags: a short misplaced stretch between right ones.
 # A longer one is a part of the model that the alignment judges (align.py), not a label.
 JUMP_MAX_LABELS = 3
-# The plane is refit without the centres this far off the first fit (in units of the tolerance),
-# so that a few labels far off do not tilt it towards themselves.
+# The plane is refit without the centres this far off the first fit (in units of the bound), so
+# that a few labels far off do not tilt it towards themselves.
 PLANE_REFIT_TOLERANCES = 1.0
+# A session's own outlier bound (session_spread): a modified z-score of 3.5, and the factor from a
+# median absolute deviation to a normal distribution's standard deviation.
+OUTLIER_Z = 3.5
+MAD_TO_SD = 1.4826
 
 
 def image_evidence(rec: pycolmap.Reconstruction, session: str) -> pd.DataFrame:
@@ -46,28 +56,88 @@ def image_evidence(rec: pycolmap.Reconstruction, session: str) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["image", "points", "reprojection_px"])
 
 
+def chunk_spread_m(spread: list[dict], mapped: pd.DataFrame, aligned: pd.DataFrame, session: str) -> pd.DataFrame:
+    """Per session image held by several chunks: their spread (merge.py, in the mapped model's
+    units) in metres, through the alignment's scale: the median ratio of the steps between
+    consecutive labels in the aligned and the mapped model (both: image, x, y, z in time order)."""
+    rows = [(in_session(session, entry["name"]), entry["spread"]) for entry in spread]
+    table = pd.DataFrame([row for row in rows if row[0] is not None], columns=["image", "chunk_spread_m"])
+    both = mapped.merge(aligned, on="image", suffixes=("_mapped", "_aligned"))
+    steps = {side: np.linalg.norm(np.diff(both[[f"{a}_{side}" for a in "xyz"]].to_numpy(), axis=0), axis=1)
+             for side in ("mapped", "aligned")}
+    moved = steps["mapped"] > 0
+    scale = float(np.median(steps["aligned"][moved] / steps["mapped"][moved])) if moved.any() else np.nan
+    return table.assign(chunk_spread_m=table["chunk_spread_m"] * scale)
+
+
 def jump_flags(t_s: np.ndarray, xyz: np.ndarray, settings: PoseSettings) -> np.ndarray:
     """The labels (rows in time order) in a short run that no drivable step joins to the labels
-    before and after it. Only consecutive labels are linked here: the alignment's track links
-    past a misplaced label on purpose (`track.LINK_NEIGHBOURS`), which is what this must find."""
+    before and after it, or, among the others, off the track between their neighbours
+    (`off_track_flags`). Only
+    consecutive labels are linked here: the alignment's track links past a misplaced label on
+    purpose (`track.LINK_NEIGHBOURS`), which is what this must find."""
     pieces = drivable_pieces(t_s, xyz, settings.max_speed_m_s, settings.max_error_m, neighbours=1)
     sizes = np.bincount(pieces)
-    return (sizes[pieces] <= JUMP_MAX_LABELS) & (sizes[pieces] < sizes.max())
+    cut_off = (sizes[pieces] <= JUMP_MAX_LABELS) & (sizes[pieces] < sizes.max())
+    # Off the track among the others: a cut-off run would drag its good neighbours' tracks off too.
+    kept = ~cut_off
+    cut_off[kept] = off_track_flags(t_s[kept], xyz[kept], settings.max_error_m, settings.max_gap_s)
+    return cut_off
+
+
+def off_track_flags(t_s: np.ndarray, xyz: np.ndarray, tolerance_m: float, max_gap_s: float) -> np.ndarray:
+    """The labels further in the floor plane from where their two neighbours put them (linear in
+    time between them, at most `max_gap_s` apart) than `tolerance_m` and the session's own spread
+    of such distances, and further than either neighbour: a label half a metre off passes the
+    speed test at a robot's pace, but not this one, and its neighbours, which it pulls half as
+    far, stay unflagged."""
+    off = np.zeros(len(t_s))
+    if len(t_s) >= 3:
+        before, after = np.arange(len(t_s) - 2), np.arange(2, len(t_s))
+        share = ((t_s[1:-1] - t_s[before]) / np.maximum(t_s[after] - t_s[before], 1e-9))[:, None]
+        expected = xyz[before, :2] + share * (xyz[after, :2] - xyz[before, :2])
+        off[1:-1] = np.where(t_s[after] - t_s[before] <= max_gap_s,
+                             np.linalg.norm(xyz[1:-1, :2] - expected, axis=1), 0.0)
+    bound = max(tolerance_m, float(np.median(off)) + session_spread(off))
+    peak = off >= np.maximum(np.r_[0.0, off[:-1]], np.r_[off[1:], 0.0])
+    return (off > bound) & peak
+
+
+def session_spread(values: np.ndarray) -> float:
+    """How far a value of this session may lie from the session's median before it is an outlier
+    of the session itself: a modified z-score of 3.5 (Iglewicz and Hoaglin, "How to Detect and
+    Handle Outliers", 1993), i.e. 3.5 robust standard deviations (1.4826 x the median absolute
+    deviation). 0 for fewer than 3 values."""
+    finite = values[np.isfinite(values)]
+    if len(finite) < 3:
+        return 0.0
+    return float(OUTLIER_Z * MAD_TO_SD * np.median(np.abs(finite - np.median(finite))))
 
 
 def off_floor_flags(xyz: np.ndarray, tolerance_m: float) -> np.ndarray:
-    """The centres more than `tolerance_m` off the least-squares plane z = a x + b y + c through them."""
+    """The centres off the least-squares plane z = a x + b y + c through them by more than
+    `tolerance_m` and more than the session's own heights spread (`session_spread`): a hand-held
+    camera or an uneven floor widens the bound, a ground robot's steady camera keeps the setting."""
     if len(xyz) < 3:
         return np.zeros(len(xyz), dtype=bool)
     design = np.c_[xyz[:, :2], np.ones(len(xyz))]
     inliers = np.ones(len(xyz), dtype=bool)
     for _ in range(2):
         plane = np.linalg.lstsq(design[inliers], xyz[inliers, 2], rcond=None)[0]
-        off = np.abs(design @ plane - xyz[:, 2])
-        inliers = off <= PLANE_REFIT_TOLERANCES * tolerance_m
+        residual = xyz[:, 2] - design @ plane
+        off = np.abs(residual - np.median(residual[inliers]))
+        bound = max(tolerance_m, session_spread(residual[inliers]))
+        inliers = off <= PLANE_REFIT_TOLERANCES * bound
         if inliers.sum() < 3:
             break
-    return off > tolerance_m
+    return off > bound
+
+
+def reprojection_flags(errors_px: np.ndarray, max_px: float) -> np.ndarray:
+    """Mean reprojection errors above `max_px` and above the session's own spread of them."""
+    finite = errors_px[np.isfinite(errors_px)]
+    bound = max(max_px, float(np.median(finite)) + session_spread(finite)) if len(finite) else max_px
+    return np.nan_to_num(errors_px, nan=0.0) > bound
 
 
 def label_flags(table: pd.DataFrame, evidence: pd.DataFrame, settings: PoseSettings) -> pd.Series:
@@ -84,7 +154,9 @@ def label_flags(table: pd.DataFrame, evidence: pd.DataFrame, settings: PoseSetti
         "jump": jump_flags(rows["t"].to_numpy() / 1e9, xyz, settings),
         "off_floor": off_floor_flags(xyz, settings.max_off_floor_m),
         "few_points": evidence["points"].fillna(0).to_numpy() < settings.min_points,
-        "reprojection": evidence["reprojection_px"].fillna(0).to_numpy() > settings.max_reprojection_px,
+        "reprojection": reprojection_flags(evidence["reprojection_px"].to_numpy(dtype=float),
+                                           settings.max_reprojection_px),
+        "chunks": evidence["chunk_spread_m"].fillna(0).to_numpy() > settings.max_error_m,
     }
     reasons = ["+".join(reason for reason in REASONS if tests[reason][row]) for row in range(len(rows))]
     flags.loc[placed] = reasons

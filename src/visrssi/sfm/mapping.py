@@ -30,7 +30,9 @@ import pandas as pd
 import pycolmap
 from tqdm import tqdm
 
+from visrssi.sfm import merge
 from visrssi.sfm.align import AlignmentError, align_model, read_locations
+from visrssi.sfm.chunks import Chunk
 from visrssi.sfm.names import SfmError, database_images, in_database, in_session, is_reference
 from visrssi.sfm.settings import AlignSettings, MapSettings
 from visrssi.sfm.track import runs
@@ -45,17 +47,19 @@ INCREMENTAL = {"ba_global_frames_ratio": 1.3, "ba_global_points_ratio": 1.3, "ex
 # angles (COLMAP: 1.5 deg): the default twin's sessions then form one model instead of 2-3 (docs/sfm.md).
 INCREMENTAL_MAPPER = {"abs_pose_min_num_inliers": 15, "filter_min_tri_angle": 1.0}
 INCREMENTAL_TRIANGULATION = {"min_angle": 1.0}
+# The merged model's one bundle adjustment: its poses start from the chunks' own adjustments, so
+# a bounded number of Ceres iterations (its default: 100) bounds its cost (docs/sfm.md).
+MERGE_BA_ITERATIONS = 20
 
 SETTINGS_TO_TRY = ("sfm.matcher: exhaustive", "a larger sfm.overlap", "a smaller keyframes.interval_s "
                    "(or keyframes.select: all)", "a larger sfm.max_num_features",
                    "sfm.mapper: incremental or global")
 
 
-def choose_mapper(settings: MapSettings, num_keyframes: int) -> str:
-    mapper = settings.mapper
-    if mapper == "auto":
-        return "global" if num_keyframes > settings.global_above else "incremental"
-    return mapper
+def choose_mapper(settings: MapSettings) -> str:
+    """The mapper of a session mapped in one piece: `auto` and `chunks` map a session that fits in
+    one chunk incrementally (chunks.plan gives longer sessions their chunks)."""
+    return "global" if settings.mapper == "global" else "incremental"
 
 
 def _camera_is_known(database: Path | str) -> bool:
@@ -91,23 +95,12 @@ def global_options(settings: MapSettings, num_threads: int, fixed_camera: bool,
     return options
 
 
-def hierarchical_options(settings: MapSettings, num_threads: int, fixed_camera: bool, image_root: Path,
-                         image_names: list[str]) -> pycolmap.HierarchicalPipelineOptions:
-    """COLMAP's hierarchical mapper: overlapping chunks of `sfm.chunk_images` images (sharing
-    `sfm.chunk_overlap`), each mapped incrementally with our incremental settings, then merged."""
-    options = pycolmap.HierarchicalPipelineOptions(
-        num_workers=num_threads, num_threads=num_threads, image_path=image_root,
-        incremental_options=incremental_options(settings, 1, fixed_camera, image_names))
-    options.clustering_options.leaf_max_num_images = settings.chunk_images
-    options.clustering_options.image_overlap = settings.chunk_overlap
-    return options
-
-
 def refine(rec: pycolmap.Reconstruction, fixed_camera: bool, num_threads: int) -> None:
     """One bundle adjustment of the whole merged model (the chunks were adjusted one by one)."""
     options = pycolmap.BundleAdjustmentOptions(refine_focal_length=not fixed_camera,
                                                refine_extra_params=not fixed_camera, print_summary=False)
     options.ceres.solver_options.num_threads = num_threads
+    options.ceres.solver_options.max_num_iterations = MERGE_BA_ITERATIONS
     pycolmap.bundle_adjustment(rec, options)
 
 
@@ -120,16 +113,6 @@ def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, se
     if mapper == "global":
         return pycolmap.global_mapping(database, image_root, work_dir,
                                        global_options(settings, num_threads, fixed_camera, image_names))
-    if mapper == "hierarchical":
-        models = pycolmap.hierarchical_mapping(
-            database, image_root, work_dir,
-            hierarchical_options(settings, num_threads, fixed_camera, image_root, image_names))
-        for index, rec in models.items():
-            log.info("bundle adjustment of merged model %d (%d images)", index, rec.num_reg_images())
-            refine(rec, fixed_camera, num_threads)
-            (work_dir / str(index)).mkdir(exist_ok=True)
-            rec.write(work_dir / str(index))
-        return models
     with tqdm(total=len(image_names), desc="register images", unit="image", mininterval=2) as progress:
         return pycolmap.incremental_mapping(
             database, image_root, work_dir, incremental_options(settings, num_threads, fixed_camera, image_names),
@@ -154,11 +137,12 @@ def register_into(rec: pycolmap.Reconstruction, database: Path, image_root: Path
 
 def register_leftovers(rec: pycolmap.Reconstruction, database: Path, image_root: Path, work_dir: Path,
                        settings: MapSettings, num_threads: int, names: list[str],
-                       keyframe_names: list[str]) -> tuple[pycolmap.Reconstruction, dict]:
-    """`rec` with the keyframes it lacks registered into it, and what that did (for map.json). The
-    reference images among `names` it lacks are tried too: each one more strengthens the alignment."""
+                       wanted: list[str]) -> tuple[pycolmap.Reconstruction, dict]:
+    """`rec` with the `wanted` images (its keyframes) it lacks registered into it, and what that
+    did (for map.json). The reference images among `names` it lacks are tried too: each one more
+    strengthens the alignment."""
     registered = {rec.image(image_id).name for image_id in rec.reg_image_ids()}
-    missing = [name for name in keyframe_names if name not in registered]
+    missing = [name for name in wanted if name not in registered]
     if not missing:
         return rec, {"missing": 0, "registered": 0, "seconds": 0.0}
     started = time.perf_counter()
@@ -172,7 +156,7 @@ def register_leftovers(rec: pycolmap.Reconstruction, database: Path, image_root:
     return completed, report
 
 
-def _counts(rec: pycolmap.Reconstruction, keyframe_names: set[str]) -> dict:
+def counts(rec: pycolmap.Reconstruction, keyframe_names: set[str]) -> dict:
     names = [rec.image(image_id).name for image_id in rec.reg_image_ids()]
     return {"images": len(names), "keyframes": sum(n in keyframe_names for n in names),
             "references": sum(is_reference(n) for n in names), "points3D": rec.num_points3D()}
@@ -258,35 +242,71 @@ def with_global_fallback(models: dict[int, pycolmap.Reconstruction],
     return "incremental", models, verdicts
 
 
+def session_names(keyframes: pd.DataFrame, session: str) -> tuple[list[str], list[str]]:
+    """The database names of the session's keyframes, and of its other usable images."""
+    keyframe_names = [in_database(session, i) for i in keyframes.loc[keyframes["keyframe"], "image"]]
+    other_names = [in_database(session, i) for i in keyframes.loc[keyframes["usable"] & ~keyframes["keyframe"], "image"]]
+    return keyframe_names, other_names
+
+
+def keyframe_times_s(keyframes: pd.DataFrame, session: str) -> dict[str, float]:
+    """Each keyframe's database name and its time in seconds from the session's first image."""
+    key = keyframes.loc[keyframes["keyframe"]]
+    return dict(zip([in_database(session, i) for i in key["image"]], (key["t"] - keyframes["t"].min()) / 1e9))
+
+
+def working_copy(database: Path, work: Path) -> Path:
+    """Opening a COLMAP database writes to it (SQLite's change counter), and this one is the match
+    step's output: mapping reads a copy, so that output keeps the bytes match wrote."""
+    return Path(shutil.copyfile(database, work / "database.db"))
+
+
+def write_model(rec: pycolmap.Reconstruction, sparse_dir: Path) -> None:
+    if sparse_dir.exists():
+        shutil.rmtree(sparse_dir)
+    sparse_dir.mkdir(parents=True)
+    rec.write(sparse_dir)
+
+
 def main(database: Path | str, image_root: Path | str, keyframes_path: Path | str,
          locations_path: Path | str, session: str, sparse_dir: Path | str, report_path: Path | str,
-         settings: MapSettings, num_threads: int) -> dict:
-    """Map the session, write the largest model to `sparse_dir` and a report of all models."""
+         settings: MapSettings, num_threads: int, chunks: list[tuple[Chunk, Path | str]] = ()) -> dict:
+    """Map the session, or merge its `chunks` (each chunk with its model folder), write the
+    largest model to `sparse_dir` and a report of all models."""
     database, image_root, sparse_dir = Path(database), Path(image_root), Path(sparse_dir)
     started = time.perf_counter()
     keyframes = pd.read_parquet(keyframes_path)
-    keyframe_names = [in_database(session, i) for i in keyframes.loc[keyframes["keyframe"], "image"]]
-    other_names = [in_database(session, i) for i in keyframes.loc[keyframes["usable"] & ~keyframes["keyframe"], "image"]]
-    mapper = choose_mapper(settings, len(keyframe_names))
+    keyframe_names, other_names = session_names(keyframes, session)
+    mapper = "chunks" if chunks else choose_mapper(settings)
     sparse_dir.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=sparse_dir.parent, prefix="mapping-") as work:
         work = Path(work)
-        # Opening a COLMAP database writes to it (SQLite's change counter), and this one is the
-        # match step's output: map reads a copy, so that output keeps the bytes match wrote.
-        database = Path(shutil.copyfile(database, work / "database.db"))
+        database = working_copy(database, work)
         references = [name for name in database_images(database) if is_reference(name)]
         names = keyframe_names + references
+        fixed_camera = _camera_is_known(database)
 
         def map_with(name: str) -> dict[int, pycolmap.Reconstruction]:
             (work / name).mkdir()
             return run_mapper(name, database, image_root, work / name, settings, num_threads, names)
 
-        models = map_with(mapper)
+        merge_report, spread = None, []
+        if chunks:
+            merged, merge_report, spread = merge.merge(
+                [Path(folder) for _, folder in chunks], database, image_root, work / "merge",
+                keyframe_times_s(keyframes, session), [(c.start_s + c.end_s) / 2 for c, _ in chunks],
+                incremental_options(settings, num_threads, fixed_camera, names),
+                lambda rec: refine(rec, fixed_camera, num_threads))
+            models = {0: merged}
+        else:
+            models = map_with(mapper)
         leftovers = None
         if models:
             index, rec = largest(models)
+            # A merged model holds no reference image yet (merge.py): they are registered with the leftovers.
+            wanted = names if chunks else keyframe_names
             models[index], leftovers = register_leftovers(rec, database, image_root, work / "leftovers", settings,
-                                                          num_threads, names, keyframe_names)
+                                                          num_threads, names, wanted)
         candidates = []
         if settings.fallback and mapper == "incremental":
             mapper, models, candidates = with_global_fallback(
@@ -294,12 +314,13 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
                 len(keyframe_names), session, settings.align, settings.max_gap_s)
         report = {"session": session, "mapper": mapper, "keyframes": len(keyframe_names),
                   "references": len(references),
-                  "models": [_counts(rec, set(keyframe_names)) for rec in models.values()],
-                  "leftover_keyframes": leftovers, "candidates": candidates}
+                  "models": [counts(rec, set(keyframe_names)) for rec in models.values()],
+                  "leftover_keyframes": leftovers, "candidates": candidates, "merge": merge_report,
+                  "chunk_spread": spread}
         if not models:
             raise SfmError(_failure(session, report, None))
         kept = largest(models)[1]
-        kept_counts = _counts(kept, set(keyframe_names))
+        kept_counts = counts(kept, set(keyframe_names))
         report["unregistered_keyframes"] = unregistered_runs(kept, keyframe_names, session)
         if report["unregistered_keyframes"]:
             log.warning("session %s: keyframes not in the kept model (first and last of each run): %s", session,
@@ -310,11 +331,8 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
             log.info("registering the %d other images into the model", len(other_names))
             kept = register_into(kept, database, image_root, work / "registered", settings, num_threads,
                                  names + other_names)
-        if sparse_dir.exists():
-            shutil.rmtree(sparse_dir)
-        sparse_dir.mkdir()
-        kept.write(sparse_dir)
-    report["kept"] = _counts(kept, set(keyframe_names))
+        write_model(kept, sparse_dir)
+    report["kept"] = counts(kept, set(keyframe_names))
     report["others_registered"] = report["kept"]["images"] - report["kept"]["keyframes"] - report["kept"]["references"]
     report["others"] = len(other_names)
     report["seconds"] = round(time.perf_counter() - started, 2)

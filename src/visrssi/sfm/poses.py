@@ -14,6 +14,7 @@ without rendering.
 
 from __future__ import annotations
 
+import json
 import logging
 from pathlib import Path
 
@@ -22,7 +23,7 @@ import pandas as pd
 import pycolmap
 
 from visrssi.contract.poses import POSES_SCHEMA, XYZ, write_poses
-from visrssi.sfm.flags import image_evidence, label_flags
+from visrssi.sfm.flags import chunk_spread_m, image_evidence, label_flags
 from visrssi.sfm.names import session_images
 from visrssi.sfm.settings import PoseSettings
 from visrssi.trajectory.labels import trajectory_poses
@@ -69,15 +70,29 @@ def extrapolate_ends(t: np.ndarray, known: np.ndarray, xyz: np.ndarray, max_gap_
     return out, filled
 
 
+def label_evidence(mapped: pycolmap.Reconstruction, aligned: pd.DataFrame, session: str,
+                   map_report: Path | str | None) -> pd.DataFrame:
+    """What the flags read per registered image: the points it sees and their reprojection error
+    in the model as mapped, and, for a session mapped in chunks, the chunks' spread in metres
+    (`aligned`: the aligned camera centres, image, x, y, z in time order)."""
+    spread = json.loads(Path(map_report).read_text()).get("chunk_spread", []) if map_report else []
+    mapped_centres = aligned[["image"]].merge(camera_centres(mapped, session), on="image")
+    return image_evidence(mapped, session).merge(chunk_spread_m(spread, mapped_centres, aligned, session),
+                                                 on="image", how="left")
+
+
 def sfm_poses(aligned_dir: Path | str, keyframes_path: Path | str, session: str,
-              settings: PoseSettings, sparse_dir: Path | str | None = None) -> pd.DataFrame:
+              settings: PoseSettings, sparse_dir: Path | str | None = None,
+              map_report: Path | str | None = None) -> pd.DataFrame:
     """The poses table from the aligned model. The flags' evidence (points seen, reprojection)
     comes from the model as mapped (`sparse_dir`; the aligned model moves each part by its own
-    Sim3); without it, from the aligned model."""
+    Sim3); without it, from the aligned model. The map step's report gives the spread between
+    overlapping chunks, where the session was mapped in chunks."""
     images = pd.read_parquet(keyframes_path)[["image", "t"]].sort_values(["t", "image"], ignore_index=True)
     centres = camera_centres(pycolmap.Reconstruction(aligned_dir), session)
     table = images.merge(centres, on="image", how="left")
-    evidence = image_evidence(pycolmap.Reconstruction(sparse_dir or aligned_dir), session)
+    evidence = label_evidence(pycolmap.Reconstruction(sparse_dir or aligned_dir), table.dropna(subset=["x"]),
+                              session, map_report)
     table["flag"] = label_flags(table, evidence, settings)
     flagged = (table["flag"] != "").to_numpy()
     registered = table["x"].notna().to_numpy() & ~flagged
@@ -107,7 +122,8 @@ def truth_poses(truth_path: Path | str, images_path: Path | str) -> pd.DataFrame
 
 
 def main(output: Path | str, session: str, settings: PoseSettings, aligned: Path | str | None = None,
-         sparse: Path | str | None = None, keyframes: Path | str | None = None, truth: Path | str | None = None, images: Path | str | None = None,
+         sparse: Path | str | None = None, keyframes: Path | str | None = None, map_report: Path | str | None = None,
+         truth: Path | str | None = None, images: Path | str | None = None,
          trajectory: Path | str | None = None) -> pd.DataFrame:
     """The poses step: labels from the session's trajectory, the twin's truth or the aligned model,
     whichever the rule's inputs hold (labels.smk chooses them per session)."""
@@ -116,6 +132,6 @@ def main(output: Path | str, session: str, settings: PoseSettings, aligned: Path
     elif truth is not None:
         table = truth_poses(truth, images)
     else:
-        table = sfm_poses(aligned, keyframes, session, settings, sparse)
+        table = sfm_poses(aligned, keyframes, session, settings, sparse, map_report)
     write_poses(table, output)
     return table
