@@ -12,7 +12,7 @@ stages:
     do:
       cmd: 'visrssi run-job ablation -- results/ablation/train_${item}/model.pt results/ablation/train_${item}/metrics.json
         results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 121855354efc'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 42c3a8f04dbf'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -20,41 +20,7 @@ stages:
       - results/dataset/train.parquet
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/site.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/dataset/__init__.py
-      - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/io.py
-      - src/visrssi/dataset/normalize.py
-      - src/visrssi/dataset/settings.py
-      - src/visrssi/models/__init__.py
-      - src/visrssi/models/catalogue.py
-      - src/visrssi/models/centroid.py
-      - src/visrssi/models/evaluate.py
-      - src/visrssi/models/families.py
-      - src/visrssi/models/fitting.py
-      - src/visrssi/models/folder.py
-      - src/visrssi/models/fused_lstm.py
-      - src/visrssi/models/geometric.py
-      - src/visrssi/models/job.py
-      - src/visrssi/models/knn.py
-      - src/visrssi/models/neighbours.py
-      - src/visrssi/models/nets.py
-      - src/visrssi/models/neural.py
-      - src/visrssi/models/regressors.py
-      - src/visrssi/models/run.py
-      - src/visrssi/models/search.py
-      - src/visrssi/models/seeds.py
-      - src/visrssi/models/sequences.py
-      - src/visrssi/models/settings.py
-      - src/visrssi/models/tracking.py
-      - src/visrssi/models/train.py
-      - src/visrssi/models/trilateration.py
+      - results/code/models_train.md5
       params:
       - config.yaml:
         - align.max_speed_m_s
@@ -98,25 +64,13 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job align -- results/sfm/${item}/aligned results/align/${item}.json  # deps 17cc4126218b'
+      cmd: 'visrssi run-job align -- results/sfm/${item}/aligned results/align/${item}.json  # deps f26d8dc1d9de'
       deps:
       - data/raw/reference/locations.txt
       - results/sfm/${item}/keyframes.parquet
       - results/sfm/${item}/sparse
       - workflow/scripts/sfm_align.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/sfm/__init__.py
-      - src/visrssi/sfm/align.py
-      - src/visrssi/sfm/names.py
-      - src/visrssi/sfm/planar.py
-      - src/visrssi/sfm/settings.py
-      - src/visrssi/sfm/track.py
-      - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/settings.py
+      - results/code/sfm_align.md5
       params:
       - config.yaml:
         - align.max_error_m
@@ -135,26 +89,13 @@ stages:
     - s02
     do:
       cmd: 'visrssi run-job audit -- results/sfm/${item}/audit.json results/sfm/${item}/audit.parquet  #
-        deps 7d24a9d707cd'
+        deps 8460a6f01240'
       deps:
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_audit.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
-      - src/visrssi/contract/sessions.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/sfm/__init__.py
-      - src/visrssi/sfm/audit.py
-      - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
-      - src/visrssi/trajectory/settings.py
+      - results/code/sfm_audit.md5
       params:
       - config.yaml:
         - poses.max_gap_s
@@ -165,39 +106,21 @@ stages:
           persist: true
   coverage:
     cmd: 'visrssi run-job coverage -- results/dataset/coverage.csv results/report/coverage.png  # deps
-      a1b1dc3882cd'
+      ad5bcbe7a95b'
     deps:
     - data/raw/site.json
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
     - workflow/scripts/survey_coverage.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/drift.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/plots.py
-    - src/visrssi/dataset/settings.py
-    - src/visrssi/dataset/split.py
-    - src/visrssi/survey/__init__.py
-    - src/visrssi/survey/coverage.py
-    - src/visrssi/survey/grid.py
-    - src/visrssi/survey/plots.py
-    - src/visrssi/survey/settings.py
+    - results/code/survey_coverage.md5
     outs:
     - results/dataset/coverage.csv:
         persist: true
     - results/report/coverage.png:
         persist: true
   dataset_card:
-    cmd: 'visrssi run-job dataset_card -- results/dataset/README.md  # deps 0b0eec6d4e70'
+    cmd: 'visrssi run-job dataset_card -- results/dataset/README.md  # deps c22f89a726c5'
     deps:
     - results/dataset/coverage.csv
     - results/dataset/data/test.parquet
@@ -214,20 +137,7 @@ stages:
     - results/sfm/s02/audit.json
     - results/survey/drift_sessions.csv
     - workflow/scripts/dataset_card.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/card.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/drift.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/settings.py
-    - src/visrssi/dataset/split.py
+    - results/code/dataset_card.md5
     params:
     - config.yaml:
       - parse.rssi_min_dbm
@@ -239,7 +149,7 @@ stages:
         persist: true
   dataset_plots:
     cmd: 'visrssi run-job dataset_plots -- results/dataset/split_histograms.png results/dataset/rssi_maps.png  #
-      deps ff7368e17ff3'
+      deps f48b00d8e355'
     deps:
     - data/raw/site.json
     - results/dataset/split.json
@@ -247,18 +157,7 @@ stages:
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
     - workflow/scripts/dataset_plots.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/plots.py
-    - src/visrssi/dataset/settings.py
+    - results/code/dataset_plots.md5
     outs:
     - results/dataset/split_histograms.png:
         persist: true
@@ -266,31 +165,14 @@ stages:
         persist: true
   drift:
     cmd: 'visrssi run-job drift -- results/survey/drift_sessions.csv results/survey/drift.json results/report/drift.png  #
-      deps 1f8792682cd4'
+      deps 1f2783211227'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
     - results/windows/s01.parquet
     - results/windows/s02.parquet
     - workflow/scripts/survey_drift.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/drift.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/plots.py
-    - src/visrssi/dataset/settings.py
-    - src/visrssi/dataset/split.py
-    - src/visrssi/survey/__init__.py
-    - src/visrssi/survey/drift.py
-    - src/visrssi/survey/grid.py
-    - src/visrssi/survey/plots.py
+    - results/code/survey_drift.md5
     outs:
     - results/survey/drift_sessions.csv:
         persist: true
@@ -302,7 +184,7 @@ stages:
     cmd: 'visrssi run-job export -- results/dataset/data/train.parquet results/dataset/data/val.parquet
       results/dataset/data/test.parquet results/dataset/csv/train.csv results/dataset/csv/val.csv results/dataset/csv/test.csv
       results/dataset/site/site.json results/dataset/site/reference_locations.txt results/dataset/stats.json  #
-      deps b9eebf73a163'
+      deps 8daa2eda7e68'
     deps:
     - data/raw/reference/locations.txt
     - data/raw/site.json
@@ -314,19 +196,7 @@ stages:
     - results/poses/s01.parquet
     - results/poses/s02.parquet
     - workflow/scripts/dataset_export.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/export.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/publish.py
-    - src/visrssi/dataset/settings.py
+    - results/code/dataset_export.md5
     params:
     - config.yaml:
       - window.seconds
@@ -354,28 +224,14 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job features -- results/sfm/${item}/features.db  # deps 620d2ee83628'
+      cmd: 'visrssi run-job features -- results/sfm/${item}/features.db  # deps 7b44749edee8'
       deps:
       - data/raw/reference/images
       - data/raw/sessions/${item}/images
       - data/raw/site.json
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_features.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/site.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/sfm/__init__.py
-      - src/visrssi/sfm/database.py
-      - src/visrssi/sfm/features.py
-      - src/visrssi/sfm/images.py
-      - src/visrssi/sfm/names.py
-      - src/visrssi/sfm/settings.py
-      - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/settings.py
+      - results/code/sfm_features.md5
       params:
       - config.yaml:
         - keyframes.others
@@ -389,19 +245,11 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job filter -- results/filtered/${item}.parquet  # deps b00f08bd2c84'
+      cmd: 'visrssi run-job filter -- results/filtered/${item}.parquet  # deps 1233566eb1ad'
       deps:
       - results/readings/${item}.parquet
       - workflow/scripts/dataset_filter.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/dataset/__init__.py
-      - src/visrssi/dataset/filters.py
-      - src/visrssi/dataset/io.py
-      - src/visrssi/dataset/settings.py
+      - results/code/dataset_filter.md5
       params:
       - config.yaml:
         - filter.method
@@ -415,20 +263,11 @@ stages:
     - s02
     do:
       cmd: 'visrssi run-job interpolate -- results/filled/${item}.parquet results/interpolate/${item}.json  #
-        deps 8405098c4f20'
+        deps 854bb03b9b0e'
       deps:
       - results/windows/${item}.parquet
       - workflow/scripts/dataset_interpolate.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/dataset/__init__.py
-      - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/interpolate.py
-      - src/visrssi/dataset/io.py
-      - src/visrssi/dataset/settings.py
+      - results/code/dataset_interpolate.md5
       params:
       - config.yaml:
         - interpolate.max_gap_s
@@ -442,25 +281,13 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job keyframes -- results/sfm/${item}/keyframes.parquet  # deps 6365fe6a4096'
+      cmd: 'visrssi run-job keyframes -- results/sfm/${item}/keyframes.parquet  # deps f7b7726779e9'
       deps:
       - data/raw/sessions/${item}/images
       - data/raw/site.json
       - results/images/${item}.parquet
       - workflow/scripts/sfm_keyframes.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/site.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/sfm/__init__.py
-      - src/visrssi/sfm/images.py
-      - src/visrssi/sfm/keyframes.py
-      - src/visrssi/sfm/settings.py
-      - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/settings.py
+      - results/code/sfm_keyframes.md5
       params:
       - config.yaml:
         - keyframes.interval_s
@@ -473,27 +300,14 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job map -- results/sfm/${item}/sparse results/sfm/${item}/map.json  # deps c32f6fcf8cdc'
+      cmd: 'visrssi run-job map -- results/sfm/${item}/sparse results/sfm/${item}/map.json  # deps 17271b179f2e'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
       - results/sfm/${item}/database.db
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_map.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/sfm/__init__.py
-      - src/visrssi/sfm/align.py
-      - src/visrssi/sfm/mapping.py
-      - src/visrssi/sfm/names.py
-      - src/visrssi/sfm/planar.py
-      - src/visrssi/sfm/settings.py
-      - src/visrssi/sfm/track.py
-      - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/settings.py
+      - results/code/sfm_map.md5
       params:
       - config.yaml:
         - align.max_error_m
@@ -519,24 +333,12 @@ stages:
     - s02
     do:
       cmd: 'visrssi run-job match -- results/sfm/${item}/database.db results/sfm/${item}/pairs.txt  #
-        deps 898786a0964c'
+        deps 4683e242b934'
       deps:
       - results/sfm/${item}/features.db
       - results/sfm/${item}/keyframes.parquet
       - workflow/scripts/sfm_match.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/sfm/__init__.py
-      - src/visrssi/sfm/database.py
-      - src/visrssi/sfm/matching.py
-      - src/visrssi/sfm/names.py
-      - src/visrssi/sfm/retrieval.py
-      - src/visrssi/sfm/settings.py
-      - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/settings.py
+      - results/code/sfm_match.md5
       params:
       - config.yaml:
         - keyframes.others
@@ -552,22 +354,13 @@ stages:
           persist: true
   normalize:
     cmd: 'visrssi run-job normalize -- results/dataset/train.parquet results/dataset/val.parquet results/dataset/test.parquet
-      results/dataset/norm.json  # deps 79da8f448be5'
+      results/dataset/norm.json  # deps 2962a8d30d88'
     deps:
     - results/dataset/split/test.parquet
     - results/dataset/split/train.parquet
     - results/dataset/split/val.parquet
     - workflow/scripts/dataset_normalize.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/normalize.py
-    - src/visrssi/dataset/settings.py
+    - results/code/dataset_normalize.md5
     outs:
     - results/dataset/train.parquet:
         persist: true
@@ -583,26 +376,13 @@ stages:
     - s02
     do:
       cmd: 'visrssi run-job parse -- results/readings/${item}.parquet results/quarantine/${item}.parquet
-        results/images/${item}.parquet results/parse/${item}.json  # deps 1ba2a0d63ab7'
+        results/images/${item}.parquet results/parse/${item}.json  # deps afa5914937e4'
       deps:
       - data/raw/sessions/${item}/payloads.jsonl
       - data/raw/sessions/${item}/session.json
       - data/raw/site.json
       - workflow/scripts/parse.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/site.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/parse/__init__.py
-      - src/visrssi/parse/checks.py
-      - src/visrssi/parse/decode.py
-      - src/visrssi/parse/reasons.py
-      - src/visrssi/parse/settings.py
-      - src/visrssi/parse/step.py
-      - src/visrssi/parse/writer.py
+      - results/code/parse.md5
       params:
       - config.yaml:
         - parse.rssi_max_dbm
@@ -622,30 +402,13 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job poses -- results/poses/${item}.parquet  # deps bf561d3fb39c'
+      cmd: 'visrssi run-job poses -- results/poses/${item}.parquet  # deps 6da6f5fe585b'
       deps:
       - results/sfm/${item}/aligned
       - results/sfm/${item}/keyframes.parquet
       - results/sfm/${item}/sparse
       - workflow/scripts/sfm_poses.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
-      - src/visrssi/contract/sessions.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/sfm/__init__.py
-      - src/visrssi/sfm/flags.py
-      - src/visrssi/sfm/names.py
-      - src/visrssi/sfm/poses.py
-      - src/visrssi/sfm/settings.py
-      - src/visrssi/sfm/track.py
-      - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
-      - src/visrssi/trajectory/settings.py
+      - results/code/sfm_poses.md5
       params:
       - config.yaml:
         - align.max_error_m
@@ -657,49 +420,14 @@ stages:
           persist: true
   report_ablation:
     cmd: 'visrssi run-job report_ablation -- results/report/ablation.csv results/report/ablation.md results/report/ablation.png  #
-      deps a24f01e1379d'
+      deps f454ad2fd489'
     deps:
     - results/ablation/train_25/metrics.json
     - results/ablation/train_50/metrics.json
     - results/ablation/train_75/metrics.json
     - results/models/per_gateway_lstm/metrics.json
     - workflow/scripts/report_ablation.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/normalize.py
-    - src/visrssi/dataset/settings.py
-    - src/visrssi/models/__init__.py
-    - src/visrssi/models/catalogue.py
-    - src/visrssi/models/centroid.py
-    - src/visrssi/models/evaluate.py
-    - src/visrssi/models/families.py
-    - src/visrssi/models/fitting.py
-    - src/visrssi/models/fused_lstm.py
-    - src/visrssi/models/geometric.py
-    - src/visrssi/models/knn.py
-    - src/visrssi/models/neighbours.py
-    - src/visrssi/models/nets.py
-    - src/visrssi/models/neural.py
-    - src/visrssi/models/regressors.py
-    - src/visrssi/models/search.py
-    - src/visrssi/models/seeds.py
-    - src/visrssi/models/sequences.py
-    - src/visrssi/models/settings.py
-    - src/visrssi/models/train.py
-    - src/visrssi/models/trilateration.py
-    - src/visrssi/report/__init__.py
-    - src/visrssi/report/ablation.py
-    - src/visrssi/report/plots.py
-    - src/visrssi/report/settings.py
-    - src/visrssi/report/tables.py
+    - results/code/report_ablation.md5
     outs:
     - results/report/ablation.csv:
         persist: true
@@ -712,47 +440,18 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job report_audit -- results/report/audit/${item}.png  # deps 193fd3f39199'
+      cmd: 'visrssi run-job report_audit -- results/report/audit/${item}.png  # deps 011461d7662d'
       deps:
       - results/sfm/${item}/audit.json
       - results/sfm/${item}/audit.parquet
       - workflow/scripts/report_audit.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
-      - src/visrssi/contract/sessions.py
-      - src/visrssi/contract/site.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/dataset/__init__.py
-      - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/io.py
-      - src/visrssi/dataset/plots.py
-      - src/visrssi/dataset/settings.py
-      - src/visrssi/models/__init__.py
-      - src/visrssi/models/catalogue.py
-      - src/visrssi/report/__init__.py
-      - src/visrssi/report/audit.py
-      - src/visrssi/report/labels.py
-      - src/visrssi/report/plots.py
-      - src/visrssi/sfm/__init__.py
-      - src/visrssi/sfm/align.py
-      - src/visrssi/sfm/names.py
-      - src/visrssi/sfm/planar.py
-      - src/visrssi/sfm/settings.py
-      - src/visrssi/sfm/track.py
-      - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
-      - src/visrssi/trajectory/settings.py
+      - results/code/report_audit.md5
       outs:
       - results/report/audit/${item}.png:
           persist: true
   report_filters:
     cmd: 'visrssi run-job report_filters -- results/report/filters.csv results/report/filters.md results/report/filters.png  #
-      deps 2c29b9c28828'
+      deps 27e90bb969b5'
     deps:
     - data/raw/site.json
     - data/raw/truth/rssi/s01.parquet
@@ -760,24 +459,7 @@ stages:
     - results/readings/s01.parquet
     - results/readings/s02.parquet
     - workflow/scripts/report_filters.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/filters.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/settings.py
-    - src/visrssi/models/__init__.py
-    - src/visrssi/models/catalogue.py
-    - src/visrssi/models/settings.py
-    - src/visrssi/report/__init__.py
-    - src/visrssi/report/filters.py
-    - src/visrssi/report/plots.py
-    - src/visrssi/report/tables.py
+    - results/code/report_filters.md5
     params:
     - config.yaml:
       - filter.causal
@@ -796,7 +478,7 @@ stages:
         persist: true
   report_models:
     cmd: 'visrssi run-job report_models -- results/report/models.csv results/report/models.md results/report/rec_curves.png  #
-      deps 54a9649500c8'
+      deps a0da56a36951'
     deps:
     - results/models/bigru/metrics.json
     - results/models/bigru/rec.csv
@@ -825,42 +507,7 @@ stages:
     - results/models/transformer/metrics.json
     - results/models/transformer/rec.csv
     - workflow/scripts/report_models.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/normalize.py
-    - src/visrssi/dataset/settings.py
-    - src/visrssi/models/__init__.py
-    - src/visrssi/models/catalogue.py
-    - src/visrssi/models/centroid.py
-    - src/visrssi/models/evaluate.py
-    - src/visrssi/models/families.py
-    - src/visrssi/models/fitting.py
-    - src/visrssi/models/fused_lstm.py
-    - src/visrssi/models/geometric.py
-    - src/visrssi/models/knn.py
-    - src/visrssi/models/neighbours.py
-    - src/visrssi/models/nets.py
-    - src/visrssi/models/neural.py
-    - src/visrssi/models/regressors.py
-    - src/visrssi/models/search.py
-    - src/visrssi/models/seeds.py
-    - src/visrssi/models/sequences.py
-    - src/visrssi/models/settings.py
-    - src/visrssi/models/train.py
-    - src/visrssi/models/trilateration.py
-    - src/visrssi/report/__init__.py
-    - src/visrssi/report/comparison.py
-    - src/visrssi/report/plots.py
-    - src/visrssi/report/settings.py
-    - src/visrssi/report/tables.py
+    - results/code/report_models.md5
     params:
     - config.yaml:
       - models
@@ -872,46 +519,13 @@ stages:
     - results/report/rec_curves.png:
         persist: true
   report_training_size:
-    cmd: 'visrssi run-job report_training_size -- results/report/training_size.rst  # deps 0ba0e4e41a23'
+    cmd: 'visrssi run-job report_training_size -- results/report/training_size.rst  # deps 248e344007de'
     deps:
     - results/dataset/split.json
     - results/report/ablation.csv
     - results/report/models.csv
     - workflow/scripts/report_training_size.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/normalize.py
-    - src/visrssi/dataset/settings.py
-    - src/visrssi/models/__init__.py
-    - src/visrssi/models/catalogue.py
-    - src/visrssi/models/centroid.py
-    - src/visrssi/models/evaluate.py
-    - src/visrssi/models/families.py
-    - src/visrssi/models/fitting.py
-    - src/visrssi/models/fused_lstm.py
-    - src/visrssi/models/geometric.py
-    - src/visrssi/models/knn.py
-    - src/visrssi/models/neighbours.py
-    - src/visrssi/models/nets.py
-    - src/visrssi/models/neural.py
-    - src/visrssi/models/regressors.py
-    - src/visrssi/models/search.py
-    - src/visrssi/models/seeds.py
-    - src/visrssi/models/sequences.py
-    - src/visrssi/models/settings.py
-    - src/visrssi/models/train.py
-    - src/visrssi/models/trilateration.py
-    - src/visrssi/report/__init__.py
-    - src/visrssi/report/settings.py
-    - src/visrssi/report/training_size.py
+    - results/code/report_training_size.md5
     outs:
     - results/report/training_size.rst:
         persist: true
@@ -920,42 +534,14 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job report_trajectory -- results/report/trajectories/${item}.png  # deps 475737cc2fc2'
+      cmd: 'visrssi run-job report_trajectory -- results/report/trajectories/${item}.png  # deps 3496b03a94bd'
       deps:
       - data/raw/reference/locations.txt
       - data/raw/site.json
       - data/raw/truth/${item}.parquet
       - results/poses/${item}.parquet
       - workflow/scripts/report_trajectory.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/poses.py
-      - src/visrssi/contract/sessions.py
-      - src/visrssi/contract/site.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/dataset/__init__.py
-      - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/io.py
-      - src/visrssi/dataset/plots.py
-      - src/visrssi/dataset/settings.py
-      - src/visrssi/models/__init__.py
-      - src/visrssi/models/catalogue.py
-      - src/visrssi/report/__init__.py
-      - src/visrssi/report/labels.py
-      - src/visrssi/report/plots.py
-      - src/visrssi/sfm/__init__.py
-      - src/visrssi/sfm/align.py
-      - src/visrssi/sfm/names.py
-      - src/visrssi/sfm/planar.py
-      - src/visrssi/sfm/settings.py
-      - src/visrssi/sfm/track.py
-      - src/visrssi/trajectory/__init__.py
-      - src/visrssi/trajectory/io.py
-      - src/visrssi/trajectory/labels.py
-      - src/visrssi/trajectory/settings.py
+      - results/code/report_trajectory.md5
       params:
       - config.yaml:
         - poses.max_gap_s
@@ -964,21 +550,12 @@ stages:
           persist: true
   split:
     cmd: 'visrssi run-job split -- results/dataset/split/train.parquet results/dataset/split/val.parquet
-      results/dataset/split/test.parquet results/dataset/split.json  # deps 221093002f73'
+      results/dataset/split/test.parquet results/dataset/split.json  # deps 17ff86d207ae'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
     - workflow/scripts/dataset_split.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/settings.py
-    - src/visrssi/dataset/split.py
+    - results/code/dataset_split.md5
     params:
     - config.yaml:
       - split.block_s
@@ -996,7 +573,7 @@ stages:
         persist: true
   survey:
     cmd: 'visrssi run-job survey -- results/survey/cell_errors.csv results/survey/waypoints.csv results/report/cell_errors.png
-      results/report/waypoints.png  # deps b6eb5e542fbb'
+      results/report/waypoints.png  # deps 53fca0137595'
     deps:
     - data/raw/site.json
     - results/dataset/coverage.csv
@@ -1015,28 +592,7 @@ stages:
     - results/models/transformer/predictions.parquet
     - results/report/models.csv
     - workflow/scripts/survey_waypoints.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/dataset/__init__.py
-    - src/visrssi/dataset/contract.py
-    - src/visrssi/dataset/drift.py
-    - src/visrssi/dataset/io.py
-    - src/visrssi/dataset/plots.py
-    - src/visrssi/dataset/settings.py
-    - src/visrssi/dataset/split.py
-    - src/visrssi/models/__init__.py
-    - src/visrssi/models/catalogue.py
-    - src/visrssi/survey/__init__.py
-    - src/visrssi/survey/coverage.py
-    - src/visrssi/survey/grid.py
-    - src/visrssi/survey/plots.py
-    - src/visrssi/survey/settings.py
-    - src/visrssi/survey/waypoints.py
+    - results/code/survey_waypoints.md5
     outs:
     - results/survey/cell_errors.csv:
         persist: true
@@ -1064,7 +620,7 @@ stages:
     do:
       cmd: 'visrssi run-job train -- results/models/${item}/model.pt results/models/${item}/metrics.json
         results/models/${item}/timing.json results/models/${item}/predictions.parquet results/models/${item}/rec.csv
-        results/models/${item}/settings.json  # deps 121855354efc'
+        results/models/${item}/settings.json  # deps 42c3a8f04dbf'
       deps:
       - data/raw/site.json
       - results/dataset/norm.json
@@ -1072,41 +628,7 @@ stages:
       - results/dataset/train.parquet
       - results/dataset/val.parquet
       - workflow/scripts/models_train.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/site.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/dataset/__init__.py
-      - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/io.py
-      - src/visrssi/dataset/normalize.py
-      - src/visrssi/dataset/settings.py
-      - src/visrssi/models/__init__.py
-      - src/visrssi/models/catalogue.py
-      - src/visrssi/models/centroid.py
-      - src/visrssi/models/evaluate.py
-      - src/visrssi/models/families.py
-      - src/visrssi/models/fitting.py
-      - src/visrssi/models/folder.py
-      - src/visrssi/models/fused_lstm.py
-      - src/visrssi/models/geometric.py
-      - src/visrssi/models/job.py
-      - src/visrssi/models/knn.py
-      - src/visrssi/models/neighbours.py
-      - src/visrssi/models/nets.py
-      - src/visrssi/models/neural.py
-      - src/visrssi/models/regressors.py
-      - src/visrssi/models/run.py
-      - src/visrssi/models/search.py
-      - src/visrssi/models/seeds.py
-      - src/visrssi/models/sequences.py
-      - src/visrssi/models/settings.py
-      - src/visrssi/models/tracking.py
-      - src/visrssi/models/train.py
-      - src/visrssi/models/trilateration.py
+      - results/code/models_train.md5
       params:
       - config.yaml:
         - align.max_speed_m_s
@@ -1149,29 +671,10 @@ stages:
     do:
       cmd: 'visrssi run-job twin_session -- data/raw/sessions/${item}/session.json data/raw/sessions/${item}/payloads.jsonl
         data/raw/sessions/${item}/images data/raw/truth/${item}.parquet data/raw/truth/rssi/${item}.parquet
-        data/raw/truth/changes/${item}.json  # deps b27a9db56e7a'
+        data/raw/truth/changes/${item}.json  # deps bd94964f53cf'
       deps:
       - workflow/scripts/twin_session.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/sessions.py
-      - src/visrssi/contract/site.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/twin/__init__.py
-      - src/visrssi/twin/changes.py
-      - src/visrssi/twin/degrade.py
-      - src/visrssi/twin/payloads.py
-      - src/visrssi/twin/processes.py
-      - src/visrssi/twin/radio.py
-      - src/visrssi/twin/render.py
-      - src/visrssi/twin/settings.py
-      - src/visrssi/twin/textures.py
-      - src/visrssi/twin/trajectory.py
-      - src/visrssi/twin/world.py
-      - src/visrssi/twin/writer.py
+      - results/code/twin_session.md5
       params:
       - config.yaml:
         - twin.camera_hz
@@ -1194,29 +697,10 @@ stages:
           persist: true
   twin_site:
     cmd: 'visrssi run-job twin_site -- data/raw/site.json data/raw/reference/images data/raw/reference/locations.txt  #
-      deps d97f6f6c47f0'
+      deps 8aa7dfd492fa'
     deps:
     - workflow/scripts/twin_site.py
-    - src/visrssi/contract/__init__.py
-    - src/visrssi/contract/sessions.py
-    - src/visrssi/contract/site.py
-    - src/visrssi/core/__init__.py
-    - src/visrssi/core/config.py
-    - src/visrssi/core/logs.py
-    - src/visrssi/core/paths.py
-    - src/visrssi/core/settings.py
-    - src/visrssi/twin/__init__.py
-    - src/visrssi/twin/changes.py
-    - src/visrssi/twin/degrade.py
-    - src/visrssi/twin/payloads.py
-    - src/visrssi/twin/processes.py
-    - src/visrssi/twin/radio.py
-    - src/visrssi/twin/render.py
-    - src/visrssi/twin/settings.py
-    - src/visrssi/twin/textures.py
-    - src/visrssi/twin/trajectory.py
-    - src/visrssi/twin/world.py
-    - src/visrssi/twin/writer.py
+    - results/code/twin_site.md5
     params:
     - config.yaml:
       - twin.seed
@@ -1233,24 +717,13 @@ stages:
     - s01
     - s02
     do:
-      cmd: 'visrssi run-job window -- results/windows/${item}.parquet  # deps 63de469df4fb'
+      cmd: 'visrssi run-job window -- results/windows/${item}.parquet  # deps b228841a2855'
       deps:
       - data/raw/site.json
       - results/filtered/${item}.parquet
       - results/poses/${item}.parquet
       - workflow/scripts/dataset_window.py
-      - src/visrssi/contract/__init__.py
-      - src/visrssi/contract/site.py
-      - src/visrssi/core/__init__.py
-      - src/visrssi/core/config.py
-      - src/visrssi/core/logs.py
-      - src/visrssi/core/paths.py
-      - src/visrssi/core/settings.py
-      - src/visrssi/dataset/__init__.py
-      - src/visrssi/dataset/contract.py
-      - src/visrssi/dataset/io.py
-      - src/visrssi/dataset/settings.py
-      - src/visrssi/dataset/window.py
+      - results/code/dataset_window.md5
       params:
       - config.yaml:
         - interpolate.max_gap_s
@@ -1259,6 +732,68 @@ stages:
       outs:
       - results/windows/${item}.parquet:
           persist: true
+  code_digests:
+    cmd: visrssi code-digests
+    deps:
+    - src/visrssi
+    - workflow/scripts
+    outs:
+    - results/code/dataset_card.md5:
+        cache: false
+    - results/code/dataset_export.md5:
+        cache: false
+    - results/code/dataset_filter.md5:
+        cache: false
+    - results/code/dataset_interpolate.md5:
+        cache: false
+    - results/code/dataset_normalize.md5:
+        cache: false
+    - results/code/dataset_plots.md5:
+        cache: false
+    - results/code/dataset_split.md5:
+        cache: false
+    - results/code/dataset_window.md5:
+        cache: false
+    - results/code/models_train.md5:
+        cache: false
+    - results/code/parse.md5:
+        cache: false
+    - results/code/report_ablation.md5:
+        cache: false
+    - results/code/report_audit.md5:
+        cache: false
+    - results/code/report_filters.md5:
+        cache: false
+    - results/code/report_models.md5:
+        cache: false
+    - results/code/report_training_size.md5:
+        cache: false
+    - results/code/report_trajectory.md5:
+        cache: false
+    - results/code/sfm_align.md5:
+        cache: false
+    - results/code/sfm_audit.md5:
+        cache: false
+    - results/code/sfm_features.md5:
+        cache: false
+    - results/code/sfm_keyframes.md5:
+        cache: false
+    - results/code/sfm_map.md5:
+        cache: false
+    - results/code/sfm_match.md5:
+        cache: false
+    - results/code/sfm_poses.md5:
+        cache: false
+    - results/code/survey_coverage.md5:
+        cache: false
+    - results/code/survey_drift.md5:
+        cache: false
+    - results/code/survey_waypoints.md5:
+        cache: false
+    - results/code/twin_session.md5:
+        cache: false
+    - results/code/twin_site.md5:
+        cache: false
   sessions_in_step:
     cmd: visrssi dvc-sync --check
     params:

@@ -28,6 +28,7 @@ from pathlib import Path
 import yaml
 
 from visrssi.core.config import merge
+from visrssi.provenance.code_digests import write_digests
 from visrssi.provenance.dag import snakemake_jobs
 from visrssi.provenance.dvc_lock import commit_stages
 from visrssi.provenance.dvc_yaml import expand_stages
@@ -67,7 +68,8 @@ def timed(command: list[str], root: Path) -> float:
 
 def stand_in_build(root: Path) -> None:
     """Every output as a small file (or a folder holding one), put in DAG order by `--touch`, then
-    recorded in dvc.lock as a real run's onsuccess hook records it (`--touch` runs no hooks)."""
+    recorded in dvc.lock, with the code digests, as a real run's onsuccess hook records it (`--touch`
+    runs no hooks)."""
     for job in snakemake_jobs(root):
         for output in job.outputs:
             path = root / output
@@ -77,6 +79,7 @@ def stand_in_build(root: Path) -> None:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(f"stand-in for {output}\n")
     run(["snakemake", "--touch", "--cores", "1", "all"], root)
+    write_digests(root)
     commit_stages(root, set(expand_stages(yaml.safe_load((root / "dvc.yaml").read_text()))))
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from visrssi.provenance.code_digests import CODE_STAGE
 from visrssi.provenance.dvc_yaml import stage_name
 from visrssi.testing.project import (NOTHING_TO_DO, built_copy, changed_by_dvc, dag, dvc_is_clean,
                                      planned_by_snakemake, ran, run, with_downstream)
@@ -46,11 +47,15 @@ def test_an_edited_module_reruns_the_jobs_that_ran_it_in_both_tools(project, mod
     assert seeds and len(seeds) < len(jobs) / 2
     edit(project, module)
 
-    # Both tools name every job that ran the module. Snakemake plans their downstream too (mtimes);
-    # DVC, which compares hashes, names the seeds alone until their outputs change.
+    # Snakemake plans every job that ran the module, and their downstream (mtimes). DVC sees the
+    # package folder change; once its code stage has rewritten the digests, it names the seeds alone
+    # (it compares hashes, and their outputs have not changed yet).
     planned = planned_by_snakemake(project)
     assert stage_names(seeds) <= planned == stage_names(with_downstream(jobs, seeds))
-    assert changed_by_dvc(project) == stage_names(seeds)
+    assert changed_by_dvc(project) == {CODE_STAGE}
+    if tool == "dvc":
+        run(["dvc", "repro", "--single-item", CODE_STAGE], project)
+        assert changed_by_dvc(project) == stage_names(seeds)
     command = ["snakemake", "--cores", "2", "all"] if tool == "snakemake" else ["dvc", "repro"]
     # a comment leaves the outputs the same, so DVC stops at the seeds; Snakemake reruns downstream
     expected = with_downstream(jobs, seeds) if tool == "snakemake" else seeds

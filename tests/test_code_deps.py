@@ -1,8 +1,9 @@
-"""The package modules a rule script runs, found from its imports."""
+"""The package modules a rule script runs, found from its imports, and their digest per script."""
 
 from pathlib import Path
 
 from visrssi.provenance.code_deps import module_deps
+from visrssi.provenance.code_digests import SCRIPTS_DIR, digest_path, read_digest, write_digests
 from visrssi.provenance.dag import snakemake_jobs
 from visrssi.testing.project import REPO_ROOT
 
@@ -32,3 +33,32 @@ def test_every_rule_script_gets_its_modules_as_the_code_input():
         modules = module_deps(REPO_ROOT / job.script, REPO_ROOT / "src" / "visrssi")
         expected = {str(p.relative_to(REPO_ROOT)) for p in modules}
         assert expected and expected == set(job.code), job.rule
+
+
+def project(tmp_path: Path) -> Path:
+    """A project with the package fixture as src/visrssi and two rule scripts."""
+    package(tmp_path / "src")
+    scripts = tmp_path / SCRIPTS_DIR
+    scripts.mkdir(parents=True)
+    (scripts / "one.py").write_text("from visrssi import a\n")
+    (scripts / "two.py").write_text("from visrssi import b\n")
+    return tmp_path
+
+
+def test_a_digest_changes_with_exactly_the_modules_its_script_runs(tmp_path):
+    root = project(tmp_path)
+    write_digests(root)
+    one, two = (root / digest_path(f"{SCRIPTS_DIR}/{name}.py") for name in ("one", "two"))
+    assert set(read_digest(one)) == {f"src/visrssi/{m}.py" for m in
+                                     ("__init__", "a", "b", "c", "sub/__init__", "sub/d")}
+    assert set(read_digest(two)) == {"src/visrssi/__init__.py", "src/visrssi/b.py"}
+    before = {p: (p.read_text(), p.stat().st_mtime_ns) for p in (one, two)}
+    (root / "src/visrssi/sub/e.py").write_text("E = 1\n")  # imported by neither script
+    (root / "src/visrssi/c.py").write_text("C = 1\n")  # run by one.py only
+    write_digests(root)
+    assert one.read_text() != before[one][0]
+    # an unchanged digest is left as it was, so that nothing downstream of it looks new
+    assert (two.read_text(), two.stat().st_mtime_ns) == before[two]
+    (root / SCRIPTS_DIR / "two.py").unlink()
+    write_digests(root)
+    assert not two.exists()

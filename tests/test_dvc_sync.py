@@ -6,6 +6,7 @@ import pytest
 import yaml
 
 from visrssi.provenance import dag, dvc_sync, dvc_yaml
+from visrssi.provenance.code_digests import CODE_STAGE, digest_path
 from visrssi.testing.project import REPO_ROOT, project_copy, run
 
 
@@ -16,14 +17,14 @@ def test_dvc_yaml_is_in_step_with_the_snakefile():
 def test_every_rule_is_a_stage_with_the_rule_outputs_and_params():
     document = yaml.safe_load((REPO_ROOT / "dvc.yaml").read_text())
     jobs = dag.snakemake_jobs(REPO_ROOT)
-    assert {j.rule for j in jobs} | {dvc_yaml.GUARD_STAGE} == set(document["stages"])
+    assert {j.rule for j in jobs} | {dvc_yaml.GUARD_STAGE, CODE_STAGE} == set(document["stages"])
     stages = dvc_yaml.expand_stages(document)
     written = yaml.safe_load((REPO_ROOT / "config.yaml").read_text())
     for job in jobs:
         stage = stages[dvc_yaml.stage_name(job.rule, job.wildcards)]
         assert sorted(dvc_yaml.stage_outputs(stage)) == sorted(job.outputs)
         assert set(job.inputs) <= set(stage["deps"])
-        assert job.script in stage["deps"] and job.code and set(job.code) <= set(stage["deps"])
+        assert job.script in stage["deps"] and digest_path(job.script) in stage["deps"]
         params = [p for entry in stage.get("params", []) for p in entry["config.yaml"]]
         assert params in [dvc_yaml.tracked_params(job, written, cut) for cut in dvc_yaml.CUTS]
         assert stage["cmd"].split(" -- ")[1].split("  # deps ")[0].split() == job.outputs
@@ -53,12 +54,23 @@ def test_wildcard_values_are_templated_only_as_whole_names():
     assert body["do"]["params"] == [{"config.yaml": ["models.${item}", "train"]}]
 
 
-def test_code_paths_stay_whole_when_a_wildcard_value_names_a_package_folder():
+def test_code_paths_stay_whole_when_a_wildcard_value_names_a_script():
     jobs = [dag.Job(rule="parse", wildcards={"session": s}, inputs=[f"raw/{s}.jsonl"],
-                    outputs=[f"out/{s}.parquet"], directories=set(), params=[], script="x.py",
-                    code=["src/visrssi/models/run.py"]) for s in ("models", "s02")]
-    deps = dvc_yaml.build_dvc_yaml(jobs)["stages"]["parse"]["do"]["deps"]
-    assert deps == ["raw/${item}.jsonl", "x.py", "src/visrssi/models/run.py"]
+                    outputs=[f"out/{s}.parquet"], directories=set(), params=[],
+                    script="workflow/scripts/parse.py", code=["src/visrssi/parse/run.py"])
+            for s in ("parse", "s02")]
+    document = dvc_yaml.build_dvc_yaml(jobs, root=REPO_ROOT)
+    # the modules are one digest file, which the code stage writes
+    assert document["stages"]["parse"]["do"]["deps"] == [
+        "raw/${item}.jsonl", "workflow/scripts/parse.py", "results/code/parse.md5"]
+    assert {"results/code/parse.md5": {"cache": False}} in document["stages"][CODE_STAGE]["outs"]
+
+
+def test_a_rule_script_outside_the_scripts_folder_is_refused():
+    job = dag.Job(rule="parse", wildcards={}, inputs=[], outputs=["out.parquet"], directories=set(),
+                  params=[], script="elsewhere/parse.py")
+    with pytest.raises(ValueError, match="elsewhere/parse.py"):
+        dvc_yaml.build_dvc_yaml([job], root=REPO_ROOT)
 
 
 def test_jobs_that_differ_beyond_their_wildcards_are_refused():

@@ -17,6 +17,7 @@ import sys
 COMMAND_MODULES = {
     "dvc-sync": "visrssi.provenance.dvc_sync",
     "run-job": "visrssi.provenance.run_job",
+    "code-digests": "visrssi.provenance.code_digests",
     "add-session": "visrssi.provenance.session_folders",
     "remove-session": "visrssi.provenance.session_folders",
     "lineage": "visrssi.provenance.lineage",

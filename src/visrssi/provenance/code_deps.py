@@ -80,7 +80,7 @@ def module_deps(script: Path, package_dir: Path) -> list[Path]:
     return sorted(found | inits)
 
 
-def _relative(path: Path, project: Path) -> str:
+def relative(path: Path, project: Path) -> str:
     """`path` relative to the project when it lies inside, as dvc.yaml needs; absolute otherwise.
     Both are resolved already: resolving each of a workflow's few hundred code paths cost a quarter
     of a second at every Snakemake start."""
@@ -99,7 +99,7 @@ def add_code_inputs(workflow) -> None:
         if rule.script is None:
             continue
         script = Path(rule.basedir.get_path_or_uri(secret_free=True)) / rule.script
-        code = [_relative(p, workdir) for p in module_deps(script, package_dir)]
+        code = [relative(p, workdir) for p in module_deps(script, package_dir)]
         if rule.input_modifier is None:  # a rule without inputs of its own has none yet
             rule.input_modifier = workflow.modifier.path_modifier
         rule.set_input(**{CODE_INPUT: code})

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import yaml
 
+from visrssi.provenance.code_digests import CODE_STAGE, write_digests
 from visrssi.provenance.dvc_yaml import GUARD_STAGE, expand_stages, stage_files, stage_name
 
 
@@ -19,6 +20,8 @@ def commit_built(dag_jobs, root: Path = Path(".")) -> None:
     if not (root / ".dvc").is_dir() or not (root / "dvc.yaml").is_file():
         return
     stages = expand_stages(yaml.safe_load((root / "dvc.yaml").read_text()))
+    if CODE_STAGE in stages:  # the jobs ran the code as it is now, and their stages read its digests
+        write_digests(root)
     names = set()
     for job in dag_jobs:
         name = stage_name(job.rule.name, dict(job.wildcards_dict))
@@ -28,6 +31,8 @@ def commit_built(dag_jobs, root: Path = Path(".")) -> None:
         return
     if GUARD_STAGE in stages:  # the run's onstart synced dvc.yaml: the session list is in step
         names.add(GUARD_STAGE)
+    if CODE_STAGE in stages:
+        names.add(CODE_STAGE)
     try:
         commit_stages(root, names)
     except Exception as error:  # the run itself succeeded; only the lock lags, so warn, don't fail

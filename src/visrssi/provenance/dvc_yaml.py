@@ -2,9 +2,10 @@
 
 Each Snakemake rule becomes one DVC stage; a rule with wildcards becomes a `foreach` stage over the
 wildcard values. A stage's `cmd` has Snakemake run exactly that job (`visrssi run-job`), its `deps` are the
-job's inputs, the rule script and the package modules it imports (visrssi.provenance.code_deps), and its `params` are the dotted config keys the rule declares through
-`params: settings=settings(...)`. One more stage, GUARD_STAGE, exists only in DVC: it stops
-`dvc repro` when dvc.yaml has fallen out of step with the session list.
+job's inputs, the rule script and the digest of the package modules it imports
+(visrssi.provenance.code_digests), and its `params` are the dotted config keys the rule declares
+through `params: settings=settings(...)`. Two more stages exist only in DVC: CODE_STAGE writes those
+digests, and GUARD_STAGE stops `dvc repro` when dvc.yaml has fallen out of step with the session list.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 import yaml
 
 from visrssi.core import config as visrssi_config
+from visrssi.provenance.code_digests import CODE_STAGE, code_stage, digest_path
 from visrssi.provenance.dag import Job
 
 CONFIG_FILE = "config.yaml"
@@ -81,8 +83,9 @@ def tracked_params(job: Job, written: dict, cut: str | None = None) -> list[str]
 def _stage_body(job: Job, single: bool, written: dict, cut: str | None = None) -> dict:
     t = lambda s: _template(s, job.wildcards, single) if job.wildcards else s  # noqa: E731
     targets = " ".join(t(o) for o in job.outputs)
-    # code paths are not templated: a wildcard value may also name a package folder (`models`)
-    deps = [t(d) for d in job.inputs] + ([job.script] if job.script else []) + job.code
+    # the script's package modules are one digest file: listing them made dvc.lock large
+    code = [job.script, digest_path(job.script)] if job.script else []
+    deps = [t(d) for d in job.inputs] + code
     digest = hashlib.md5("\n".join(sorted(deps)).encode()).hexdigest()[:12]
     body: dict = {"cmd": f"{RUN_JOB_CMD.format(rule=job.rule)} {targets}  # deps {digest}",
                   "deps": deps}
@@ -124,6 +127,7 @@ def build_dvc_yaml(jobs: list[Job], root: Path = Path(".")) -> dict:
         keys = [stage_name(rule, j.wildcards).split("@", 1)[1] for j in rule_jobs]
         foreach = keys if single else {k: dict(j.wildcards) for k, j in zip(keys, rule_jobs)}
         stages[rule] = {"foreach": foreach, "do": bodies[0]}
+    stages[CODE_STAGE] = code_stage(root, {j.script for j in jobs if j.script})
     stages[GUARD_STAGE] = guard_stage(written)
     document: dict = {"stages": stages}
     # top-level plots take no ${item}, so they name every expanded stage's plot file

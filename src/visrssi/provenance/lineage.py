@@ -7,15 +7,19 @@ the lock recorded. A file that differs is flagged STALE.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from collections import deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-# Deps under these folders are the code a stage ran (its rule script and the package modules it
-# imports, as listed by visrssi.provenance.code_deps); every other dep is data.
-CODE_PREFIXES = ("workflow/scripts/", "src/")
+from visrssi.provenance.code_digests import DIGEST_DIR, read_digest
+
+# Deps under these folders are the code a stage ran: its rule script, and the digest of the package
+# modules it imports (visrssi.provenance.code_digests), or those modules themselves; every other
+# dep is data.
+CODE_PREFIXES = ("workflow/scripts/", "src/", f"{DIGEST_DIR}/")
 
 
 class NotAnArtifact(ValueError):
@@ -161,6 +165,8 @@ def _stage_record(repo, stage) -> tuple[StageRecord, list]:
         path = _relpath(dep, repo)
         if path.startswith(CODE_PREFIXES):
             code.append(_file(dep, repo))
+            if path.startswith(f"{DIGEST_DIR}/"):
+                code += _digested(Path(repo.root_dir), path)
             continue
         producers = _producers(repo, dep)
         upstream += producers
@@ -172,6 +178,19 @@ def _stage_record(repo, stage) -> tuple[StageRecord, list]:
                          outs=[_file(out, repo) for out in stage.outs],
                          selected=_selected(Path(repo.root_dir), [_relpath(out, repo) for out in stage.outs]))
     return record, upstream
+
+
+def _digested(root: Path, digest: str) -> list[FileRecord]:
+    """The modules a digest file lists, each checked against the file on disk now."""
+    if not (root / digest).is_file():
+        return []
+    records = []
+    for module, md5 in read_digest(root / digest).items():
+        path = root / module
+        state = ("deleted" if not path.is_file()
+                 else "ok" if hashlib.md5(path.read_bytes()).hexdigest() == md5 else "modified")
+        records.append(FileRecord(path=module, md5=md5, state=state))
+    return records
 
 
 def _selected(root: Path, outs: list[str]) -> dict:
