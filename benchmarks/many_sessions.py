@@ -8,7 +8,7 @@ for each session count:
 - plan: `snakemake -n all` of the unbuilt project, which plans every job;
 - no-op: `snakemake -n all` of the built project, against Snakemake's own floor, the no-op of a
   one-rule workflow, timed in the same rounds;
-- the size of the generated dvc.yaml.
+- the size of the generated dvc.yaml, and of dvc.lock once built.
 The --build count is built for real, twice from nothing: by `snakemake --cores 2 all` and by
 `dvc repro`, whose artifacts must come out byte-identical and after which both tools must be clean;
 one forced DVC stage is timed against its job's own seconds (its benchmark file). The larger counts
@@ -93,6 +93,10 @@ def artifacts(root: Path) -> dict[str, bytes]:
     return found
 
 
+def lock_kb(root: Path) -> float:
+    return (root / "dvc.lock").stat().st_size / 1024
+
+
 def benchmark_seconds(path: Path) -> float:
     """The seconds Snakemake measured for one job (its benchmark file's `s` column)."""
     header, values = path.read_text().splitlines()[:2]
@@ -121,6 +125,7 @@ def real_builds(workdir: Path, sessions: int, floor: Path, repeats: int) -> dict
     figures = {**planning(by_snakemake, floor, repeats),
                "dvc_yaml_kb": (by_snakemake / "dvc.yaml").stat().st_size / 1024}
     figures["snakemake_build"] = timed(BUILD, by_snakemake)
+    figures["dvc_lock_kb"] = lock_kb(by_snakemake)
     figures["dvc_repro"] = timed(["dvc", "repro"], by_dvc)
     # what one job after another costs at best: DVC runs its stages in turn, Snakemake two at once
     figures["jobs_serial"] = sum(map(benchmark_seconds, (by_dvc / "results" / "benchmarks").rglob("*.tsv")))
@@ -132,6 +137,8 @@ def real_builds(workdir: Path, sessions: int, floor: Path, repeats: int) -> dict
     figures.update(no_op(by_snakemake, floor, repeats))
     stage_wall = timed(["dvc", "repro", "--force", "--single-item", FORCED_STAGE], by_snakemake)
     figures["stage"] = (stage_wall, job_seconds(by_snakemake, FORCED_STAGE))
+    # DVC's own part of it: what it reads and checks before and after running the command
+    figures["stage_status"] = timed(["dvc", "status", FORCED_STAGE], by_snakemake)
     return figures
 
 
@@ -139,6 +146,7 @@ def stand_in(workdir: Path, sessions: int, floor: Path, repeats: int) -> tuple[P
     root = radio_project(workdir / f"stand-in-{sessions}", sessions)
     figures = {**planning(root, floor, repeats), "dvc_yaml_kb": (root / "dvc.yaml").stat().st_size / 1024}
     stand_in_build(root)
+    figures["dvc_lock_kb"] = lock_kb(root)
     figures.update(no_op(root, floor, repeats))
     return root, figures
 
@@ -164,8 +172,8 @@ def main() -> None:
     floor = floor_project(workdir / "floor")
 
     # each row as soon as it is measured: the larger counts take minutes
-    print(f"{'sessions':>8}  {'plan s':>7}  {'no-op s':>7}  {'floor s':>7}  {'no-op/floor':>11}  {'dvc.yaml KiB':>12}",
-          flush=True)
+    print(f"{'sessions':>8}  {'plan s':>7}  {'no-op s':>7}  {'floor s':>7}  {'no-op/floor':>11}  {'dvc.yaml KiB':>12}"
+          f"  {'dvc.lock KiB':>12}", flush=True)
     rows, stand_ins = {}, {}
     for sessions in args.sessions:
         if sessions == args.build:
@@ -174,7 +182,7 @@ def main() -> None:
             stand_ins[sessions], rows[sessions] = stand_in(workdir, sessions, floor, args.repeats)
         r = rows[sessions]
         print(f"{sessions:>8}  {r['plan']:7.2f}  {r['noop']:7.2f}  {r['noop_floor']:7.2f}  "
-              f"{r['noop'] / r['noop_floor']:11.2f}  {r['dvc_yaml_kb']:12.1f}", flush=True)
+              f"{r['noop'] / r['noop_floor']:11.2f}  {r['dvc_yaml_kb']:12.1f}  {r['dvc_lock_kb']:12.1f}", flush=True)
     first, last = min(rows), max(rows)
     print(f"plan at {last} sessions / plan at {first}: {rows[last]['plan'] / rows[first]['plan']:.2f} (goal <= 3)")
     print(f"no-op / floor, worst: {max(r['noop'] / r['noop_floor'] for r in rows.values()):.2f} (goal <= 1.5)")
@@ -182,7 +190,7 @@ def main() -> None:
         r = rows[args.build]
         wall, job = r["stage"]
         print(f"one DVC stage ({FORCED_STAGE}) at {args.build} sessions: {wall:.2f} s for a {job:.2f}-s job, "
-              f"overhead {wall - job:.2f} s")
+              f"overhead {wall - job:.2f} s; `dvc status {FORCED_STAGE}` alone {r['stage_status']:.2f} s")
         print(f"from nothing at {args.build} sessions: dvc repro {r['dvc_repro']:.0f} s, "
               f"snakemake --cores 2 all {r['snakemake_build']:.0f} s: "
               f"{r['dvc_repro'] / r['snakemake_build']:.2f}x (goal <= 1.3)")
