@@ -7,7 +7,7 @@ Instead one DVC-only stage, CODE_STAGE, depends on the package and the scripts a
 writes DIGEST_DIR/<script>.md5: the md5 and path of each module that script runs, as `md5sum` prints
 them. A job's stage depends on its script's digest file, so an edited module changes the digests of
 exactly the scripts that import it, and DVC reruns exactly their stages. Until CODE_STAGE has run,
-`dvc status` names it alone.
+`dvc status` names it alone. `visrssi dvc-sync` and Snakemake's record of a run write them too.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from visrssi.provenance.code_digests import write_digests
 from visrssi.provenance.dag import snakemake_jobs
 from visrssi.provenance.dvc_lock import prune_lock
 from visrssi.provenance.dvc_yaml import build_dvc_yaml, expand_stages, render
@@ -20,7 +21,11 @@ OUT_OF_STEP = ("dvc.yaml is out of step with the Snakefile (sessions added or re
 
 
 def sync(check: bool = False, root: Path = Path(".")) -> bool:
-    """Regenerate dvc.yaml from the Snakefile; with check=True only report drift."""
+    """Regenerate dvc.yaml from the Snakefile; with check=True only report drift.
+
+    It also writes the code digests, so that a stage run on its own (`dvc repro --single-item`)
+    finds the digest it depends on in a project where the code stage has not run yet.
+    """
     document = build_dvc_yaml(snakemake_jobs(root), root)
     text = render(document)
     path = root / "dvc.yaml"
@@ -29,6 +34,7 @@ def sync(check: bool = False, root: Path = Path(".")) -> bool:
         return current == text
     if text != current:
         path.write_text(text)
+    write_digests(root)
     prune_lock(root, set(expand_stages(document)))
     return True
 
