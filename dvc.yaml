@@ -12,13 +12,13 @@ stages:
     do:
       cmd: 'visrssi run-job ablation -- results/ablation/train_${item}/model.pt results/ablation/train_${item}/metrics.json
         results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 121855354efc'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 222d373d90cf'
       deps:
       - data/raw/site.json
-      - results/dataset/norm.json
-      - results/dataset/test.parquet
-      - results/dataset/train.parquet
-      - results/dataset/val.parquet
+      - results/normalized/norm.json
+      - results/normalized/test.parquet
+      - results/normalized/train.parquet
+      - results/normalized/val.parquet
       - workflow/scripts/models_train.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/site.py
@@ -165,12 +165,12 @@ stages:
           persist: true
   coverage:
     cmd: 'visrssi run-job coverage -- results/dataset/coverage.csv results/report/coverage.png  # deps
-      a1b1dc3882cd'
+      559172336c7f'
     deps:
     - data/raw/site.json
-    - results/dataset/split/test.parquet
-    - results/dataset/split/train.parquet
-    - results/dataset/split/val.parquet
+    - results/split/test.parquet
+    - results/split/train.parquet
+    - results/split/val.parquet
     - workflow/scripts/survey_coverage.py
     - src/visrssi/contract/__init__.py
     - src/visrssi/contract/site.py
@@ -239,13 +239,13 @@ stages:
         persist: true
   dataset_plots:
     cmd: 'visrssi run-job dataset_plots -- results/dataset/split_histograms.png results/dataset/rssi_maps.png  #
-      deps ff7368e17ff3'
+      deps 3dc22268fa40'
     deps:
     - data/raw/site.json
     - results/dataset/split.json
-    - results/dataset/split/test.parquet
-    - results/dataset/split/train.parquet
-    - results/dataset/split/val.parquet
+    - results/split/test.parquet
+    - results/split/train.parquet
+    - results/split/val.parquet
     - workflow/scripts/dataset_plots.py
     - src/visrssi/contract/__init__.py
     - src/visrssi/contract/site.py
@@ -302,17 +302,17 @@ stages:
     cmd: 'visrssi run-job export -- results/dataset/data/train.parquet results/dataset/data/val.parquet
       results/dataset/data/test.parquet results/dataset/csv/train.csv results/dataset/csv/val.csv results/dataset/csv/test.csv
       results/dataset/site/site.json results/dataset/site/reference_locations.txt results/dataset/stats.json  #
-      deps b9eebf73a163'
+      deps a233b3fbcdb3'
     deps:
     - data/raw/reference/locations.txt
     - data/raw/site.json
-    - results/dataset/split/test.parquet
-    - results/dataset/split/train.parquet
-    - results/dataset/split/val.parquet
     - results/interpolate/s01.json
     - results/interpolate/s02.json
     - results/poses/s01.parquet
     - results/poses/s02.parquet
+    - results/split/test.parquet
+    - results/split/train.parquet
+    - results/split/val.parquet
     - workflow/scripts/dataset_export.py
     - src/visrssi/contract/__init__.py
     - src/visrssi/contract/site.py
@@ -551,12 +551,12 @@ stages:
       - results/sfm/${item}/pairs.txt:
           persist: true
   normalize:
-    cmd: 'visrssi run-job normalize -- results/dataset/train.parquet results/dataset/val.parquet results/dataset/test.parquet
-      results/dataset/norm.json  # deps 79da8f448be5'
+    cmd: 'visrssi run-job normalize -- results/normalized/train.parquet results/normalized/val.parquet
+      results/normalized/test.parquet results/normalized/norm.json  # deps 4e7caf12199a'
     deps:
-    - results/dataset/split/test.parquet
-    - results/dataset/split/train.parquet
-    - results/dataset/split/val.parquet
+    - results/split/test.parquet
+    - results/split/train.parquet
+    - results/split/val.parquet
     - workflow/scripts/dataset_normalize.py
     - src/visrssi/core/__init__.py
     - src/visrssi/core/config.py
@@ -569,13 +569,13 @@ stages:
     - src/visrssi/dataset/normalize.py
     - src/visrssi/dataset/settings.py
     outs:
-    - results/dataset/train.parquet:
+    - results/normalized/train.parquet:
         persist: true
-    - results/dataset/val.parquet:
+    - results/normalized/val.parquet:
         persist: true
-    - results/dataset/test.parquet:
+    - results/normalized/test.parquet:
         persist: true
-    - results/dataset/norm.json:
+    - results/normalized/norm.json:
         persist: true
   parse:
     foreach:
@@ -963,8 +963,8 @@ stages:
       - results/report/trajectories/${item}.png:
           persist: true
   split:
-    cmd: 'visrssi run-job split -- results/dataset/split/train.parquet results/dataset/split/val.parquet
-      results/dataset/split/test.parquet results/dataset/split.json  # deps 221093002f73'
+    cmd: 'visrssi run-job split -- results/split/train.parquet results/split/val.parquet results/split/test.parquet
+      results/dataset/split.json  # deps 221093002f73'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -986,11 +986,11 @@ stages:
       - split.method
       - split.seed
     outs:
-    - results/dataset/split/train.parquet:
+    - results/split/train.parquet:
         persist: true
-    - results/dataset/split/val.parquet:
+    - results/split/val.parquet:
         persist: true
-    - results/dataset/split/test.parquet:
+    - results/split/test.parquet:
         persist: true
     - results/dataset/split.json:
         persist: true
@@ -1064,13 +1064,13 @@ stages:
     do:
       cmd: 'visrssi run-job train -- results/models/${item}/model.pt results/models/${item}/metrics.json
         results/models/${item}/timing.json results/models/${item}/predictions.parquet results/models/${item}/rec.csv
-        results/models/${item}/settings.json  # deps 121855354efc'
+        results/models/${item}/settings.json  # deps 222d373d90cf'
       deps:
       - data/raw/site.json
-      - results/dataset/norm.json
-      - results/dataset/test.parquet
-      - results/dataset/train.parquet
-      - results/dataset/val.parquet
+      - results/normalized/norm.json
+      - results/normalized/test.parquet
+      - results/normalized/train.parquet
+      - results/normalized/val.parquet
       - workflow/scripts/models_train.py
       - src/visrssi/contract/__init__.py
       - src/visrssi/contract/site.py

@@ -129,12 +129,12 @@ def measure(raw: Path, sessions: int, minutes: float, workers: int, method: str)
         sessions_s = time.perf_counter() - clock
         tail = time.perf_counter()
         split.main([work / "filled" / f"{s}.parquet" for s in ids],
-                   {n: work / "dataset" / "split" / f"{n}.parquet" for n in SPLITS},
+                   {n: work / "split" / f"{n}.parquet" for n in SPLITS},
                    work / "dataset" / "split.json", split.SplitSettings.from_config(config))
         split_s = time.perf_counter() - tail
         tail = time.perf_counter()
-        normalize.main({n: work / "dataset" / "split" / f"{n}.parquet" for n in SPLITS},
-                       {n: work / "dataset" / f"{n}.parquet" for n in SPLITS}, work / "dataset" / "norm.json")
+        normalize.main({n: work / "split" / f"{n}.parquet" for n in SPLITS},
+                       {n: work / "normalized" / f"{n}.parquet" for n in SPLITS}, work / "normalized" / "norm.json")
         normalize_s = time.perf_counter() - tail
         chain_s = time.perf_counter() - clock
 

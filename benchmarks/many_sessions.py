@@ -142,7 +142,7 @@ def stand_in(workdir: Path, sessions: int, floor: Path, repeats: int) -> tuple[P
 
 def bookkeeping(root: Path, repeats: int) -> dict[str, float]:
     assert dvc_is_clean(root), f"{root}: DVC does not hold the stand-in build"
-    best = fastest(repeats, lineage=lambda: timed(["visrssi", "lineage", "results/dataset/train.parquet"], root),
+    best = fastest(repeats, lineage=lambda: timed(["visrssi", "lineage", "results/normalized/train.parquet"], root),
                    status=lambda: timed(["dvc", "status"], root))
     return {name: seconds for name, (_, seconds) in best.items()}
 

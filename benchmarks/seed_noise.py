@@ -8,7 +8,7 @@ and prints whether its trained weights are bit-identical to the baseline's (1 th
 own kernels, seed 0), its epochs, best val and test mean error. Usage (on a built dataset, e.g.
 after `snakemake --cores 2 all`):
 
-    .venv/bin/python benchmarks/seed_noise.py [--dataset results/dataset] [--model lstm]
+    .venv/bin/python benchmarks/seed_noise.py [--dataset results/normalized] [--model lstm]
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ def train_one(dataset: Path, model: str, threads: int, mkldnn: bool, reorder: bo
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--dataset", type=Path, default=REPO_ROOT / "results" / "dataset")
+    parser.add_argument("--dataset", type=Path, default=REPO_ROOT / "results" / "normalized")
     parser.add_argument("--model", default="lstm")
     parser.add_argument("--variant", type=int, help=argparse.SUPPRESS)  # one variant, in its own process
     args = parser.parse_args(argv)

@@ -121,7 +121,8 @@ def test_a_training_setting_reruns_training_evaluation_and_report_only(story):
     expected = with_downstream(jobs, reads_train)
     assert {j.benchmark for j in reads_train} <= ran_jobs <= {j.benchmark for j in expected}
     assert not any(j.session for j in expected)
-    assert not any(o.startswith("results/dataset/") for j in expected for o in j.outputs)
+    assert not any(o.startswith(("results/split/", "results/normalized/", "results/dataset/"))
+                   for j in expected for o in j.outputs)
     assert NOTHING_TO_DO in story["dry_run_after_param"]
     assert story["clean_after_param"]
 

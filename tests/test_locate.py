@@ -52,7 +52,7 @@ def test_locate_gives_the_test_errors_of_evaluation_on_the_same_windows(tiny_run
     """The test split's samples were never trained on; locate sees their whole session, unsplit."""
     folder = tiny_run.path(f"results/models/{name}")
     model = LocatingModel(folder)
-    test = pd.read_parquet(tiny_run.path("results/dataset/test.parquet"))
+    test = pd.read_parquet(tiny_run.path("results/normalized/test.parquet"))
     evaluated = pd.read_parquet(folder / "predictions.parquet")
     for session in test["session"].unique():
         located = locate(folder, tiny_run.path(f"data/raw/sessions/{session}/payloads.jsonl"),
@@ -87,7 +87,7 @@ def test_on_a_session_never_trained_on_locate_matches_the_pipelines_own_chain(ti
                 session="s03", settings=window.WindowSettings.from_config(config))
     interpolate.main(windows=str(tmp_path / "windows.parquet"), output=str(tmp_path / "filled.parquet"),
                      report=str(tmp_path / "fill.json"), settings=interpolate.InterpolateSettings.from_config(config))
-    norm = json.loads(tiny_run.path("results/dataset/norm.json").read_text())
+    norm = json.loads(tiny_run.path("results/normalized/norm.json").read_text())
     table = normalize.apply(pd.read_parquet(tmp_path / "filled.parquet"), norm)
 
     folder = tiny_run.path("results/models/per_gateway_lstm")

@@ -24,7 +24,7 @@ def test_every_model_and_ablation_share_writes_every_artifact(tiny_run):
 
 
 def test_every_model_scores_the_same_test_samples(tiny_run):
-    test_rows = len(pd.read_parquet(tiny_run.path("results/dataset/test.parquet")))
+    test_rows = len(pd.read_parquet(tiny_run.path("results/normalized/test.parquet")))
     for name in MODELS:
         metrics = json.loads(tiny_run.path(f"results/models/{name}/metrics.json").read_text())
         assert metrics["test"]["samples"] == test_rows, name

@@ -11,7 +11,7 @@ import yaml
 from visrssi.contract.site import load_site
 from visrssi.dataset.contract import SPLITS, dataset_columns, rssi_columns
 
-from visrssi.testing.project import project_copy, run
+from visrssi.testing.project import benchmarks, built_copy, project_copy, run
 
 pytestmark = pytest.mark.e2e
 
@@ -55,7 +55,7 @@ def test_coverage_counts_add_up_to_each_split(tiny_run):
     coverage = pd.read_csv(tiny_run.path("results/dataset/coverage.csv"))
     split = json.loads(tiny_run.path("results/dataset/split.json").read_text())
     for name in SPLITS:
-        rows = len(pd.read_parquet(tiny_run.path(f"results/dataset/split/{name}.parquet")))
+        rows = len(pd.read_parquet(tiny_run.path(f"results/split/{name}.parquet")))
         assert coverage[name].sum() == split["rows"][name] == rows
     assert coverage["unvisited"].sum() > 0  # a 60-s walk leaves most of the office unvisited
 
@@ -114,3 +114,43 @@ def test_the_dataset_folder_loads_through_its_cards_configs_as_the_hub_reads_it(
     for link in links:
         target = (folder / link).resolve()
         assert target.is_relative_to(folder.resolve()) and target.exists(), link
+    # and the folder holds only what the card describes: no working copy of the pipeline
+    published = {(folder / link).resolve() for link in links} | {(folder / "README.md").resolve()}
+    assert {p.resolve() for p in folder.rglob("*") if p.is_file()} <= published
+
+
+def raw_macs(root) -> set[str]:
+    """Every MAC of the recording (gateways and beacons), in the spellings a file could hold it."""
+    site = load_site(root / "data/raw/site.json")
+    macs = {g.mac for g in site.gateways} | {b.mac for b in site.beacons}
+    colons = {":".join(m[i:i + 2] for i in range(0, 12, 2)) for m in macs}
+    return {form for mac in macs | colons for form in (mac, mac.lower())}
+
+
+def macs_in(path, macs: set[str]) -> set[str]:
+    """The MACs that a file holds (a Parquet table read back, since its pages are compressed)."""
+    text = pd.read_parquet(path).to_csv() if path.suffix == ".parquet" else path.read_bytes().decode("latin-1")
+    return {mac for mac in macs if mac in text}
+
+
+def test_with_pseudonymised_macs_no_recorded_mac_is_left_in_the_dataset_folder(tiny_run, tmp_path):
+    """The tiny build's export and card rerun with `publish.pseudonymise_macs` on, and nothing else:
+    the folder can then be uploaded as it stands."""
+    root = built_copy(tiny_run, tmp_path / "project")
+    key = tmp_path / "mac-key"
+    key.write_text("0123456789abcdef0123456789abcdef\n")
+    publish = tmp_path / "publish.yaml"
+    publish.write_text(yaml.safe_dump({"publish": {"pseudonymise_macs": True, "mac_key_file": str(key)}}))
+    before = benchmarks(root)
+    run(["snakemake", "--cores", "2", "--configfile", "config.yaml", str(publish), "--allowed-rules", "export",
+         "dataset_card", "--forcerun", "export", "--", "results/dataset/README.md"], root)
+    reran = {path for path, mtime in benchmarks(root).items() if before.get(path) != mtime}
+    assert reran == {"results/benchmarks/export/export.tsv", "results/benchmarks/dataset_card/dataset_card.tsv"}
+    macs = raw_macs(root)
+    assert macs_in(root / "results/split/train.parquet", macs)  # the working copies keep them, outside
+    folder = root / "results/dataset"
+    for path in (p for p in folder.rglob("*") if p.is_file()):
+        assert not macs_in(path, macs), path
+    assert "Pseudonymised: **yes**" in (folder / "README.md").read_text()
+    beacons = set(pd.read_parquet(folder / "data/train.parquet")["beacon"])
+    assert beacons and beacons <= set(load_site(folder / "site/site.json").target_beacons)

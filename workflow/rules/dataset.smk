@@ -1,25 +1,28 @@
 # The dataset chain (docs/dataset.md): filtered readings + poses -> windows -> filled -> split -> normalised
-# tables, the paper-format CSV, statistics and the report plots.
+# tables, the paper-format CSV, statistics and the report plots. results/dataset/ holds only what is
+# published (docs/dataset.md); the pipeline's working copies, with the MACs as recorded, lie beside it.
 
 from visrssi.dataset.publish import PublishSettings
 from visrssi.dataset.settings import SPLITS, ExportSettings, InterpolateSettings, SplitSettings, WindowSettings
 
 DATASET = "results/dataset"
-# Unnormalised split tables (the split rule's output), then the normalised ones models read.
-SPLIT_TABLES = {name: f"{DATASET}/split/{name}.parquet" for name in SPLITS}
-DATASET_TABLES = {name: f"{DATASET}/{name}.parquet" for name in SPLITS}
-# What the chain ends in; common.smk's final_targets() asks for it.
+# Working copies: the unnormalised split tables (the split rule's output), then the normalised ones models read.
+SPLIT_TABLES = {name: f"results/split/{name}.parquet" for name in SPLITS}
+DATASET_TABLES = {name: f"results/normalized/{name}.parquet" for name in SPLITS}
+NORM = "results/normalized/norm.json"
 # The published tables (every column, in dBm) the card's `configs` point at, and the site shipped beside them.
 PUBLISHED_TABLES = {name: f"{DATASET}/data/{name}.parquet" for name in SPLITS}
 SHIPPED_SITE = {"site_out": f"{DATASET}/site/site.json", "locations_out": f"{DATASET}/site/reference_locations.txt"}
+# What the chain ends in; common.smk's final_targets() asks for it.
 DATASET_TARGETS = (
     list(DATASET_TABLES.values())
+    + [NORM]
     + list(PUBLISHED_TABLES.values())
     + list(SHIPPED_SITE.values())
     + expand(f"{DATASET}/csv/{{split}}.csv", split=SPLITS)
     + [
         f"{DATASET}/{name}"
-        for name in ("norm.json", "stats.json", "split_histograms.png", "rssi_maps.png")
+        for name in ("stats.json", "split_histograms.png", "rssi_maps.png")
     ]
 )
 
@@ -96,7 +99,7 @@ rule normalize:
         **SPLIT_TABLES,
     output:
         **DATASET_TABLES,
-        norm=f"{DATASET}/norm.json",
+        norm=NORM,
     log:
         "results/logs/normalize/normalize.log",
     benchmark:

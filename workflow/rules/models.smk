@@ -23,7 +23,7 @@ wildcard_constraints:
 rule train:
     input:
         **DATASET_TABLES,
-        norm=f"{DATASET}/norm.json",
+        norm=NORM,
         site=f"{RAW}/site.json",
     output:
         **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
@@ -46,7 +46,7 @@ rule train:
 rule ablation:
     input:
         **DATASET_TABLES,
-        norm=f"{DATASET}/norm.json",
+        norm=NORM,
         site=f"{RAW}/site.json",
     output:
         **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},

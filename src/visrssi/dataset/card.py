@@ -339,9 +339,6 @@ filled, {filled_share[most_filled]:.1%} of rows); longer gaps drop the window.
 - {_link("coverage.csv")}: labelled windows per grid cell and split; {_link("split.json")}: the split's report;
   {_link("stats.json")}: pairs, images and seconds per session; {_link("split_histograms.png")} and
   {_link("rssi_maps.png")}: the splits and each gateway's RSSI on the floor plan.
-- The top-level `train/val/test.parquet`, {_link("norm.json")} and `split/` are VisRSSI's working
-  copies for its own models (RSSI normalised by `norm.json`; MACs as recorded): leave them out of the
-  upload when the MACs are pseudonymised.
 
 ## Dataset Creation
 

@@ -34,7 +34,7 @@ def gateway_columns(table: pd.DataFrame) -> list[str]:
     columns = [c for c in table.columns if c.startswith(RSSI_PREFIX)]
     if not columns:
         raise DatasetError(f"no '{RSSI_PREFIX}<gateway>' columns in the dataset table; "
-                           "rebuild results/dataset/ (see docs/dataset.md)")
+                           "rebuild results/normalized/ (see docs/dataset.md)")
     return columns
 
 
@@ -58,7 +58,7 @@ def build_windows(table: pd.DataFrame, window_s: float, step_s: float | None = N
     """
     missing = [c for c in LABELS + KEYS if c not in table.columns]
     if missing:
-        raise DatasetError(f"dataset table lacks columns {missing}; rebuild results/dataset/")
+        raise DatasetError(f"dataset table lacks columns {missing}; rebuild results/normalized/")
     columns = gateway_columns(table)
     table = table.sort_values(["segment", "t"], kind="stable").reset_index(drop=True)
     values = table[columns].to_numpy(np.float32)

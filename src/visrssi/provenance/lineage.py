@@ -191,7 +191,7 @@ def _artifact_stage(repo, path: Path, shown: str):
         raise NotAnArtifact(
             f"{shown}: not an artifact of this pipeline: no stage in dvc.yaml writes it and no .dvc "
             "file tracks it. Give a path listed under outs/metrics/plots in dvc.yaml "
-            "(e.g. results/dataset/train.parquet), or `dvc add` raw data first."
+            "(e.g. results/normalized/train.parquet), or `dvc add` raw data first."
         ) from None
     return outs[0].stage
 
