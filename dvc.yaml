@@ -266,9 +266,8 @@ stages:
         persist: true
   drift:
     cmd: 'visrssi run-job drift -- results/survey/drift_sessions.csv results/survey/drift.json results/report/drift.png  #
-      deps 6cbf28293c61'
+      deps 1f8792682cd4'
     deps:
-    - data/raw/site.json
     - results/filled/s01.parquet
     - results/filled/s02.parquet
     - results/windows/s01.parquet

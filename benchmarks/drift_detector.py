@@ -34,7 +34,7 @@ import pandas as pd
 import yaml
 
 from visrssi.core import config as visrssi_config
-from visrssi.dataset.drift import gateway_positions, session_table
+from visrssi.dataset.drift import session_table
 from visrssi.dataset.settings import DriftSettings
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -101,11 +101,9 @@ def main(argv=None) -> int:
         workdir = args.workdir / f"seed{seed}"
         tables = {s: pd.read_parquet(p) for s, p in build(workdir, seed, args.duration_s, args.cores).items()}
         windows = {s: pd.read_parquet(workdir / "results" / "windows" / f"{s}.parquet") for s in tables}
-        positions = gateway_positions(workdir / "data" / "raw" / "site.json")
         for name, (session, change, gateway) in SCENARIOS.items():
             chosen = [*SURVEYED, session]
-            table, _ = session_table({s: tables[s] for s in chosen}, settings, {s: windows[s] for s in chosen},
-                                     positions)
+            table, _ = session_table({s: tables[s] for s in chosen}, settings, {s: windows[s] for s in chosen})
             flags = {(r.session, r.gateway) for r in table.itertuples() if r.flag}
             mine = table[(table["session"] == session) & (table["gateway"] == (gateway or ""))]
             rows.append({"seed": seed, "scenario": name, "outcome": outcome(flags, session, gateway, change is not None),

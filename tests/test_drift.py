@@ -46,25 +46,6 @@ def test_a_changed_shape_is_flagged_in_its_session_only():
     assert abs(moved["mean_shift_db"]) < 1.0 and moved["shape_p"] < 1e-6
 
 
-def moved(gateway, x, y):
-    """gw2, surveyed at (2, 3), moved 1.5 m along x: log-distance path loss (n = 2) from the new spot."""
-    if gateway != "gw2":
-        return 0.0
-    return 20 * np.log10(np.maximum(np.hypot(x - 2, y - 3), 0.5) / np.maximum(np.hypot(x - 3.5, y - 3), 0.5))
-
-
-def test_a_moved_gateway_is_found_by_the_move_statistic_where_its_position_is_known():
-    rng = np.random.default_rng(7)
-    tables = {f"s0{k}": session(f"s0{k}", rng, moved if k == 2 else None) for k in range(1, 5)}
-    positions = {g: (2.0 * k, 3.0) for k, g in enumerate(GATEWAYS)}
-    table, noise = drift.session_table(tables, defaults(drift.DriftSettings), positions=positions)
-    (flag,) = [r for r in table.itertuples() if r.flag]
-    assert (flag.session, flag.gateway) == ("s02", "gw2") and flag.flag.startswith("shape")
-    by = table.set_index(["session", "gateway"])["move_chi2"]
-    assert by[("s02", "gw2")] > 10 * noise["move_dispersion"] * by.drop(("s02", "gw2")).median()
-    assert drift.session_table(tables, defaults(drift.DriftSettings))[0]["move_chi2"].isna().all()
-
-
 def test_unchanged_sessions_with_gain_offsets_raise_no_flag():
     rng = np.random.default_rng(2)
     tables = {f"s0{k}": session(f"s0{k}", rng, offsets={g: rng.normal(0, 2.0) for g in GATEWAYS})

@@ -24,7 +24,6 @@ rule drift:
     input:
         filled=per_session("results/filled/{session}.parquet"),
         windows=per_session("results/windows/{session}.parquet"),
-        site=f"{RAW}/site.json",
     output:
         sessions=report(
             f"{SURVEY}/drift_sessions.csv",

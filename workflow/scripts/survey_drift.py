@@ -6,7 +6,6 @@ with to_log_file(snakemake.log[0]):
     drift.main(
         filled=list(snakemake.input.filled),
         windows=list(snakemake.input.windows),
-        site=snakemake.input.site,
         sessions_csv=snakemake.output.sessions,
         summary=snakemake.output.summary,
         figure=snakemake.output.figure,

@@ -10,12 +10,6 @@ both visited:
 - the shape change chi2 = sum over cells of (d_c - mean shift)^2 / var(d_c), on C - 1 degrees of
   freedom: a uniform offset leaves it alone, a moved gateway (louder on one side, quieter on the
   other, little change on average) does not;
-- the move statistic, where the gateway's surveyed position g is known: the part of chi2 that the
-  pattern of a moved gateway explains, on 2 degrees of freedom. Log-distance path loss changes under
-  a small move m of the gateway by 10 n / ln 10 * (p - g) . m / r^2 at a place p at distance r, so
-  d_c is regressed on the two columns (p_c - g) / r_c^2 beside the mean shift (r clipped at
-  `MOVE_NEAR_M`). A move changes few cells (those near the gateway) by much, which chi2's C - 1
-  degrees of freedom dilute; this pattern gathers them;
 - the Bhattacharyya distance between the session's RSSI and the others' in those cells.
 
 **The noise of an unchanged site comes from the data.** Cells visited at different times differ by
@@ -23,14 +17,10 @@ more than their within-cell variance (slow gain drift, people), so chi2 / dof is
 dispersion phi, estimated as the median of chi2 / dof over every (session, gateway) and at least 1,
 as in quasi-likelihood; the mean shifts between two sessions spread with the gateways' slow drift,
 by a standard deviation estimated from every pair's shift (1.4826 x their median absolute value).
-The move statistic has its own dispersion, the median of the statistic over every (session,
-gateway) against the chi-square(2) median, at least 1: the slow drift follows the robot's walk, so
-it is smooth on the floor and projects more onto the smooth move pattern than onto the cells at
-large. Both medians hold while fewer than half of the (session, gateway) changed.
+Both medians hold while fewer than half of the (session, gateway) changed.
 
 **The flags** are tests at a family-wise `drift.significance` over the m (session, gateway) tested
-(Bonferroni: each at significance / m). `shape`: chi2 / phi beyond the chi-square quantile, or
-the move statistic / its dispersion beyond the chi-square(2) one (each at half the level); per
+(Bonferroni: each at significance / m). `shape`: chi2 / phi beyond the chi-square quantile; per
 gateway the most changed session is then set aside and the others tested again without it, so a
 changed session does not leak into their reference. `offset`: the mean shift against every other
 session beyond the normal quantile (an intersection-union test, Berger 1982: an offset only if it
@@ -49,13 +39,11 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from visrssi.contract.site import load_site
 from visrssi.dataset.contract import flag_columns, gateway_names, rssi_columns
 from visrssi.dataset.io import write_json
 from visrssi.dataset.split import bhattacharyya
 from visrssi.dataset.settings import DriftSettings
 
-MOVE_NEAR_M = 1.0  # nearer places follow the move pattern as if 1 m away: r^-2 would let one cell decide
 MAD_TO_SD = 1.4826  # MAD of a normal sample times this estimates its standard deviation
 RSSI_BIN_DB = 1.0  # the gateways report whole dB
 
@@ -90,8 +78,6 @@ def cell_means(windows: pd.DataFrame) -> tuple[pd.DataFrame, float]:
     """Per cell: windows and mean RSSI; and the pooled within-cell variance (NaN if no cell has two)."""
     groups = windows.groupby("cell")["rssi"]
     cells = groups.agg(n="size", mean="mean")
-    if {"x", "y"} <= set(windows):
-        cells = cells.join(windows.groupby("cell")[["x", "y"]].mean())
     squares = groups.apply(lambda v: float(((v - v.mean()) ** 2).sum())).sum()
     dof = int((cells["n"] - 1).sum())
     return cells, float(squares / dof) if dof > 0 else float("nan")
@@ -106,20 +92,10 @@ def bhattacharyya_distance(a_db: np.ndarray, b_db: np.ndarray) -> float:
     return float(-np.log(max(float(bhattacharyya(p, q)), 1e-12)))
 
 
-def move_pattern(x: np.ndarray, y: np.ndarray, gateway_xy: tuple[float, float]) -> np.ndarray:
-    """[len(x), 2]: how the path loss at (x, y) changes per metre the gateway moves in x and in y, up to
-    the factor 10 n / ln 10 (log-distance path loss linearised: d ln r / d g = -(p - g) / r^2)."""
-    dx, dy = x - gateway_xy[0], y - gateway_xy[1]
-    r2 = np.maximum(dx ** 2 + dy ** 2, MOVE_NEAR_M ** 2)
-    return np.column_stack([dx / r2, dy / r2])
-
-
-def compare(here: pd.DataFrame, others: pd.DataFrame, min_cells: int,
-            gateway_xy: tuple[float, float] | None = None) -> dict:
-    """One session's windows of a gateway against the other sessions' (pooled), cell by cell; with
-    the gateway's surveyed position, also the move statistic."""
+def compare(here: pd.DataFrame, others: pd.DataFrame, min_cells: int) -> dict:
+    """One session's windows of a gateway against the other sessions' (pooled), cell by cell."""
     empty = {"cells": 0, "mean_shift_db": np.nan, "mean_shift_se_db": np.nan, "chi2": np.nan, "dof": 0,
-             "move_chi2": np.nan, "bhattacharyya_distance": np.nan}
+             "bhattacharyya_distance": np.nan}
     if here.empty or others.empty:
         return empty
     mine, var_mine = cell_means(here)
@@ -130,16 +106,8 @@ def compare(here: pd.DataFrame, others: pd.DataFrame, min_cells: int,
     d = (both["mean"] - both["mean_o"]).to_numpy()
     weight = 1.0 / (var_mine / both["n"].to_numpy() + var_theirs / both["n_o"].to_numpy())
     shift = float(np.sum(weight * d) / np.sum(weight))
-    chi2 = float(np.sum(weight * (d - shift) ** 2))
-    move_chi2 = np.nan
-    if gateway_xy is not None and len(both) > 3:
-        design = np.column_stack([np.ones(len(both)), move_pattern(both["x"].to_numpy(), both["y"].to_numpy(),
-                                                                    gateway_xy)])
-        root_w = np.sqrt(weight)
-        fit, *_ = np.linalg.lstsq(design * root_w[:, None], d * root_w, rcond=None)
-        move_chi2 = chi2 - float(np.sum(weight * (d - design @ fit) ** 2))
     return {"cells": len(both), "mean_shift_db": shift, "mean_shift_se_db": float(np.sqrt(1.0 / weight.sum())),
-            "chi2": chi2, "dof": len(both) - 1, "move_chi2": move_chi2,
+            "chi2": float(np.sum(weight * (d - shift) ** 2)), "dof": len(both) - 1,
             "bhattacharyya_distance": bhattacharyya_distance(here.loc[here["cell"].isin(both.index), "rssi"].to_numpy(),
                                                              others.loc[others["cell"].isin(both.index), "rssi"].to_numpy())}
 
@@ -161,32 +129,24 @@ def pair_shifts(tables: dict[str, pd.DataFrame], settings: DriftSettings) -> pd.
 
 
 def _against_pool(windows: dict[str, pd.DataFrame], sessions: list[str], gateway: str,
-                  settings: DriftSettings, gateway_xy: tuple[float, float] | None = None) -> list[dict]:
+                  settings: DriftSettings) -> list[dict]:
     """Each of `sessions` against the others of `sessions` pooled, for one gateway."""
     rows = []
     for session in sessions:
         others = [windows[s] for s in sessions if s != session]
         pooled = pd.concat(others) if others else windows[session].iloc[:0]
         rows.append({"session": session, "gateway": gateway, "windows_heard": len(windows[session]),
-                     **compare(windows[session], pooled, settings.min_cells, gateway_xy)})
+                     **compare(windows[session], pooled, settings.min_cells)})
     return rows
 
 
-def _shape_p(rows: pd.DataFrame, dispersion: float, move_dispersion: float | None) -> np.ndarray:
-    """The shape test's p-value: of chi2, or with the gateways' positions the smaller of chi2's and
-    the move statistic's, doubled (Bonferroni over the two)."""
-    any_change = np.where(rows["dof"] > 0, stats.chi2.sf(rows["chi2"] / dispersion, rows["dof"].clip(lower=1)), np.nan)
-    if move_dispersion is None:
-        return any_change
-    move = np.where(rows["move_chi2"].notna(), stats.chi2.sf(rows["move_chi2"] / move_dispersion, 2), np.nan)
-    return np.minimum(1.0, 2 * np.fmin(any_change, move))
+def _shape_p(rows: pd.DataFrame, dispersion: float) -> np.ndarray:
+    return np.where(rows["dof"] > 0, stats.chi2.sf(rows["chi2"] / dispersion, rows["dof"].clip(lower=1)), np.nan)
 
 
-def shape_tests(tables: dict[str, pd.DataFrame], settings: DriftSettings,
-                positions: dict[str, tuple[float, float]] | None = None) -> tuple[pd.DataFrame, dict]:
-    """Every session and gateway against the other sessions pooled, with the shape test (the move
-    statistic for the gateways in `positions`, name -> surveyed (x, y)); returns the table and the
-    noise model: the dispersions and the per-test level.
+def shape_tests(tables: dict[str, pd.DataFrame], settings: DriftSettings) -> tuple[pd.DataFrame, float, float]:
+    """Every session and gateway against the other sessions pooled, with the shape test; returns the
+    table, the dispersion and the per-test level.
 
     Per gateway, the session that differs most is set aside when its test rejects, and the others
     are compared again without it, until none rejects (as in Rosner's generalized ESD): so a changed
@@ -195,19 +155,15 @@ def shape_tests(tables: dict[str, pd.DataFrame], settings: DriftSettings,
     """
     sessions = list(tables)
     windows = {g: _windows(tables, g, settings.cell_m) for g in gateway_names(next(iter(tables.values())))}
-    positions = positions or {}
-    first = pd.DataFrame([r for g, w in windows.items()
-                          for r in _against_pool(w, sessions, g, settings, positions.get(g))])
+    first = pd.DataFrame([r for g, w in windows.items() for r in _against_pool(w, sessions, g, settings)])
     tested = first["dof"] > 0
     ratio = first.loc[tested, "chi2"] / first.loc[tested, "dof"]
     dispersion = max(float(ratio.median()), 1.0) if len(ratio) else 1.0
-    moves = first["move_chi2"].dropna()
-    move_dispersion = max(float(moves.median()) / stats.chi2.median(2), 1.0) if len(moves) else None
     level = settings.significance / max(int(tested.sum()), 1)
     final = []
     for gateway, gateway_windows in windows.items():
         remaining = sessions
-        rows = first[first["gateway"] == gateway].assign(shape_p=lambda t: _shape_p(t, dispersion, move_dispersion))
+        rows = first[first["gateway"] == gateway].assign(shape_p=lambda t: _shape_p(t, dispersion))
         while True:
             changed = rows[rows["shape_p"] < level]
             if changed.empty or len(remaining) <= 2:
@@ -216,12 +172,11 @@ def shape_tests(tables: dict[str, pd.DataFrame], settings: DriftSettings,
             worst = changed.loc[changed["shape_p"].idxmin()]
             final.append(rows[rows["session"] == worst["session"]])
             remaining = [s for s in remaining if s != worst["session"]]
-            rows = pd.DataFrame(_against_pool(gateway_windows, remaining, gateway, settings, positions.get(gateway)))
-            rows["shape_p"] = _shape_p(rows, dispersion, move_dispersion)
+            rows = pd.DataFrame(_against_pool(gateway_windows, remaining, gateway, settings))
+            rows["shape_p"] = _shape_p(rows, dispersion)
     table = pd.concat(final, ignore_index=True).sort_values(["session", "gateway"], kind="stable")
     table["mean_shift_se_db"] *= np.sqrt(dispersion)
-    return table.reset_index(drop=True), {"dispersion": dispersion, "move_dispersion": move_dispersion,
-                                          "level": level}
+    return table.reset_index(drop=True), dispersion, level
 
 
 def windows_heard(windows: dict[str, pd.DataFrame]) -> pd.DataFrame:
@@ -231,14 +186,11 @@ def windows_heard(windows: dict[str, pd.DataFrame]) -> pd.DataFrame:
 
 
 def session_table(tables: dict[str, pd.DataFrame], settings: DriftSettings,
-                  windows: dict[str, pd.DataFrame] | None = None,
-                  positions: dict[str, tuple[float, float]] | None = None) -> tuple[pd.DataFrame, dict]:
+                  windows: dict[str, pd.DataFrame] | None = None) -> tuple[pd.DataFrame, dict]:
     """One row per session and gateway: its comparison with the other sessions, both tests and the
     flag; and the noise model estimated from all of them. `windows`, the sessions' windows before
-    interpolation, count where each gateway was heard (else the filled `tables` do); `positions`,
-    the gateways' surveyed (x, y), add the move statistic to the shape test."""
-    table, shape_noise = shape_tests(tables, settings, positions)
-    dispersion, level = shape_noise["dispersion"], shape_noise["level"]
+    interpolation, count where each gateway was heard (else the filled `tables` do)."""
+    table, dispersion, level = shape_tests(tables, settings)
     if windows is not None:
         table = table.drop(columns="windows_heard").merge(windows_heard(windows), on=["session", "gateway"], how="left")
     pairs = pair_shifts(tables, settings).dropna(subset=["mean_shift_db"])
@@ -254,9 +206,7 @@ def session_table(tables: dict[str, pd.DataFrame], settings: DriftSettings,
     shape, offset = table["shape_p"] < level, table["offset_p"] < level
     table["flag"] = np.select([silent, shape & offset, shape, offset], ["silent", "shape+offset", "shape", "offset"],
                               default="")
-    move_dispersion = shape_noise["move_dispersion"]
     noise = {"dispersion": round(dispersion, 4), "mean_shift_sd_db": round(shift_sd, 4),
-             "move_dispersion": None if move_dispersion is None else round(move_dispersion, 4),
              "tests": int((table["dof"] > 0).sum()), "level_per_test": level}
     return table, noise
 
@@ -269,16 +219,11 @@ def _by_session(paths: list[str]) -> dict[str, pd.DataFrame]:
     return tables
 
 
-def gateway_positions(site_json: str) -> dict[str, tuple[float, float]]:
-    """The surveyed (x, y) of each gateway that site.json places."""
-    return {g.name: (g.position[0], g.position[1]) for g in load_site(site_json).gateways if g.position}
-
-
-def main(filled: list[str], windows: list[str], site: str, sessions_csv: str, summary: str,
-         settings: DriftSettings) -> pd.DataFrame:
+def main(filled: list[str], windows: list[str], sessions_csv: str, summary: str, settings: DriftSettings
+         ) -> pd.DataFrame:
     """Write the session table and a summary with the noise model and the flags; returns the table."""
     tables = _by_session(filled)
-    sessions, noise = session_table(tables, settings, _by_session(windows), gateway_positions(site))
+    sessions, noise = session_table(tables, settings, _by_session(windows))
     Path(sessions_csv).parent.mkdir(parents=True, exist_ok=True)
     sessions.to_csv(sessions_csv, index=False, float_format="%.6g")
     write_json({

@@ -8,8 +8,8 @@ from visrssi.dataset.settings import DriftSettings
 from visrssi.survey import plots
 
 
-def main(filled: list[str], windows: list[str], site: str, sessions_csv: str, summary: str, figure: str,
+def main(filled: list[str], windows: list[str], sessions_csv: str, summary: str, figure: str,
          settings: DriftSettings) -> None:
-    sessions = drift.main(filled=filled, windows=windows, site=site, sessions_csv=sessions_csv, summary=summary,
+    sessions = drift.main(filled=filled, windows=windows, sessions_csv=sessions_csv, summary=summary,
                           settings=settings)
     plots.drift_figure(sessions, figure)
