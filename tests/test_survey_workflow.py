@@ -17,9 +17,9 @@ pytestmark = pytest.mark.e2e
 
 DRIFT = "results/survey/drift_sessions.csv"
 # Radio-only twins labelled with their true poses: drift needs windows and positions, not SfM.
-# Sessions of 300 s, the length at which benchmarks/drift_detector.py measures the detector (a
-# 3-m move found in 8 of 10 seeds, 9 of 10 unchanged twins clean): the walk must visit the same
-# cells in every session, and shorter sessions share too few to test a 3-m move.
+# Sessions of 300 s, the length at which benchmarks/drift_detector.py measures the detector (its
+# shares over 10 seeds are in docs/measurements/dataset.md): the walk must visit the same cells in
+# every session, and shorter sessions share too few to test a 3-m move.
 RADIO_ONLY = {"source": "twin", "poses": {"source": "truth"}}
 MOVED = {"session": "s03", "kind": "move_gateway", "gateway": "gw2", "by_m": [3.0, 0.0]}
 
