@@ -12,13 +12,13 @@ stages:
     do:
       cmd: 'visrssi run-job ablation -- results/ablation/train_${item}/model.pt results/ablation/train_${item}/metrics.json
         results/ablation/train_${item}/timing.json results/ablation/train_${item}/predictions.parquet
-        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps 42c3a8f04dbf'
+        results/ablation/train_${item}/rec.csv results/ablation/train_${item}/settings.json  # deps c2547ecb03e8'
       deps:
       - data/raw/site.json
-      - results/dataset/norm.json
-      - results/dataset/test.parquet
-      - results/dataset/train.parquet
-      - results/dataset/val.parquet
+      - results/normalized/norm.json
+      - results/normalized/test.parquet
+      - results/normalized/train.parquet
+      - results/normalized/val.parquet
       - workflow/scripts/models_train.py
       - results/code/models_train.md5
       params:
@@ -106,12 +106,12 @@ stages:
           persist: true
   coverage:
     cmd: 'visrssi run-job coverage -- results/dataset/coverage.csv results/report/coverage.png  # deps
-      ad5bcbe7a95b'
+      e28a327e4d69'
     deps:
     - data/raw/site.json
-    - results/dataset/split/test.parquet
-    - results/dataset/split/train.parquet
-    - results/dataset/split/val.parquet
+    - results/split/test.parquet
+    - results/split/train.parquet
+    - results/split/val.parquet
     - workflow/scripts/survey_coverage.py
     - results/code/survey_coverage.md5
     outs:
@@ -149,13 +149,13 @@ stages:
         persist: true
   dataset_plots:
     cmd: 'visrssi run-job dataset_plots -- results/dataset/split_histograms.png results/dataset/rssi_maps.png  #
-      deps f48b00d8e355'
+      deps 68c5c4826e95'
     deps:
     - data/raw/site.json
     - results/dataset/split.json
-    - results/dataset/split/test.parquet
-    - results/dataset/split/train.parquet
-    - results/dataset/split/val.parquet
+    - results/split/test.parquet
+    - results/split/train.parquet
+    - results/split/val.parquet
     - workflow/scripts/dataset_plots.py
     - results/code/dataset_plots.md5
     outs:
@@ -184,17 +184,17 @@ stages:
     cmd: 'visrssi run-job export -- results/dataset/data/train.parquet results/dataset/data/val.parquet
       results/dataset/data/test.parquet results/dataset/csv/train.csv results/dataset/csv/val.csv results/dataset/csv/test.csv
       results/dataset/site/site.json results/dataset/site/reference_locations.txt results/dataset/stats.json  #
-      deps 8daa2eda7e68'
+      deps a6f3464d22c6'
     deps:
     - data/raw/reference/locations.txt
     - data/raw/site.json
-    - results/dataset/split/test.parquet
-    - results/dataset/split/train.parquet
-    - results/dataset/split/val.parquet
     - results/interpolate/s01.json
     - results/interpolate/s02.json
     - results/poses/s01.parquet
     - results/poses/s02.parquet
+    - results/split/test.parquet
+    - results/split/train.parquet
+    - results/split/val.parquet
     - workflow/scripts/dataset_export.py
     - results/code/dataset_export.md5
     params:
@@ -352,22 +352,22 @@ stages:
       - results/sfm/${item}/pairs.txt:
           persist: true
   normalize:
-    cmd: 'visrssi run-job normalize -- results/dataset/train.parquet results/dataset/val.parquet results/dataset/test.parquet
-      results/dataset/norm.json  # deps 2962a8d30d88'
+    cmd: 'visrssi run-job normalize -- results/normalized/train.parquet results/normalized/val.parquet
+      results/normalized/test.parquet results/normalized/norm.json  # deps f20d0aaa33cc'
     deps:
-    - results/dataset/split/test.parquet
-    - results/dataset/split/train.parquet
-    - results/dataset/split/val.parquet
+    - results/split/test.parquet
+    - results/split/train.parquet
+    - results/split/val.parquet
     - workflow/scripts/dataset_normalize.py
     - results/code/dataset_normalize.md5
     outs:
-    - results/dataset/train.parquet:
+    - results/normalized/train.parquet:
         persist: true
-    - results/dataset/val.parquet:
+    - results/normalized/val.parquet:
         persist: true
-    - results/dataset/test.parquet:
+    - results/normalized/test.parquet:
         persist: true
-    - results/dataset/norm.json:
+    - results/normalized/norm.json:
         persist: true
   parse:
     foreach:
@@ -549,8 +549,8 @@ stages:
       - results/report/trajectories/${item}.png:
           persist: true
   split:
-    cmd: 'visrssi run-job split -- results/dataset/split/train.parquet results/dataset/split/val.parquet
-      results/dataset/split/test.parquet results/dataset/split.json  # deps 17ff86d207ae'
+    cmd: 'visrssi run-job split -- results/split/train.parquet results/split/val.parquet results/split/test.parquet
+      results/dataset/split.json  # deps 17ff86d207ae'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -563,11 +563,11 @@ stages:
       - split.method
       - split.seed
     outs:
-    - results/dataset/split/train.parquet:
+    - results/split/train.parquet:
         persist: true
-    - results/dataset/split/val.parquet:
+    - results/split/val.parquet:
         persist: true
-    - results/dataset/split/test.parquet:
+    - results/split/test.parquet:
         persist: true
     - results/dataset/split.json:
         persist: true
@@ -620,13 +620,13 @@ stages:
     do:
       cmd: 'visrssi run-job train -- results/models/${item}/model.pt results/models/${item}/metrics.json
         results/models/${item}/timing.json results/models/${item}/predictions.parquet results/models/${item}/rec.csv
-        results/models/${item}/settings.json  # deps 42c3a8f04dbf'
+        results/models/${item}/settings.json  # deps c2547ecb03e8'
       deps:
       - data/raw/site.json
-      - results/dataset/norm.json
-      - results/dataset/test.parquet
-      - results/dataset/train.parquet
-      - results/dataset/val.parquet
+      - results/normalized/norm.json
+      - results/normalized/test.parquet
+      - results/normalized/train.parquet
+      - results/normalized/val.parquet
       - workflow/scripts/models_train.py
       - results/code/models_train.md5
       params:
