@@ -32,6 +32,7 @@ sfm:
   loop_pairs: 2
   vocabulary_words: 1024
   mapper: auto
+  global_above: 1000
   chunk_images: 300
   chunk_overlap: 50
   deterministic: true

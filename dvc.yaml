@@ -320,6 +320,7 @@ stages:
         - sfm.chunk_images
         - sfm.chunk_overlap
         - sfm.deterministic
+        - sfm.global_above
         - sfm.mapper
       outs:
       - results/sfm/${item}/sparse:

@@ -14,12 +14,12 @@ from visrssi.testing.project import REPO_ROOT, defaults
 
 def chunks_of(duration_s, camera_hz=1.0, keyframes=None, **sfm):
     return plan(Recording(duration_s, int(duration_s * camera_hz)), keyframes or defaults(KeyframeSettings),
-                defaults(MapSettings, **sfm))
+                defaults(MapSettings, **{"mapper": "chunks", **sfm}))
 
 
 def test_a_session_that_fits_one_chunk_is_mapped_whole():
     assert chunks_of(150) == [] and chunks_of(300) == []
-    assert chunks_of(1800, mapper="incremental") == [] and chunks_of(1800, mapper="global") == []
+    assert all(chunks_of(1800, mapper=mapper) == [] for mapper in ("auto", "incremental", "global"))
 
 
 @pytest.mark.parametrize("duration_s", [301, 900, 1800, 7200])
@@ -58,14 +58,16 @@ def test_the_twin_is_planned_from_its_config():
     assert twin_recording({"duration_s": 900.0, "camera_hz": 5.0}) == Recording(900.0, 4501)
 
 
-def test_a_session_mapped_whole_uses_global_only_when_asked():
-    assert choose_mapper(defaults(MapSettings, mapper="auto")) == "incremental"
-    assert choose_mapper(defaults(MapSettings, mapper="global")) == "global"
+@pytest.mark.parametrize("mapper, keyframes, expected", [
+    ("auto", 1000, "incremental"), ("auto", 1001, "global"), ("incremental", 5000, "incremental"),
+    ("global", 10, "global"), ("chunks", 200, "incremental")])
+def test_a_session_mapped_whole_picks_its_mapper_by_its_keyframes(mapper, keyframes, expected):
+    assert choose_mapper(defaults(MapSettings, mapper=mapper, global_above=1000), keyframes) == expected
 
 
 def test_a_long_sessions_chunks_are_jobs_of_their_own_merged_by_its_map_job(tmp_path):
     long = tmp_path / "long.yaml"
-    long.write_text(json.dumps({"twin": {"sessions": 2, "duration_s": 900.0}}))
+    long.write_text(json.dumps({"twin": {"sessions": 2, "duration_s": 900.0}, "sfm": {"mapper": "chunks"}}))
     with dag.loaded_workflow(REPO_ROOT, configfiles=[REPO_ROOT / "config.yaml", long]) as workflow:
         jobs = list(workflow.dag.jobs)
         chunk_jobs = sorted((j.wildcards_dict["session"], j.wildcards_dict["chunk"])

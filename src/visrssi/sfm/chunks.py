@@ -44,9 +44,9 @@ def keyframe_rate_hz(recording: Recording, keyframes: KeyframeSettings) -> float
 
 
 def plan(recording: Recording, keyframes: KeyframeSettings, settings: MapSettings) -> list[Chunk]:
-    """The session's chunks, or [] where it is mapped in one piece (`sfm.mapper` incremental or
-    global, or a session with no more keyframes than one chunk holds)."""
-    if settings.mapper not in ("auto", "chunks") or recording.duration_s <= 0 or recording.frames == 0:
+    """The session's chunks with `sfm.mapper: chunks`, or [] where it is mapped in one piece (any
+    other mapper, or a session with no more keyframes than one chunk holds)."""
+    if settings.mapper != "chunks" or recording.duration_s <= 0 or recording.frames == 0:
         return []
     rate = keyframe_rate_hz(recording, keyframes)
     if rate * recording.duration_s <= settings.chunk_images:

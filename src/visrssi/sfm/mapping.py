@@ -56,9 +56,12 @@ SETTINGS_TO_TRY = ("sfm.matcher: exhaustive", "a larger sfm.overlap", "a smaller
                    "sfm.mapper: incremental or global")
 
 
-def choose_mapper(settings: MapSettings) -> str:
-    """The mapper of a session mapped in one piece: `auto` and `chunks` map a session that fits in
-    one chunk incrementally (chunks.plan gives longer sessions their chunks)."""
+def choose_mapper(settings: MapSettings, num_keyframes: int) -> str:
+    """The mapper of a session mapped in one piece: `auto` maps globally above `global_above`
+    keyframes; `chunks` maps a session that fits in one chunk incrementally (chunks.plan gives
+    longer ones their chunks)."""
+    if settings.mapper == "auto":
+        return "global" if num_keyframes > settings.global_above else "incremental"
     return "global" if settings.mapper == "global" else "incremental"
 
 
@@ -277,7 +280,7 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
     started = time.perf_counter()
     keyframes = pd.read_parquet(keyframes_path)
     keyframe_names, other_names = session_names(keyframes, session)
-    mapper = "chunks" if chunks else choose_mapper(settings)
+    mapper = "chunks" if chunks else choose_mapper(settings, len(keyframe_names))
     sparse_dir.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=sparse_dir.parent, prefix="mapping-") as work:
         work = Path(work)

@@ -63,6 +63,7 @@ class MapSettings(StepSettings):
 
     section: ClassVar[str] = "sfm"
     mapper: str
+    global_above: int
     chunk_images: int
     chunk_overlap: int
     min_registered_fraction: float
