@@ -38,7 +38,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pycolmap
 import yaml
 
 from visrssi.contract.poses import write_poses
