@@ -63,7 +63,7 @@ def test_code_paths_stay_whole_when_a_wildcard_value_names_a_script():
     # the modules are one digest file, which the code stage writes
     assert document["stages"]["parse"]["do"]["deps"] == [
         "raw/${item}.jsonl", "workflow/scripts/parse.py", "results/code/parse.md5"]
-    assert {"results/code/parse.md5": {"cache": False}} in document["stages"][CODE_STAGE]["outs"]
+    assert "results/code/parse.md5" in document["stages"][CODE_STAGE]["outs"]
 
 
 def test_a_rule_script_outside_the_scripts_folder_is_refused():

@@ -33,6 +33,7 @@ def test_a_plain_install_runs_the_workflow(tmp_path):
     dry = run([str(python), "-m", "snakemake", "-n", "--forceall", "results/windows/s01.parquet"], root)
     assert "window" in dry.stdout
     run([str(tmp_path / "venv" / "bin" / "visrssi"), "dvc-sync"], root)
-    window = next(d for d in yaml.safe_load((root / "dvc.yaml").read_text())["stages"]["window"]["do"]["deps"]
-                  if d.endswith("dataset/window.py"))
-    assert Path(window).is_relative_to(tmp_path / "venv"), window
+    # the code stage then reads the installed package, whose modules the scripts' digests name
+    package = yaml.safe_load((root / "dvc.yaml").read_text())["stages"]["code_digests"]["deps"][0]
+    assert Path(package).is_relative_to(tmp_path / "venv"), package
+    assert str(tmp_path / "venv") in (root / "results/code/dataset_window.md5").read_text()

@@ -70,10 +70,9 @@ def code_stage(root: Path, used: set[str]) -> dict:
         raise ValueError(f"rule scripts outside {SCRIPTS_DIR}/: {', '.join(outside)}; move them "
                          f"there, where the DVC stage {CODE_STAGE} reads the scripts")
     package = relative(package_source(root).resolve(), Path(root).resolve())
-    # not cached: the digests are rewritten from the code in a moment, and a cache copy would only
-    # duplicate them
-    return {"cmd": CODE_CMD, "deps": [package, SCRIPTS_DIR],
-            "outs": [{digest_path(s): {"cache": False}} for s in listed]}
+    # cached like every other output, so that `dvc pull` in a fresh clone restores them and the
+    # clone's status is clean (git ignores results/)
+    return {"cmd": CODE_CMD, "deps": [package, SCRIPTS_DIR], "outs": [digest_path(s) for s in listed]}
 
 
 def register(subparsers) -> None:
