@@ -53,7 +53,8 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
             models[index], leftovers = mapping.register_leftovers(rec, database, image_root, work / "leftovers",
                                                                   settings, num_threads, names, keyframe_names)
         # Judging needs the references to align by: a chunk that holds too few of them stays as mapped.
-        judged = models and mapping.counts(mapping.largest(models)[1], set())["references"] >= settings.align.min_common_images
+        held = mapping.counts(mapping.largest(models)[1], set())["references"] if models else 0
+        judged = held >= settings.align.min_common_images
         if settings.fallback and judged:
             mapper, models, candidates = mapping.with_global_fallback(
                 models, lambda: map_with("global"), read_locations(locations_path), in_span, len(keyframe_names),
