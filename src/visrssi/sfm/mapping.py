@@ -47,9 +47,6 @@ INCREMENTAL = {"ba_global_frames_ratio": 1.3, "ba_global_points_ratio": 1.3, "ex
 # angles (COLMAP: 1.5 deg): the default twin's sessions then form one model instead of 2-3 (docs/sfm.md).
 INCREMENTAL_MAPPER = {"abs_pose_min_num_inliers": 15, "filter_min_tri_angle": 1.0}
 INCREMENTAL_TRIANGULATION = {"min_angle": 1.0}
-# The merged model's one bundle adjustment: its poses start from the chunks' own adjustments, so
-# a bounded number of Ceres iterations (its default: 100) bounds its cost (docs/sfm.md).
-MERGE_BA_ITERATIONS = 20
 
 SETTINGS_TO_TRY = ("sfm.matcher: exhaustive", "a larger sfm.overlap", "a smaller keyframes.interval_s "
                    "(or keyframes.select: all)", "a larger sfm.max_num_features",
@@ -96,15 +93,6 @@ def global_options(settings: MapSettings, num_threads: int, fixed_camera: bool,
         ba = options.mapper.bundle_adjustment
         ba.refine_focal_length = ba.refine_extra_params = False
     return options
-
-
-def refine(rec: pycolmap.Reconstruction, fixed_camera: bool, num_threads: int) -> None:
-    """One bundle adjustment of the whole merged model (the chunks were adjusted one by one)."""
-    options = pycolmap.BundleAdjustmentOptions(refine_focal_length=not fixed_camera,
-                                               refine_extra_params=not fixed_camera, print_summary=False)
-    options.ceres.solver_options.num_threads = num_threads
-    options.ceres.solver_options.max_num_iterations = MERGE_BA_ITERATIONS
-    pycolmap.bundle_adjustment(rec, options)
 
 
 def run_mapper(mapper: str, database: Path, image_root: Path, work_dir: Path, settings: MapSettings,
@@ -298,8 +286,7 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
             merged, merge_report, spread = merge.merge(
                 [Path(folder) for _, folder in chunks], database, image_root, work / "merge",
                 keyframe_times_s(keyframes, session), [(c.start_s + c.end_s) / 2 for c, _ in chunks],
-                incremental_options(settings, num_threads, fixed_camera, names),
-                lambda rec: refine(rec, fixed_camera, num_threads))
+                incremental_options(settings, num_threads, fixed_camera, names), fixed_camera, num_threads)
             models = {0: merged}
         else:
             models = map_with(mapper)

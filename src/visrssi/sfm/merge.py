@@ -14,7 +14,6 @@ from __future__ import annotations
 import logging
 import time
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pycolmap
@@ -32,6 +31,9 @@ MAX_REPROJECTION_PX = 8.0
 # so 0.5 is a few decimetres): a wrong Sim3 puts them metres apart.
 MAX_JOIN_STEPS = 0.5
 MIN_SHARED_KEYFRAMES = 3
+# The merged model's one bundle adjustment: its poses start from the chunks' own adjustments, so
+# a bounded number of Ceres iterations (its default: 100) bounds its cost (docs/sfm.md).
+MERGE_BA_ITERATIONS = 20
 
 
 def without_references(rec: pycolmap.Reconstruction) -> pycolmap.Reconstruction:
@@ -130,9 +132,18 @@ def posed_model(chunks: list[pycolmap.Reconstruction], chosen: dict[str, tuple[i
     return merged
 
 
+def refine(rec: pycolmap.Reconstruction, fixed_camera: bool, num_threads: int) -> None:
+    """One bundle adjustment of the whole merged model (the chunks were adjusted one by one)."""
+    options = pycolmap.BundleAdjustmentOptions(refine_focal_length=not fixed_camera,
+                                               refine_extra_params=not fixed_camera, print_summary=False)
+    options.ceres.solver_options.num_threads = num_threads
+    options.ceres.solver_options.max_num_iterations = MERGE_BA_ITERATIONS
+    pycolmap.bundle_adjustment(rec, options)
+
+
 def merge(chunk_dirs: list[Path], database: Path, image_root: Path, work_dir: Path, times: dict[str, float],
-          centres_s: list[float], options: pycolmap.IncrementalPipelineOptions,
-          refine: Callable[[pycolmap.Reconstruction], None]) -> tuple[pycolmap.Reconstruction, dict, list[dict]]:
+          centres_s: list[float], options: pycolmap.IncrementalPipelineOptions, fixed_camera: bool,
+          num_threads: int) -> tuple[pycolmap.Reconstruction, dict, list[dict]]:
     """The merged model (keyframes only), the merge's report and the per-keyframe spread (model
     units) between chunks. `times`: each keyframe's seconds from the session's start; `centres_s`:
     each chunk's middle."""
@@ -149,7 +160,7 @@ def merge(chunk_dirs: list[Path], database: Path, image_root: Path, work_dir: Pa
     ba_started = time.perf_counter()
     log.info("bundle adjustment of the merged model (%d images, %d points)", merged.num_reg_images(),
              merged.num_points3D())
-    refine(merged)
+    refine(merged, fixed_camera, num_threads)
     report = {"chunks": len(chunks), "joined": len(joined), "joins": joins, "images": merged.num_reg_images(),
               "points3D": merged.num_points3D(), "bundle_adjustment_s": round(time.perf_counter() - ba_started, 2),
               "seconds": round(time.perf_counter() - started, 2)}
