@@ -1,7 +1,7 @@
 """Many sessions: what planning, the no-op, a DVC stage and the bookkeeping cost as the site grows.
 
     .venv/bin/python benchmarks/many_sessions.py [--sessions 7 30 99] [--build 7] [--status-sessions 99]
-        [--repeats 3] [--workdir DIR]
+        [--slurm-sessions 20] [--repeats 3] [--workdir DIR]
 
 On the radio-only twin (tests/configs/radio.yaml: the subject is the workflow's bookkeeping, not SfM),
 for each session count:
@@ -10,12 +10,15 @@ for each session count:
   one-rule workflow, timed in the same rounds;
 - the size of the generated dvc.yaml, and of dvc.lock once built.
 The --build count is built for real, twice from nothing: by `snakemake --cores 2 all` and by
-`dvc repro`, whose artifacts must come out byte-identical and after which both tools must be clean;
+`dvc repro`, whose artifacts must come out identical (byte for byte; a JSON report but for its
+`seconds`) and after which both tools must be clean;
 one forced DVC stage is timed against its job's own seconds (its benchmark file). The larger counts
 are built as stand-ins (each output a small file, then `snakemake --touch` and the DVC record), which
 is all the planning and the bookkeeping read. At --status-sessions (99, the most the twin's
 schema allows), `visrssi lineage` of a dataset table and `dvc status` are timed. Times are the fastest of --repeats rounds (visrssi.testing.timing).
-The SLURM comparison is benchmarks/slurm_jobs.py's, on the local cluster (.ci/slurm).
+At --slurm-sessions (20; 0 skips it; needs root), the same site is built by `snakemake --cores 2 all`
+and through profiles/slurm on the local one-node cluster (.ci/slurm, the same 2 cores), with the
+profile's job groups; benchmarks/slurm_jobs.py then gives that run's per-job figures.
 """
 
 from __future__ import annotations
@@ -32,16 +35,14 @@ from visrssi.provenance.code_digests import write_digests
 from visrssi.provenance.dag import snakemake_jobs
 from visrssi.provenance.dvc_lock import commit_stages
 from visrssi.provenance.dvc_yaml import expand_stages
-from visrssi.testing.project import NOTHING_TO_DO, RADIO_CONFIG, dvc_is_clean, project_copy, run
+from visrssi.testing.project import NOTHING_TO_DO, RADIO_CONFIG, differing_artifacts, dvc_is_clean, project_copy, run
+from visrssi.testing.slurm import completed_jobs, local_cluster, profile_run, slurm_python
 from visrssi.testing.timing import fastest
 
 BUILD = ["snakemake", "--cores", "2", "all"]
 DRY_RUN = ["snakemake", "-n", "all"]
 # a per-session stage with a short job, as most of a site's stages are
 FORCED_STAGE = "window@s01"
-# what differs between two builds of the same work: when and how long each job ran
-NOT_ARTIFACTS = ("results/logs/", "results/benchmarks/")
-TIMINGS = "timing.json"
 
 
 def radio_project(dest: Path, sessions: int) -> Path:
@@ -83,16 +84,6 @@ def stand_in_build(root: Path) -> None:
     commit_stages(root, set(expand_stages(yaml.safe_load((root / "dvc.yaml").read_text()))))
 
 
-def artifacts(root: Path) -> dict[str, bytes]:
-    found = {}
-    for top in ("data", "results"):
-        for path in (root / top).rglob("*"):
-            name = str(path.relative_to(root))
-            if path.is_file() and not name.startswith(NOT_ARTIFACTS) and path.name != TIMINGS:
-                found[name] = path.read_bytes()
-    return found
-
-
 def lock_kb(root: Path) -> float:
     return (root / "dvc.lock").stat().st_size / 1024
 
@@ -129,10 +120,7 @@ def real_builds(workdir: Path, sessions: int, floor: Path, repeats: int) -> dict
     figures["dvc_repro"] = timed(["dvc", "repro"], by_dvc)
     # what one job after another costs at best: DVC runs its stages in turn, Snakemake two at once
     figures["jobs_serial"] = sum(map(benchmark_seconds, (by_dvc / "results" / "benchmarks").rglob("*.tsv")))
-    made, reproduced = artifacts(by_snakemake), artifacts(by_dvc)
-    figures["identical"] = made == reproduced
-    figures["differ"] = sorted(name for name in made.keys() | reproduced.keys()
-                               if made.get(name) != reproduced.get(name))[:5]
+    figures["differ"] = differing_artifacts(by_snakemake, by_dvc)
     figures["clean_after_repro"] = (NOTHING_TO_DO in run(DRY_RUN, by_dvc).stdout, dvc_is_clean(by_dvc))
     figures.update(no_op(by_snakemake, floor, repeats))
     stage_wall = timed(["dvc", "repro", "--force", "--single-item", FORCED_STAGE], by_snakemake)
@@ -151,6 +139,23 @@ def stand_in(workdir: Path, sessions: int, floor: Path, repeats: int) -> tuple[P
     return root, figures
 
 
+def slurm_against_local(workdir: Path, sessions: int) -> dict:
+    """One site built locally and through the SLURM profile: walls, submissions, same artifacts."""
+    local = radio_project(workdir / f"local-{sessions}", sessions)
+    on_slurm = radio_project(workdir / f"slurm-{sessions}", sessions)
+    python = slurm_python(workdir / "slurm-venv")
+    with local_cluster():
+        figures = {"local": timed(BUILD, local)}
+        started = time.perf_counter()
+        profile_run(python, on_slurm, ["all"])
+        figures["slurm"] = time.perf_counter() - started
+        figures["submissions"] = len(completed_jobs(on_slurm))
+    figures["jobs"] = sum(1 for _ in (on_slurm / "results" / "benchmarks").rglob("*.tsv"))
+    figures["differ"] = differing_artifacts(local, on_slurm)
+    figures["project"] = on_slurm
+    return figures
+
+
 def bookkeeping(root: Path, repeats: int) -> dict[str, float]:
     assert dvc_is_clean(root), f"{root}: DVC does not hold the stand-in build"
     best = fastest(repeats, lineage=lambda: timed(["visrssi", "lineage", "results/normalized/train.parquet"], root),
@@ -158,51 +163,65 @@ def bookkeeping(root: Path, repeats: int) -> dict[str, float]:
     return {name: seconds for name, (_, seconds) in best.items()}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sessions", type=int, nargs="+", default=[7, 30, 99])
-    parser.add_argument("--build", type=int, default=7, help="the session count built for real")
-    # the twin's schema allows at most 99 sessions
-    parser.add_argument("--status-sessions", type=int, default=99)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--workdir", type=Path, help="keep the projects here (default: a temp dir)")
-    args = parser.parse_args()
-    workdir = args.workdir or Path(tempfile.mkdtemp(prefix="visrssi-many-sessions-"))
-    workdir.mkdir(parents=True, exist_ok=True)
-    floor = floor_project(workdir / "floor")
-
+def session_rows(workdir: Path, counts: list[int], build: int, floor: Path, repeats: int) -> dict[int, Path]:
+    """Print the planning and bookkeeping rows for each session count; returns the stand-in projects."""
     # each row as soon as it is measured: the larger counts take minutes
     print(f"{'sessions':>8}  {'plan s':>7}  {'no-op s':>7}  {'floor s':>7}  {'no-op/floor':>11}  {'dvc.yaml KiB':>12}"
           f"  {'dvc.lock KiB':>12}", flush=True)
     rows, stand_ins = {}, {}
-    for sessions in args.sessions:
-        if sessions == args.build:
-            rows[sessions] = real_builds(workdir, sessions, floor, args.repeats)
+    for sessions in counts:
+        if sessions == build:
+            rows[sessions] = real_builds(workdir, sessions, floor, repeats)
         else:
-            stand_ins[sessions], rows[sessions] = stand_in(workdir, sessions, floor, args.repeats)
+            stand_ins[sessions], rows[sessions] = stand_in(workdir, sessions, floor, repeats)
         r = rows[sessions]
         print(f"{sessions:>8}  {r['plan']:7.2f}  {r['noop']:7.2f}  {r['noop_floor']:7.2f}  "
               f"{r['noop'] / r['noop_floor']:11.2f}  {r['dvc_yaml_kb']:12.1f}  {r['dvc_lock_kb']:12.1f}", flush=True)
     first, last = min(rows), max(rows)
     print(f"plan at {last} sessions / plan at {first}: {rows[last]['plan'] / rows[first]['plan']:.2f} (goal <= 3)")
     print(f"no-op / floor, worst: {max(r['noop'] / r['noop_floor'] for r in rows.values()):.2f} (goal <= 1.5)")
-    if args.build in rows:
-        r = rows[args.build]
+    if build in rows:
+        r = rows[build]
         wall, job = r["stage"]
-        print(f"one DVC stage ({FORCED_STAGE}) at {args.build} sessions: {wall:.2f} s for a {job:.2f}-s job, "
+        print(f"one DVC stage ({FORCED_STAGE}) at {build} sessions: {wall:.2f} s for a {job:.2f}-s job, "
               f"overhead {wall - job:.2f} s; `dvc status {FORCED_STAGE}` alone {r['stage_status']:.2f} s")
-        print(f"from nothing at {args.build} sessions: dvc repro {r['dvc_repro']:.0f} s, "
+        print(f"from nothing at {build} sessions: dvc repro {r['dvc_repro']:.0f} s, "
               f"snakemake --cores 2 all {r['snakemake_build']:.0f} s: "
               f"{r['dvc_repro'] / r['snakemake_build']:.2f}x (goal <= 1.3)")
         print(f"  the jobs' own seconds, one after another: {r['jobs_serial']:.0f} s "
               f"({r['jobs_serial'] / r['snakemake_build']:.2f}x snakemake's wall, the least a serial run needs)")
-        print(f"  artifacts byte-identical: {r['identical']}" + (f" (differ: {r['differ']})" if r["differ"] else ""))
+        print(f"  artifacts identical: {not r['differ']}" + (f" (differ: {r['differ'][:5]})" if r["differ"] else ""))
         print(f"  after dvc repro: snakemake -n clean {r['clean_after_repro'][0]}, "
               f"dvc status clean {r['clean_after_repro'][1]}", flush=True)
-    status_root = stand_ins.get(args.status_sessions) or stand_in(workdir, args.status_sessions, floor, 1)[0]
-    status = bookkeeping(status_root, args.repeats)
-    print(f"at {args.status_sessions} sessions: visrssi lineage {status['lineage']:.2f} s, "
-          f"dvc status {status['status']:.2f} s")
+    return stand_ins
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sessions", type=int, nargs="*", default=[7, 30, 99], help="none: no planning rows")
+    parser.add_argument("--build", type=int, default=7, help="the session count built for real")
+    # the twin's schema allows at most 99 sessions
+    parser.add_argument("--status-sessions", type=int, default=99, help="0: no lineage and status timing")
+    parser.add_argument("--slurm-sessions", type=int, default=20, help="0: no SLURM comparison")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--workdir", type=Path, help="keep the projects here (default: a temp dir)")
+    args = parser.parse_args()
+    workdir = args.workdir or Path(tempfile.mkdtemp(prefix="visrssi-many-sessions-"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    floor = floor_project(workdir / "floor")
+    stand_ins = session_rows(workdir, args.sessions, args.build, floor, args.repeats) if args.sessions else {}
+    if args.status_sessions:
+        status_root = stand_ins.get(args.status_sessions) or stand_in(workdir, args.status_sessions, floor, 1)[0]
+        status = bookkeeping(status_root, args.repeats)
+        print(f"at {args.status_sessions} sessions: visrssi lineage {status['lineage']:.2f} s, "
+              f"dvc status {status['status']:.2f} s")
+    if args.slurm_sessions:
+        r = slurm_against_local(workdir, args.slurm_sessions)
+        print(f"at {args.slurm_sessions} sessions: through profiles/slurm {r['slurm']:.0f} s, locally "
+              f"{r['local']:.0f} s: {r['slurm'] / r['local']:.2f}x (goal <= 1.3); {r['submissions']} SLURM jobs "
+              f"for {r['jobs']} Snakemake jobs; artifacts identical: {not r['differ']}"
+              + (f" (differ: {r['differ'][:5]})" if r["differ"] else ""))
+        print(f"  per-job figures: .ci/slurm run .venv/bin/python benchmarks/slurm_jobs.py {r['project']}")
     print(f"projects kept under {workdir}")
 
 

@@ -11,10 +11,12 @@ from visrssi.testing.project import defaults
 GATEWAYS = ("gw1", "gw2", "gw3", "gw4", "gw5")
 
 
-def session(name, rng, change=None, offsets=None, n=900):
-    """A walk over a 10 x 6 m floor; each gateway's map is smooth in space, each window adds 4-dB
-    noise; `change(gateway, x, y)` adds dB, `offsets` a per-gateway gain offset."""
-    x, y = rng.uniform(0, 10, n), rng.uniform(0, 6, n)
+def session(name, rng, change=None, offsets=None, n=900, sweeps=0):
+    """A walk over a 10 x 6 m floor, at random places or sweeping x from 0 to 10 `sweeps` times (so
+    that where it is and when go together); each gateway's map is smooth in space, each window adds
+    4-dB noise; `change(gateway, x, y)` adds dB, `offsets` a per-gateway gain offset."""
+    x = 10 * ((np.arange(n) * sweeps / n) % 1.0) if sweeps else rng.uniform(0, 10, n)
+    y = rng.uniform(0, 6, n)
     table = pd.DataFrame({"session": name, "beacon": rng.choice(["b1", "b2"], n), "t": np.arange(n),
                           "segment": 0, "x": x, "y": y})
     for k, g in enumerate(GATEWAYS):
@@ -52,6 +54,36 @@ def test_unchanged_sessions_with_gain_offsets_raise_no_flag():
               for k in range(1, 4)}
     table, raised = flags(tables)
     assert raised == set() and (table["dof"] > 0).all()
+
+
+def test_offsets_of_sessions_that_walked_different_halves_raise_no_shape_flag():
+    """s03 heard gw1 5 dB louder and walked mostly the left half, s04 5 dB quieter and mostly the
+    right: pooled as they are, the others' cell means step by 10 dB at x = 5, a change of shape to
+    the sessions tested against them."""
+    rng = np.random.default_rng(7)
+    tables = {f"s0{k}": session(f"s0{k}", rng) for k in (1, 2)}
+    for name, offset, left in (("s03", 5.0, 0.9), ("s04", -5.0, 0.1)):
+        walk = session(name, rng, offsets={"gw1": offset}, n=1800)
+        on_left = walk["x"] < 5
+        keep = np.where(on_left, rng.random(len(walk)) < left, rng.random(len(walk)) < 1 - left)
+        tables[name] = walk[keep].reset_index(drop=True)
+    levels = drift.session_levels({s: drift.heard(t, "gw1", 1.0) for s, t in tables.items()}, degree=0)
+    assert levels["s03"][0] - levels["s04"][0] == pytest.approx(10.0, abs=0.5)
+    assert {(s, g) for s, g, flag in flags(tables)[1] if "shape" in flag} == set()
+
+
+def test_a_session_whose_gain_drifts_while_it_sweeps_is_not_flagged_but_a_move_still_is():
+    """s03's gain rises 12 dB over its two sweeps: each cell's mean then holds the drift at the times
+    the sweeps passed it, a tilt along x, which its revisits tell apart from a change of place."""
+    rng = np.random.default_rng(8)
+    tables = {f"s0{k}": session(f"s0{k}", rng) for k in (1, 2, 4)}
+    rising = session("s03", rng, n=1800, sweeps=2)
+    for g in GATEWAYS:
+        rising[f"rssi_{g}"] += np.linspace(-6.0, 6.0, len(rising)).astype(np.float32)
+    assert flags({**tables, "s03": rising}, trend_degree=1)[1] == set()
+    assert any(s == "s03" for s, _, _ in flags({**tables, "s03": rising}, trend_degree=0)[1])
+    moved = session("s03", rng, n=1800, sweeps=2, change=tilt)
+    assert {(s, g) for s, g, _ in flags({**tables, "s03": moved}, trend_degree=1)[1]} == {("s03", "gw2")}
 
 
 def test_a_gateway_turned_down_in_one_session_is_flagged_by_its_offset():

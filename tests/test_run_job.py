@@ -14,14 +14,12 @@ import pytest
 import yaml
 
 from visrssi.provenance.dvc_yaml import expand_stages, stage_outputs
-from visrssi.testing.project import (NOTHING_TO_DO, built_copy, changed_by_dvc, dag, dvc_is_clean,
+from visrssi.testing.project import (NOTHING_TO_DO, TIMINGS, built_copy, changed_by_dvc, dag, dvc_is_clean,
                                      planned_by_snakemake, ran, run)
 
 
 pytestmark = pytest.mark.e2e
 STAGES = ("train@mlp", "window@s01")
-# files whose content is when and how long the job ran
-TIMINGS = ("timing.json",)
 
 
 def outputs(root: Path, stage: str) -> list[str]:

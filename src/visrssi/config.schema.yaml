@@ -338,6 +338,7 @@ properties:
       cell_m: {type: number, exclusiveMinimum: 0, maximum: 10, default: 1.0, description: "Windows of two sessions whose labels fall in one square cell of this side stand at the same place; a third of the shadowing's decorrelation distance (3 m in the twin, 6-10 m in 3GPP TR 38.901 indoor), so the shadowing is nearly the same across a cell"}
       min_cells: {type: integer, minimum: 2, default: 10, description: "Cells a session must share with the others for its gateway to be compared; fewer leaves it untested"}
       significance: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.01, description: "Family-wise false-flag rate over all (session, gateway) tested in an unchanged site (Bonferroni: each test at significance / tests)"}
+      trend_degree: {type: integer, minimum: 0, maximum: 3, default: 1, description: "Degree of the polynomial in time that takes each session's slow gain drift out before its cells are compared (0: a constant offset only). 1 found 3-m gateway moves in 5 of 5 development twins (benchmarks/drift_detector.py, seeds 200-204) and raised no flag in unchanged ones; 2 lost one move and 0 raised a false flag"}
 
   publish:
     type: object

@@ -2,7 +2,11 @@
 
 Windows stand at the same place when their labels fall in one square cell of side `drift.cell_m`.
 Per gateway, each session is compared with the other sessions pooled, cell by cell, over the cells
-both visited:
+both visited. Each session's gain moves slowly while it runs (temperature, people, furniture), as
+a polynomial in time of degree `drift.trend_degree` about its own offset. Before pooling, each of
+the others is moved by its offset and drift (an additive cell + session model fitted to them), so
+that these do not vary the pool from cell to cell; the tested session loses its own drift
+(fitted against the pool) but keeps its offset:
 
 - d_c, the session's mean RSSI in cell c minus the others', with variance s2/n + s2_o/n_o from the
   pooled within-cell variances (fast fading, the robot's heading);
@@ -37,7 +41,8 @@ from itertools import permutations
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import sparse, stats
+from scipy.sparse.linalg import lsqr
 
 from visrssi.dataset.contract import flag_columns, gateway_names, rssi_columns
 from visrssi.dataset.io import write_json
@@ -69,18 +74,17 @@ def heard(table: pd.DataFrame, gateway: str, cell_m: float) -> pd.DataFrame:
     flag = flag_columns([column])[0]
     if flag in table:
         keep &= ~table[flag].astype(bool)
-    windows = table.loc[keep, ["x", "y", column]].rename(columns={column: "rssi"})
+    windows = table.loc[keep, ["t", "x", "y", column]].rename(columns={column: "rssi"})
     i, j = np.floor(windows["x"] / cell_m).astype(np.int64), np.floor(windows["y"] / cell_m).astype(np.int64)
     return windows.assign(cell=i * 1_000_003 + j)
 
 
 def cell_means(windows: pd.DataFrame) -> tuple[pd.DataFrame, float]:
     """Per cell: windows and mean RSSI; and the pooled within-cell variance (NaN if no cell has two)."""
-    groups = windows.groupby("cell")["rssi"]
-    cells = groups.agg(n="size", mean="mean")
-    squares = groups.apply(lambda v: float(((v - v.mean()) ** 2).sum())).sum()
+    cells = windows.groupby("cell")["rssi"].agg(n="size", mean="mean", var="var")
+    squares = float((cells["var"].fillna(0.0) * (cells["n"] - 1)).sum())
     dof = int((cells["n"] - 1).sum())
-    return cells, float(squares / dof) if dof > 0 else float("nan")
+    return cells[["n", "mean"]], squares / dof if dof > 0 else float("nan")
 
 
 def bhattacharyya_distance(a_db: np.ndarray, b_db: np.ndarray) -> float:
@@ -128,15 +132,77 @@ def pair_shifts(tables: dict[str, pd.DataFrame], settings: DriftSettings) -> pd.
     return pd.DataFrame(rows)
 
 
+def time_terms(t: np.ndarray, degree: int) -> np.ndarray:
+    """Powers 1..degree of the session's time scaled to [-1, 1]: its slow gain drift as a polynomial."""
+    t = np.asarray(t, dtype=np.float64)
+    span = t.max() - t.min() if len(t) else 0.0
+    u = 2.0 * (t - t.min()) / span - 1.0 if span > 0 else np.zeros_like(t)
+    return np.column_stack([u ** k for k in range(1, degree + 1)]) if degree else np.empty((len(t), 0))
+
+
+def session_levels(windows: dict[str, pd.DataFrame], degree: int) -> dict[str, np.ndarray]:
+    """Each session's level at each of its windows in the additive model rssi = cell level + session
+    offset + session drift (a polynomial in time of `degree`), by least squares (scipy's sparse LSQR),
+    centred so that the windows' mean offset is 0."""
+    names = list(windows)
+    table = pd.concat([w.assign(session=s) for s, w in windows.items()], ignore_index=True)
+    if table.empty:
+        return {s: np.zeros(len(w)) for s, w in windows.items()}
+    n = len(table)
+    rows = np.arange(n)
+    cell = pd.factorize(table["cell"])[0]
+    session = pd.Categorical(table["session"], categories=names).codes
+    blocks = [sparse.csr_matrix((np.ones(n), (rows, cell))),
+              sparse.csr_matrix((np.ones(n), (rows, session)), shape=(n, len(names)))]
+    terms = np.zeros((n, len(names) * degree))
+    for k, name in enumerate(names):
+        mine = session == k
+        terms[mine, k * degree:(k + 1) * degree] = time_terms(table.loc[mine, "t"].to_numpy(), degree)
+    blocks.append(sparse.csr_matrix(terms))
+    solution = lsqr(sparse.hstack(blocks).tocsr(), table["rssi"].to_numpy(np.float64), atol=1e-10, btol=1e-10)[0]
+    offsets = solution[cell.max() + 1:cell.max() + 1 + len(names)]
+    offsets -= offsets[session].mean()
+    slopes = solution[cell.max() + 1 + len(names):].reshape(len(names), degree)
+    return {name: offsets[k] + time_terms(windows[name]["t"].to_numpy(), degree) @ slopes[k]
+            for k, name in enumerate(names)}
+
+
+def levelled_pool(windows: dict[str, pd.DataFrame], degree: int) -> pd.DataFrame:
+    """The sessions' windows pooled, each moved by its own gain offset and drift to one level:
+    sessions heard louder or quieter throughout (a gateway's gain, a body in the way) would otherwise
+    make the pool's cell means depend on which session visited which cell, which looks like a change
+    of shape to the session tested against them."""
+    levels = session_levels(windows, degree)
+    return pd.concat([w.assign(rssi=w["rssi"] - levels[s]) for s, w in windows.items()])
+
+
+def without_own_drift(here: pd.DataFrame, pooled: pd.DataFrame, degree: int) -> pd.DataFrame:
+    """The tested session's windows less its own drift, fitted against the pool's cell means (its
+    offset stays: the mean shift is reported and tested)."""
+    if not degree or here.empty or pooled.empty:
+        return here
+    reference = pooled.groupby("cell")["rssi"].mean()
+    shared = here["cell"].isin(reference.index).to_numpy()
+    if shared.sum() <= degree + 1:
+        return here
+    terms = time_terms(here["t"].to_numpy(), degree)
+    residual = here["rssi"].to_numpy(np.float64)[shared] - reference.loc[here.loc[shared, "cell"]].to_numpy()
+    coefficients = np.linalg.lstsq(np.column_stack([np.ones(shared.sum()), terms[shared]]), residual, rcond=None)[0]
+    return here.assign(rssi=here["rssi"] - terms @ coefficients[1:])
+
+
 def _against_pool(windows: dict[str, pd.DataFrame], sessions: list[str], gateway: str,
                   settings: DriftSettings) -> list[dict]:
-    """Each of `sessions` against the others of `sessions` pooled, for one gateway."""
+    """Each of `sessions` against the others of `sessions` pooled at one level, for one gateway."""
     rows = []
     for session in sessions:
-        others = [windows[s] for s in sessions if s != session]
-        pooled = pd.concat(others) if others else windows[session].iloc[:0]
-        rows.append({"session": session, "gateway": gateway, "windows_heard": len(windows[session]),
-                     **compare(windows[session], pooled, settings.min_cells)})
+        others = {s: windows[s] for s in sessions if s != session}
+        degree = settings.trend_degree
+        pooled = levelled_pool(others, degree) if others else windows[session].iloc[:0]
+        result = compare(without_own_drift(windows[session], pooled, degree), pooled, settings.min_cells)
+        # the drift's coefficients were fitted to the same cells: fewer degrees of freedom are left
+        result["dof"] = max(result["dof"] - degree, 0)
+        rows.append({"session": session, "gateway": gateway, "windows_heard": len(windows[session]), **result})
     return rows
 
 

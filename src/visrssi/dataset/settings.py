@@ -182,3 +182,4 @@ class DriftSettings(StepSettings):
     cell_m: float
     min_cells: int
     significance: float
+    trend_degree: int

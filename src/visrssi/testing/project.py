@@ -114,6 +114,38 @@ def built_copy(built: WorkflowRun, dest: Path) -> Path:
 
 
 NOTHING_TO_DO = "Nothing to be done"
+# Files whose content is when and how long a job ran, not what it made: logs, benchmarks, and the
+# models' timing.json (their fit and scoring seconds). Reports such as map.json carry a `seconds`
+# key beside their content, which is compared without it.
+NOT_ARTIFACTS = ("results/logs/", "results/benchmarks/")
+TIMINGS = "timing.json"
+
+
+def artifacts(root: Path) -> list[str]:
+    """What a build made under data/ and results/, as paths relative to `root`."""
+    return sorted(str(p.relative_to(root)) for top in ("data", "results") for p in (root / top).rglob("*")
+                  if p.is_file() and p.name != TIMINGS and not str(p.relative_to(root)).startswith(NOT_ARTIFACTS))
+
+
+def _without_seconds(node):
+    if isinstance(node, dict):
+        return {k: _without_seconds(v) for k, v in node.items() if "seconds" not in k}
+    if isinstance(node, list):
+        return [_without_seconds(v) for v in node]
+    return node
+
+
+def _same_artifact(a: Path, b: Path) -> bool:
+    if a.read_bytes() == b.read_bytes():
+        return True
+    return a.suffix == ".json" and _without_seconds(json.loads(a.read_text())) == _without_seconds(json.loads(b.read_text()))
+
+
+def differing_artifacts(a: Path, b: Path) -> list[str]:
+    """The artifacts that one build of `a` and `b` made and the other did not, or made otherwise."""
+    made, other = artifacts(a), artifacts(b)
+    return sorted(set(made) ^ set(other)) + [name for name in made if name in set(other)
+                                              and not _same_artifact(a / name, b / name)]
 
 
 @dataclass(frozen=True)
