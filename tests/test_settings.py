@@ -111,4 +111,4 @@ def test_a_snakemake_start_imports_none_of_the_steps_libraries():
     # the checked config back
     first, then = (subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
                    for _ in range(2))
-    assert set(first.stdout.split()) <= {"jsonschema"} and then.stdout.split() == []
+    assert {m.split(".")[0] for m in first.stdout.split()} <= {"jsonschema"} and then.stdout.split() == []
