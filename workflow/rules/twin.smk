@@ -40,7 +40,8 @@ if config["source"] == "twin":
             "results/logs/twin_session/{session}.log",
         benchmark:
             "results/benchmarks/twin_session/{session}.tsv"
-        threads: 2
+        # the frames render in this many processes; a radio-only session renders none
+        threads: 2 if config["twin"]["render"] else 1
         resources:
             mem_mb=3000,
             runtime=30,
