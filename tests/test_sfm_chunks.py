@@ -1,6 +1,7 @@
 """Chunked mapping (each chunk mapped on its own, then merged) against the single-model path on
-the tiny twin's own database; a chunk that disagrees about an image, flagged `chunks`; and a
-stretch of keyframes that cannot register, named by its range."""
+the tiny twin's own database; a chunk whose end turned off, which the later chunks do not follow;
+keyframes that overlapping chunks put apart, registered afresh; and a stretch of keyframes that
+cannot register, named by its range."""
 
 import shutil
 from dataclasses import replace
@@ -12,7 +13,7 @@ import pycolmap
 import pytest
 
 from visrssi.core import config
-from visrssi.sfm import align, audit, chunk_mapping, chunks, mapping, poses
+from visrssi.sfm import align, audit, chunk_mapping, chunks, mapping, merge, poses
 from visrssi.sfm.settings import KeyframeSettings, MapSettings, PoseSettings
 
 # Small chunks, so that the tiny session's 60 keyframes are mapped in 4 overlapping chunks.
@@ -47,23 +48,30 @@ def map_session(run, database, out, settings, move=None) -> dict:
                         chunks=map_chunks(run, database, out / "chunks", settings, move))
 
 
-def move_one_image(chunk_name, model_dir):
-    """Put the first session image that the second chunk shares with the first three keyframe steps
-    off (about 1.2 m at the twin's 0.3-0.5 m/s), as a chunk that placed it wrongly would."""
+def turn_the_first_chunks_end(chunk_name, model_dir):
+    """Turn the keyframes that the first chunk shares with the second by 15 degrees about the first
+    of them, in the plane of the chunk's camera centres: a joint inside the chunk that neither its
+    references (seen before it) nor its join with the next chunk shows, as chunk c00 held at 900 s
+    (docs/measurements/sfm.md)."""
     if chunk_name != "c01":
         return
-    rec = pycolmap.Reconstruction(model_dir)
-    first = pycolmap.Reconstruction(model_dir.parent / "c00")
-    shared = sorted(i for i, _ in rec.find_common_reg_image_ids(first) if rec.image(i).name.startswith("sessions/"))
-    centres = np.array([rec.image(i).projection_center() for i in sorted(rec.reg_image_ids())
-                        if rec.image(i).name.startswith("sessions/")])
-    step = np.median(np.linalg.norm(np.diff(centres, axis=0), axis=1))
-    image = rec.image(shared[0])
-    pose = image.cam_from_world()
-    moved = pycolmap.Rigid3d(pose.rotation, pose.translation + np.array([3 * step, 0.0, 0.0]))
-    rec.frame(image.frame_id).set_cam_from_world(image.camera_id, moved)
-    rec.write(model_dir)
-    (model_dir.parent / "moved.txt").write_text(image.name)
+    rec = pycolmap.Reconstruction(model_dir.parent / "c00")
+    shared = {rec.image(i).name for i, _ in rec.find_common_reg_image_ids(pycolmap.Reconstruction(model_dir))
+              if rec.image(i).name.startswith("sessions/")}
+    session = sorted(i for i in rec.reg_image_ids() if rec.image(i).name.startswith("sessions/"))
+    centres = np.array([rec.image(i).projection_center() for i in session])
+    normal = np.linalg.svd(centres - centres.mean(axis=0))[2][2]
+    turn = pycolmap.Rotation3d(normal * np.deg2rad(15))
+    turned = sorted((rec.image(i).name, i) for i in session if rec.image(i).name in shared)
+    pivot = rec.image(turned[0][1]).projection_center()
+    for _, image_id in turned:
+        image = rec.image(image_id)
+        centre = pivot + turn.matrix() @ (image.projection_center() - pivot)
+        rotation = image.cam_from_world().rotation * turn.inverse()
+        rec.frame(image.frame_id).set_cam_from_world(image.camera_id,
+                                                     pycolmap.Rigid3d(rotation, -(rotation.matrix() @ centre)))
+    rec.write(model_dir.parent / "c00")
+    (model_dir.parent / "turned.txt").write_text("\n".join(name for name, _ in turned[1:]))
 
 
 # How much further from the truth than the single model's the chunked labels may lie (median). The
@@ -77,22 +85,19 @@ MARGIN_M = 0.02
 def test_chunked_labels_meet_the_label_targets_and_are_no_worse_than_the_single_models(tiny_run, tmp_path):
     raw, sfm = tiny_run.path("data/raw"), tiny_run.path("results/sfm/s01")
     settings = chunked_settings(tiny_run)
-    report = map_session(tiny_run, sfm / "database.db", tmp_path, settings, move_one_image)
+    report = map_session(tiny_run, sfm / "database.db", tmp_path, settings, turn_the_first_chunks_end)
     assert report["mapper"] == "chunks"
-    assert all(join["joined_to"] is not None for join in report["merge"]["joins"][1:])
+    assert all(join["placed_by"] is not None for join in report["merge"]["joins"])
     align.main(sparse_dir=tmp_path / "sparse", locations_path=raw / "reference/locations.txt",
                keyframes_path=sfm / "keyframes.parquet", session="s01", aligned_dir=tmp_path / "aligned",
                report_path=tmp_path / "align.json", settings=settings.align)
     pose_settings = PoseSettings.from_config(config.load(tiny_run.path("config.yaml")))
     chunked = poses.sfm_poses(tmp_path / "aligned", sfm / "keyframes.parquet", "s01", pose_settings, tmp_path / "sparse",
                               tmp_path / "map.json")
-    # The image the second chunk put a metre off is flagged `chunks`; the overlap's other images,
-    # on which the chunks agree, are not.
-    moved = (tmp_path / "chunks" / "moved.txt").read_text().removeprefix("sessions/s01/")
-    flagged = chunked.set_index("image")["flag"].str.contains("chunks")
-    assert flagged[moved]
-    shared = {entry["name"].removeprefix("sessions/s01/") for entry in report["chunk_spread"]} - {moved}
-    assert shared and flagged.reindex(sorted(shared)).fillna(False).mean() < 0.1
+    # The keyframes the first chunk turned off are registered afresh and labelled, not flagged.
+    turned = [name.removeprefix("sessions/s01/") for name in (tmp_path / "chunks" / "turned.txt").read_text().split()]
+    assert turned and chunked.set_index("image").loc[turned, "source"].eq("sfm").all()
+    assert report["merge"]["keyframes_apart"] >= len(turned) // 2
     single = pd.read_parquet(tiny_run.path("results/poses/s01.parquet"))
     both = chunked.merge(single, on="image", suffixes=("_chunked", "_single"))
     both = both.loc[both["registered_chunked"] & both["registered_single"]]
@@ -128,3 +133,29 @@ def test_a_stretch_that_does_not_register_is_named_by_its_keyframe_range(tiny_ru
     report = map_session(tiny_run, database, tmp_path, chunked_settings(tiny_run))
     first, last = cut[0].removeprefix("sessions/s01/"), cut[-1].removeprefix("sessions/s01/")
     assert [first, last] in report["unregistered_keyframes"]
+
+
+def model(centres: dict[str, tuple[float, float, float]]) -> pycolmap.Reconstruction:
+    """A model of images (named, ids by name) looking along +z from the given camera centres."""
+    rec = pycolmap.Reconstruction()
+    camera = pycolmap.Camera.create_from_model_id(1, pycolmap.CameraModelId.SIMPLE_PINHOLE, 100.0, 100, 100)
+    rec.add_camera_with_trivial_rig(camera)
+    for name, centre in centres.items():
+        image = pycolmap.Image(name=name, camera_id=1, image_id=int(name[1:]))
+        rec.add_image_with_trivial_frame(image, pycolmap.Rigid3d(pycolmap.Rotation3d(), -np.asarray(centre, float)))
+    return rec
+
+
+def test_a_keyframe_that_overlapping_chunks_put_apart_keeps_neither_pose():
+    # Two chunks along x, one keyframe step (1 unit) apart, sharing k4-k6; the second puts k5 two steps off.
+    first = model({f"k{i}": (i, 0, 0) for i in range(1, 7)})
+    second = model({f"k{i}": (i, 2 if i == 5 else 0, 0) for i in range(4, 10)})
+    times = {f"k{i}": float(i) for i in range(1, 10)}
+    chosen, centres = merge.chosen_poses([first, second], [0, 1], times, [3.5, 6.5])
+    assert "k5" not in chosen and set(centres) == {"k4", "k5", "k6"}
+    assert chosen["k4"][0] == 0 and chosen["k6"][0] == 1  # the chunk whose middle lies nearest
+    # Registered afresh where the first chunk had it: the chunks lie 2 apart, the label agrees with one.
+    merged = model({f"k{i}": (i, 0, 0) for i in range(1, 10)})
+    agreement = {row["name"]: row for row in merge.agreement(merged, centres)}
+    assert agreement["k5"]["apart"] == pytest.approx(2) and agreement["k5"]["spread"] == pytest.approx(0)
+    assert agreement["k4"]["apart"] == pytest.approx(0)

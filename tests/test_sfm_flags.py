@@ -64,10 +64,10 @@ def test_a_camera_off_the_floor_plane_is_flagged_even_on_a_tilted_plane():
     assert not off_floor_flags(table[["x", "y", "z"]].to_numpy()[:2], 0.15).any()  # too few for a plane
 
 
-def test_an_image_that_overlapping_chunks_place_apart_is_flagged_chunks_and_only_it():
+def test_an_image_that_no_overlapping_chunk_places_where_the_merge_does_is_flagged_chunks_and_only_it():
     table = track()
     spread = np.full(len(table), np.nan)
-    spread[[8, 9, 10]] = [0.02, 0.6, 0.2]  # held by two chunks each; they disagree on 9 by 0.6 m
+    spread[[8, 9, 10]] = [0.02, 0.6, 0.2]  # held by two chunks each; the merge puts 9 0.6 m from both
     flags = label_flags(table, evidence(table, chunk_spread_m=spread), SETTINGS)
     assert flags[9] == "chunks" and (flags.drop(9) == "").all()
 

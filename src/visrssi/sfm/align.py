@@ -228,9 +228,9 @@ def part_report(part: Part, track: pd.DataFrame, rmse: dict) -> dict:
             "residual_m": part.residual_m, **rmse}
 
 
-def write_aligned(rec: pycolmap.Reconstruction, parts: list[Part], track: pd.DataFrame,
-                  aligned_dir: Path | str) -> None:
-    """Each part's images and points in world metres by its own Sim3; every other image unregistered."""
+def to_world(rec: pycolmap.Reconstruction, parts: list[Part], track: pd.DataFrame) -> None:
+    """Each part's images and points moved into world metres by its own Sim3, in place; every other
+    image unregistered."""
     part_of_image = {}
     for index, part in enumerate(parts):
         part_of_image.update(dict.fromkeys(track.loc[part.rows, "image_id"], index))
@@ -250,6 +250,11 @@ def write_aligned(rec: pycolmap.Reconstruction, parts: list[Part], track: pd.Dat
         votes = Counter(part_of_image[el.image_id] for el in rec.point3D(point_id).track.elements)
         index = min(votes, key=lambda i: (-votes[i], i))
         rec.point3D(point_id).xyz = worlds[index].point3D(point_id).xyz
+
+
+def write_aligned(rec: pycolmap.Reconstruction, parts: list[Part], track: pd.DataFrame,
+                  aligned_dir: Path | str) -> None:
+    to_world(rec, parts, track)
     aligned_dir = Path(aligned_dir)
     if aligned_dir.exists():
         shutil.rmtree(aligned_dir)

@@ -33,8 +33,7 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
     keyframes) and a report."""
     started = time.perf_counter()
     keyframes = pd.read_parquet(keyframes_path)
-    t_s = (keyframes["t"] - keyframes["t"].min()) / 1e9
-    in_span = keyframes.loc[(t_s >= chunk.start_s) & (t_s <= chunk.end_s)]
+    in_span = chunk.keyframes_in(keyframes)
     keyframe_names, _ = mapping.session_names(in_span, session)
     image_root, sparse_dir = Path(image_root), Path(sparse_dir)
     sparse_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -47,11 +46,9 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
             (work / mapper).mkdir()
             return mapping.run_mapper(mapper, database, image_root, work / mapper, settings, num_threads, names)
 
-        models, leftovers, mapper, candidates = map_with("incremental"), None, "incremental", []
-        if models:
-            index, rec = mapping.largest(models)
-            models[index], leftovers = mapping.register_leftovers(rec, database, image_root, work / "leftovers",
-                                                                  settings, num_threads, names, keyframe_names)
+        mapper, candidates = "incremental", []
+        models, leftovers = mapping.with_leftovers(map_with(mapper), database, image_root, work / "leftovers",
+                                                   settings, num_threads, names, keyframe_names)
         # Judging needs the references to align by: a chunk that holds too few of them stays as mapped.
         held = mapping.counts(mapping.largest(models)[1], set())["references"] if models else 0
         judged = held >= settings.align.min_common_images

@@ -27,6 +27,11 @@ class Chunk:
     start_s: float
     end_s: float
 
+    def keyframes_in(self, keyframes):
+        """The rows of a keyframes table (its `t` in ns) whose time lies in the chunk's span."""
+        t_s = (keyframes["t"] - keyframes["t"].min()) / 1e9
+        return keyframes.loc[(t_s >= self.start_s) & (t_s <= self.end_s)]
+
 
 @dataclass(frozen=True)
 class Recording:

@@ -13,8 +13,9 @@ Reasons, each a test on the aligned labels or the model they come from:
 - `few_points`: the image sees fewer than `poses.min_points` of the model's 3-D points;
 - `reprojection`: its observations reproject with a mean error above `poses.max_reprojection_px`
   and above the session's own spread of those errors;
-- `chunks`: the overlapping chunks of a long session put its image more than `align.max_error_m`
-  apart (merge.py keeps the spread; it is scaled to metres here).
+- `chunks`: of the overlapping chunks of a long session that hold its image, none puts it within
+  `align.max_error_m` of where the merged model does (merge.py keeps that spread; it is scaled to
+  metres here).
 """
 
 from __future__ import annotations
@@ -57,8 +58,8 @@ def image_evidence(rec: pycolmap.Reconstruction, session: str) -> pd.DataFrame:
 
 
 def chunk_spread_m(spread: list[dict], mapped: pd.DataFrame, aligned: pd.DataFrame, session: str) -> pd.DataFrame:
-    """Per session image held by several chunks: their spread (merge.py, in the mapped model's
-    units) in metres, through the alignment's scale: the median ratio of the steps between
+    """Per session image held by several chunks: its spread (merge.py: how far the mapped model
+    puts it from the nearest chunk's pose, in the mapped model's units) in metres, through the alignment's scale: the median ratio of the steps between
     consecutive labels in the aligned and the mapped model (both: image, x, y, z in time order)."""
     rows = [(in_session(session, entry["name"]), entry["spread"]) for entry in spread]
     table = pd.DataFrame([row for row in rows if row[0] is not None], columns=["image", "chunk_spread_m"])

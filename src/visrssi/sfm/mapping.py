@@ -147,6 +147,19 @@ def register_leftovers(rec: pycolmap.Reconstruction, database: Path, image_root:
     return completed, report
 
 
+def with_leftovers(models: dict[int, pycolmap.Reconstruction], database: Path, image_root: Path, work_dir: Path,
+                   settings: MapSettings, num_threads: int, names: list[str],
+                   wanted: list[str]) -> tuple[dict[int, pycolmap.Reconstruction], dict | None]:
+    """The models with the `wanted` images the largest one lacks registered into it
+    (`register_leftovers`), and what that did; None without a model."""
+    if not models:
+        return models, None
+    index, rec = largest(models)
+    models[index], leftovers = register_leftovers(rec, database, image_root, work_dir, settings, num_threads, names,
+                                                  wanted)
+    return models, leftovers
+
+
 def counts(rec: pycolmap.Reconstruction, keyframe_names: set[str]) -> dict:
     names = [rec.image(image_id).name for image_id in rec.reg_image_ids()]
     return {"images": len(names), "keyframes": sum(n in keyframe_names for n in names),
@@ -281,22 +294,19 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
             (work / name).mkdir()
             return run_mapper(name, database, image_root, work / name, settings, num_threads, names)
 
-        merge_report, spread = None, []
+        merge_report, chunk_centres = None, {}
         if chunks:
-            merged, merge_report, spread = merge.merge(
-                [Path(folder) for _, folder in chunks], database, image_root, work / "merge",
-                keyframe_times_s(keyframes, session), [(c.start_s + c.end_s) / 2 for c, _ in chunks],
-                incremental_options(settings, num_threads, fixed_camera, names), fixed_camera, num_threads)
+            merged, merge_report, chunk_centres = merge.merge(
+                [Path(folder) for _, folder in chunks], [chunk for chunk, _ in chunks], database, image_root,
+                work / "merge", keyframes, keyframe_times_s(keyframes, session), read_locations(locations_path),
+                session, settings.align, incremental_options(settings, num_threads, fixed_camera, names),
+                fixed_camera, num_threads)
             models = {0: merged}
         else:
             models = map_with(mapper)
-        leftovers = None
-        if models:
-            index, rec = largest(models)
-            # A merged model holds no reference image yet (merge.py): they are registered with the leftovers.
-            wanted = names if chunks else keyframe_names
-            models[index], leftovers = register_leftovers(rec, database, image_root, work / "leftovers", settings,
-                                                          num_threads, names, wanted)
+        # A merged model holds no reference image yet (merge.py): they are registered with the leftovers.
+        models, leftovers = with_leftovers(models, database, image_root, work / "leftovers", settings, num_threads,
+                                           names, names if chunks else keyframe_names)
         candidates = []
         if settings.fallback and mapper == "incremental":
             mapper, models, candidates = with_global_fallback(
@@ -306,7 +316,7 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
                   "references": len(references),
                   "models": [counts(rec, set(keyframe_names)) for rec in models.values()],
                   "leftover_keyframes": leftovers, "candidates": candidates, "merge": merge_report,
-                  "chunk_spread": spread}
+                  "chunk_spread": merge.agreement(largest(models)[1], chunk_centres) if models else []}
         if not models:
             raise SfmError(_failure(session, report, None))
         kept = largest(models)[1]

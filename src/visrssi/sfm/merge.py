@@ -1,12 +1,20 @@
-"""Join a session's chunk models into one: each chunk is brought into the first one's frame
-through the keyframes it shares with the chunks before it, the points are triangulated again from
-all matches at those poses, and one bundle adjustment of bounded cost refines the whole model.
+"""Join a session's chunk models into one: each chunk is moved into world metres by its own
+reference images (align.py, part by part), a chunk they cannot align is brought into a placed
+chunk's frame through the keyframes it shares with it, the points are triangulated again from all
+matches at those poses, and one bundle adjustment of bounded cost refines the whole model.
 
-The reference images are left out of the join and of the merged poses: a chunk that saw a
-reference only weakly may hold it in the wrong place, and one such pose would bend the merge. The
-map step registers them into the merged model afterwards, against all of the session's points.
-Where overlapping chunks put the same keyframe in different places, the spread is kept per image
-(`spread`), and the poses step flags such labels `chunks`.
+Why the references and not a chain of joins: a chunk can hold a joint that nothing inside it shows
+(at 900 s, chunk c00's last 50 keyframes turned up to 3.7 m off while its references, all seen
+before them, aligned within 3 cm; docs/measurements/sfm.md). Joined through those keyframes, every
+later chunk took on the turn. Placed by their own references, the chunks disagree there instead,
+and a keyframe that overlapping chunks put apart keeps neither pose: the map step registers it
+into the merged model against all of the session's points.
+
+The reference images are left out of the merged poses: a chunk that saw a reference only weakly
+may hold it in the wrong place, and one such pose would bend the merge. The map step registers
+them into the merged model afterwards. `agreement` gives, per keyframe held by several chunks,
+how far apart they put it and how far the merged model puts it from the nearest of them; the poses
+step flags a label `chunks` that agrees with none.
 """
 
 from __future__ import annotations
@@ -16,9 +24,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pycolmap
 
+from visrssi.sfm.align import AlignmentError, align_model, to_world
+from visrssi.sfm.chunks import Chunk
 from visrssi.sfm.names import SfmError, is_reference
+from visrssi.sfm.settings import AlignSettings
 
 log = logging.getLogger(__name__)
 
@@ -28,7 +40,8 @@ MIN_INLIER_OBSERVATIONS = 0.3
 MAX_REPROJECTION_PX = 8.0
 # A join is kept when the shared keyframes' camera centres then agree to within this share of the
 # chunk's median step between consecutive keyframes (a robot moves 0.3-0.5 m between keyframes,
-# so 0.5 is a few decimetres): a wrong Sim3 puts them metres apart.
+# so 0.5 is a few decimetres): a wrong Sim3 puts them metres apart. Chunks that put one keyframe
+# further apart than this leave it to be registered afresh.
 MAX_JOIN_STEPS = 0.5
 MIN_SHARED_KEYFRAMES = 3
 # The merged model's one bundle adjustment: its poses start from the chunks' own adjustments, so
@@ -57,17 +70,36 @@ def join_error_steps(chunk: pycolmap.Reconstruction, target: pycolmap.Reconstruc
     return float(np.median(distances)) / max(median_step(target), 1e-12)
 
 
-def join(chunks: list[pycolmap.Reconstruction]) -> tuple[list[int], list[dict]]:
-    """The indices of the chunks joined to the first one that holds a model (each moved into its
-    frame, in place), and what each join found. A chunk is aligned to the nearest joined chunk
-    before it that shares keyframes with it and agrees after the move, so a chunk that failed to
-    join does not cut the session in two; one that joins nowhere is left out, and the map step
+def place_in_world(chunks: list[pycolmap.Reconstruction], spans: list[Chunk], keyframes: pd.DataFrame,
+                   locations: dict, session: str, settings: AlignSettings) -> list[int]:
+    """The indices of the chunks that their own reference images align (align.py), each moved into
+    world metres in place, part by part (images on no part left out)."""
+    placed = []
+    for index, (rec, span) in enumerate(zip(chunks, spans)):
+        if not rec.num_reg_images():
+            continue
+        try:
+            parts, track, _ = align_model(rec, locations, span.keyframes_in(keyframes), session, settings)
+        except AlignmentError as error:
+            log.warning("chunk %s does not align by its references (%s); it is joined through its keyframes",
+                        span.name, error)
+            continue
+        to_world(rec, parts, track)
+        placed.append(index)
+    return placed
+
+
+def join(chunks: list[pycolmap.Reconstruction], placed: list[int]) -> tuple[list[int], list[dict]]:
+    """The indices of the chunks in one frame, and how each got there: the `placed` ones (world
+    metres) as they are, every other one moved (in place) into the frame of the nearest one there
+    that shares keyframes with it and agrees after the move; without any placed chunk, the frame
+    of the first one that holds a model. A chunk that joins nowhere is left out, and the map step
     registers its keyframes."""
-    base = next(k for k, rec in enumerate(chunks) if rec.num_reg_images())
-    joined, report = [base], [{"chunk": base, "joined_to": None}]
-    for index in (k for k in range(len(chunks)) if k != base):
-        chunk, entry = chunks[index], {"chunk": index, "joined_to": None, "tried": []}
-        for target_index in reversed(joined):
+    joined = placed or [next(k for k, rec in enumerate(chunks) if rec.num_reg_images())]
+    report = {k: {"chunk": k, "placed_by": "references" if placed else None, "joined_to": None} for k in joined}
+    for index in (k for k in range(len(chunks)) if k not in report):
+        chunk, entry = chunks[index], {"chunk": index, "placed_by": None, "joined_to": None, "tried": []}
+        for target_index in sorted(joined, key=lambda k: (abs(k - index), k)):
             target = chunks[target_index]
             shared = chunk.find_common_reg_image_ids(target)
             if len(shared) < MIN_SHARED_KEYFRAMES:
@@ -84,33 +116,53 @@ def join(chunks: list[pycolmap.Reconstruction]) -> tuple[list[int], list[dict]]:
             if error <= MAX_JOIN_STEPS:
                 chunks[index] = moved
                 joined.append(index)
-                entry.update(joined_to=target_index, shared_keyframes=len(shared), error_steps=round(error, 3))
+                entry.update(placed_by="keyframes", joined_to=target_index, shared_keyframes=len(shared),
+                             error_steps=round(error, 3))
                 break
-        if entry["joined_to"] is None:
-            log.warning("chunk %d joins no chunk before it (tried: %s); its keyframes are registered into the "
+        if entry["joined_to"] is None and chunk.num_reg_images():
+            log.warning("chunk %d joins no placed chunk (tried: %s); its keyframes are registered into the "
                         "merged model instead", index, entry["tried"])
-        report.append(entry)
-    return joined, report
+        report[index] = entry
+    return sorted(joined), [report[k] for k in sorted(report)]
 
 
 def chosen_poses(chunks: list[pycolmap.Reconstruction], joined: list[int], times: dict[str, float],
-                 centres_s: list[float]) -> tuple[dict[str, tuple[int, int]], list[dict]]:
-    """Per keyframe, the (chunk, image id) whose pose it keeps, and the spread of its camera centre
-    over the joined chunks that hold it (the farthest from their median). A keyframe in several
-    chunks keeps the pose of the chunk whose middle lies nearest in time: farthest from that
-    chunk's loose ends."""
+                 centres_s: list[float]) -> tuple[dict[str, tuple[int, int]], dict[str, np.ndarray]]:
+    """Per keyframe, the (chunk, image id) whose pose it keeps, and per keyframe held by several
+    joined chunks their camera centres (one row each). A keyframe in several chunks keeps the pose
+    of the chunk whose middle lies nearest in time, farthest from that chunk's loose ends, where
+    they put it within MAX_JOIN_STEPS keyframe steps of each other; further apart, it keeps none."""
     holders: dict[str, list[tuple[int, int]]] = {}
     for k in joined:
         for image_id in chunks[k].reg_image_ids():
             holders.setdefault(chunks[k].image(image_id).name, []).append((k, image_id))
-    chosen, spread = {}, []
+    step = float(np.median([median_step(chunks[k]) for k in joined]))
+    chosen, centres = {}, {}
     for name, held in holders.items():
-        chosen[name] = min(held, key=lambda h: abs(centres_s[h[0]] - times[name]))
         if len(held) > 1:
-            points = np.array([chunks[k].image(i).projection_center() for k, i in held])
-            spread.append({"name": name, "chunks": len(held),
-                           "spread": float(np.max(np.linalg.norm(points - np.median(points, axis=0), axis=1)))})
-    return chosen, spread
+            centres[name] = np.array([chunks[k].image(i).projection_center() for k, i in held])
+            if largest_distance(centres[name]) > MAX_JOIN_STEPS * step:
+                continue
+        chosen[name] = min(held, key=lambda h: abs(centres_s[h[0]] - times[name]))
+    return chosen, centres
+
+
+def largest_distance(points: np.ndarray) -> float:
+    return float(max(np.linalg.norm(a - b) for a in points for b in points))
+
+
+def agreement(rec: pycolmap.Reconstruction, centres: dict[str, np.ndarray]) -> list[dict]:
+    """Per keyframe that several chunks hold and `rec` (the merged model) registers: how far apart
+    the chunks put it (`apart`), and how far `rec` puts it from the nearest of them (`spread`), in
+    `rec`'s units."""
+    rows = []
+    for image_id in rec.reg_image_ids():
+        name = rec.image(image_id).name
+        if name in centres:
+            off = np.linalg.norm(centres[name] - rec.image(image_id).projection_center(), axis=1)
+            rows.append({"name": name, "chunks": len(centres[name]), "apart": largest_distance(centres[name]),
+                         "spread": float(off.min())})
+    return sorted(rows, key=lambda row: row["name"])
 
 
 def posed_model(chunks: list[pycolmap.Reconstruction], chosen: dict[str, tuple[int, int]],
@@ -141,18 +193,21 @@ def refine(rec: pycolmap.Reconstruction, fixed_camera: bool, num_threads: int) -
     pycolmap.bundle_adjustment(rec, options)
 
 
-def merge(chunk_dirs: list[Path], database: Path, image_root: Path, work_dir: Path, times: dict[str, float],
-          centres_s: list[float], options: pycolmap.IncrementalPipelineOptions, fixed_camera: bool,
-          num_threads: int) -> tuple[pycolmap.Reconstruction, dict, list[dict]]:
-    """The merged model (keyframes only), the merge's report and the per-keyframe spread (model
-    units) between chunks. `times`: each keyframe's seconds from the session's start; `centres_s`:
-    each chunk's middle."""
+def merge(chunk_dirs: list[Path], spans: list[Chunk], database: Path, image_root: Path, work_dir: Path,
+          keyframes: pd.DataFrame, times: dict[str, float], locations: dict, session: str,
+          align_settings: AlignSettings, options: pycolmap.IncrementalPipelineOptions, fixed_camera: bool,
+          num_threads: int) -> tuple[pycolmap.Reconstruction, dict, dict[str, np.ndarray]]:
+    """The merged model (keyframes only; in world metres where a chunk's references align it), the
+    merge's report and the camera centres of each keyframe several chunks hold (for `agreement`).
+    `times`: each keyframe's seconds from the session's start."""
     started = time.perf_counter()
-    chunks = [without_references(pycolmap.Reconstruction(str(path))) for path in chunk_dirs]
+    chunks = [pycolmap.Reconstruction(str(path)) for path in chunk_dirs]
     if not any(rec.num_reg_images() for rec in chunks):
         raise SfmError(f"no chunk of {chunk_dirs[0].parent} holds a model to merge")
-    joined, joins = join(chunks)
-    chosen, spread = chosen_poses(chunks, joined, times, centres_s)
+    placed = place_in_world(chunks, spans, keyframes, locations, session, align_settings)
+    chunks = [without_references(rec) for rec in chunks]
+    joined, joins = join(chunks, placed)
+    chosen, centres = chosen_poses(chunks, joined, times, [(span.start_s + span.end_s) / 2 for span in spans])
     merged = posed_model(chunks, chosen, database)
     work_dir.mkdir(parents=True, exist_ok=True)
     log.info("triangulating the merged model of %d keyframes from all matches", merged.num_reg_images())
@@ -161,8 +216,9 @@ def merge(chunk_dirs: list[Path], database: Path, image_root: Path, work_dir: Pa
     log.info("bundle adjustment of the merged model (%d images, %d points)", merged.num_reg_images(),
              merged.num_points3D())
     refine(merged, fixed_camera, num_threads)
-    report = {"chunks": len(chunks), "joined": len(joined), "joins": joins, "images": merged.num_reg_images(),
+    report = {"chunks": len(chunks), "placed_by_references": len(placed), "joined": len(joined), "joins": joins,
+              "images": merged.num_reg_images(), "keyframes_apart": len(centres) - sum(n in chosen for n in centres),
               "points3D": merged.num_points3D(), "bundle_adjustment_s": round(time.perf_counter() - ba_started, 2),
               "seconds": round(time.perf_counter() - started, 2)}
     log.info("merge: %s", {k: v for k, v in report.items() if k != "joins"})
-    return merged, report, spread
+    return merged, report, centres
