@@ -1,14 +1,16 @@
 """Join a session's chunk models into one: each chunk is moved into world metres by its own
-reference images (align.py, part by part), a chunk they cannot align is brought into a placed
-chunk's frame through the keyframes it shares with it, the points are triangulated again from all
-matches at those poses, and one bundle adjustment of bounded cost refines the whole model.
+reference images (align.py, part by part), then each is brought into the frame of a neighbour
+through the keyframes they share, which places it more precisely than a few references do, unless
+that puts it away from where its own references do. The points are then triangulated again from
+all matches at those poses, and one bundle adjustment of bounded cost refines the whole model.
 
-Why the references and not a chain of joins: a chunk can hold a joint that nothing inside it shows
-(at 900 s, chunk c00's last 50 keyframes turned up to 3.7 m off while its references, all seen
-before them, aligned within 3 cm; docs/measurements/sfm.md). Joined through those keyframes, every
-later chunk took on the turn. Placed by their own references, the chunks disagree there instead,
-and a keyframe that overlapping chunks put apart keeps neither pose: the map step registers it
-into the merged model against all of the session's points.
+Why the references check the joins: a chunk can hold a joint that nothing inside it shows (at
+900 s, chunk c00's last 50 keyframes turned up to 3.7 m off while its references, all seen before
+them, aligned within 3 cm; docs/measurements/sfm.md). Joined through those keyframes, every later
+chunk took on the turn. Checked by their own references, the next chunk keeps its own placement,
+the two chunks disagree about the shared keyframes, and a keyframe that overlapping chunks put
+apart keeps neither pose: the map step registers it into the merged model against all of the
+session's points.
 
 The reference images are left out of the merged poses: a chunk that saw a reference only weakly
 may hold it in the wrong place, and one such pose would bend the merge. The map step registers
@@ -89,16 +91,22 @@ def place_in_world(chunks: list[pycolmap.Reconstruction], spans: list[Chunk], ke
     return placed
 
 
-def join(chunks: list[pycolmap.Reconstruction], placed: list[int]) -> tuple[list[int], list[dict]]:
-    """The indices of the chunks in one frame, and how each got there: the `placed` ones (world
-    metres) as they are, every other one moved (in place) into the frame of the nearest one there
-    that shares keyframes with it and agrees after the move; without any placed chunk, the frame
-    of the first one that holds a model. A chunk that joins nowhere is left out, and the map step
-    registers its keyframes."""
-    joined = placed or [next(k for k, rec in enumerate(chunks) if rec.num_reg_images())]
-    report = {k: {"chunk": k, "placed_by": "references" if placed else None, "joined_to": None} for k in joined}
-    for index in (k for k in range(len(chunks)) if k not in report):
-        chunk, entry = chunks[index], {"chunk": index, "placed_by": None, "joined_to": None, "tried": []}
+def centres_by_name(rec: pycolmap.Reconstruction) -> dict[str, np.ndarray]:
+    return {rec.image(i).name: rec.image(i).projection_center() for i in rec.reg_image_ids()}
+
+
+def join(chunks: list[pycolmap.Reconstruction], placed: list[int], max_error_m: float) -> tuple[list[int], list[dict]]:
+    """The indices of the chunks in one frame, and how each got there. Each chunk after the first
+    one there is moved (in place) into the frame of the nearest joined chunk that shares keyframes
+    with it and agrees after the move, as precise as the shared points make it; but a chunk that
+    its own references `placed` keeps that placement where the join puts it more than
+    `max_error_m` (median) from it: the join then passed through a joint in the other chunk. The
+    first chunk is the first placed one, or without any, the first that holds a model. A chunk
+    that joins nowhere and is not placed is left out, and the map step registers its keyframes."""
+    base = placed[0] if placed else next(k for k, rec in enumerate(chunks) if rec.num_reg_images())
+    joined, report = [base], {base: {"chunk": base, "placed_by": "references" if placed else None}}
+    for index in (k for k in range(len(chunks)) if k != base):
+        chunk, entry = chunks[index], {"chunk": index, "placed_by": None, "tried": []}
         for target_index in sorted(joined, key=lambda k: (abs(k - index), k)):
             target = chunks[target_index]
             shared = chunk.find_common_reg_image_ids(target)
@@ -111,17 +119,23 @@ def join(chunks: list[pycolmap.Reconstruction], placed: list[int]) -> tuple[list
                 continue
             moved = pycolmap.Reconstruction(chunk)
             moved.transform(sim3)
-            error = join_error_steps(moved, target, shared)
-            entry["tried"].append({"chunk": target_index, "shared": len(shared), "error_steps": round(error, 3)})
-            if error <= MAX_JOIN_STEPS:
+            tried = {"chunk": target_index, "shared": len(shared), "error_steps": round(join_error_steps(moved, target,
+                                                                                                      shared), 3)}
+            if index in placed:
+                own, now = centres_by_name(chunk), centres_by_name(moved)
+                tried["from_references_m"] = round(float(np.median([np.linalg.norm(now[n] - own[n]) for n in own])), 3)
+            entry["tried"].append(tried)
+            if tried["error_steps"] <= MAX_JOIN_STEPS and tried.get("from_references_m", 0.0) <= max_error_m:
                 chunks[index] = moved
-                joined.append(index)
-                entry.update(placed_by="keyframes", joined_to=target_index, shared_keyframes=len(shared),
-                             error_steps=round(error, 3))
+                entry.update(placed_by="keyframes", joined_to=target_index)
                 break
-        if entry["joined_to"] is None and chunk.num_reg_images():
-            log.warning("chunk %d joins no placed chunk (tried: %s); its keyframes are registered into the "
-                        "merged model instead", index, entry["tried"])
+        if entry["placed_by"] is None and index in placed:
+            entry["placed_by"] = "references"
+        if entry["placed_by"] is not None:
+            joined.append(index)
+        elif chunk.num_reg_images():
+            log.warning("chunk %d joins no chunk and its references do not align it (tried: %s); its keyframes "
+                        "are registered into the merged model instead", index, entry["tried"])
         report[index] = entry
     return sorted(joined), [report[k] for k in sorted(report)]
 
@@ -206,7 +220,7 @@ def merge(chunk_dirs: list[Path], spans: list[Chunk], database: Path, image_root
         raise SfmError(f"no chunk of {chunk_dirs[0].parent} holds a model to merge")
     placed = place_in_world(chunks, spans, keyframes, locations, session, align_settings)
     chunks = [without_references(rec) for rec in chunks]
-    joined, joins = join(chunks, placed)
+    joined, joins = join(chunks, placed, align_settings.max_error_m)
     chosen, centres = chosen_poses(chunks, joined, times, [(span.start_s + span.end_s) / 2 for span in spans])
     merged = posed_model(chunks, chosen, database)
     work_dir.mkdir(parents=True, exist_ok=True)
@@ -216,7 +230,7 @@ def merge(chunk_dirs: list[Path], spans: list[Chunk], database: Path, image_root
     log.info("bundle adjustment of the merged model (%d images, %d points)", merged.num_reg_images(),
              merged.num_points3D())
     refine(merged, fixed_camera, num_threads)
-    report = {"chunks": len(chunks), "placed_by_references": len(placed), "joined": len(joined), "joins": joins,
+    report = {"chunks": len(chunks), "joined": len(joined), "joins": joins,
               "images": merged.num_reg_images(), "keyframes_apart": len(centres) - sum(n in chosen for n in centres),
               "points3D": merged.num_points3D(), "bundle_adjustment_s": round(time.perf_counter() - ba_started, 2),
               "seconds": round(time.perf_counter() - started, 2)}
