@@ -119,11 +119,12 @@ def join(chunks: list[pycolmap.Reconstruction], placed: list[int], max_error_m: 
                 continue
             moved = pycolmap.Reconstruction(chunk)
             moved.transform(sim3)
-            tried = {"chunk": target_index, "shared": len(shared), "error_steps": round(join_error_steps(moved, target,
-                                                                                                      shared), 3)}
+            error = join_error_steps(moved, target, shared)
+            tried = {"chunk": target_index, "shared": len(shared), "error_steps": round(error, 3)}
             if index in placed:
                 own, now = centres_by_name(chunk), centres_by_name(moved)
-                tried["from_references_m"] = round(float(np.median([np.linalg.norm(now[n] - own[n]) for n in own])), 3)
+                moved_m = float(np.median([np.linalg.norm(now[name] - own[name]) for name in own]))
+                tried["from_references_m"] = round(moved_m, 3)
             entry["tried"].append(tried)
             if tried["error_steps"] <= MAX_JOIN_STEPS and tried.get("from_references_m", 0.0) <= max_error_m:
                 chunks[index] = moved
