@@ -526,6 +526,29 @@ properties:
           trials: {type: integer, minimum: 1, default: 12, description: "Trainings per model (TPE, seeded by train.seed)"}
           time_cap_s: {type: number, exclusiveMinimum: 0, default: 3600, description: "Per model, a safety cap: past it no new trial starts and the best trial so far wins (reported as search.stopped_by: time_cap)"}
 
+  pretrain:
+    description: >
+      Pretraining on a radio-only twin of the recorded site (docs/models.md, "Pretraining on a twin
+      of the recorded site"); only with source: recorded. The radio model is fitted per gateway to the
+      training windows (results/pretrain/radio_fit.json), walks over the site's free floor sample
+      windows with it (results/pretrain/windows.parquet), and each network trains on those before
+      it trains on the recording.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      enabled: {type: boolean, default: false}
+      source: {enum: [path_loss, gaussian_process], default: path_loss, description: "The twin's shadowing: a fresh field with the fitted spread (path_loss) or the Gaussian-process radio map fitted to the training windows"}
+      walks: {type: integer, minimum: 1, default: 8, description: "Twin walks sampled"}
+      walk_duration_s: {type: number, exclusiveMinimum: 0, default: 600, description: "Each walk's length (one window a second)"}
+      walk: {enum: [explore, patrol], default: explore, description: "The twin robot's walk (twin.robot gives its other settings)"}
+      advertising_interval_ms: {type: number, exclusiveMinimum: 0, default: 100, description: "The recorded beacon's advertising interval (site.json does not give it)"}
+      beacon_height_m: {type: number, exclusiveMinimum: 0, default: 1.0, description: "The beacon's height over the floor; the radio fit's distances use it"}
+      map_max_samples: {type: integer, minimum: 10, default: 1000, description: "Training windows per gateway the radio map's Gaussian process fits (cost grows with the cube)"}
+      seed: {type: integer, minimum: 0, default: 0}
+      max_epochs: {type: integer, minimum: 1, default: 30, description: "Epochs on the twin's windows at most, before training on the recording"}
+      patience: {type: integer, minimum: 1, default: 5, description: "Pretraining epochs without a better val error (the recording's val) before it stops"}
+
   track:
     description: >
       Map-aware tracking (docs/models.md, "Map-aware tracking"): a causal particle filter over a

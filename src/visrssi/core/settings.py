@@ -34,9 +34,10 @@ def nested(settings_class: type[StepSettings]) -> Any:
     return field(metadata={"nested": settings_class})
 
 
-def block(block_class: type[Block]) -> Any:
-    """A field holding one mapping of its section (`train.augment`) as a frozen dataclass of its own."""
-    return field(metadata={"block": block_class})
+def block(block_class: type[Block], key: str | None = None) -> Any:
+    """A field holding one mapping of its section (`train.augment`), or of dotted `key` elsewhere in
+    the config, as a frozen dataclass of its own."""
+    return field(metadata={"block": block_class, **({"config_key": key} if key else {})})
 
 
 def lookup(selected: Mapping[str, Any], key: str, owner: str) -> Any:
