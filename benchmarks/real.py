@@ -4,8 +4,9 @@ The recording is Kolakowski 2021 (Zenodo, doi 10.5281/zenodo.5457591, CC BY 4.0;
 Sensors 21 (2021) 6270): a robot with LiDAR-SLAM carried a BLE tag through a furnished flat heard
 by 6 receivers. `visrssi import-table` turns its calibration table into raw sessions (one per run)
 with trajectories, `poses.source: trajectory` labels the windows, and the workflow trains and
-scores every model. Only the data and the split are set here; every model and training setting is
-config.yaml's.
+scores every model. Only the data, its description (the tag's height, for the pretraining's radio
+fit) and the split are set here; every model and training setting is config.yaml's, unless
+`--overlay` merges a config file over it for a comparison (the goals are the shipped config's).
 
 The test split is one whole run that neither training nor selection sees: by default the last
 calibration run; with `--test-table` a separate run (the dataset's robot test run), imported the
@@ -14,7 +15,7 @@ split fractions are computed from the windowed rows so that the cut falls on the
 Prints the model table with ratios to KNN, the goals, the hyperparameters each model ran with (and
 a search's choice when train.search is on), epochs and times. Usage:
 
-    .venv/bin/python benchmarks/real.py [--data DIR] [--test-table CSV] [--cores 2]
+    .venv/bin/python benchmarks/real.py [--data DIR] [--test-table CSV] [--cores 2] [--overlay YAML]
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ SITE = "kolakowski2021"
 # How the table maps to the raw contract (SOURCE.md): ns times, blank = not heard, runs split at
 # pauses longer than a minute, the receivers' positions and the flat's walls.
 IMPORT = ["--time", "ts", "--time-unit", "ns", "--yaw", "heading", "--split-gap-s", "60"]
+TAG_HEIGHT_M = 1.3  # SOURCE.md: the robot carried the BLE tag at 1.3 m
 
 
 def visrssi(*args: str) -> None:
@@ -133,6 +135,7 @@ def main(argv=None) -> int:
     parser.add_argument("--val-fraction", type=float, default=0.18,
                         help="share of the calibration rows, the latest, that form val (default 0.18, as 0.15 / 0.85)")
     parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--overlay", type=Path, help="a config file merged over config.yaml (a comparison)")
     parser.add_argument("--workdir", type=Path, default=REPO_ROOT / "benchmarks" / "out" / "real")
     args = parser.parse_args(argv)
     started = time.perf_counter()
@@ -140,14 +143,16 @@ def main(argv=None) -> int:
         shutil.rmtree(args.workdir)  # a fresh import: import-table refuses to overwrite sessions
     raw = args.workdir / "data" / "raw"
     learn, test = import_runs(args.data, args.test_table, raw)
-    base = {"source": "recorded", "raw_dir": "data/raw", "poses": {"source": "trajectory"}}
+    base = {"source": "recorded", "raw_dir": "data/raw", "poses": {"source": "trajectory"},
+            "pretrain": {"beacon_height_m": TAG_HEIGHT_M}}
     config_path = args.workdir / "bench.yaml"
     config_path.write_text(yaml.safe_dump(base))
     filled = [f"results/filled/{s}.parquet" for s in learn + test]
-    snakemake(args.workdir, [config_path], args.cores, filled)
+    overlay = [args.overlay.resolve()] if args.overlay else []
+    snakemake(args.workdir, [config_path, *overlay], args.cores, filled)
     split = {"split": {"method": "sequential", "fractions": fractions(args.workdir, learn, test, args.val_fraction)}}
     config_path.write_text(yaml.safe_dump({**base, **split}))
-    snakemake(args.workdir, [config_path], args.cores, ["results/report/models.csv"])
+    snakemake(args.workdir, [config_path, *overlay], args.cores, ["results/report/models.csv"])
     wall = time.perf_counter() - started
     report = json.loads((args.workdir / "results" / "dataset" / "split.json").read_text())
     tested = {session for session, _, _ in report["time_ranges"]["test"]}
@@ -155,7 +160,8 @@ def main(argv=None) -> int:
     if tested != set(test) or learned & tested:
         raise SystemExit(f"the split did not hold out {test} whole (test holds {sorted(tested)}); "
                          f"see {args.workdir}/results/dataset/split.json")
-    settings = config.validate(yaml.safe_load((REPO_ROOT / "config.yaml").read_text()))
+    settings = config.validate(config.merge(yaml.safe_load((REPO_ROOT / "config.yaml").read_text()),
+                                            yaml.safe_load(args.overlay.read_text()) if args.overlay else {}))
     table = pd.read_csv(args.workdir / "results" / "report" / "models.csv")
     print(f"train/val: {', '.join(learn)}; test: {', '.join(test)}; split rows "
           f"{ {k: v for k, v in report.items() if k in ('rows', 'achieved', 'train_coverage')} }")

@@ -8,6 +8,7 @@ from snakemake.utils import min_version
 
 from visrssi.core import config as visrssi_config
 from visrssi.dataset.publish import PublishError, PublishSettings, mac_key
+from visrssi.models.families import NEURAL
 from visrssi.twin.changes import ChangeError
 from visrssi.twin.world import WorldError, check_changes
 from visrssi.provenance import dvc_lock, dvc_sync
@@ -50,6 +51,13 @@ def mac_key_input():
     """The MAC pseudonyms' key file as the export's input when pseudonymising, so a new key reruns it."""
     publish = config["publish"]
     return {"mac_key": publish["mac_key_file"]} if publish["pseudonymise_macs"] else {}
+
+
+def train_inputs(model):
+    """A model job's inputs: the dataset tables, and the twin's windows where the model pretrains on
+    them (pretrain.smk)."""
+    pretrain = {"pretrain": PRETRAIN_WINDOWS} if PRETRAINING and model in NEURAL else {}
+    return {**DATASET_TABLES, "norm": NORM, "site": f"{RAW}/site.json", **pretrain}
 
 
 def per_session(pattern):

@@ -22,9 +22,7 @@ wildcard_constraints:
 
 rule train:
     input:
-        **DATASET_TABLES,
-        norm=NORM,
-        site=f"{RAW}/site.json",
+        unpack(lambda wildcards: train_inputs(wildcards.model)),
     output:
         **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
     params:
@@ -45,9 +43,7 @@ rule train:
 
 rule ablation:
     input:
-        **DATASET_TABLES,
-        norm=NORM,
-        site=f"{RAW}/site.json",
+        **train_inputs(ABLATION_MODEL),
     output:
         **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},
     params:

@@ -14,7 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from visrssi.core.settings import Block, StepSettings, block, config_key
+from visrssi.core.settings import Block, StepSettings, block, config_key, nested
+from visrssi.pretrain.settings import PretrainTrainSettings
 
 
 @dataclass(frozen=True)
@@ -150,6 +151,7 @@ class TrainSettings(StepSettings):
     patience: int
     augment: AugmentSettings = block(AugmentSettings)
     search: SearchSettings = block(SearchSettings)
+    pretrain: PretrainTrainSettings = nested(PretrainTrainSettings)
 
     def seed_list(self) -> list[int]:
         """The seeds each model trains with: `seed` and the `seeds - 1` after it."""
