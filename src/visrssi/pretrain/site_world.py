@@ -49,7 +49,7 @@ def blocked_raster(site: Site, width: float, depth: float) -> np.ndarray:
         blocked |= ~inside
     for wall in walls:
         for a, b in zip(wall[:-1], wall[1:]):
-            blocked |= _segment_distance(cells, a, b) < WALL_THICKNESS_M / 2
+            blocked |= _segment_distance(cells, a, b) <= WALL_THICKNESS_M / 2 + 1e-6  # a line between two cells blocks both
     for x0, y0, x1, y1 in site.floor_plan.obstacles:
         blocked |= (cells[:, 0] >= x0) & (cells[:, 0] <= x1) & (cells[:, 1] >= y0) & (cells[:, 1] <= y1)
     return blocked.reshape(nx, ny)
