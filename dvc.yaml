@@ -31,6 +31,8 @@ stages:
         - models.per_gateway_lstm.lr
         - models.per_gateway_lstm.window_s
         - parse
+        - pretrain.enabled
+        - source
         - track.enabled
         - track.motion_sd_m_per_sqrt_s
         - track.particles
@@ -637,6 +639,8 @@ stages:
         - interpolate
         - models.${item}
         - parse
+        - pretrain.enabled
+        - source
         - track.enabled
         - track.motion_sd_m_per_sqrt_s
         - track.particles
@@ -749,6 +753,8 @@ stages:
     - results/code/dataset_window.md5
     - results/code/models_train.md5
     - results/code/parse.md5
+    - results/code/pretrain_fit.md5
+    - results/code/pretrain_sample.md5
     - results/code/report_ablation.md5
     - results/code/report_audit.md5
     - results/code/report_filters.md5
