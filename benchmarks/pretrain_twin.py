@@ -5,7 +5,8 @@ of a recorded site.json (the Kolakowski 2021 flat of benchmarks/real.py, importe
 CC BY 4.0, Zenodo doi 10.5281/zenodo.5457591) walked by the twin's robot and heard through the
 twin's own radio, drawn from config.yaml's `twin.radio` with `--real-seed`: its path-loss exponents,
 COST-231 walls, Gudmundson shadowing, drift, channel offsets, the robot's body and Rician fading,
-most of which the fit's model (pretrain/radio_fit.py) does not have. `--runs` runs of `--run-s`
+most of which the fit's model (pretrain/radio_fit.py) does not have; only the gateways' power at 1 m
+is set to the recording's anchors' level (`--real-rssi-1m-dbm`). `--runs` runs of `--run-s`
 seconds, as long as the recording's; the last is test, the earlier ones are cut in time into train
 and val (the latest `--val-fraction` of their rows), as real.py cuts the recording.
 
@@ -51,11 +52,11 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 def real_runs(site_json: Path, settings: PretrainSampleSettings, runs: int, run_s: float,
-              real_seed: int) -> list[pd.DataFrame]:
+              real_seed: int, rssi_1m_dbm: float) -> list[pd.DataFrame]:
     """The "real" twin's runs: filled windows heard through the twin's own drawn radio."""
     recorded = load_site(site_json)
     world = site_world(recorded, settings.beacon_height_m, settings.advertising_interval_ms)
-    radio = settings.radio
+    radio = replace(settings.radio, rssi_1m_dbm=rssi_1m_dbm)
     drawn = site_radio(world, radio, real_seed)
     walks = replace(settings, seed=real_seed, walk_duration_s=run_s)
     tables = []
@@ -74,7 +75,7 @@ def split_tables(runs: list[pd.DataFrame], val_fraction: float) -> dict[str, pd.
     out = {}
     for name, table in parts.items():
         table = table.reset_index(drop=True)
-        table["segment"] = pd.factorize(list(zip(table["session"], table["segment"])))[0]
+        table["segment"] = table.groupby(["session", "segment"], sort=False).ngroup()
         out[name] = table
     return out
 
@@ -99,6 +100,9 @@ def main(argv=None) -> int:
     parser.add_argument("--run-s", type=float, default=345.0, help="each run's length (the recording's 23 min / 4)")
     parser.add_argument("--val-fraction", type=float, default=0.18)
     parser.add_argument("--real-seed", type=int, default=1000, help="the 'real' radio's and walks' seed")
+    parser.add_argument("--real-rssi-1m-dbm", type=float, default=-45.0,
+                        help="the 'real' gateways' mean power at 1 m: the Kolakowski anchors' level (radio_fit.json "
+                             "of the recording: -41 to -49 dBm), not the twin office's Minew gateways' -59")
     parser.add_argument("--models", nargs="+", default=NEURAL)
     parser.add_argument("--sources", nargs="+", default=["path_loss"], choices=["path_loss", "gaussian_process"])
     parser.add_argument("--processes", type=int, default=2)
@@ -114,7 +118,7 @@ def main(argv=None) -> int:
     settings = config.validate(config.merge(shipped, {"source": "recorded",
                                                       "pretrain": {"beacon_height_m": TAG_HEIGHT_M}}))
     tables = split_tables(real_runs(site_json, PretrainSampleSettings.from_config(settings), args.runs,
-                                    args.run_s, args.real_seed), args.val_fraction)
+                                    args.run_s, args.real_seed, args.real_rssi_1m_dbm), args.val_fraction)
     norm = normalize.fit(tables["train"])
     dataset = {"norm": str(args.workdir / "norm.json"), "site": str(site_json)}
     write_json(norm, dataset["norm"])
