@@ -97,3 +97,17 @@ def test_the_forest_trains_once_per_seed_and_the_gaussian_process_once(dataset, 
     assert "seeds" not in process
     for metrics in (forest, process):
         assert len(metrics["tracked"]["test_mean_m"]) == len(metrics.get("seeds", {"seeds": [0]})["seeds"])
+
+
+def test_a_network_pretrains_on_the_given_windows_before_the_recording(dataset, tmp_path):
+    """With dataset["pretrain"] (the twin's windows) every seed trains on them first: metrics.json says
+    how long, and the model it ends with is another than the one trained from scratch."""
+    pretraining = config.validate({"train": {"max_epochs": 2}, "pretrain": {"max_epochs": 3, "patience": 5}})
+    outputs = {key: tmp_path / "pre" / file for key, file in MODEL_FILES.items()}
+    metrics = main(ModelJob.from_config(pretraining, "mlp"), {**dataset, "pretrain": dataset["train"]}, outputs)
+    scratch, scratch_outputs = run("mlp", dataset, tmp_path / "scratch")
+    seeds = DEFAULTS["train"]["seeds"]
+    assert metrics["pretrain"]["windows"] == len(pd.read_parquet(dataset["train"]))
+    assert metrics["pretrain"]["epochs"] == [3] * seeds and len(metrics["pretrain"]["best_val_mean_m"]) == seeds
+    assert "pretrain" not in scratch
+    assert not pd.read_parquet(outputs["predictions"]).equals(pd.read_parquet(scratch_outputs["predictions"]))
