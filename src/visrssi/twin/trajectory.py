@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from visrssi.twin.settings import PatrolSettings, RobotSettings
 from visrssi.twin.world import World
@@ -101,6 +101,14 @@ class RoutePlan:
         n = px * py
         return coo_matrix((np.concatenate([w, w]), (np.concatenate([r, c]), np.concatenate([c, r]))),
                           shape=(n, n)).tocsr()
+
+    def main_floor(self) -> np.ndarray:
+        """The free nodes of the largest connected part of the floor. A walk starts there: from a
+        pocket it cannot leave (a nook between walls on a drawn floor plan) every goal lies within
+        reach of the start and the walk would never move."""
+        free = np.nonzero(self.node_free)[0]
+        labels = connected_components(self.graph, directed=False)[1][free]
+        return free[labels == np.bincount(labels).argmax()]
 
     def nearest_node(self, point) -> int:
         free = np.nonzero(self.node_free)[0]
@@ -252,8 +260,7 @@ def _drive(world: World, plan: RoutePlan, duration_s: float, robot: RobotSetting
     After reaching a goal the robot stands still for the pause that came with it; a leg given up
     after 10 s without progress tells the picker so (`arrived` False).
     """
-    free_nodes = np.nonzero(plan.node_free)[0]
-    x, y = plan.nodes[rng.choice(free_nodes)]
+    x, y = plan.nodes[rng.choice(plan.main_floor())]
     # Start facing the longest free view, as an operator would place the robot.
     headings = np.linspace(-math.pi, math.pi, 72, endpoint=False)
     reach = [_free_run(plan, (x, y), h) for h in headings]
