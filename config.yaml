@@ -104,10 +104,12 @@ train:
   augment: {receiver_dropout: 0, rssi_jitter_db: 0, time_shift_s: 0}
   search: {enabled: false, trials: 12}
 
-# With source: recorded, each network can first train on windows sampled from a radio-only twin
-# of the recorded site, its radio fitted per gateway to the training windows (docs/models.md,
-# "Pretraining on a twin of the recorded site"); measured in docs/measurements/models.md.
-pretrain: {enabled: false, source: path_loss, walks: 8, walk_duration_s: 600, beacon_height_m: 1.0}
+# With source: recorded, each network first trains on windows sampled from a radio-only twin of
+# the recorded site, its radio fitted per gateway to the training windows, its shadowing the
+# fitted radio map (docs/models.md, "Pretraining on a twin of the recorded site"). The radio map
+# beat the path-loss fit and training from scratch on the shared recording and on a twin
+# (docs/measurements/models.md); a twin build ignores this block.
+pretrain: {enabled: true, source: gaussian_process, walks: 8, walk_duration_s: 600, beacon_height_m: 1.0}
 
 # Map-aware tracking over each model's estimates (walls and top speed); the model tables report
 # it beside the raw error; `enabled` makes the live locator use it (docs/models.md).

@@ -537,8 +537,8 @@ properties:
     default: {}
     additionalProperties: false
     properties:
-      enabled: {type: boolean, default: false}
-      source: {enum: [path_loss, gaussian_process], default: path_loss, description: "The twin's shadowing: a fresh field with the fitted spread (path_loss) or the Gaussian-process radio map fitted to the training windows"}
+      enabled: {type: boolean, default: true}
+      source: {enum: [path_loss, gaussian_process], default: gaussian_process, description: "The twin's shadowing: a fresh field with the fitted spread (path_loss) or the Gaussian-process radio map fitted to the training windows"}
       walks: {type: integer, minimum: 1, default: 8, description: "Twin walks sampled"}
       walk_duration_s: {type: number, exclusiveMinimum: 0, default: 600, description: "Each walk's length (one window a second)"}
       walk: {enum: [explore, patrol], default: explore, description: "The twin robot's walk (twin.robot gives its other settings)"}
