@@ -8,7 +8,6 @@ from snakemake.utils import min_version
 
 from visrssi.core import config as visrssi_config
 from visrssi.dataset.publish import PublishError, PublishSettings, mac_key
-from visrssi.models.families import NEURAL
 from visrssi.twin.changes import ChangeError
 from visrssi.twin.world import WorldError, check_changes
 from visrssi.provenance import dvc_lock, dvc_sync
@@ -53,10 +52,11 @@ def mac_key_input():
     return {"mac_key": publish["mac_key_file"]} if publish["pseudonymise_macs"] else {}
 
 
-def train_inputs(model):
-    """A model job's inputs: the dataset tables, and the twin's windows where the model pretrains on
-    them (pretrain.smk)."""
-    pretrain = {"pretrain": PRETRAIN_WINDOWS} if PRETRAINING and model in NEURAL else {}
+def train_inputs():
+    """A model job's inputs: the dataset tables, and with pretraining the twin's windows
+    (pretrain.smk). Only the networks read those, but every model job lists them: a rule's jobs
+    that differ beyond their wildcards cannot be one DVC foreach stage."""
+    pretrain = {"pretrain": PRETRAIN_WINDOWS} if PRETRAINING else {}
     return {**DATASET_TABLES, "norm": NORM, "site": f"{RAW}/site.json", **pretrain}
 
 

@@ -22,7 +22,7 @@ wildcard_constraints:
 
 rule train:
     input:
-        unpack(lambda wildcards: train_inputs(wildcards.model)),
+        **train_inputs(),
     output:
         **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
     params:
@@ -43,7 +43,7 @@ rule train:
 
 rule ablation:
     input:
-        **train_inputs(ABLATION_MODEL),
+        **train_inputs(),
     output:
         **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},
     params:

@@ -1,7 +1,7 @@
 # Pretraining on a radio-only twin of the recorded site (docs/models.md, "Pretraining on a twin of
 # the recorded site"): with `source: recorded` and pretrain.enabled, the radio model is fitted per
 # gateway to the training windows, walks over the site's free floor sample windows with it, and
-# every network's train job reads them (common.smk's train_inputs).
+# the model jobs list them (common.smk's train_inputs) and the networks read them.
 
 from visrssi.pretrain.settings import PretrainFitSettings, PretrainSampleSettings, PretrainTrainSettings
 
