@@ -4,10 +4,12 @@
         [--nodes 1 2 4 8] [--cores-per-node 32]
 
 PROJECT is the folder the run built (tests/test_slurm.py's, or your own). SLURM's accounting gives
-each job's elapsed time, CPUs and peak memory; Snakemake's benchmark file gives the time the rule's
+each job's elapsed time, CPUs and peak memory; Snakemake's benchmark files give the time the rules'
 own work took inside it, so their ratio is the per-job overhead (start-up of the job step, the
-Snakefile parsed again). Then a model for --sessions sessions on N nodes: the per-session jobs
-spread over all cores, the longest session chain and the cross-session tail run as measured.
+Snakefile parsed again). A job group of the profile (profiles/slurm) is one SLURM job for several
+Snakemake jobs: its row gives the mean, over its submissions, of its member jobs' summed seconds.
+Then a model for --sessions sessions on N nodes: the per-session jobs spread over all cores, the
+longest session chain and the cross-session tail run as measured.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import subprocess
 from collections import defaultdict
 from datetime import datetime
 from pathlib import Path
+
+from visrssi.testing.slurm import profile_groups
 
 
 def slurm_jobs(project: Path) -> list[dict]:
@@ -40,12 +44,13 @@ def slurm_jobs(project: Path) -> list[dict]:
     return jobs
 
 
-def in_job_seconds(project: Path) -> dict[str, list[float]]:
-    """Per rule, the seconds of each job's own work (Snakemake's benchmark files)."""
-    seconds = defaultdict(list)
+def in_job_seconds(project: Path) -> dict[str, dict[str, float]]:
+    """Per rule, the seconds of each job's own work by its benchmark file's name (Snakemake's
+    benchmark files, named by the job's wildcards)."""
+    seconds = defaultdict(dict)
     for path in (project / "results" / "benchmarks").rglob("*.tsv"):
         with open(path) as f:
-            seconds[path.parent.name].append(float(next(csv.DictReader(f, delimiter="\t"))["s"]))
+            seconds[path.parent.name][path.stem] = float(next(csv.DictReader(f, delimiter="\t"))["s"])
     return seconds
 
 
@@ -62,28 +67,43 @@ def main() -> None:
     if not jobs:
         raise SystemExit(f"{project}: no completed SLURM jobs ran there in the last day")
 
-    by_rule = defaultdict(list)
+    # a SLURM job is named by its rule or by its group; a group's work is its member rules' work
+    groups = profile_groups()
+    members = defaultdict(list)
+    for rule in work:
+        members[groups.get(rule, rule)].append(rule)
+    by_name = defaultdict(list)
     for job in jobs:
-        by_rule[job["rule"]].append(job)
-    print(f"{len(jobs)} SLURM jobs; wall {(max(j['End'] for j in jobs) - min(j['Submit'] for j in jobs)).seconds} s "
-          "from the first submit to the last end")
-    print(f"{'rule':16} {'jobs':>4} {'cpus':>4} {'in-job s':>9} {'SLURM s':>8} {'ratio':>6} {'wait s':>7}")
-    for rule, rule_jobs in sorted(by_rule.items(), key=lambda kv: -sum(j["elapsed"] for j in kv[1])):
-        inside = sum(work.get(rule, [0.0])) / max(len(work.get(rule, [])), 1)
-        elapsed = sum(j["elapsed"] for j in rule_jobs) / len(rule_jobs)
-        wait = sum(j["wait"] for j in rule_jobs) / len(rule_jobs)
+        # the executor names a group's job by the group and its rules: session_raw_filter_parse_...
+        named = [group for group in members if group not in work and job["rule"].startswith(f"{group}_")]
+        job["rule"] = max(named, key=len, default=job["rule"])
+        by_name[job["rule"]].append(job)
+    print(f"{len(jobs)} SLURM jobs for {sum(map(len, work.values()))} Snakemake jobs; wall "
+          f"{(max(j['End'] for j in jobs) - min(j['Submit'] for j in jobs)).seconds} s from the first submit to the last end")
+    print(f"{'rule or group':16} {'jobs':>4} {'rules':>5} {'cpus':>4} {'in-job s':>9} {'SLURM s':>8} {'ratio':>6} {'wait s':>7}")
+    for name, named_jobs in sorted(by_name.items(), key=lambda kv: -sum(j["elapsed"] for j in kv[1])):
+        inside = sum(sum(work[rule].values()) for rule in members[name]) / len(named_jobs)
+        rules = sum(len(work[rule]) for rule in members[name]) / len(named_jobs)
+        elapsed = sum(j["elapsed"] for j in named_jobs) / len(named_jobs)
+        wait = sum(j["wait"] for j in named_jobs) / len(named_jobs)
         ratio = f"{elapsed / inside:6.2f}" if inside else "     -"
-        print(f"{rule:16} {len(rule_jobs):4d} {rule_jobs[0]['cpus']:4d} {inside:9.1f} {elapsed:8.1f} {ratio} {wait:7.1f}")
+        print(f"{name:16} {len(named_jobs):4d} {rules:5.1f} {named_jobs[0]['cpus']:4d} {inside:9.1f} {elapsed:8.1f} "
+              f"{ratio} {wait:7.1f}")
 
     sessions = {p.name for p in (project / "data" / "raw" / "sessions").iterdir() if p.is_dir()}
-    session_jobs = [j for j in jobs if j["wildcards"] in sessions]
+    # a group whose members' jobs are all per session holds sessions: one of its submissions lies on
+    # each session's chain
+    session_groups = {name for name, rules in members.items() if name in by_name and name not in work
+                      and all(set(work[rule]) <= sessions for rule in rules)}
+    session_jobs = [j for j in jobs if j["wildcards"] in sessions or j["rule"] in session_groups]
     core_s_per_session = sum(j["elapsed"] * j["cpus"] for j in session_jobs) / len(sessions)
-    chain = max(sum(j["elapsed"] for j in session_jobs if j["wildcards"] == s) for s in sessions)
-    # what runs once after the sessions: from the submit of `split`, their barrier, to the last end
-    barrier = min(j["Submit"] for j in jobs if j["rule"] == "split")
-    tail = (max(j["End"] for j in jobs if j["wildcards"] not in sessions) - barrier).seconds
+    in_groups = sum(sum(j["elapsed"] for j in by_name[name]) / len(by_name[name]) for name in session_groups)
+    chain = in_groups + max(sum(j["elapsed"] for j in jobs if j["wildcards"] == s) for s in sessions)
+    # what runs once after the sessions: from the submit of `split`'s job, their barrier, to the last end
+    barrier = min(j["Submit"] for j in by_name[groups.get("split", "split")])
+    tail = (max(j["End"] for j in jobs if j not in session_jobs) - barrier).seconds
     print(f"\nper session: {core_s_per_session:.0f} core-seconds of SLURM jobs; longest session chain "
-          f"{chain} s; cross-session tail {tail} s (from the first tail submit to the last end)")
+          f"{chain:.0f} s; cross-session tail {tail} s (from the first tail submit to the last end)")
     print(f"{args.sessions} sessions, {args.cores_per_node} cores a node (tail as measured; it grows "
           "with the data, see docs/scaling.md):")
     for nodes in args.nodes:
