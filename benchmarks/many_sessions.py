@@ -18,12 +18,17 @@ is all the planning and the bookkeeping read. At --status-sessions (99, the most
 schema allows), `visrssi lineage` of a dataset table and `dvc status` are timed. Times are the fastest of --repeats rounds (visrssi.testing.timing).
 At --slurm-sessions (20; 0 skips it; needs root), the same site is built by `snakemake --cores 2 all`
 and through profiles/slurm on the local one-node cluster (.ci/slurm, the same 2 cores), with the
-profile's job groups; benchmarks/slurm_jobs.py then gives that run's per-job figures.
+profile's job groups and its setting for a cluster with fewer cores than sessions: the sessions
+shared out over the node's cores, one submission of each session group per core, each asking for
+one core (`--group-components`, `--cores 1`); benchmarks/slurm_jobs.py then gives that run's
+per-job figures.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -139,6 +144,14 @@ def stand_in(workdir: Path, sessions: int, floor: Path, repeats: int) -> tuple[P
     return root, figures
 
 
+def packed_sessions(sessions: int) -> tuple[str, ...]:
+    """The profile's options for a cluster with fewer cores than sessions, sized to the local node
+    (this machine): each core gets one submission of each session group."""
+    per_submission = math.ceil(sessions / os.cpu_count())
+    return ("--group-components", f"session_raw={per_submission}", f"session_labels={per_submission}",
+            "--cores", "1")
+
+
 def slurm_against_local(workdir: Path, sessions: int) -> dict:
     """One site built locally and through the SLURM profile: walls, submissions, same artifacts."""
     local = radio_project(workdir / f"local-{sessions}", sessions)
@@ -147,7 +160,7 @@ def slurm_against_local(workdir: Path, sessions: int) -> dict:
     with local_cluster():
         figures = {"local": timed(BUILD, local)}
         started = time.perf_counter()
-        profile_run(python, on_slurm, ["all"])
+        profile_run(python, on_slurm, ["all"], packed_sessions(sessions))
         figures["slurm"] = time.perf_counter() - started
         figures["submissions"] = len(completed_jobs(on_slurm))
     figures["jobs"] = sum(1 for _ in (on_slurm / "results" / "benchmarks").rglob("*.tsv"))

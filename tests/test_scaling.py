@@ -38,7 +38,8 @@ def test_profile_keys_are_snakemake_options(profile):
 
 def test_the_slurm_profiles_groups_name_rules_and_form_a_dag(tmp_path):
     # A group may not hold jobs on both sides of a job outside it (Snakemake refuses the DAG): the
-    # SfM jobs lie between a session's two groups, so the full tiny twin's DAG must plan with them.
+    # SfM jobs lie between a session's two groups, and training between the site's two, so the full
+    # tiny twin's DAG must plan with them.
     groups = yaml.safe_load((REPO_ROOT / "profiles" / "slurm" / "config.yaml").read_text())["groups"]
     with dag.loaded_workflow(REPO_ROOT) as workflow:
         rules = {rule.name for rule in workflow.rules}
@@ -46,3 +47,4 @@ def test_the_slurm_profiles_groups_name_rules_and_form_a_dag(tmp_path):
     root = project_copy(tmp_path / "project")
     planned = run(["snakemake", "-n", "--executor", "dryrun", "--groups", *groups, "--", "all"], root).stdout
     assert planned.count("Group job session_raw") == planned.count("Group job session_labels") == 2
+    assert planned.count("Group job site_dataset") == planned.count("Group job site_reports") == 1

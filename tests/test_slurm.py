@@ -33,7 +33,8 @@ def python_with_plugin(tmp_path_factory) -> str:
 # and BLAS settings a job is given, submitted to the cluster and compared with the same targets run
 # locally. SfM's rules are Snakemake rules like these; their bytes on one and two threads are checked
 # in tests/test_sfm_workflow.py.
-TARGETS = ["results/filled/s01.parquet", "results/filled/s02.parquet", "results/models/mlp/metrics.json"]
+SESSIONS = ["s01", "s02"]
+TARGETS = [*(f"results/filled/{s}.parquet" for s in SESSIONS), "results/models/mlp/metrics.json"]
 
 
 def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, python_with_plugin, tmp_path):
@@ -41,13 +42,15 @@ def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, python_
     run(["snakemake", "--cores", "2", *TARGETS], local)
     root = project_copy(tmp_path / "project", RADIO_CONFIG)
     profile_run(python_with_plugin, root, TARGETS)
-    # every job went through sbatch, a session's grouped jobs as one submission per group: the
-    # accounting database saw one completed SLURM job per group of a session and per other job
+    # every job went through sbatch, grouped jobs as one submission per group: the accounting
+    # database saw one completed SLURM job per group of a session, per cross-session group and per
+    # other job (a job's benchmark file is named by its session, or by its rule when it has none)
     done = completed_jobs(root)
     groups = profile_groups()
     ran = [(p.parent.name, p.stem) for p in (root / "results" / "benchmarks").rglob("*.tsv")]
-    grouped = {(groups[rule], session) for rule, session in ran if rule in groups}
-    assert len(grouped) == 2 * 2  # two groups in each of the two sessions
+    grouped = {(groups[rule], name if name in SESSIONS else None) for rule, name in ran if rule in groups}
+    assert len([group for group, session in grouped if session]) == 2 * 2  # two groups in each session
+    assert (groups["split"], None) in grouped  # the dataset's group, once for the site
     assert len(done) == len(grouped) + sum(rule not in groups for rule, _ in ran)
 
     assert len(artifacts(root)) > 20

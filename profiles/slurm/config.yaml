@@ -18,10 +18,13 @@ default-resources:
 #   map:
 #     mem_mb: 16000
 #     runtime: 240
-# A session's short jobs go to the cluster as one submission each, not one per job (Snakemake job
-# groups; a group runs one job after another on one node). Two groups, because the SfM jobs (features,
-# match, map), which stay their own submissions, lie between them: the jobs before SfM, and those from
-# the alignment on. Training and the cross-session jobs stay their own too.
+# Short jobs go to the cluster in Snakemake job groups, one submission for several jobs: a SLURM job
+# costs seconds to start (on a busy cluster, minutes in the queue) before its own work, which for
+# these jobs is seconds. The executor runs a group's jobs one after another. A session's jobs form
+# two groups, because the SfM jobs (features, match, map) lie between them: the jobs before SfM, and
+# those from the alignment on. The cross-session jobs form two more, the dataset before training and
+# the reports after it. SfM, training, drift, the filter report (these grow with the site) and the
+# dataset card stay their own submissions, so they run side by side with the groups.
 groups:
   - twin_session=session_raw
   - parse=session_raw
@@ -34,3 +37,18 @@ groups:
   - interpolate=session_labels
   - report_audit=session_labels
   - report_trajectory=session_labels
+  - split=site_dataset
+  - normalize=site_dataset
+  - export=site_dataset
+  - dataset_plots=site_dataset
+  - coverage=site_dataset
+  - report_models=site_reports
+  - report_ablation=site_reports
+  - report_training_size=site_reports
+  - survey=site_reports
+# On a cluster with fewer cores than sessions, several sessions can share a submission:
+#   group-components: [session_raw=10, session_labels=10]
+#   cores: 1
+# `cores: 1` makes a group ask for the one core it uses at a time instead of the summed cores of the
+# jobs it could run side by side; it also lowers every rule's threads to 1, so use it only where no
+# rule needs more (a radio-only site: no SfM). benchmarks/many_sessions.py measures it on one node.
