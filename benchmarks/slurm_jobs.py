@@ -78,9 +78,11 @@ def main() -> None:
         named = [group for group in members if group not in work and job["rule"].startswith(f"{group}_")]
         job["rule"] = max(named, key=len, default=job["rule"])
         by_name[job["rule"]].append(job)
-    print(f"{len(jobs)} SLURM jobs for {sum(map(len, work.values()))} Snakemake jobs; wall "
-          f"{(max(j['End'] for j in jobs) - min(j['Submit'] for j in jobs)).seconds} s from the first submit to the last end")
-    print(f"{'rule or group':16} {'jobs':>4} {'rules':>5} {'cpus':>4} {'in-job s':>9} {'SLURM s':>8} {'ratio':>6} {'wait s':>7}")
+    span = (max(j["End"] for j in jobs) - min(j["Submit"] for j in jobs)).seconds
+    print(f"{len(jobs)} SLURM jobs for {sum(map(len, work.values()))} Snakemake jobs; wall {span} s "
+          "from the first submit to the last end")
+    print(f"{'rule or group':16} {'jobs':>4} {'rules':>5} {'cpus':>4} {'in-job s':>9} {'SLURM s':>8} {'ratio':>6} "
+          f"{'wait s':>7}")
     for name, named_jobs in sorted(by_name.items(), key=lambda kv: -sum(j["elapsed"] for j in kv[1])):
         inside = sum(sum(work[rule].values()) for rule in members[name]) / len(named_jobs)
         rules = sum(len(work[rule]) for rule in members[name]) / len(named_jobs)

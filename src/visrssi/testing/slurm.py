@@ -47,7 +47,8 @@ def slurm_python(dest: Path) -> str:
     return str(python)
 
 
-def profile_run(python: str, root: Path, targets: list[str], options: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
+def profile_run(python: str, root: Path, targets: list[str],
+                options: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
     """`snakemake --profile profiles/slurm` of `targets` in `root` with more `options`, submitted to
     the local cluster."""
     return run([CLUSTER, "run", python, "-m", "snakemake", "--profile", "profiles/slurm", *LOCAL_CLUSTER, *options,
