@@ -129,3 +129,18 @@ def test_a_gateway_off_for_a_whole_session_is_the_only_one_silent():
     filled = {**windows, "s02": windows["s02"].iloc[:0]}
     table, _ = drift.session_table(filled, defaults(drift.DriftSettings), windows)
     assert {(r.session, r.gateway, r.flag) for r in table.itertuples() if r.flag} == {("s02", "gw4", "silent")}
+
+
+def test_two_sessions_are_each_others_mirror():
+    """With one other session there is no pool to level: both directions compare the sessions as
+    measured, so the shifts are opposite, the shape statistics equal and the flags the same."""
+    rng = np.random.default_rng(7)
+    tables = {s: session(s, rng, tilt if s == "s02" else None, offsets={"gw1": 2.0} if s == "s02" else None,
+                         n=300, sweeps=1) for s in ("s01", "s02")}
+    table, raised = flags(tables)
+    rows = table.set_index(["session", "gateway"])
+    for g in GATEWAYS:
+        one, two = rows.loc[("s01", g)], rows.loc[("s02", g)]
+        assert one["mean_shift_db"] == pytest.approx(-two["mean_shift_db"], abs=1e-5)
+        assert one["chi2"] == pytest.approx(two["chi2"], rel=1e-5) and one["dof"] == two["dof"]
+    assert {(g, f) for s, g, f in raised if s == "s01"} == {(g, f) for s, g, f in raised if s == "s02"}

@@ -31,7 +31,8 @@ session beyond the normal quantile (an intersection-union test, Berger 1982: an 
 differs from all of them). `silent`: heard in other sessions but in no window of this one, counted
 in the windows before interpolation (a gateway off for a whole session leaves that session no
 complete window to test, yet only that gateway is silent). With
-two sessions the two cannot be told apart, and both carry the same flags.
+two sessions the two cannot be told apart: neither loses its drift (a pool of one cannot level it),
+each is the other's mirror, and both carry the same flags.
 """
 
 from __future__ import annotations
@@ -195,9 +196,11 @@ def _against_pool(windows: dict[str, pd.DataFrame], sessions: list[str], gateway
                   settings: DriftSettings) -> list[dict]:
     """Each of `sessions` against the others of `sessions` pooled at one level, for one gateway."""
     rows = []
+    # Against one other session, a drift in time cannot be told from the two walks' places (a pool of
+    # one has no second session in the same cells), and each must be the other's mirror: both as measured.
+    degree = settings.trend_degree if len(sessions) > 2 else 0
     for session in sessions:
         others = {s: windows[s] for s in sessions if s != session}
-        degree = settings.trend_degree
         pooled = levelled_pool(others, degree) if others else windows[session].iloc[:0]
         result = compare(without_own_drift(windows[session], pooled, degree), pooled, settings.min_cells)
         # the drift's coefficients were fitted to the same cells: fewer degrees of freedom are left
