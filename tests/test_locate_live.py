@@ -146,15 +146,28 @@ def test_the_page_draws_the_models_positions_as_a_twin_session_is_replayed(live,
         sender.join()
         assert len(result["replayed"].acknowledged) == len(posts) and not skipped
 
-        # The page hears of each window over its event stream, after /positions does: wait until it
-        # shows the snapshot's last window of every beacon (the snapshot re-read each time), then compare.
+        # The positions are the model's, run causally: the same stored lines through a fresh locator.
+        stored = [json.loads(line) for line in
+                  (Path(settings["raw_dir"]) / "sessions/live/payloads.jsonl").read_text().splitlines()]
+        locator = LiveLocator(LocatingModel(settings["positions"]["model"]), "live",
+                              settings["positions"]["settle_s"], settings["positions"]["track_s"])
+        again = [p for record in stored for p in locator.add(record)]
+
+        # The service locates after it acknowledges, and the page hears of each window over its event
+        # stream after /positions does: wait until /positions holds every window of the stored lines
+        # and the page shows its last window of every beacon (both re-read each time), then compare.
         def page_and_snapshot():
             snapshot = json.loads(asyncio.run(_get(service.url + "/positions", params={"token": READER_TOKEN}))[1])
             return browser.execute_script(DOTS_JS), snapshot
 
-        final, snapshot = wait_until(
-            page_and_snapshot, lambda shown: {d[0]: d[3] for d in shown[0]} == {b: p["t"] for b, p in shown[1]["beacons"].items()},
-            "the page's dots to show the last window of each beacon in /positions")
+        def caught_up(shown):
+            dots, snapshot = shown
+            served = {(b, p[2]) for b, entry in snapshot["beacons"].items() for p in entry["track"]}
+            return (served == {(p.beacon, p.t) for p in again}
+                    and {d[0]: d[3] for d in dots} == {b: p["t"] for b, p in snapshot["beacons"].items()})
+
+        final, snapshot = wait_until(page_and_snapshot, caught_up,
+                                     "/positions to hold every stored window and the page's dots its last ones")
         latest = {b: p["t"] for b, p in snapshot["beacons"].items()}
         browser.save_screenshot(str(tmp_path / "live.png"))
     finally:
@@ -171,14 +184,8 @@ def test_the_page_draws_the_models_positions_as_a_twin_session_is_replayed(live,
     assert all(len(points) >= 3 and max(np.ptp(np.array(list(points)), axis=0)) > 1.0 for points in moved.values())
     assert min(d[4] for d in final) >= 3  # and each left a track
 
-    # The positions are the model's, run causally: the same stored lines through a fresh locator agree.
-    stored = [json.loads(line) for line in
-              (Path(settings["raw_dir"]) / "sessions/live/payloads.jsonl").read_text().splitlines()]
-    locator = LiveLocator(LocatingModel(settings["positions"]["model"]), "live",
-                          settings["positions"]["settle_s"], settings["positions"]["track_s"])
-    again = [p for record in stored for p in locator.add(record)]
+    # ... and agree with the fresh locator's.
     served = {(b, p[2]): (p[0], p[1]) for b, entry in snapshot["beacons"].items() for p in entry["track"]}
-    assert set(served) == {(p.beacon, p.t) for p in again}
     # Causally, nearly every window the whole recording gives a position gets one (the rest wait too long).
     assert len(again) >= 0.7 * len(locate(settings["positions"]["model"], payloads).positions)
     for p in again:
