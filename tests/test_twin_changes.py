@@ -36,6 +36,18 @@ def test_a_move_applies_to_its_session_only_and_site_json_keeps_the_survey():
     assert np.allclose(moved.radio.p1m, other.radio.p1m)
 
 
+def test_a_moved_gateway_keeps_the_share_of_its_shadowing_that_its_move_allows():
+    decorrelation = 3.0
+    settings = session_settings([MOVE, {**MOVE, "session": "s04"}, {**MOVE, "session": "s05", "by_m": [1.0, 0.0]}])
+    surveyed, far, again, near = (writer.Twin(settings, s).radio.shadow for s in ("s02", "s03", "s04", "s05"))
+    assert np.array_equal(far[[0, 2, 3, 4]], surveyed[[0, 2, 3, 4]])  # the other gateways keep theirs
+    assert np.array_equal(far, again)  # the same move, the same field
+    for field, moved_m in ((far, 3.0), (near, 1.0)):
+        kept = np.corrcoef(field[1].ravel(), surveyed[1].ravel())[0, 1]
+        assert kept == pytest.approx(np.exp(-moved_m / decorrelation), abs=0.1)
+        assert field[1].std() == pytest.approx(surveyed[1].std(), rel=0.25)
+
+
 def test_a_gateway_switched_off_uploads_nothing_that_session(tmp_path):
     settings = session_settings([{"session": "s01", "kind": "gateway_off", "gateway": "gw4"}])
     plan = writer.plan_session(writer.Twin(settings, "s01"), "s01")

@@ -101,7 +101,34 @@ def _grid_lookup(grid: np.ndarray, points: np.ndarray, cell_m: float) -> np.ndar
     return grid[i, j]
 
 
-def site_radio(world: World, radio: RadioSettings, seed: int) -> SiteRadio:
+def moved_shadowing(shadow: np.ndarray, world: World, surveyed: np.ndarray, radio: RadioSettings,
+                    seed: int) -> np.ndarray:
+    """The shadowing fields with each moved gateway's field decorrelated by its move.
+
+    Shadowing belongs to the link. An indoor gateway stands inside the clutter, as both ends of a
+    peer-to-peer link do, and there a displacement at either end decorrelates the shadowing
+    independently and equally (Wang, Tameh and Nix, IEEE TVT 57(1), 2008). So a gateway moved by D
+    keeps exp(-D / d_c) of its field, Gudmundson's correlation at the beacon's end, and draws the
+    rest afresh from a seed of its new position: the field keeps its spread, and the same move gives
+    the same field in every session. Two different moves of one gateway are taken as independent.
+    """
+    shadow = shadow.copy()
+    for g, gateway in enumerate(world.gateways):
+        moved_m = float(np.linalg.norm(np.asarray(gateway.position, float) - surveyed[g]))
+        if moved_m == 0.0:
+            continue
+        where = np.round(np.asarray(gateway.position, float) * 1000).astype(np.int64)  # mm, in the room
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5AD10, g, *where.tolist()]))
+        fresh = shadowing_field(rng, world.width, world.depth, radio.shadowing_sigma_db,
+                                radio.shadowing_decorrelation_m, 1)[0]
+        kept = np.exp(-moved_m / radio.shadowing_decorrelation_m)
+        shadow[g] = kept * shadow[g] + np.sqrt(1.0 - kept ** 2) * fresh
+    return shadow
+
+
+def site_radio(world: World, radio: RadioSettings, seed: int, surveyed: np.ndarray | None = None) -> SiteRadio:
+    """The site's radio for `world`; `surveyed`, the gateways' positions as surveyed [gateways, 3],
+    decorrelates the shadowing of those that a session's changes moved."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5AD10]))
     n_gw = len(world.gateways)
     emitters = [
@@ -114,13 +141,18 @@ def site_radio(world: World, radio: RadioSettings, seed: int) -> SiteRadio:
         mac = "".join(f"{v:02X}" for v in rng.integers(0, 256, 6))
         emitters.append(Emitter(mac, float(rng.uniform(0.3, 1.2)), "Unknown", -1, position, 0))
     lo, hi = radio.path_loss_exponent
+    # the draws keep this order: a seed's site must not change
+    p1m = radio.rssi_1m_dbm + rng.normal(0.0, radio.rssi_1m_spread_db, n_gw)
+    exponent = rng.uniform(lo, hi, n_gw)
+    channel_offset = rng.normal(0.0, radio.channel_offset_sigma_db, (n_gw, CHANNELS))
+    shadow = shadowing_field(rng, world.width, world.depth, radio.shadowing_sigma_db,
+                             radio.shadowing_decorrelation_m, n_gw)
     return SiteRadio(
         wall_loss=wall_loss_maps(world, radio),
-        p1m=radio.rssi_1m_dbm + rng.normal(0.0, radio.rssi_1m_spread_db, n_gw),
-        exponent=rng.uniform(lo, hi, n_gw),
-        channel_offset=rng.normal(0.0, radio.channel_offset_sigma_db, (n_gw, CHANNELS)),
-        shadow=shadowing_field(rng, world.width, world.depth, radio.shadowing_sigma_db,
-                               radio.shadowing_decorrelation_m, n_gw),
+        p1m=p1m,
+        exponent=exponent,
+        channel_offset=channel_offset,
+        shadow=shadow if surveyed is None else moved_shadowing(shadow, world, surveyed, radio, seed),
         tx_offset=rng.normal(0.0, radio.tx_power_spread_db, len(emitters)),
         emitters=emitters,
         battery=rng.integers(80, 101, len(emitters)),

@@ -78,7 +78,9 @@ class Twin:
 
     @cached_property
     def radio(self) -> SiteRadio:
-        return site_radio(self.world, self.settings.radio, self.seed)
+        surveyed = load_world(self.settings.world, self.settings.world_overrides).gateways
+        return site_radio(self.world, self.settings.radio, self.seed,
+                          np.array([g.position for g in surveyed], float))
 
     def frame_jpeg(self, pose, motion: FrameMotion = STILL, rng: np.random.Generator | None = None) -> bytes:
         """One degraded JPEG frame for a camera pose (x, y, z, yaw in radians)."""
