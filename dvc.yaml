@@ -259,6 +259,53 @@ stages:
       outs:
       - results/filtered/${item}.parquet:
           persist: true
+  fit:
+    foreach:
+    - centroid
+    - gaussian_process
+    - geometric
+    - knn
+    - random_forest
+    do:
+      cmd: 'visrssi run-job fit -- results/models/${item}/model.pt results/models/${item}/metrics.json
+        results/models/${item}/timing.json results/models/${item}/predictions.parquet results/models/${item}/rec.csv
+        results/models/${item}/settings.json  # deps c2547ecb03e8'
+      deps:
+      - data/raw/site.json
+      - results/normalized/norm.json
+      - results/normalized/test.parquet
+      - results/normalized/train.parquet
+      - results/normalized/val.parquet
+      - workflow/scripts/models_train.py
+      - results/code/models_train.md5
+      params:
+      - config.yaml:
+        - align.max_speed_m_s
+        - filter.method
+        - interpolate
+        - models.${item}
+        - parse
+        - track.enabled
+        - track.motion_sd_m_per_sqrt_s
+        - track.particles
+        - train.seed
+        - train.seeds
+        - window
+      outs:
+      - results/models/${item}/model.pt:
+          persist: true
+      - results/models/${item}/timing.json:
+          persist: true
+      - results/models/${item}/predictions.parquet:
+          persist: true
+      - results/models/${item}/settings.json:
+          persist: true
+      metrics:
+      - results/models/${item}/metrics.json:
+          persist: true
+      plots:
+      - results/models/${item}/rec.csv:
+          persist: true
   interpolate:
     foreach:
     - s01
@@ -609,15 +656,10 @@ stages:
     foreach:
     - bigru
     - bilstm
-    - centroid
-    - gaussian_process
-    - geometric
     - gru
-    - knn
     - lstm
     - mlp
     - per_gateway_lstm
-    - random_forest
     - rnn
     - transformer
     do:

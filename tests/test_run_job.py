@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from visrssi.core.config import validate
+from visrssi.models.families import family
 from visrssi.provenance.dvc_yaml import expand_stages, stage_outputs
 from visrssi.testing.project import (NOTHING_TO_DO, TIMINGS, built_copy, changed_by_dvc, dag, dvc_is_clean,
                                      planned_by_snakemake, ran, run)
@@ -20,6 +22,7 @@ from visrssi.testing.project import (NOTHING_TO_DO, TIMINGS, built_copy, changed
 
 pytestmark = pytest.mark.e2e
 STAGES = ("train@mlp", "window@s01")
+MODEL_RULES = ("train", "fit")  # the networks' and the other models' jobs
 
 
 def outputs(root: Path, stage: str) -> list[str]:
@@ -51,6 +54,23 @@ def test_its_outputs_are_the_bytes_snakemake_wrote(rerun, radio_run):
 def test_afterwards_both_tools_are_clean(rerun):
     assert NOTHING_TO_DO in rerun["dry_run"]
     assert rerun["clean"]
+
+
+def test_a_pretraining_setting_reruns_the_networks_only(rerun):
+    # on the clean build (above), before the test below changes an input
+    root = rerun["root"]
+    config = root / "config.yaml"
+    original = config.read_text()
+    written = yaml.safe_load(original)
+    written.setdefault("pretrain", {})["max_epochs"] = validate(written)["pretrain"]["max_epochs"] + 1
+    config.write_text(yaml.safe_dump(written, sort_keys=False))
+    planned = planned_by_snakemake(root)
+    config.write_text(original)
+    models = {name.split("@")[1] for name in rerun["jobs"] if name.split("@")[0] in MODEL_RULES}
+    assert {"knn", "mlp"} <= models
+    assert {name.split("@")[1] for name in planned if name.split("@")[0] in MODEL_RULES} == \
+        {m for m in models if family(m).kind == "neural"}
+    assert any(name.startswith("ablation@") for name in planned)  # radio.yaml's ablation model is the MLP
 
 
 def test_a_changed_setting_or_input_is_caught_by_both_tools(rerun):

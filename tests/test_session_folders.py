@@ -37,6 +37,21 @@ def recorded(tiny_run, tmp_path_factory) -> tuple[Path, Path]:
     return root, base / "incoming" / "s02"
 
 
+def test_only_the_networks_depend_on_the_pretraining_windows_and_settings(recorded):
+    # recorded data pretrains the networks (the schema's default); the other models read the seeds only
+    root, _ = recorded
+    stages = yaml.safe_load((root / "dvc.yaml").read_text())["stages"]
+    networks, others = stages["train"]["do"], stages["fit"]["do"]
+    params = {name: [p for entry in body["params"] for p in entry["config.yaml"]]
+              for name, body in (("train", networks), ("fit", others))}
+    assert "results/pretrain/windows.parquet" in networks["deps"]
+    assert "train.max_epochs" in params["train"]  # RECORDED writes it
+    assert "results/pretrain/windows.parquet" not in others["deps"]
+    assert not any(p.startswith(("pretrain", "train.max_epochs")) for p in params["fit"])
+    assert {"knn", "random_forest"} <= set(stages["fit"]["foreach"])
+    assert {"mlp", "per_gateway_lstm"} <= set(stages["train"]["foreach"])
+
+
 def test_add_session_tracks_the_folder_and_brings_dvc_yaml_in_step(recorded):
     root, incoming = recorded
     assert foreach_sessions(root) == ["s01"]

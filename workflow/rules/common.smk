@@ -52,11 +52,10 @@ def mac_key_input():
     return {"mac_key": publish["mac_key_file"]} if publish["pseudonymise_macs"] else {}
 
 
-def train_inputs():
-    """A model job's inputs: the dataset tables, and with pretraining the twin's windows
-    (pretrain.smk). Only the networks read those, but every model job lists them: a rule's jobs
-    that differ beyond their wildcards cannot be one DVC foreach stage."""
-    pretrain = {"pretrain": PRETRAIN_WINDOWS} if PRETRAINING else {}
+def train_inputs(network):
+    """A model job's inputs: the dataset tables, and for a network with pretraining the twin's
+    windows (pretrain.smk), which only the networks read."""
+    pretrain = {"pretrain": PRETRAIN_WINDOWS} if network and PRETRAINING else {}
     return {**DATASET_TABLES, "norm": NORM, "site": f"{RAW}/site.json", **pretrain}
 
 

@@ -1,7 +1,10 @@
 # Localisation models (docs/models.md): fit each on the dataset splits, score it on test, and
-# train the ablation model on growing shares of the training data.
+# train the ablation model on growing shares of the training data. The networks (`train`) read the
+# train and pretrain sections and the pretraining windows; the other models (`fit`) only the
+# seeds, so a network-only setting reruns no KNN, no Gaussian process and no forest.
 
 from visrssi.models.catalogue import MODEL_FILES, MODELS
+from visrssi.models.families import NEURAL, family
 from visrssi.models.job import ModelJob
 
 ABLATION_MODEL = config["evaluate"]["ablation_model"]
@@ -21,8 +24,10 @@ wildcard_constraints:
 
 
 rule train:
+    wildcard_constraints:
+        model="|".join(NEURAL),
     input:
-        **train_inputs(),
+        **train_inputs(network=True),
     output:
         **{key: f"results/models/{{model}}/{name}" for key, name in MODEL_FILES.items()},
     params:
@@ -41,9 +46,20 @@ rule train:
         "../scripts/models_train.py"
 
 
+use rule train as fit with:
+    wildcard_constraints:
+        model="|".join(name for name in MODELS if name not in NEURAL),
+    input:
+        **train_inputs(network=False),
+    log:
+        "results/logs/fit/{model}.log",
+    benchmark:
+        "results/benchmarks/fit/{model}.tsv"
+
+
 rule ablation:
     input:
-        **train_inputs(),
+        **train_inputs(network=family(ABLATION_MODEL).kind == "neural"),
     output:
         **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},
     params:

@@ -15,14 +15,14 @@ from visrssi.models.evaluate import euclidean_errors
 from visrssi.models.fitting import Fitted, Splits
 from visrssi.models.seeds import SeedRun
 from visrssi.models.sequences import Windows, build_windows
-from visrssi.models.settings import CentroidSettings, TrainSettings
+from visrssi.models.settings import CentroidSettings, SeedSettings
 
 
 def _constant(centre: np.ndarray, count: int) -> np.ndarray:
     return np.repeat(centre[None, :].astype(np.float32), count, axis=0)
 
 
-def fit(name: str, splits: Splits, settings: CentroidSettings, training: TrainSettings,
+def fit(name: str, splits: Splits, settings: CentroidSettings, training: SeedSettings,
         dataset: Mapping[str, Path | str], threads: int) -> Fitted:
     centre = splits.train[["x", "y"]].to_numpy(np.float64).mean(axis=0)
     # One row per sample, in the same sample order as every other model.

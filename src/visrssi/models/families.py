@@ -8,6 +8,7 @@ scikit-learn, so the rule files can read it at every Snakemake start: a family's
 when it is first asked to fit or predict.
 
     family(name).settings                                               the class of `models.<name>`
+    family(name).training                                               the class of what it reads of `train`
     family(name).fit(name, splits, settings, training, dataset, threads)   -> Fitted
     family(name).predictor(name, checkpoint, settings, norm)            -> windows -> (samples, 2) positions
 """
@@ -22,7 +23,8 @@ from typing import TYPE_CHECKING, Any
 
 from visrssi.models.settings import (CentroidSettings, GaussianProcessSettings, GeometricSettings, KNNSettings,
                                      MLPSettings, ModelSettings, PerGatewayLSTMSettings, RandomForestSettings,
-                                     RecurrentSettings, TrainSettings, TransformerSettings, model_section)
+                                     RecurrentSettings, SeedSettings, TrainSettings, TransformerSettings,
+                                     model_section)
 
 if TYPE_CHECKING:  # for the annotations only: numpy and pandas are not imported at Snakemake's start
     import numpy as np
@@ -71,7 +73,12 @@ class Family:
     kind: str
     code: Callable[[], ModuleType]  # the module with fit(...) and predictor(...), imported on first use
 
-    def fit(self, name: str, splits: Splits, settings: ModelSettings, training: TrainSettings,
+    @property
+    def training(self) -> type[SeedSettings]:
+        """What the family reads of `train`: all of it (and `pretrain`) for a network, else the seeds."""
+        return TrainSettings if self.kind == "neural" else SeedSettings
+
+    def fit(self, name: str, splits: Splits, settings: ModelSettings, training: SeedSettings,
             dataset: Mapping[str, Path | str], threads: int) -> Fitted:
         """Fit on train (choosing on val), and estimate val and test; `dataset` names norm.json and site.json."""
         return self.code().fit(name, splits, settings, training, dataset, threads)

@@ -16,11 +16,11 @@ from visrssi.models.evaluate import euclidean_errors
 from visrssi.models.fitting import Fitted, Splits
 from visrssi.models.seeds import SeedRun
 from visrssi.models.sequences import Windows, build_windows, gateway_columns
-from visrssi.models.settings import GeometricSettings, TrainSettings
+from visrssi.models.settings import GeometricSettings, SeedSettings
 from visrssi.models.trilateration import GeometricLocaliser
 
 
-def fit(name: str, splits: Splits, settings: GeometricSettings, training: TrainSettings,
+def fit(name: str, splits: Splits, settings: GeometricSettings, training: SeedSettings,
         dataset: Mapping[str, Path | str], threads: int) -> Fitted:
     site_path = dataset["site"]
     site = load_site(site_path)

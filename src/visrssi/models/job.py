@@ -1,7 +1,7 @@
-"""What one model job reads: the model's own settings, training, tracking and evaluation, and the input
-sections its settings.json records (models/folder.py). The train rule selects `ModelJob.rule_keys` and
-its script builds `ModelJob.from_selected`; a job without a `model` wildcard (the ablation) trains
-`evaluate.ablation_model`.
+"""What one model job reads: the model's own settings, training (all of `train` for a network, its seeds
+for any other model), tracking and evaluation, and the input sections its settings.json records
+(models/folder.py). The model rules select `ModelJob.rule_keys` and their script builds
+`ModelJob.from_selected`; a job without a `model` wildcard (the ablation) trains `evaluate.ablation_model`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from visrssi.core.config import select
 from visrssi.core.settings import lookup
 from visrssi.models.folder import input_keys, inputs_from_rule
 from visrssi.models.families import family
-from visrssi.models.settings import EvaluateSettings, ModelSettings, TrackSettings, TrainSettings, model_section
+from visrssi.models.settings import EvaluateSettings, ModelSettings, SeedSettings, TrackSettings, model_section
 
 ABLATION_MODEL = "evaluate.ablation_model"
 
@@ -23,7 +23,7 @@ ABLATION_MODEL = "evaluate.ablation_model"
 class ModelJob:
     name: str
     model: ModelSettings
-    training: TrainSettings
+    training: SeedSettings  # a TrainSettings for a network
     evaluation: EvaluateSettings
     tracking: TrackSettings
     inputs: dict  # the sections that shaped the input rows, nested as settings.json records them
@@ -37,7 +37,7 @@ class ModelJob:
         name = cls._name(config, wildcards)
         # `enabled` is read by no settings class, but the job exists by it (and the centroid has no other key).
         keys = [f"{model_section(name)}.enabled", *family(name).settings.config_keys(model_section(name)),
-                *TrainSettings.config_keys(),
+                *family(name).training.config_keys(),
                 *TrackSettings.config_keys(), *EvaluateSettings.config_keys(), *input_keys(config)]
         return list(dict.fromkeys(keys + ([] if (wildcards or {}).get("model") else [ABLATION_MODEL])))
 
@@ -45,7 +45,8 @@ class ModelJob:
     def from_selected(cls, selected: Mapping[str, Any], wildcards: Mapping[str, str] | None = None) -> ModelJob:
         name = cls._name(selected, wildcards)
         return cls(name=name, model=family(name).settings.from_selected(selected, section=model_section(name)),
-                   training=TrainSettings.from_selected(selected), evaluation=EvaluateSettings.from_selected(selected),
+                   training=family(name).training.from_selected(selected),
+                   evaluation=EvaluateSettings.from_selected(selected),
                    tracking=TrackSettings.from_selected(selected), inputs=inputs_from_rule(selected))
 
     @classmethod

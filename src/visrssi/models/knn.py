@@ -13,12 +13,12 @@ from visrssi.models.fitting import Fitted, Splits, flat, split_windows
 from visrssi.models.neighbours import KNNRegressor
 from visrssi.models.seeds import SeedRun
 from visrssi.models.sequences import Windows
-from visrssi.models.settings import KNNSettings, TrainSettings
+from visrssi.models.settings import KNNSettings, SeedSettings
 
 log = logging.getLogger(__name__)
 
 
-def fit(name: str, splits: Splits, settings: KNNSettings, training: TrainSettings,
+def fit(name: str, splits: Splits, settings: KNNSettings, training: SeedSettings,
         dataset: Mapping[str, Path | str], threads: int) -> Fitted:
     train, val, test = split_windows(splits, settings.window_s)
     knn = KNNRegressor(flat(train), train.labels, weights=settings.weights)

@@ -14,7 +14,7 @@ from visrssi.models.evaluate import euclidean_errors
 from visrssi.models.fitting import Fitted, Splits, flat, split_windows
 from visrssi.models.seeds import SeedRun
 from visrssi.models.sequences import Windows
-from visrssi.models.settings import GaussianProcessSettings, RandomForestSettings, TrainSettings
+from visrssi.models.settings import GaussianProcessSettings, RandomForestSettings, SeedSettings
 
 log = logging.getLogger(__name__)
 
@@ -44,7 +44,7 @@ def training_subset(samples: int, limit: int) -> np.ndarray:
     return np.unique(np.linspace(0, samples - 1, limit).round().astype(int))
 
 
-def fit(name: str, splits: Splits, settings: GaussianProcessSettings | RandomForestSettings, training: TrainSettings,
+def fit(name: str, splits: Splits, settings: GaussianProcessSettings | RandomForestSettings, training: SeedSettings,
         dataset: Mapping[str, Path | str], threads: int) -> Fitted:
     """The regressor on the flattened fingerprints, once per seed (the GP is deterministic)."""
     train, val, test = split_windows(splits, settings.window_s)

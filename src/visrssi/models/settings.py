@@ -6,7 +6,8 @@ models/families.py, names each model's),
     family(name).settings.from_selected(snakemake.params.settings, section=model_section(name))
 
 (`enabled` is no field: it decides whether the job exists, not what the model does); and the
-training's, `train`, which every network shares.
+training's, `train`, which every network shares (`TrainSettings`; the other models read its seeds only,
+`SeedSettings`).
 """
 
 from __future__ import annotations
@@ -138,12 +139,25 @@ class Augment:
 
 
 @dataclass(frozen=True)
-class TrainSettings(StepSettings):
-    """The `train` section; each model's own `lr` and `weight_decay` are in its `models` entry."""
+class SeedSettings(StepSettings):
+    """The training seeds, all of the `train` section that a model without gradient descent reads
+    (the random forest fits once per seed, the Gaussian process with the first): so a network-only
+    setting does not rerun it."""
 
     section: ClassVar[str] = "train"
     seed: int
     seeds: int
+
+    def seed_list(self) -> list[int]:
+        """The seeds each model trains with: `seed` and the `seeds - 1` after it."""
+        return list(range(self.seed, self.seed + self.seeds))
+
+
+@dataclass(frozen=True)
+class TrainSettings(SeedSettings):
+    """The `train` section, which the networks read; each model's own `lr` and `weight_decay` are in
+    its `models` entry."""
+
     max_epochs: int
     time_budget_s: float
     batch_size: int
@@ -152,10 +166,6 @@ class TrainSettings(StepSettings):
     augment: AugmentSettings = block(AugmentSettings)
     search: SearchSettings = block(SearchSettings)
     pretrain: PretrainTrainSettings = nested(PretrainTrainSettings)
-
-    def seed_list(self) -> list[int]:
-        """The seeds each model trains with: `seed` and the `seeds - 1` after it."""
-        return list(range(self.seed, self.seed + self.seeds))
 
     def augmentation(self, step_s: float) -> Augment:
         """The augmentations, with the time shift in steps of the training table."""
