@@ -67,11 +67,13 @@ interpolate:
 
 # Contiguous 10-s blocks dealt so that the splits' label histograms match: a sequential cut of a few
 # sessions puts val and test in the last stretch of the walk, where train has hardly been
-# (split.json's train_coverage; docs/dataset.md).
+# (split.json's train_coverage; docs/dataset.md). Training rows within guard_s of a val or test
+# row are the guard, which no model trains on (docs/measurements/models.md).
 split:
   method: bhattacharyya
   fractions: [0.7, 0.15, 0.15]
   block_s: 10
+  guard_s: 0
   seed: 0
 
 # Localisation models (docs/models.md lists every setting). Set `enabled: false` to skip one.

@@ -122,9 +122,10 @@ stages:
     - results/report/coverage.png:
         persist: true
   dataset_card:
-    cmd: 'visrssi run-job dataset_card -- results/dataset/README.md  # deps c22f89a726c5'
+    cmd: 'visrssi run-job dataset_card -- results/dataset/README.md  # deps 8095ec0e5b96'
     deps:
     - results/dataset/coverage.csv
+    - results/dataset/data/guard.parquet
     - results/dataset/data/test.parquet
     - results/dataset/data/train.parquet
     - results/dataset/data/val.parquet
@@ -184,9 +185,9 @@ stages:
         persist: true
   export:
     cmd: 'visrssi run-job export -- results/dataset/data/train.parquet results/dataset/data/val.parquet
-      results/dataset/data/test.parquet results/dataset/csv/train.csv results/dataset/csv/val.csv results/dataset/csv/test.csv
-      results/dataset/site/site.json results/dataset/site/reference_locations.txt results/dataset/stats.json  #
-      deps a6f3464d22c6'
+      results/dataset/data/test.parquet results/dataset/data/guard.parquet results/dataset/csv/train.csv
+      results/dataset/csv/val.csv results/dataset/csv/test.csv results/dataset/csv/guard.csv results/dataset/site/site.json
+      results/dataset/site/reference_locations.txt results/dataset/stats.json  # deps 57eebe6b6ed0'
     deps:
     - data/raw/reference/locations.txt
     - data/raw/site.json
@@ -194,6 +195,7 @@ stages:
     - results/interpolate/s02.json
     - results/poses/s01.parquet
     - results/poses/s02.parquet
+    - results/split/guard.parquet
     - results/split/test.parquet
     - results/split/train.parquet
     - results/split/val.parquet
@@ -209,11 +211,15 @@ stages:
         persist: true
     - results/dataset/data/test.parquet:
         persist: true
+    - results/dataset/data/guard.parquet:
+        persist: true
     - results/dataset/csv/train.csv:
         persist: true
     - results/dataset/csv/val.csv:
         persist: true
     - results/dataset/csv/test.csv:
+        persist: true
+    - results/dataset/csv/guard.csv:
         persist: true
     - results/dataset/site/site.json:
         persist: true
@@ -600,7 +606,7 @@ stages:
           persist: true
   split:
     cmd: 'visrssi run-job split -- results/split/train.parquet results/split/val.parquet results/split/test.parquet
-      results/dataset/split.json  # deps 17ff86d207ae'
+      results/split/guard.parquet results/dataset/split.json  # deps 17ff86d207ae'
     deps:
     - results/filled/s01.parquet
     - results/filled/s02.parquet
@@ -610,6 +616,7 @@ stages:
     - config.yaml:
       - split.block_s
       - split.fractions
+      - split.guard_s
       - split.method
       - split.seed
     outs:
@@ -618,6 +625,8 @@ stages:
     - results/split/val.parquet:
         persist: true
     - results/split/test.parquet:
+        persist: true
+    - results/split/guard.parquet:
         persist: true
     - results/dataset/split.json:
         persist: true

@@ -1,6 +1,7 @@
 """The dataset chain on small hand-made frames: windows, interpolation, splits, normalisation."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -8,7 +9,7 @@ import pytest
 
 from visrssi.contract.site import Beacon, Gateway, Site, site_from_json
 from visrssi.dataset import export, normalize, publish, split
-from visrssi.dataset.contract import SPLITS
+from visrssi.dataset.contract import GUARD, PARTS, SPLITS
 from visrssi.dataset.interpolate import fill_session
 from visrssi.dataset.io import write_json, write_table
 from visrssi.dataset.settings import InterpolateSettings, SplitSettings, WindowSettings
@@ -207,7 +208,7 @@ def test_fractions_are_within_tolerance():
         balanced = assign_splits(table, defaults(SplitSettings, method="bhattacharyya", fractions=fractions, block_s=20))
         achieved = [balanced.report["achieved"][s] for s in SPLITS]
         assert np.all(np.abs(np.subtract(achieved, fractions)) <= 0.02), (fractions, achieved)
-        sequential = assign_splits(table, defaults(SplitSettings, fractions=fractions))
+        sequential = assign_splits(table, defaults(SplitSettings, method="sequential", fractions=fractions))
         achieved = [sequential.report["achieved"][s] for s in SPLITS]
         # Sequential cuts between moments: off by less than one moment's rows (2 beacons).
         assert np.all(np.abs(np.subtract(achieved, fractions)) <= 2 / len(table)), (fractions, achieved)
@@ -233,6 +234,33 @@ def test_balanced_split_beats_the_sequential_one_on_a_drifting_walk():
     assert again == balanced  # deterministic from the seed
 
 
+@pytest.mark.parametrize("method", ["sequential", "bhattacharyya"])
+def test_the_guard_takes_the_training_rows_near_val_and_test_and_loses_none(method):
+    table = walk_dataset(sessions=2, seconds=300)
+    settings = defaults(SplitSettings, method=method, block_s=10)
+    open_, guarded = (assign_splits(table, replace(settings, guard_s=g)) for g in (0, 2))
+    assert open_.tables[GUARD].empty and open_.report["rows"][GUARD] == 0
+    # every row is in one part, and val and test keep the rows they were dealt
+    assert sum(len(t) for t in guarded.tables.values()) == sum(guarded.report["rows"].values()) == len(table)
+    for name in ("val", "test"):
+        pd.testing.assert_frame_equal(guarded.tables[name].drop(columns="segment"),
+                                      open_.tables[name].drop(columns="segment"))
+    moments = lambda frame: set(zip(frame["session"], frame["t"]))  # noqa: E731
+    assert moments(guarded.tables["train"]) | moments(guarded.tables[GUARD]) == moments(open_.tables["train"])
+    # no training row lies within 2 s of a held-out row of its session; every guard row does
+    held = pd.concat([guarded.tables["val"], guarded.tables["test"]])
+
+    def nearest_held_s(frame):
+        return np.array([np.abs(held["t"][held["session"] == s].to_numpy() - t).min(initial=2**62) / S
+                         for s, t in zip(frame["session"], frame["t"])])
+
+    assert nearest_held_s(guarded.tables["train"]).min() > 2
+    assert nearest_held_s(guarded.tables[GUARD]).max() <= 2
+    assert len(guarded.tables[GUARD]) > 0 and guarded.report["guard_s"] == 2
+    assert guarded.report["achieved"]["train"] + guarded.report["achieved"][GUARD] == pytest.approx(
+        open_.report["achieved"]["train"], abs=1e-5)
+
+
 def _stations(x_per_row):
     """Filled windows of one session whose labels sit at the given x (y 1.5 m), one row per second."""
     n = len(x_per_row)
@@ -243,12 +271,12 @@ def _stations(x_per_row):
 def test_a_split_whose_val_and_test_lie_where_train_has_no_data_says_so_in_valid_json():
     # Train stands at x 0.5 m, val at 5.5 m, test at 9.5 m: three disjoint places.
     table = _stations(np.repeat([0.5, 5.5, 9.5], [70, 15, 15]))
-    report = assign_splits(table, defaults(SplitSettings)).report
+    report = assign_splits(table, defaults(SplitSettings, method="sequential")).report
     assert report["train_coverage"] == {"val": 0.0, "test": 0.0}
     assert report["bhattacharyya"]["val-test"] == {"coefficient": 0.0, "distance": None}
     json.dumps(report, allow_nan=False)  # no Infinity: every reader of JSON can read it
     # A walk that keeps coming back puts val and test where train has been.
-    again = assign_splits(_stations(np.tile([0.5, 5.5, 9.5], 40)), defaults(SplitSettings)).report
+    again = assign_splits(_stations(np.tile([0.5, 5.5, 9.5], 40)), defaults(SplitSettings, method="sequential")).report
     assert again["train_coverage"] == {"val": 1.0, "test": 1.0}
     assert again["bhattacharyya"]["val-test"]["distance"] == pytest.approx(0.0, abs=1e-6)
 
@@ -263,7 +291,7 @@ def test_a_value_that_is_not_a_number_is_written_as_null(tmp_path):
 
 def test_val_and_test_data_leave_norm_json_unchanged(tmp_path):
     table = walk_dataset()
-    settings = SplitSettings(method="sequential", fractions=(0.7, 0.15, 0.15), block_s=30, seed=0,
+    settings = SplitSettings(method="sequential", fractions=(0.7, 0.15, 0.15), block_s=30, guard_s=0, seed=0,
                              tolerance=0.02, bin_m=1.0)
 
     def norm_json(frame, name):
@@ -273,10 +301,10 @@ def test_val_and_test_data_leave_norm_json_unchanged(tmp_path):
         for session, part in frame.groupby("session"):
             filled.append(work / f"filled_{session}.parquet")
             write_table(part, filled[-1])
-        raw = {s: work / "split" / f"{s}.parquet" for s in SPLITS}
+        raw = {s: work / "split" / f"{s}.parquet" for s in PARTS}
         split.main(filled, raw, work / "split.json", settings)
         final = {s: work / f"{s}.parquet" for s in SPLITS}
-        normalize.main(raw, final, work / "norm.json")
+        normalize.main({s: raw[s] for s in SPLITS}, final, work / "norm.json")
         for path in final.values():
             z = pd.read_parquet(path)
             assert np.isfinite(z[["rssi_gw1", "rssi_gw2"]].to_numpy()).all()
@@ -304,7 +332,7 @@ def test_csv_keeps_the_original_layout(tmp_path):
 
 def test_statistics_count_pairs_images_and_seconds():
     table = walk_dataset(sessions=2, seconds=60)
-    tables = assign_splits(table, defaults(SplitSettings)).tables
+    tables = assign_splits(table, defaults(SplitSettings, method="sequential")).tables
     walk = {s: poses(np.arange(10), np.zeros(10), np.zeros(10), registered=np.arange(10) < 7 + i)
             for i, s in enumerate(["s01", "s02"])}
     reports = {s: {"windows_per_beacon": 60, "dropped": {"no_label": 0, "no_rssi": 0}} for s in walk}

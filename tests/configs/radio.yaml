@@ -10,6 +10,9 @@ twin:
   render: false
 poses:
   source: truth
+# Two 60-s sessions are 12 of the recommended 10-s blocks, too few to deal 0.7 / 0.15 / 0.15.
+split:
+  method: sequential
 train:
   max_epochs: 2
 models:

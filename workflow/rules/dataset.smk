@@ -3,15 +3,19 @@
 # published (docs/dataset.md); the pipeline's working copies, with the MACs as recorded, lie beside it.
 
 from visrssi.dataset.publish import PublishSettings
-from visrssi.dataset.settings import SPLITS, ExportSettings, InterpolateSettings, SplitSettings, WindowSettings
+from visrssi.dataset.settings import (GUARD, PARTS, SPLITS, ExportSettings, InterpolateSettings, SplitSettings,
+                                      WindowSettings)
 
 DATASET = "results/dataset"
 # Working copies: the unnormalised split tables (the split rule's output), then the normalised ones models read.
 SPLIT_TABLES = {name: f"results/split/{name}.parquet" for name in SPLITS}
+# The guard's rows (split.guard_s), which no model reads: only the export publishes them.
+GUARD_TABLE = f"results/split/{GUARD}.parquet"
 DATASET_TABLES = {name: f"results/normalized/{name}.parquet" for name in SPLITS}
 NORM = "results/normalized/norm.json"
-# The published tables (every column, in dBm) the card's `configs` point at, and the site shipped beside them.
-PUBLISHED_TABLES = {name: f"{DATASET}/data/{name}.parquet" for name in SPLITS}
+# The published tables (every column, in dBm), the splits' the card's `configs` point at, and the
+# site shipped beside them.
+PUBLISHED_TABLES = {name: f"{DATASET}/data/{name}.parquet" for name in PARTS}
 SHIPPED_SITE = {"site_out": f"{DATASET}/site/site.json", "locations_out": f"{DATASET}/site/reference_locations.txt"}
 # What the chain ends in; common.smk's final_targets() asks for it.
 DATASET_TARGETS = (
@@ -19,7 +23,7 @@ DATASET_TARGETS = (
     + [NORM]
     + list(PUBLISHED_TABLES.values())
     + list(SHIPPED_SITE.values())
-    + expand(f"{DATASET}/csv/{{split}}.csv", split=SPLITS)
+    + expand(f"{DATASET}/csv/{{part}}.csv", part=PARTS)
     + [
         f"{DATASET}/{name}"
         for name in ("stats.json", "split_histograms.png", "rssi_maps.png")
@@ -77,6 +81,7 @@ rule split:
         filled=per_session("results/filled/{session}.parquet"),
     output:
         **SPLIT_TABLES,
+        guard=GUARD_TABLE,
         report=f"{DATASET}/split.json",
     params:
         settings=settings_of(SplitSettings),
@@ -117,6 +122,7 @@ rule normalize:
 rule export:
     input:
         **SPLIT_TABLES,
+        guard=GUARD_TABLE,
         poses=per_session("results/poses/{session}.parquet"),
         fill_reports=per_session("results/interpolate/{session}.json"),
         site=f"{RAW}/site.json",
@@ -124,7 +130,7 @@ rule export:
         **mac_key_input(),
     output:
         **{f"data_{name}": path for name, path in PUBLISHED_TABLES.items()},
-        **{f"csv_{name}": f"{DATASET}/csv/{name}.csv" for name in SPLITS},
+        **{f"csv_{name}": f"{DATASET}/csv/{name}.csv" for name in PARTS},
         **SHIPPED_SITE,
         stats=f"{DATASET}/stats.json",
     params:

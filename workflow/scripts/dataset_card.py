@@ -1,6 +1,6 @@
 from visrssi.core.logs import to_log_file
 from visrssi.dataset import card
-from visrssi.dataset.contract import SPLITS
+from visrssi.dataset.contract import PARTS
 
 with to_log_file(snakemake.log[0]):
     card.main(
@@ -12,7 +12,7 @@ with to_log_file(snakemake.log[0]):
         coverage=snakemake.input.coverage,
         drift=snakemake.input.drift,
         audits=list(snakemake.input.audits),
-        tables={name: snakemake.input[f"data_{name}"] for name in SPLITS},
+        tables={name: snakemake.input[f"data_{name}"] for name in PARTS},
         card=snakemake.output.card,
         settings=card.CardSettings.from_selected(snakemake.params.settings),
     )

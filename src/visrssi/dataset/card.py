@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from visrssi.dataset.contract import SPLITS, gateway_names, rssi_columns
+from visrssi.dataset.contract import GUARD, PARTS, SPLITS, gateway_names, rssi_columns
 from visrssi.dataset.drift import format_p
 from visrssi.dataset.io import read_json
 from visrssi.contract.site import Site, load_site
@@ -63,7 +63,7 @@ def session_rows(parse: Mapping[str, dict], stats: dict, poses: Mapping[str, pd.
             "images": pairs.get("images", 0),
             "registered": pairs.get("registered_images", 0),
             "label sources": ", ".join(f"{k} {v}" for k, v in sorted(sources.items())),
-            **{f"{name} pairs": pairs.get("pairs_per_split", {}).get(name, 0) for name in SPLITS},
+            **{f"{name} pairs": pairs.get("pairs_per_split", {}).get(name, 0) for name in PARTS},
             "seconds": pairs.get("seconds", 0),
         })
     return pd.DataFrame(rows)
@@ -71,14 +71,15 @@ def session_rows(parse: Mapping[str, dict], stats: dict, poses: Mapping[str, pd.
 
 def check_counts(sessions: pd.DataFrame, parse: Mapping[str, dict], split: dict, coverage: pd.DataFrame) -> None:
     """Raise CardError unless the reports agree: parse accounts for every line and reading, the
-    sessions' pairs add up to the split's rows, and the coverage grid holds every labelled row."""
+    sessions' pairs add up to the split's rows (the guard's too), and the coverage grid holds every
+    row of the splits."""
     problems = [f"{s}: parse report does not reconcile (lines or readings lost)"
                 for s, r in parse.items() if not r["reconciles"]]
-    for name in SPLITS:
+    for name in PARTS:
         pairs = int(sessions[f"{name} pairs"].sum())
         if pairs != split["rows"][name]:
             problems.append(f"{name}: sessions hold {pairs} pairs, split.json {split['rows'][name]}")
-        if int(coverage[name].sum()) != split["rows"][name]:
+        if name in SPLITS and int(coverage[name].sum()) != split["rows"][name]:
             problems.append(f"{name}: coverage grid holds {int(coverage[name].sum())} windows, "
                             f"split.json {split['rows'][name]}")
     if problems:
@@ -132,7 +133,7 @@ def _front_matter(site: Site, rows: int) -> str:
 
 
 def _extent(values: pd.Series) -> str:
-    return f"{values.min():.1f}-{values.max():.1f} m"
+    return f"{values.min():.1f}-{values.max():.1f} m" if len(values) else ""
 
 
 def field_rows(table: pd.DataFrame, pseudonymised: bool) -> pd.DataFrame:
@@ -171,8 +172,9 @@ def gateway_rows(site: Site, table: pd.DataFrame, floor_dbm: float) -> pd.DataFr
 
 
 def split_rows(split: dict, tables: Mapping[str, pd.DataFrame], window_s: float) -> pd.DataFrame:
+    """Per split, then the guard: rows, share of all rows, sessions, seconds, extent and file."""
     rows = []
-    for name in SPLITS:
+    for name in PARTS:
         table = tables[name]
         rows.append({"split": name, "rows": split["rows"][name], "share": f"{split['achieved'][name]:.1%}",
                      "sessions": ", ".join(sorted(table["session"].unique())),
@@ -315,7 +317,9 @@ metres), without the flags, counts and keys.
 
 Split method: `{split['method']}`; Bhattacharyya coefficient of the label histograms:
 {", ".join(f"{pair} {v['coefficient']:.3f}" for pair, v in split['bhattacharyya'].items())}. Rows at the
-same moment are always in one split.
+same moment are always in one split. The guard holds the training rows within {split['guard_s']:g} s of a
+val or test row of their session (`split.guard_s`; 0 is off): a row a second away stands at nearly
+the same spot, so no model trains on them, and val and test keep every row they were dealt.
 
 {_table(split_rows(split, tables, settings.window_s))}
 
@@ -331,8 +335,10 @@ filled, {filled_share[most_filled]:.1%} of rows); longer gaps drop the window.
 
 ### Files
 
-- `data/`: the tables the `configs` name: {", ".join(_link(data_file(n)) for n in SPLITS)}.
-- `csv/`: the original work's layout: {", ".join(_link(paper_csv(n)) for n in SPLITS)}.
+- `data/`: the tables the `configs` name: {", ".join(_link(data_file(n)) for n in SPLITS)}; and
+  {_link(data_file(GUARD))}, the guard: {split["rows"][GUARD]} training rows within
+  {split["guard_s"]:g} s of a val or test row, which no model trained on (`split.guard_s`).
+- `csv/`: the original work's layout: {", ".join(_link(paper_csv(n)) for n in PARTS)}.
 - `site/`: the site: {_link(f"{SITE_DIR}/site.json")} (floor plan: walls and obstacles; the gateways'
   positions and MACs; the beacons) and {_link(f"{SITE_DIR}/reference_locations.txt")} (the surveyed
   reference spots, `<image> X Y Z` in metres, that fix the labels' frame).

@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 
 from visrssi.dataset.io import write_table
-from visrssi.dataset.settings import SPLITS  # noqa: F401 (the splits are part of the contract)
+from visrssi.dataset.settings import GUARD, PARTS, SPLITS  # noqa: F401 (part of the contract)
 
 # A dataset row is one (session, target beacon, window); `segment` numbers its gap-free run.
 KEYS = ["session", "beacon", "t", "segment"]

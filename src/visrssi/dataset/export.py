@@ -3,7 +3,8 @@ original 7-column layout, the site it was recorded at, and statistics.
 
 - `data/<split>.parquet`: the dataset tables (docs/dataset.md) with RSSI in dBm as measured or
   filled (not normalised), the filled-value flags and the reading counts: what the card's `configs`
-  point at, and what the Hugging Face hub reads.
+  point at, and what the Hugging Face hub reads. `data/guard.parquet` (and `csv/guard.csv`) hold
+  the guard's rows (`split.guard_s`), which no split holds, so that every row is published.
 - `csv/<split>.csv`: the original work's layout, one column per gateway then x and y in metres.
 - `site/site.json` and `site/reference_locations.txt`: the floor plan, the gateways' positions and
   the surveyed reference spots, so a user can run a geometric baseline or draw the data on the plan.
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from visrssi.dataset.contract import LABELS, SPLITS, gateway_names, rssi_columns, write_dataset_table
+from visrssi.dataset.contract import LABELS, PARTS, gateway_names, rssi_columns, write_dataset_table
 from visrssi.dataset.io import read_json, write_json
 from visrssi.dataset.publish import PublishSettings, mac_key, pseudonym
 from visrssi.dataset.settings import ExportSettings
@@ -59,7 +60,7 @@ def statistics(tables: Mapping[str, pd.DataFrame], poses: Mapping[str, pd.DataFr
         row = per_split.loc[session] if session in per_split.index else pd.Series(dtype=int)
         sessions[session] = {
             "pairs": int(row.sum()),
-            "pairs_per_split": {name: int(row.get(name, 0)) for name in SPLITS},
+            "pairs_per_split": {name: int(row.get(name, 0)) for name in PARTS},  # the guard's too
             # A trajectory-labelled session's poses are window centres, not images (image null).
             "images": int(frame["image"].notna().sum()),
             "registered_images": int((frame["registered"] & frame["image"].notna()).sum()),

@@ -14,6 +14,9 @@ from visrssi.core.settings import Block, StepSettings, block, config_key, lookup
 
 
 SPLITS = ("train", "val", "test")
+# Training rows within split.guard_s of a held-out row: kept and published, used by no model.
+GUARD = "guard"
+PARTS = SPLITS + (GUARD,)  # every row of the dataset is in one
 # The filter's methods; those that exist only as a causal filter.
 METHODS = ("none", "kalman", "moving_average", "fourier", "particle", "grey")
 CAUSAL_ONLY = ("particle", "grey")
@@ -128,6 +131,7 @@ class SplitSettings(StepSettings):
     method: str
     fractions: tuple[float, float, float]
     block_s: float
+    guard_s: float
     seed: int
     tolerance: float
     bin_m: float

@@ -7,9 +7,14 @@ All target beacons ride the same robot, so rows at the same moment always go to 
   splits' 2-D label histograms match: a seeded greedy deal close to the fractions, then a local
   search (block moves and swaps) that maximises the mean pairwise Bhattacharyya coefficient while
   keeping every fraction within `tolerance`.
-Afterwards `segment` numbers the runs of rows that share session, beacon, split and gap-free
-segment, uniquely across the dataset, so sequence windows built inside a segment never cross a
-split or a gap.
+With `guard_s` > 0, the training rows within `guard_s` of a val or test row of their session become
+the guard: a row a second from a held-out one stands at nearly the same spot, so training on it makes
+val and test read optimistic. The buffer comes out of train, as blocked cross-validation's does
+(Roberts et al. 2017, Ecography 40:913), so val and test keep every row they were dealt; the guard
+rows stay in the dataset, in a table of their own that no model reads.
+Afterwards `segment` numbers the runs of rows that share session, beacon, part (a split or the
+guard) and gap-free segment, uniquely across the dataset, so sequence windows built inside a segment
+never cross a split or a gap.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from visrssi.dataset.contract import SPLITS
+from visrssi.dataset.contract import GUARD, PARTS, SPLITS
 from visrssi.dataset.io import write_json, write_table
 from visrssi.dataset.settings import SplitSettings
 
@@ -69,6 +74,24 @@ def sequential_assignment(time_rank: np.ndarray, fractions: tuple[float, ...]) -
     middle = (np.cumsum(rows) - rows / 2) / rows.sum()
     per_moment = np.searchsorted(np.cumsum(fractions)[:-1], middle, side="right")
     return per_moment[time_rank]
+
+
+def guard_rows(session_rank: np.ndarray, t: np.ndarray, split: np.ndarray, guard_s: float) -> np.ndarray:
+    """Per row: whether it is a training row within `guard_s` of a val or test row of its session."""
+    guard = np.zeros(len(t), dtype=bool)
+    if guard_s <= 0:
+        return guard
+    reach = int(round(guard_s * 1e9))
+    for session in np.unique(session_rank):  # one step per session, not per row
+        held = np.sort(t[(session_rank == session) & (split > 0)])
+        train = np.flatnonzero((session_rank == session) & (split == 0))
+        if not len(held) or not len(train):
+            continue
+        after = np.searchsorted(held, t[train]).clip(max=len(held) - 1)
+        before = (after - 1).clip(min=0)
+        nearest = np.minimum(np.abs(held[after] - t[train]), np.abs(held[before] - t[train]))
+        guard[train] = nearest <= reach
+    return guard
 
 
 def label_histograms(x: np.ndarray, y: np.ndarray, group: np.ndarray, n_groups: int, bin_m: float
@@ -206,24 +229,28 @@ def assign_splits(table: pd.DataFrame, settings: SplitSettings) -> SplitResult:
     block = time_blocks(table, session_rank, settings.block_s)
     x, y = table["x"].to_numpy(), table["y"].to_numpy()
     if settings.method == "sequential":
-        split = sequential_assignment(time_rank, settings.fractions)
+        dealt = sequential_assignment(time_rank, settings.fractions)
     else:
         hist = label_histograms(x, y, block, int(block.max()) + 1, settings.bin_m)
-        split = balanced_assignment(hist, settings)[block]
+        dealt = balanced_assignment(hist, settings)[block]
+    # Each row's part: its split's index in PARTS, or the guard's.
+    part = np.where(guard_rows(session_rank, table["t"].to_numpy(np.int64), dealt, settings.guard_s),
+                    PARTS.index(GUARD), dealt)
 
     order = np.lexsort((table["t"].to_numpy(), pd.factorize(table["beacon"], sort=True)[0], session_rank))
     ordered = table.iloc[order].reset_index(drop=True)
-    split, session_rank, block = split[order], session_rank[order], block[order]
+    part, dealt, session_rank, block = part[order], dealt[order], session_rank[order], block[order]
     beacon = pd.factorize(ordered["beacon"])[0]
     local = ordered["segment"].to_numpy()
     starts = np.r_[True, (np.diff(session_rank) != 0) | (np.diff(beacon) != 0)
-                   | (np.diff(local) != 0) | (np.diff(split) != 0)]
+                   | (np.diff(local) != 0) | (np.diff(part) != 0)]
     ordered["segment"] = np.cumsum(starts) - 1
 
-    hist = label_histograms(ordered["x"].to_numpy(), ordered["y"].to_numpy(), split, len(SPLITS),
-                            settings.bin_m)
-    report = _report(ordered, split, block, hist, settings)
-    tables = {name: ordered[split == k].reset_index(drop=True) for k, name in enumerate(SPLITS)}
+    used = part < len(SPLITS)  # the histograms and the coverage are of the rows the models read
+    hist = label_histograms(ordered["x"].to_numpy()[used], ordered["y"].to_numpy()[used], part[used],
+                            len(SPLITS), settings.bin_m)
+    report = _report(ordered, part, dealt, block, hist, settings)
+    tables = {name: ordered[part == k].reset_index(drop=True) for k, name in enumerate(PARTS)}
     return SplitResult(tables=tables, report=report)
 
 
@@ -235,9 +262,9 @@ def train_coverage(hist: np.ndarray) -> dict[str, float]:
             for k, name in enumerate(SPLITS) if k > 0}
 
 
-def _report(ordered: pd.DataFrame, split: np.ndarray, block: np.ndarray, hist: np.ndarray,
+def _report(ordered: pd.DataFrame, part: np.ndarray, dealt: np.ndarray, block: np.ndarray, hist: np.ndarray,
             settings: SplitSettings) -> dict:
-    rows = np.bincount(split, minlength=len(SPLITS))
+    rows = np.bincount(part, minlength=len(PARTS))
     pairs = {}
     for i, j in PAIRS:
         coefficient = float(bhattacharyya(hist[i], hist[j]))
@@ -247,24 +274,26 @@ def _report(ordered: pd.DataFrame, split: np.ndarray, block: np.ndarray, hist: n
             "distance": round(float(-np.log(coefficient)), 6) if coefficient > 0 else None,
         }
     # Runs of consecutive time that went to the same split, as [session, first t, last t].
-    by_time = ordered.assign(split=split, block=block).sort_values(["block", "t"], kind="stable")
-    starts = (by_time["split"].diff() != 0) | (by_time["session"] != by_time["session"].shift())
+    by_time = ordered.assign(part=part, block=block).sort_values(["block", "t"], kind="stable")
+    starts = (by_time["part"].diff() != 0) | (by_time["session"] != by_time["session"].shift())
     runs = by_time.groupby(np.cumsum(starts.to_numpy()), sort=True).agg(
-        split=("split", "first"), session=("session", "first"), first=("t", "min"), last=("t", "max"))
-    ranges = {name: [] for name in SPLITS}
+        part=("part", "first"), session=("session", "first"), first=("t", "min"), last=("t", "max"))
+    ranges = {name: [] for name in PARTS}
     for run in runs.itertuples():  # one step per run of blocks, not per row
-        ranges[SPLITS[run.split]].append([str(run.session), int(run.first), int(run.last)])
+        ranges[PARTS[run.part]].append([str(run.session), int(run.first), int(run.last)])
     return {
         "method": settings.method,
         "seed": settings.seed,
         "block_s": settings.block_s,
+        "guard_s": settings.guard_s,
         "bin_m": settings.bin_m,
         "tolerance": settings.tolerance,
         "fractions": dict(zip(SPLITS, settings.fractions)),
-        "achieved": {name: round(float(rows[k] / rows.sum()), 6) for k, name in enumerate(SPLITS)},
-        "rows": {name: int(rows[k]) for k, name in enumerate(SPLITS)},
-        "blocks": {name: int(len(np.unique(block[split == k]))) for k, name in enumerate(SPLITS)},
-        "segments": {name: int(ordered["segment"][split == k].nunique()) for k, name in enumerate(SPLITS)},
+        # The tolerance holds for the deal; the guard's rows are the share train was dealt beyond its own.
+        "achieved": {name: round(float(rows[k] / rows.sum()), 6) for k, name in enumerate(PARTS)},
+        "rows": {name: int(rows[k]) for k, name in enumerate(PARTS)},
+        "blocks": {name: int(len(np.unique(block[dealt == k]))) for k, name in enumerate(SPLITS)},
+        "segments": {name: int(ordered["segment"][part == k].nunique()) for k, name in enumerate(PARTS)},
         "bhattacharyya": pairs,
         "train_coverage": train_coverage(hist),
         "time_ranges": ranges,
@@ -277,6 +306,6 @@ def main(filled: list[str], outputs: Mapping[str, str], report: str, settings: S
     log.info("split %s: achieved %s, Bhattacharyya %s, rows in cells train visits %s", settings.method,
              result.report["achieved"], {pair: v["coefficient"] for pair, v in result.report["bhattacharyya"].items()},
              result.report["train_coverage"])
-    for name in SPLITS:
+    for name in PARTS:
         write_table(result.tables[name], outputs[name])
     write_json(result.report, report)
