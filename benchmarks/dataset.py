@@ -27,7 +27,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from visrssi.dataset.contract import SPLITS
+from visrssi.dataset.contract import PARTS, SPLITS
 
 OUT = Path(__file__).resolve().parent / "out" / "dataset"
 
@@ -129,7 +129,7 @@ def measure(raw: Path, sessions: int, minutes: float, workers: int, method: str)
         sessions_s = time.perf_counter() - clock
         tail = time.perf_counter()
         split.main([work / "filled" / f"{s}.parquet" for s in ids],
-                   {n: work / "split" / f"{n}.parquet" for n in SPLITS},
+                   {n: work / "split" / f"{n}.parquet" for n in PARTS},
                    work / "dataset" / "split.json", split.SplitSettings.from_config(config))
         split_s = time.perf_counter() - tail
         tail = time.perf_counter()
