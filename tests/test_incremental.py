@@ -60,8 +60,11 @@ def story(radio_run, tmp_path_factory) -> dict:
     log["dry_run_after_remove"] = run(["snakemake", "-n", "all"], root).stdout
     log["lock_after_remove"] = (root / "dvc.lock").read_text()
 
+    # the kept models are no networks: of `train` they read the seeds only (a newly written key
+    # reaches DVC with the sync)
     config = yaml.safe_load((root / "config.yaml").read_text())
-    set_config(root, {"train": {"max_epochs": config["train"]["max_epochs"] + 1}})
+    set_config(root, {"train": {"seed": config["train"].get("seed", 0) + 1}})
+    run(["visrssi", "dvc-sync"], root)
     log["train_param"] = (ran(root, ["dvc", "repro"]), dag(root))
     log["dry_run_after_param"] = run(["snakemake", "-n", "all"], root).stdout
     log["clean_after_param"] = dvc_is_clean(root)
@@ -119,7 +122,7 @@ def test_a_training_setting_reruns_training_evaluation_and_report_only(story):
     ran_jobs, jobs = story["train_param"]
     reads_train = {j for j in jobs if any(p == "train" or p.startswith("train.") for p in j.params)}
     expected = with_downstream(jobs, reads_train)
-    assert {j.benchmark for j in reads_train} <= ran_jobs <= {j.benchmark for j in expected}
+    assert reads_train and {j.benchmark for j in reads_train} <= ran_jobs <= {j.benchmark for j in expected}
     assert not any(j.session for j in expected)
     assert not any(o.startswith(("results/split/", "results/normalized/", "results/dataset/"))
                    for j in expected for o in j.outputs)
