@@ -42,7 +42,7 @@ def test_only_the_networks_depend_on_the_pretraining_windows_and_settings(record
     root, _ = recorded
     stages = yaml.safe_load((root / "dvc.yaml").read_text())["stages"]
     networks, others = stages["train"]["do"], stages["fit"]["do"]
-    params = {name: [p for entry in body["params"] for p in entry["config.yaml"]]
+    params = {name: [p for entry in body.get("params", []) for p in entry["config.yaml"]]
               for name, body in (("train", networks), ("fit", others))}
     assert "results/pretrain/windows.parquet" in networks["deps"]
     assert "train.max_epochs" in params["train"]  # RECORDED writes it
