@@ -73,7 +73,7 @@ split:
   method: bhattacharyya
   fractions: [0.7, 0.15, 0.15]
   block_s: 10
-  guard_s: 0
+  guard_s: 2
   seed: 0
 
 # Localisation models (docs/models.md lists every setting). Set `enabled: false` to skip one.
