@@ -202,14 +202,21 @@ def resegment(table):
     return table.assign(segment=np.cumsum(new.to_numpy()) - 1)
 
 
+def dealt(report):
+    """The shares the splits were dealt: the guard's rows were dealt to train."""
+    shares = report["achieved"]
+    return [shares["train"] + shares[GUARD], shares["val"], shares["test"]]
+
+
 def test_fractions_are_within_tolerance():
     table = walk_dataset(sessions=3, seconds=400)
     for fractions in ([0.7, 0.15, 0.15], [0.6, 0.2, 0.2], [0.5, 0.3, 0.2]):
         balanced = assign_splits(table, defaults(SplitSettings, method="bhattacharyya", fractions=fractions, block_s=20))
-        achieved = [balanced.report["achieved"][s] for s in SPLITS]
+        achieved = dealt(balanced.report)
+        assert balanced.report["rows"][GUARD] > 0  # the default guard is on
         assert np.all(np.abs(np.subtract(achieved, fractions)) <= 0.02), (fractions, achieved)
         sequential = assign_splits(table, defaults(SplitSettings, method="sequential", fractions=fractions))
-        achieved = [sequential.report["achieved"][s] for s in SPLITS]
+        achieved = dealt(sequential.report)
         # Sequential cuts between moments: off by less than one moment's rows (2 beacons).
         assert np.all(np.abs(np.subtract(achieved, fractions)) <= 2 / len(table)), (fractions, achieved)
 
