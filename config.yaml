@@ -65,14 +65,17 @@ window:
 interpolate:
   max_gap_s: 10
 
-# Contiguous 10-s blocks dealt so that the splits' label histograms match: a sequential cut of a few
+# Contiguous time blocks dealt so that the splits' label histograms match: a sequential cut of a few
 # sessions puts val and test in the last stretch of the walk, where train has hardly been
-# (split.json's train_coverage; docs/dataset.md). Training rows within guard_s of a val or test
-# row are the guard, which no model trains on (docs/measurements/models.md).
+# (split.json's train_coverage; docs/dataset.md). A block lasts the walked time over `blocks`, at
+# least block_s: 10 s on the default run, minutes at volume, where 10-s blocks cut the sequence
+# models' history (docs/measurements/models.md). Training rows within guard_s of a val or test
+# row are the guard, which no model trains on.
 split:
   method: bhattacharyya
   fractions: [0.7, 0.15, 0.15]
   block_s: 10
+  blocks: 40
   guard_s: 2
   seed: 0
 

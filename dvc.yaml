@@ -615,6 +615,7 @@ stages:
     params:
     - config.yaml:
       - split.block_s
+      - split.blocks
       - split.fractions
       - split.guard_s
       - split.method

@@ -227,6 +227,19 @@ def test_too_few_blocks_fail_with_the_setting_to_change():
         assign_splits(table, defaults(SplitSettings, method="bhattacharyya", block_s=50))
 
 
+def test_a_long_recording_gets_long_blocks_so_its_sequence_windows_keep_their_history():
+    short, long_ = walk_dataset(sessions=2, seconds=150), walk_dataset(sessions=3, seconds=1200)
+    settings = defaults(SplitSettings, method="bhattacharyya", block_s=10, blocks=40)
+    assert assign_splits(short, settings).report["block_length_s"] == 10  # 298 s / 40 is under block_s
+    result = assign_splits(long_, settings)
+    assert result.report["block_length_s"] == pytest.approx(3 * 1199 / 40, abs=0.01)
+    held = result.tables["test"].sort_values(["segment", "t"])
+    history = held.groupby(["segment"]).cumcount()  # rows before each one in its segment
+    assert (history >= 19).mean() > 0.6  # most test rows have a 20-s window's history
+    with_10_s = assign_splits(long_, replace(settings, blocks=10_000)).tables["test"].sort_values(["segment", "t"])
+    assert (with_10_s.groupby(["segment"]).cumcount() >= 19).mean() < 0.1
+
+
 def test_balanced_split_beats_the_sequential_one_on_a_drifting_walk():
     table = walk_dataset(sessions=2, seconds=600, drifting=True)
     sequential = assign_splits(table, defaults(SplitSettings, method="sequential", block_s=30)).report
@@ -298,7 +311,7 @@ def test_a_value_that_is_not_a_number_is_written_as_null(tmp_path):
 
 def test_val_and_test_data_leave_norm_json_unchanged(tmp_path):
     table = walk_dataset()
-    settings = SplitSettings(method="sequential", fractions=(0.7, 0.15, 0.15), block_s=30, guard_s=0, seed=0,
+    settings = SplitSettings(method="sequential", fractions=(0.7, 0.15, 0.15), block_s=30, blocks=40, guard_s=0, seed=0,
                              tolerance=0.02, bin_m=1.0)
 
     def norm_json(frame, name):

@@ -315,7 +315,8 @@ properties:
         maxItems: 3
         default: [0.7, 0.15, 0.15]
         description: "Fractions of rows for train, val and test; they must sum to 1"
-      block_s: {type: number, exclusiveMinimum: 0, default: 10, description: "Length of the contiguous time blocks the bhattacharyya method deals to the splits (30-s blocks are too few on a few minutes of walk to meet the fractions; 15- and 20-s ones leave less of val in train's cells)"}
+      block_s: {type: number, exclusiveMinimum: 0, default: 10, description: "Shortest length of the contiguous time blocks the bhattacharyya method deals to the splits (30-s blocks are too few on a few minutes of walk to meet the fractions; 15- and 20-s ones leave less of val in train's cells)"}
+      blocks: {type: integer, minimum: 3, default: 40, description: "How many blocks the bhattacharyya method cuts a long recording into: a block lasts the sessions' walked time over this, and at least block_s, so that on a long recording the sequence windows keep their history (no window crosses into a block of another split)"}
       guard_s: {type: number, minimum: 0, default: 2, description: "Training rows within this many seconds of a val or test row of their session become the guard: kept in the dataset (its own table), used by no model, so no model trains a second away from where it is scored (0: off). The guard comes out of train only; val and test keep their rows"}
       seed: {type: integer, minimum: 0, default: 0, description: "Seeds the bhattacharyya method's starting deals"}
       tolerance: {type: number, minimum: 0, maximum: 0.5, default: 0.02, description: "Largest allowed |achieved - requested| fraction per split for the bhattacharyya method"}

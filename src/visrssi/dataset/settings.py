@@ -131,6 +131,7 @@ class SplitSettings(StepSettings):
     method: str
     fractions: tuple[float, float, float]
     block_s: float
+    blocks: int
     guard_s: float
     seed: int
     tolerance: float

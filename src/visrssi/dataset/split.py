@@ -3,10 +3,12 @@
 All target beacons ride the same robot, so rows at the same moment always go to the same split.
 - `sequential`: the sessions in time order, cut into three contiguous time ranges whose row counts
   are closest to the fractions.
-- `bhattacharyya`: contiguous time blocks of `block_s` seconds are dealt to the splits so that the
-  splits' 2-D label histograms match: a seeded greedy deal close to the fractions, then a local
-  search (block moves and swaps) that maximises the mean pairwise Bhattacharyya coefficient while
-  keeping every fraction within `tolerance`.
+- `bhattacharyya`: contiguous time blocks are dealt to the splits so that the splits' 2-D label
+  histograms match: a seeded greedy deal close to the fractions, then a local search (block moves
+  and swaps) that maximises the mean pairwise Bhattacharyya coefficient while keeping every fraction
+  within `tolerance`. A block lasts the recording's time over `blocks`, and at least `block_s`: a
+  short walk needs short blocks to deal at all, while a long one keeps the history its sequence
+  windows need, since no window crosses a block of another split.
 With `guard_s` > 0, the training rows within `guard_s` of a val or test row of their session become
 the guard: a row a second from a held-out one stands at nearly the same spot, so training on it makes
 val and test read optimistic. The buffer comes out of train, as blocked cross-validation's does
@@ -57,6 +59,12 @@ def time_order(table: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     moments = np.stack([session_rank, t], axis=1)
     _, time_rank = np.unique(moments, axis=0, return_inverse=True)
     return session_rank, time_rank.ravel()
+
+
+def block_length_s(table: pd.DataFrame, settings: SplitSettings) -> float:
+    """The blocks' length: the sessions' walked time over `blocks`, at least `block_s`."""
+    spans = table.groupby("session")["t"].agg(lambda t: t.max() - t.min())
+    return max(float(settings.block_s), float(spans.sum()) / 1e9 / settings.blocks)
 
 
 def time_blocks(table: pd.DataFrame, session_rank: np.ndarray, block_s: float) -> np.ndarray:
@@ -202,7 +210,7 @@ class _BlockDeal:
         return out
 
 
-def balanced_assignment(hist: np.ndarray, settings: SplitSettings) -> np.ndarray:
+def balanced_assignment(hist: np.ndarray, settings: SplitSettings, block_s: float) -> np.ndarray:
     """Split per block maximising the label-histogram match within the fraction tolerance."""
     deal = _BlockDeal(hist, settings.fractions, settings.tolerance)
     rng = np.random.default_rng(settings.seed)
@@ -215,9 +223,9 @@ def balanced_assignment(hist: np.ndarray, settings: SplitSettings) -> np.ndarray
     if deal.violation(counts) > 0:
         achieved = ", ".join(f"{s} {c / deal.total:.3f}" for s, c in zip(SPLITS, counts))
         raise SplitError(
-            f"the {len(hist)} blocks of split.block_s={settings.block_s} s cannot meet "
-            f"split.fractions {list(settings.fractions)} within ±{settings.tolerance} "
-            f"(best: {achieved}); lower split.block_s or record more data")
+            f"the {len(hist)} blocks of {block_s:g} s (split.block_s {settings.block_s:g}, split.blocks "
+            f"{settings.blocks}) cannot meet split.fractions {list(settings.fractions)} within "
+            f"±{settings.tolerance} (best: {achieved}); lower split.block_s, raise split.blocks or record more data")
     return best_assign
 
 
@@ -226,13 +234,14 @@ def assign_splits(table: pd.DataFrame, settings: SplitSettings) -> SplitResult:
     if table.empty:
         raise SplitError("no complete windows in any session; see results/interpolate/*.json for why")
     session_rank, time_rank = time_order(table)
-    block = time_blocks(table, session_rank, settings.block_s)
+    block_s = block_length_s(table, settings)
+    block = time_blocks(table, session_rank, block_s)
     x, y = table["x"].to_numpy(), table["y"].to_numpy()
     if settings.method == "sequential":
         dealt = sequential_assignment(time_rank, settings.fractions)
     else:
         hist = label_histograms(x, y, block, int(block.max()) + 1, settings.bin_m)
-        dealt = balanced_assignment(hist, settings)[block]
+        dealt = balanced_assignment(hist, settings, block_s)[block]
     # Each row's part: its split's index in PARTS, or the guard's.
     part = np.where(guard_rows(session_rank, table["t"].to_numpy(np.int64), dealt, settings.guard_s),
                     PARTS.index(GUARD), dealt)
@@ -249,7 +258,7 @@ def assign_splits(table: pd.DataFrame, settings: SplitSettings) -> SplitResult:
     used = part < len(SPLITS)  # the histograms and the coverage are of the rows the models read
     hist = label_histograms(ordered["x"].to_numpy()[used], ordered["y"].to_numpy()[used], part[used],
                             len(SPLITS), settings.bin_m)
-    report = _report(ordered, part, dealt, block, hist, settings)
+    report = _report(ordered, part, dealt, block, hist, settings, block_s)
     tables = {name: ordered[part == k].reset_index(drop=True) for k, name in enumerate(PARTS)}
     return SplitResult(tables=tables, report=report)
 
@@ -263,7 +272,7 @@ def train_coverage(hist: np.ndarray) -> dict[str, float]:
 
 
 def _report(ordered: pd.DataFrame, part: np.ndarray, dealt: np.ndarray, block: np.ndarray, hist: np.ndarray,
-            settings: SplitSettings) -> dict:
+            settings: SplitSettings, block_s: float) -> dict:
     rows = np.bincount(part, minlength=len(PARTS))
     pairs = {}
     for i, j in PAIRS:
@@ -285,6 +294,8 @@ def _report(ordered: pd.DataFrame, part: np.ndarray, dealt: np.ndarray, block: n
         "method": settings.method,
         "seed": settings.seed,
         "block_s": settings.block_s,
+        "blocks_requested": settings.blocks,
+        "block_length_s": round(block_s, 3),
         "guard_s": settings.guard_s,
         "bin_m": settings.bin_m,
         "tolerance": settings.tolerance,
