@@ -1,7 +1,8 @@
 """Chunked mapping (each chunk mapped on its own, then merged) against the single-model path on
 the tiny twin's own database; a chunk whose end turned off, which the later chunks do not follow;
 keyframes that overlapping chunks put apart, registered afresh; and a stretch of keyframes that
-cannot register, named by its range."""
+cannot register, named by its range; and the stretch of a chunk that a reference far off its survey
+disputes, taken out."""
 
 import shutil
 from dataclasses import replace
@@ -14,7 +15,10 @@ import pytest
 
 from visrssi.core import config
 from visrssi.sfm import align, audit, chunk_mapping, chunks, mapping, merge, poses
+from visrssi.sfm.names import session_images
 from visrssi.sfm.settings import KeyframeSettings, MapSettings, PoseSettings
+from visrssi.testing.sfm_toy import (ALIGN_SETTINGS, FOUR, SURVEY, TRACK, session_image, write_keyframes,
+                                     write_model)
 
 # Small chunks, so that the tiny session's 60 keyframes are mapped in 4 overlapping chunks.
 CHUNKS = {"mapper": "chunks", "chunk_images": 25, "chunk_overlap": 10}
@@ -97,7 +101,9 @@ def test_chunked_labels_meet_the_label_targets_and_are_no_worse_than_the_single_
     # The keyframes the first chunk turned off are registered afresh and labelled, not flagged.
     turned = [name.removeprefix("sessions/s01/") for name in (tmp_path / "chunks" / "turned.txt").read_text().split()]
     assert turned and chunked.set_index("image").loc[turned, "source"].eq("sfm").all()
-    assert report["merge"]["keyframes_apart"] >= len(turned) // 2
+    # Found either where the chunks put them apart, or by a reference seen from there, which lies off.
+    disputed = sum(stretch["images"] for stretch in report["merge"]["disputed"])
+    assert report["merge"]["keyframes_apart"] + disputed >= len(turned) // 2
     single = pd.read_parquet(tiny_run.path("results/poses/s01.parquet"))
     both = chunked.merge(single, on="image", suffixes=("_chunked", "_single"))
     both = both.loc[both["registered_chunked"] & both["registered_single"]]
@@ -159,3 +165,67 @@ def test_a_keyframe_that_overlapping_chunks_put_apart_keeps_neither_pose():
     agreement = {row["name"]: row for row in merge.agreement(merged, centres)}
     assert agreement["k5"]["apart"] == pytest.approx(2) and agreement["k5"]["spread"] == pytest.approx(0)
     assert agreement["k4"]["apart"] == pytest.approx(0)
+
+
+# The toy chunk in world metres: the 12-image track, and references seen from images 0-1, 5-6 and 10-11.
+TOY_REFERENCES = {"r1.jpg": [0, 1], "r2.jpg": [5, 6], "r4.jpg": [10, 11]}
+
+
+def toy_chunk(tmp_path) -> pycolmap.Reconstruction:
+    in_world = dict.fromkeys([*range(len(TRACK)), *TOY_REFERENCES], pycolmap.Sim3d())
+    return pycolmap.Reconstruction(write_model(tmp_path / "chunk", list(TOY_REFERENCES), world_from_model=in_world,
+                                               shared=TOY_REFERENCES))
+
+
+def toy_survey(r2_off_m: float) -> dict[str, np.ndarray]:
+    return {f"reference/images/{r}": np.asarray(SURVEY[r]) + [0.0, r2_off_m if r == "r2.jpg" else 0.0, 0.0]
+            for r in TOY_REFERENCES}
+
+
+def test_the_stretch_a_reference_far_off_its_survey_disputes_is_taken_out_of_its_chunk(tmp_path):
+    # r2, seen from image 5, lies 2 m off: the images nearer in time to it than to r1 (0) or r4 (10) go.
+    rec = toy_chunk(tmp_path)
+    keyframes = pd.read_parquet(write_keyframes(tmp_path / "keyframes.parquet"))
+    taken = merge.without_disputed_stretches(rec, keyframes, toy_survey(2.0), "s01", ALIGN_SETTINGS)
+    assert taken == [{"reference": "reference/images/r2.jpg", "images": 5, "first_image": session_image(3),
+                      "last_image": session_image(7)}]
+    assert {name for _, name, _ in session_images(rec, "s01")} == {session_image(i) for i in (0, 1, 2, 8, 9, 10, 11)}
+    assert not rec.find_image_with_name("reference/images/r2.jpg").has_pose
+    assert rec.find_image_with_name("reference/images/r1.jpg").has_pose
+
+
+def test_a_disputed_stretch_keeps_the_images_another_chunk_holds_too(tmp_path):
+    # Images 3-4 lie in the overlap with a neighbour: there the two chunks' agreement decides.
+    rec = toy_chunk(tmp_path)
+    keyframes = pd.read_parquet(write_keyframes(tmp_path / "keyframes.parquet"))
+    taken = merge.without_disputed_stretches(rec, keyframes, toy_survey(2.0), "s01", ALIGN_SETTINGS,
+                                             {session_image(3), session_image(4)})
+    assert [(t["images"], t["first_image"], t["last_image"]) for t in taken] == [(3, session_image(5), session_image(7))]
+    assert rec.find_image_with_name(f"sessions/s01/{session_image(3)}").has_pose
+
+
+def test_a_chunk_its_references_all_confirm_keeps_every_image(tmp_path):
+    rec = toy_chunk(tmp_path)
+    keyframes = pd.read_parquet(write_keyframes(tmp_path / "keyframes.parquet"))
+    assert merge.without_disputed_stretches(rec, keyframes, toy_survey(0.1), "s01", ALIGN_SETTINGS) == []
+    assert rec.num_reg_images() == len(TRACK) + len(TOY_REFERENCES)
+
+
+def test_a_reference_far_off_its_survey_is_unregistered_and_named(tmp_path):
+    rec = toy_chunk(tmp_path)
+    off = merge.without_references_off_survey(rec, toy_survey(2.0), ALIGN_SETTINGS.max_error_m)
+    assert off == {"reference/images/r2.jpg": pytest.approx(2.0)}
+    assert not rec.find_image_with_name("reference/images/r2.jpg").has_pose
+    assert rec.num_reg_images() == len(TRACK) + len(TOY_REFERENCES) - 1
+
+
+def test_a_chunk_that_one_of_four_references_disputes_is_placed_by_the_other_three(tmp_path):
+    # With 4 references the align step may leave none out: r2 1.6 m off fails it (RMSE 0.8 m).
+    rec = pycolmap.Reconstruction(write_model(tmp_path / "chunk", FOUR))
+    keyframes = pd.read_parquet(write_keyframes(tmp_path / "keyframes.parquet"))
+    survey = {f"reference/images/{r}": np.asarray(SURVEY[r]) + [0.0, 1.6 if r == "r2.jpg" else 0.0, 0.0] for r in FOUR}
+    with pytest.raises(align.AlignmentError, match="RMSE"):
+        align.align_model(rec, survey, keyframes, "s01", ALIGN_SETTINGS)
+    parts, _, report = merge.align_chunk(rec, survey, keyframes, "s01", ALIGN_SETTINGS)
+    assert report["left_out_references"] == ["reference/images/r2.jpg"] and report["rmse_m"] < 1e-6
+    assert report["kept_keyframes"] == len(TRACK)

@@ -7,7 +7,8 @@ from visrssi.testing.sfm_toy import (ALIGN_SETTINGS, FOUR, SURVEY, TRACK, TWO_PA
                                      write_locations, write_model)
 
 from visrssi.sfm.align import read_locations
-from visrssi.sfm.mapping import better_aligned, judge, longest_gap_s, with_global_fallback
+from visrssi.sfm.mapping import (better_aligned, judge, longest_gap_s, second_mapper_reason, unplaced_reason,
+                                 with_global_fallback)
 
 MAX_GAP_S = 5
 
@@ -50,8 +51,8 @@ def toy_models(folder, references, **model):
 def fallback(tmp_path, incremental, map_globally):
     locations = read_locations(write_locations(tmp_path / "locations.txt", SURVEY))
     keyframes = pd.read_parquet(write_keyframes(tmp_path / "k.parquet"))
-    return with_global_fallback(incremental, map_globally, locations, keyframes, 12, "s01", ALIGN_SETTINGS,
-                                MAX_GAP_S)
+    return with_global_fallback(incremental, map_globally, locations, keyframes, "s01", ALIGN_SETTINGS,
+                                lambda verdict: second_mapper_reason(verdict, 12, MAX_GAP_S))
 
 
 def test_an_incremental_model_that_aligns_whole_is_kept_without_mapping_globally(tmp_path):
@@ -98,3 +99,24 @@ def test_a_global_model_in_one_piece_replaces_an_incremental_one_in_two_parts(tm
     assert mapper == "global" and models is whole
     # As many references agree with either; the one rigid model wins over the one with a joint.
     assert [(v["mapper"], v["parts"], v["inliers"]) for v in verdicts] == [("incremental", 2, 6), ("global", 1, 6)]
+
+
+def test_a_chunk_is_mapped_globally_only_where_its_references_cannot_place_it(tmp_path):
+    # A chunk missing a stretch longer than the poses step bridges stays incremental (the merge
+    # registers the stretch afresh); one that holds too few references to align maps globally too.
+    locations = read_locations(write_locations(tmp_path / "locations.txt", SURVEY))
+    keyframes = pd.read_parquet(write_keyframes(tmp_path / "k.parquet"))
+    ran = []
+
+    def map_globally():
+        ran.append(True)
+        return toy_models(tmp_path / f"global{len(ran)}", sorted(SURVEY))
+
+    short = toy_models(tmp_path / "short", sorted(SURVEY), track_world=TRACK[:6])
+    mapper, models, verdicts = with_global_fallback(short, map_globally, locations, keyframes, "s01", ALIGN_SETTINGS,
+                                                    unplaced_reason)
+    assert (mapper, models, ran, verdicts[0]["second_mapper"]) == ("incremental", short, [], None)
+    unplaced = toy_models(tmp_path / "unplaced", FOUR[:2])
+    mapper, _, verdicts = with_global_fallback(unplaced, map_globally, locations, keyframes, "s01", ALIGN_SETTINGS,
+                                               unplaced_reason)
+    assert mapper == "global" and ran == [True] and "only 2 reference images" in verdicts[0]["second_mapper"]

@@ -1,7 +1,9 @@
 """Map one chunk of a long session (chunks.py plans them): the keyframes in its time span with
-every reference image, as the map step maps a short session whole (incremental, the leftover
-keyframes registered, the global fallback judged by the references). The map step then merges
-the chunks (merge.py)."""
+every reference image, incrementally, once, the leftover keyframes registered. The map step's merge
+(merge.py) keeps of each chunk only what its references and its neighbours confirm and registers
+the rest afresh, which costs less than mapping a chunk twice (docs/measurements/sfm.md). So with
+`sfm.fallback` a chunk is mapped globally too only as a last resort: where its references cannot
+place the incremental model at all (a chunk whose few references disagree)."""
 
 from __future__ import annotations
 
@@ -27,10 +29,9 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
          session: str, chunk: Chunk, sparse_dir: Path | str, report_path: Path | str, settings: MapSettings,
          num_threads: int) -> dict:
     """Map one chunk: the keyframes in its time span with every reference image, incrementally,
-    and with `sfm.fallback` globally too where the incremental model, aligned by the references it
-    holds, misses a real part of the chunk or holds a joint (as the map step judges a session);
-    write its largest model (an empty one where none forms; the merge then registers its
-    keyframes) and a report."""
+    and with `sfm.fallback` globally too where the references it holds cannot place the
+    incremental model (`mapping.unplaced_reason`); write its largest model (an empty one where none
+    forms; the merge then registers its keyframes) and a report."""
     started = time.perf_counter()
     keyframes = pd.read_parquet(keyframes_path)
     in_span = chunk.keyframes_in(keyframes)
@@ -51,11 +52,10 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
                                                    settings, num_threads, names, keyframe_names)
         # Judging needs the references to align by: a chunk that holds too few of them stays as mapped.
         held = mapping.counts(mapping.largest(models)[1], set())["references"] if models else 0
-        judged = held >= settings.align.min_common_images
-        if settings.fallback and judged:
+        if settings.fallback and held >= settings.align.min_common_images:
             mapper, models, candidates = mapping.with_global_fallback(
-                models, lambda: map_with("global"), read_locations(locations_path), in_span, len(keyframe_names),
-                session, settings.align, settings.max_gap_s)
+                models, lambda: map_with("global"), read_locations(locations_path), in_span, session, settings.align,
+                mapping.unplaced_reason)
         rec = mapping.largest(models)[1] or pycolmap.Reconstruction()
         mapping.write_model(rec, sparse_dir)
     report = {"session": session, "chunk": chunk.name, "start_s": chunk.start_s, "end_s": chunk.end_s,

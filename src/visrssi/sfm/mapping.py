@@ -204,12 +204,18 @@ def longest_gap_s(t_s: np.ndarray, aligned: np.ndarray) -> float:
     return float(max([*interior, *ends]))
 
 
+def unplaced_reason(verdict: dict) -> str | None:
+    """Why a model needs a second mapper where only its placement by the references counts (a
+    chunk: the merge takes out what they dispute and registers what it misses), or None."""
+    return None if verdict["aligned_keyframes"] else f"it does not align: {verdict.get('error', '')}"
+
+
 def second_mapper_reason(verdict: dict, num_keyframes: int, max_gap_s: float) -> str | None:
     """Why a model needs a second mapper, or None when it labels the whole session: it does not
     align, holds a joint between parts, or misses a stretch longer than the poses step bridges
     (`max_gap_s`, poses.max_gap_s)."""
-    if verdict["aligned_keyframes"] == 0:
-        return f"it does not align: {verdict.get('error', '')}"
+    if unplaced := unplaced_reason(verdict):
+        return unplaced
     if verdict["parts"] > 1:
         return f"it aligns in {verdict['parts']} parts (a joint between them)"
     if verdict["longest_gap_s"] > max_gap_s:
@@ -229,12 +235,14 @@ def better_aligned(candidate: dict, kept: dict) -> bool:
 
 def with_global_fallback(models: dict[int, pycolmap.Reconstruction],
                          map_globally: Callable[[], dict[int, pycolmap.Reconstruction]], locations: dict,
-                         keyframes: pd.DataFrame, num_keyframes: int, session: str, align: AlignSettings,
-                         max_gap_s: float) -> tuple[str, dict[int, pycolmap.Reconstruction], list[dict]]:
-    """The mapper and models to keep, and the verdicts: the incremental models unless they miss a
-    real part of the session (`second_mapper_reason`) and the global ones align better."""
+                         keyframes: pd.DataFrame, session: str, align: AlignSettings,
+                         second_mapper: Callable[[dict], str | None]) -> tuple[str, dict[int, pycolmap.Reconstruction],
+                                                                              list[dict]]:
+    """The mapper and models to keep, and the verdicts: the incremental models unless
+    `second_mapper` gives a reason against their verdict (`second_mapper_reason` for a session,
+    `unplaced_reason` for a chunk) and the global ones align better."""
     verdicts = [judge("incremental", largest(models)[1], locations, keyframes, session, align)]
-    reason = second_mapper_reason(verdicts[0], num_keyframes, max_gap_s)
+    reason = second_mapper(verdicts[0])
     verdicts[0]["second_mapper"] = reason
     if reason is None:
         return "incremental", models, verdicts
@@ -296,22 +304,29 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
 
         merge_report, chunk_centres = None, {}
         if chunks:
+            locations = read_locations(locations_path)
             merged, merge_report, chunk_centres = merge.merge(
                 [Path(folder) for _, folder in chunks], [chunk for chunk, _ in chunks], database, image_root,
-                work / "merge", keyframes, keyframe_times_s(keyframes, session), read_locations(locations_path),
-                session, settings.align, incremental_options(settings, num_threads, fixed_camera, names),
-                fixed_camera, num_threads)
+                work / "merge", keyframes, keyframe_times_s(keyframes, session), locations, session,
+                settings.align, incremental_options(settings, num_threads, fixed_camera, names), fixed_camera,
+                num_threads)
             models = {0: merged}
         else:
             models = map_with(mapper)
         # A merged model holds no reference image yet (merge.py): they are registered with the leftovers.
         models, leftovers = with_leftovers(models, database, image_root, work / "leftovers", settings, num_threads,
                                            names, names if chunks else keyframe_names)
+        if chunks and merge_report["in_world"] and models:
+            # A reference registered from keyframes registered afresh beside it may lie where they
+            # went wrong, metres off: one such pose would fail the align step, which with few
+            # references may leave none out (docs/sfm.md, "Long sessions").
+            merge_report["references_off_survey"] = merge.without_references_off_survey(
+                largest(models)[1], locations, settings.align.max_error_m)
         candidates = []
         if settings.fallback and mapper == "incremental":
             mapper, models, candidates = with_global_fallback(
-                models, lambda: map_with("global"), read_locations(locations_path), keyframes,
-                len(keyframe_names), session, settings.align, settings.max_gap_s)
+                models, lambda: map_with("global"), read_locations(locations_path), keyframes, session,
+                settings.align, lambda verdict: second_mapper_reason(verdict, len(keyframe_names), settings.max_gap_s))
         report = {"session": session, "mapper": mapper, "keyframes": len(keyframe_names),
                   "references": len(references),
                   "models": [counts(rec, set(keyframe_names)) for rec in models.values()],

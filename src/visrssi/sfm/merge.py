@@ -12,6 +12,14 @@ the two chunks disagree about the shared keyframes, and a keyframe that overlapp
 apart keeps neither pose: the map step registers it into the merged model against all of the
 session's points.
 
+A chunk can also bend away in its middle, far from any overlap, smoothly enough that its track does
+not split (at 900 s, an incremental c00 put keyframes 82-144 up to 8 m off). Its own references
+show it: the ones seen there lie metres from their survey while the others align the chunk. So
+each reference that lies more than `align.max_error_m` off takes out the stretch of the chunk
+nearer in time to it than to any other reference, and the map step registers those keyframes
+afresh. This is what lets a chunk be mapped once, incrementally, without the global fallback that
+cost as much again (docs/measurements/sfm.md).
+
 The reference images are left out of the merged poses: a chunk that saw a reference only weakly
 may hold it in the wrong place, and one such pose would bend the merge. The map step registers
 them into the merged model afterwards. `agreement` gives, per keyframe held by several chunks,
@@ -23,16 +31,18 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pycolmap
 
-from visrssi.sfm.align import AlignmentError, align_model, to_world
+from visrssi.sfm.align import AlignmentError, align_model, session_track, shared_points, to_world
 from visrssi.sfm.chunks import Chunk
-from visrssi.sfm.names import SfmError, is_reference
+from visrssi.sfm.names import SfmError, is_reference, session_images
 from visrssi.sfm.settings import AlignSettings
+from visrssi.sfm.track import drivable_pieces
 
 log = logging.getLogger(__name__)
 
@@ -46,6 +56,11 @@ MAX_REPROJECTION_PX = 8.0
 # further apart than this leave it to be registered afresh.
 MAX_JOIN_STEPS = 0.5
 MIN_SHARED_KEYFRAMES = 3
+# A chunk holds few references (3-8), and one seen from a stretch that bent away lies metres off:
+# with the align step's outlier share (align.max_outlier_fraction, 0.2) none of 4 may be left out,
+# and the chunk would not be placed at all. Such a chunk is placed by the majority of its
+# references instead; without_disputed_stretches then takes out what the others dispute.
+MAJORITY_OUTLIER_FRACTION = 0.5
 # The merged model's one bundle adjustment: its poses start from the chunks' own adjustments, so
 # a bounded number of Ceres iterations (its default: 100) bounds its cost (docs/sfm.md).
 MERGE_BA_ITERATIONS = 20
@@ -73,22 +88,112 @@ def join_error_steps(chunk: pycolmap.Reconstruction, target: pycolmap.Reconstruc
 
 
 def place_in_world(chunks: list[pycolmap.Reconstruction], spans: list[Chunk], keyframes: pd.DataFrame,
-                   locations: dict, session: str, settings: AlignSettings) -> list[int]:
+                   locations: dict, session: str, settings: AlignSettings) -> tuple[list[int], list[dict]]:
     """The indices of the chunks that their own reference images align (align.py), each moved into
-    world metres in place, part by part (images on no part left out)."""
-    placed = []
+    world metres in place, part by part (images on no part left out) and without the stretches a
+    reference disputes (`without_disputed_stretches`), and those stretches."""
+    placed, disputed = [], []
+    held = [{name for _, name, _ in session_images(rec, session)} for rec in chunks]
     for index, (rec, span) in enumerate(zip(chunks, spans)):
         if not rec.num_reg_images():
             continue
         try:
-            parts, track, _ = align_model(rec, locations, span.keyframes_in(keyframes), session, settings)
+            parts, track, _ = align_chunk(rec, locations, span.keyframes_in(keyframes), session, settings)
         except AlignmentError as error:
             log.warning("chunk %s does not align by its references (%s); it is joined through its keyframes",
                         span.name, error)
             continue
         to_world(rec, parts, track)
+        elsewhere = set().union(*(names for k, names in enumerate(held) if k != index))
+        disputed += [{"chunk": index, **stretch} for stretch in
+                     without_disputed_stretches(rec, span.keyframes_in(keyframes), locations, session, settings,
+                                                elsewhere)]
         placed.append(index)
-    return placed
+    return placed, disputed
+
+
+def align_chunk(rec: pycolmap.Reconstruction, locations: dict, keyframes: pd.DataFrame, session: str,
+                settings: AlignSettings) -> tuple[list, pd.DataFrame, dict]:
+    """`align.align_model` of a chunk, or where that fails, the same by the majority of its
+    references (`MAJORITY_OUTLIER_FRACTION`)."""
+    try:
+        return align_model(rec, locations, keyframes, session, settings)
+    except AlignmentError as error:
+        log.info("aligning the chunk again by the majority of its references: %s", error)
+        return align_model(rec, locations, keyframes, session,
+                           replace(settings, max_outlier_fraction=MAJORITY_OUTLIER_FRACTION))
+
+
+def distances_from_survey(rec: pycolmap.Reconstruction, locations: dict) -> dict[str, float]:
+    """Per surveyed reference image with a pose in `rec` (world metres), how far (m) it lies from
+    its survey."""
+    distances = {}
+    for name, survey in sorted(locations.items()):
+        image = rec.find_image_with_name(name)
+        if image is not None and image.has_pose:
+            distances[name] = float(np.linalg.norm(image.projection_center() - survey))
+    return distances
+
+
+def without_references_off_survey(rec: pycolmap.Reconstruction, locations: dict,
+                                  max_error_m: float) -> dict[str, float]:
+    """Unregister from `rec` (world metres) each reference image more than `max_error_m` from its
+    survey; return those and their distances (m)."""
+    off = {name: distance for name, distance in distances_from_survey(rec, locations).items() if distance > max_error_m}
+    for name in off:
+        rec.deregister_frame(rec.find_image_with_name(name).frame_id)
+    return off
+
+
+def reference_sightings(rec: pycolmap.Reconstruction, track: pd.DataFrame, pieces: np.ndarray, locations: dict,
+                        max_error_m: float) -> list[tuple[str, int, float, bool]]:
+    """Per reference image in `rec` (world metres) that shares points with the `track`: its name,
+    the piece and time (s) of the track image it shares the most points with, and whether it lies
+    more than `max_error_m` from its survey."""
+    row_of_image = {image_id: row for row, image_id in enumerate(track["image_id"])}
+    sightings = []
+    for name, distance in distances_from_survey(rec, locations).items():
+        seen = shared_points(rec, rec.find_image_with_name(name).image_id)
+        shared = {image_id: count for image_id, count in seen.items() if image_id in row_of_image}
+        if shared:
+            row = row_of_image[min(shared, key=lambda image_id: (-shared[image_id], image_id))]
+            sightings.append((name, int(pieces[row]), float(track.at[row, "t_s"]), distance > max_error_m))
+    return sightings
+
+
+def without_disputed_stretches(rec: pycolmap.Reconstruction, keyframes: pd.DataFrame, locations: dict, session: str,
+                               settings: AlignSettings, held_elsewhere: set[str] = frozenset()) -> list[dict]:
+    """Take out of a chunk in world metres each reference image that lies more than
+    `align.max_error_m` from its survey, with the stretch of the track it disputes: the images of
+    its drivable piece (track.py) nearer in time to it than to any other reference of that piece,
+    but none that another chunk holds too (`held_elsewhere`, session-relative names).
+    Return the stretches taken out. Such a stretch bent away inside the chunk smoothly enough that
+    the track does not split there, and away from the overlaps where a neighbour would dispute it
+    (docs/sfm.md, "Long sessions"); the map step registers its keyframes afresh into the merged
+    model, against the points of the chunks around it. In an overlap the two chunks' agreement
+    decides instead (`chosen_poses`): a reference can lie off by itself, seen weakly, while its
+    stretch is right, and taking that out would leave the other chunk's pose there unchecked (the
+    tiny twin's c01 in tests/test_sfm_chunks.py, beside the turned end of c00)."""
+    track = session_track(rec, keyframes, session)
+    pieces = drivable_pieces(track["t_s"].to_numpy(), track[["cx", "cy", "cz"]].to_numpy(),
+                             settings.max_speed_m_s, settings.max_error_m)
+    sightings = reference_sightings(rec, track, pieces, locations, settings.max_error_m)
+    t_s, taken_out, report = track["t_s"].to_numpy(), np.zeros(len(track), dtype=bool), []
+    for name, piece, seen_s, off in sightings:
+        if not off:
+            continue
+        others = [other_s for other, other_piece, other_s, _ in sightings if other_piece == piece and other != name]
+        nearest = np.all([np.abs(t_s - seen_s) < np.abs(t_s - other_s) for other_s in others], axis=0)
+        rows = (pieces == piece) & nearest & ~track["name"].isin(held_elsewhere).to_numpy()
+        taken_out |= rows
+        if rows.any():
+            names = track.loc[rows, "name"]
+            report.append({"reference": name, "images": int(rows.sum()), "first_image": names.iloc[0],
+                           "last_image": names.iloc[-1]})
+    without_references_off_survey(rec, locations, settings.max_error_m)
+    for image_id in track.loc[taken_out, "image_id"]:
+        rec.deregister_frame(rec.image(image_id).frame_id)
+    return report
 
 
 def centres_by_name(rec: pycolmap.Reconstruction) -> dict[str, np.ndarray]:
@@ -219,7 +324,7 @@ def merge(chunk_dirs: list[Path], spans: list[Chunk], database: Path, image_root
     chunks = [pycolmap.Reconstruction(str(path)) for path in chunk_dirs]
     if not any(rec.num_reg_images() for rec in chunks):
         raise SfmError(f"no chunk of {chunk_dirs[0].parent} holds a model to merge")
-    placed = place_in_world(chunks, spans, keyframes, locations, session, align_settings)
+    placed, disputed = place_in_world(chunks, spans, keyframes, locations, session, align_settings)
     chunks = [without_references(rec) for rec in chunks]
     joined, joins = join(chunks, placed, align_settings.max_error_m)
     chosen, centres = chosen_poses(chunks, joined, times, [(span.start_s + span.end_s) / 2 for span in spans])
@@ -231,7 +336,8 @@ def merge(chunk_dirs: list[Path], spans: list[Chunk], database: Path, image_root
     log.info("bundle adjustment of the merged model (%d images, %d points)", merged.num_reg_images(),
              merged.num_points3D())
     refine(merged, fixed_camera, num_threads)
-    report = {"chunks": len(chunks), "joined": len(joined), "joins": joins,
+    report = {"chunks": len(chunks), "joined": len(joined), "in_world": bool(placed), "joins": joins,
+              "disputed": disputed,
               "images": merged.num_reg_images(), "keyframes_apart": len(centres) - sum(n in chosen for n in centres),
               "points3D": merged.num_points3D(), "bundle_adjustment_s": round(time.perf_counter() - ba_started, 2),
               "seconds": round(time.perf_counter() - started, 2)}
