@@ -200,7 +200,8 @@ def test_a_disputed_stretch_keeps_the_images_another_chunk_holds_too(tmp_path):
     keyframes = pd.read_parquet(write_keyframes(tmp_path / "keyframes.parquet"))
     taken = merge.without_disputed_stretches(rec, keyframes, toy_survey(2.0), "s01", ALIGN_SETTINGS,
                                              {session_image(3), session_image(4)})
-    assert [(t["images"], t["first_image"], t["last_image"]) for t in taken] == [(3, session_image(5), session_image(7))]
+    assert [(stretch["images"], stretch["first_image"], stretch["last_image"]) for stretch in taken] == [
+        (3, session_image(5), session_image(7))]
     assert rec.find_image_with_name(f"sessions/s01/{session_image(3)}").has_pose
 
 
