@@ -65,9 +65,10 @@ def test_waypoints_rank_unvisited_then_thin_then_high_error_cells():
     assert len(waypoints.rank_waypoints(table, errors, defaults(waypoints.SurveySettings, waypoints=3))) == 3
 
 
-def test_the_best_model_has_the_lowest_mean_error():
-    models = pd.DataFrame({"key": ["knn", "lstm", "mlp"], "mean_m": [2.0, 1.2, 1.8]})
-    assert coverage.best_model(models) == "lstm"
+def test_the_best_model_has_the_lowest_mean_error_over_its_seeds():
+    # the table leads with the mean over seeds; the first seed alone would pick the LSTM
+    models = pd.DataFrame({"key": ["knn", "lstm", "mlp"], "mean_m": [2.0, 1.2, 1.8], "seed_mean_m": [2.0, 1.9, 1.7]})
+    assert coverage.best_model(models) == "mlp"
 
 
 def test_waypoints_stand_clear_of_every_obstacle_and_wall():

@@ -41,8 +41,9 @@ def cell_errors(grid: Grid, predictions: pd.DataFrame) -> pd.DataFrame:
 
 
 def best_model(models_table: pd.DataFrame) -> str:
-    """The model with the lowest mean test error (the models table's `key`)."""
-    return str(models_table.sort_values(["mean_m", "key"]).iloc[0]["key"])
+    """The model with the lowest test error over its seeds, the figure the model table leads with
+    (the models table's `key`)."""
+    return str(models_table.sort_values(["seed_mean_m", "key"]).iloc[0]["key"])
 
 
 def grid_for(site: Site, splits: Mapping[str, pd.DataFrame], cell_m: float) -> Grid:
