@@ -4,7 +4,7 @@
 # seeds, so a network-only setting reruns no KNN, no Gaussian process and no forest.
 
 from visrssi.models.catalogue import MODEL_FILES, MODELS
-from visrssi.models.families import NEURAL, family
+from visrssi.models.families import NEURAL
 from visrssi.models.job import ModelJob
 
 ABLATION_MODEL = config["evaluate"]["ablation_model"]
@@ -59,7 +59,7 @@ use rule train as fit with:
 
 rule ablation:
     input:
-        **train_inputs(network=family(ABLATION_MODEL).kind == "neural"),
+        **train_inputs(network=ABLATION_MODEL in NEURAL),
     output:
         **{key: f"results/ablation/train_{{percent}}/{name}" for key, name in MODEL_FILES.items()},
     params:
