@@ -144,3 +144,16 @@ def test_two_sessions_are_each_others_mirror():
         assert one["mean_shift_db"] == pytest.approx(-two["mean_shift_db"], abs=1e-5)
         assert one["chi2"] == pytest.approx(two["chi2"], rel=1e-5) and one["dof"] == two["dof"]
     assert {(g, f) for s, g, f in raised if s == "s01"} == {(g, f) for s, g, f in raised if s == "s02"}
+
+
+def test_a_gain_a_few_spreads_out_among_few_sessions_is_no_offset():
+    """Four sessions whose gains scatter by 0.5 dB, and one (s01, gw2) 6 dB out: a spread estimated
+    from 15 contrasts is too uncertain to call that a change (a normal tail would)."""
+    rng = np.random.default_rng(9)
+    gains = {f"s0{k}": {g: float(v) for g, v in zip(GATEWAYS, np.clip(rng.normal(0, 0.5, 5), -0.75, 0.75))}
+             for k in range(1, 5)}
+    gains["s01"]["gw2"] = 6.0
+    table, raised = flags({s: session(s, rng, offsets=o) for s, o in gains.items()})
+    assert raised == set()
+    shifts = table.set_index(["session", "gateway"])
+    assert shifts.loc[("s01", "gw2"), "offset_p"] < 0.05  # seen, but not beyond the family-wise level

@@ -21,13 +21,16 @@ more than their within-cell variance (slow gain drift, people), so chi2 / dof is
 dispersion phi, estimated as the median of chi2 / dof over every (session, gateway) and at least 1,
 as in quasi-likelihood; the mean shifts between two sessions spread with the gateways' slow drift,
 by a standard deviation estimated from every pair's shift (1.4826 x their median absolute value).
-Both medians hold while fewer than half of the (session, gateway) changed.
+Both medians hold while fewer than half of the (session, gateway) changed. A spread estimated from
+a few sessions is itself uncertain, so a shift is read against Student's t rather than the normal,
+on the degrees of freedom of that estimate (`offset_dof`): with four sessions and five gateways, a
+normal tail flags one session's gain lying 4 spreads out, which a 2-dB drift gives by chance.
 
 **The flags** are tests at a family-wise `drift.significance` over the m (session, gateway) tested
 (Bonferroni: each at significance / m). `shape`: chi2 / phi beyond the chi-square quantile; per
 gateway the most changed session is then set aside and the others tested again without it, so a
 changed session does not leak into their reference. `offset`: the mean shift against every other
-session beyond the normal quantile (an intersection-union test, Berger 1982: an offset only if it
+session beyond the t quantile (an intersection-union test, Berger 1982: an offset only if it
 differs from all of them). `silent`: heard in other sessions but in no window of this one, counted
 in the windows before interpolation (a gateway off for a whole session leaves that session no
 complete window to test, yet only that gateway is silent). With
@@ -51,6 +54,7 @@ from visrssi.dataset.split import bhattacharyya
 from visrssi.dataset.settings import DriftSettings
 
 MAD_TO_SD = 1.4826  # MAD of a normal sample times this estimates its standard deviation
+MAD_EFFICIENCY = 0.37  # Gaussian efficiency of the MAD (Rousseeuw and Croux, JASA 88(424), 1993)
 RSSI_BIN_DB = 1.0  # the gateways report whole dB
 
 
@@ -254,6 +258,13 @@ def windows_heard(windows: dict[str, pd.DataFrame]) -> pd.DataFrame:
                          for s, t in windows.items() for g in gateway_names(t)])
 
 
+def offset_dof(sessions: int, gateways: int) -> float:
+    """Degrees of freedom of the offset spread: per gateway, `sessions` - 1 independent level
+    contrasts, times the MAD's Gaussian efficiency (a MAD of n values estimates a spread about as
+    well as a standard deviation of 0.37 n)."""
+    return MAD_EFFICIENCY * gateways * max(sessions - 1, 1)
+
+
 def session_table(tables: dict[str, pd.DataFrame], settings: DriftSettings,
                   windows: dict[str, pd.DataFrame] | None = None) -> tuple[pd.DataFrame, dict]:
     """One row per session and gateway: its comparison with the other sessions, both tests and the
@@ -265,8 +276,9 @@ def session_table(tables: dict[str, pd.DataFrame], settings: DriftSettings,
     pairs = pair_shifts(tables, settings).dropna(subset=["mean_shift_db"])
     # a pair's shift is a difference of two sessions' offsets: centred on 0, spread by its MAD about 0
     shift_sd = MAD_TO_SD * float(pairs["mean_shift_db"].abs().median()) if len(pairs) else float("nan")
-    pairs["offset_p"] = 2 * stats.norm.sf(
-        pairs["mean_shift_db"].abs() / np.hypot(shift_sd, pairs["mean_shift_se_db"] * np.sqrt(dispersion)))
+    pairs["offset_p"] = 2 * stats.t.sf(
+        pairs["mean_shift_db"].abs() / np.hypot(shift_sd, pairs["mean_shift_se_db"] * np.sqrt(dispersion)),
+        offset_dof(len(tables), pairs["gateway"].nunique()))
     # Intersection-union test (Berger 1982): an offset only if it differs from every other session.
     table = table.merge(pairs.groupby(["session", "gateway"])["offset_p"].max().reset_index(),
                         on=["session", "gateway"], how="left")
