@@ -2,8 +2,9 @@
 
 On a copy of the radio-only build (made by `snakemake`), DVC reruns a few stages by force: a model
 trained with one thread (its bytes depend on the BLAS and OpenMP thread variables Snakemake sets)
-and a per-session job. Each must run that job and no other, write the same bytes as Snakemake did,
-and leave both tools clean; a changed input or setting is then caught by both.
+and a per-session job. Each must run that job and no other, from the plan that `snakemake` left
+(without planning the workflow again), write the same bytes as Snakemake did, and leave both tools
+clean; a changed input or setting is then caught by both, and makes a stage plan again.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import yaml
 from visrssi.core.config import validate
 from visrssi.models.families import family
 from visrssi.provenance.dvc_yaml import expand_stages, stage_outputs
+from visrssi.provenance.job_plan import PLAN_DIR, SOURCES, planned_job
 from visrssi.testing.project import (NOTHING_TO_DO, TIMINGS, built_copy, changed_by_dvc, dag, dvc_is_clean,
                                      planned_by_snakemake, ran, run)
 
@@ -35,13 +37,21 @@ def rerun(radio_run, tmp_path_factory) -> dict:
     # a job's benchmark file is results/benchmarks/<rule>/<wildcard value, or the rule>.tsv
     jobs = {j.rule if Path(j.benchmark).stem == j.rule else f"{j.rule}@{Path(j.benchmark).stem}": j
             for j in dag(root)}
+    plan = (root / PLAN_DIR / SOURCES).stat().st_mtime_ns
+    snakemake_logs = set((root / ".snakemake" / "log").iterdir())
     ran_jobs = ran(root, ["dvc", "repro", "--force", "--single-item", *STAGES])
     return {"root": root, "jobs": jobs, "ran": ran_jobs,
+            "planned_again": (root / PLAN_DIR / SOURCES).stat().st_mtime_ns != plan,
+            "snakemake_started": set((root / ".snakemake" / "log").iterdir()) != snakemake_logs,
             "dry_run": run(["snakemake", "-n", "all"], root).stdout, "clean": dvc_is_clean(root)}
 
 
 def test_a_stage_runs_exactly_its_one_job(rerun):
     assert rerun["ran"] == {rerun["jobs"][stage].benchmark for stage in STAGES}
+
+
+def test_the_stages_ran_from_the_plan_without_starting_snakemake(rerun):
+    assert not rerun["planned_again"] and not rerun["snakemake_started"]
 
 
 def test_its_outputs_are_the_bytes_snakemake_wrote(rerun, radio_run):
@@ -81,6 +91,9 @@ def test_a_changed_setting_or_input_is_caught_by_both_tools(rerun):
     config.write_text(yaml.safe_dump(written, sort_keys=False))
     assert "train@mlp" in planned_by_snakemake(root) & changed_by_dvc(root)
     assert "window@s01" not in planned_by_snakemake(root) | changed_by_dvc(root)
+    # the stage that DVC reruns for it runs the job with the new value: the plan is made again
+    train = planned_job(root, "train", outputs(root, "train@mlp"))
+    assert train.script["params"].settings["train.max_epochs"] == written["train"]["max_epochs"]
     written["train"]["max_epochs"] -= 1
     config.write_text(yaml.safe_dump(written, sort_keys=False))
 

@@ -101,7 +101,7 @@ def test_a_nested_step_is_read_from_its_own_keys_and_listed_once():
 
 def test_a_snakemake_start_imports_none_of_the_steps_libraries():
     # the rule files import settings classes only (docs/config.md): each of these costs a tenth of a
-    # second to seconds at every start, and `dvc repro` starts Snakemake once per stage. (numpy is
+    # second to seconds at every start, and every plan `visrssi dvc-sync` makes for DVC. (numpy is
     # not among them: Snakemake's own config loader, yte, imports it.)
     probe = ("import sys; from pathlib import Path; from visrssi.provenance.dag import loaded_workflow\n"
              f"with loaded_workflow(Path({str(REPO_ROOT)!r})): pass\n"

@@ -39,6 +39,7 @@ def loaded_workflow(workdir: Path, configfiles: list[Path] | None = None,
     from snakemake.settings.enums import Quietness
     from snakemake.settings.types import (ConfigSettings, DAGSettings, OutputSettings,
                                           ResourceSettings)
+    from snakemake.utils import available_cpu_count
 
     workdir = Path(workdir).resolve()
     settings = ConfigSettings(configfiles=[Path(f).resolve() for f in (configfiles or [])],
@@ -46,7 +47,8 @@ def loaded_workflow(workdir: Path, configfiles: list[Path] | None = None,
     cwd = Path.cwd()
     try:
         with SnakemakeApi(OutputSettings(quiet={Quietness.ALL})) as api:
-            workflow_api = api.workflow(resource_settings=ResourceSettings(cores=1),
+            # the cores of `--cores all`, which cap each job's threads as in a real run
+            workflow_api = api.workflow(resource_settings=ResourceSettings(cores=available_cpu_count()),
                                         config_settings=settings,
                                         snakefile=workdir / "Snakefile", workdir=workdir)
             workflow_api.dag(DAGSettings(targets=set(targets), forceall=True))
@@ -61,29 +63,34 @@ def loaded_workflow(workdir: Path, configfiles: list[Path] | None = None,
 def snakemake_jobs(workdir: Path, configfiles: list[Path] | None = None,
                    config: dict | None = None, targets: tuple[str, ...] = ("all",)) -> list[Job]:
     """Every job in the DAG for `targets`, built without running anything."""
-    from snakemake.io import is_flagged
-
     workdir = Path(workdir).resolve()
     with loaded_workflow(workdir, configfiles, config, targets) as workflow:
-        jobs = []
-        for job in workflow.dag.jobs:
-            if job.rule.name in targets:
-                continue
-            script = job.rule.script
-            if script is not None:
-                script = os.path.relpath(
-                    Path(job.rule.basedir.get_path_or_uri(secret_free=True)) / script, workdir)
-            settings_param = dict(job.params.items()).get("settings", {})
-            code = [str(f) for f in getattr(job.input, CODE_INPUT, [])]
-            jobs.append(Job(
-                rule=job.rule.name,
-                wildcards=dict(job.wildcards_dict),
-                inputs=sorted(set(map(str, job.input)) - set(code)),
-                outputs=[str(f) for f in job.output],
-                directories={str(f) for f in job.output if is_flagged(f, "directory")},
-                params=sorted(settings_param),
-                script=script,
-                code=code,
-                records=[str(f) for f in job.log] + ([str(job.benchmark)] if job.benchmark else []),
-            ))
+        return jobs_of(workflow, workdir, targets)
+
+
+def jobs_of(workflow, workdir: Path, targets: tuple[str, ...] = ("all",)) -> list[Job]:
+    """The jobs of a loaded workflow's DAG (loaded_workflow) but the targets."""
+    from snakemake.io import is_flagged
+
+    jobs = []
+    for job in workflow.dag.jobs:
+        if job.rule.name in targets:
+            continue
+        script = job.rule.script
+        if script is not None:
+            script = os.path.relpath(
+                Path(job.rule.basedir.get_path_or_uri(secret_free=True)) / script, workdir)
+        settings_param = dict(job.params.items()).get("settings", {})
+        code = [str(f) for f in getattr(job.input, CODE_INPUT, [])]
+        jobs.append(Job(
+            rule=job.rule.name,
+            wildcards=dict(job.wildcards_dict),
+            inputs=sorted(set(map(str, job.input)) - set(code)),
+            outputs=[str(f) for f in job.output],
+            directories={str(f) for f in job.output if is_flagged(f, "directory")},
+            params=sorted(settings_param),
+            script=script,
+            code=code,
+            records=[str(f) for f in job.log] + ([str(job.benchmark)] if job.benchmark else []),
+        ))
     return sorted(jobs, key=lambda j: (j.rule, sorted(j.wildcards.items())))

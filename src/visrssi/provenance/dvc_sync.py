@@ -11,9 +11,10 @@ import sys
 from pathlib import Path
 
 from visrssi.provenance.code_digests import write_digests
-from visrssi.provenance.dag import snakemake_jobs
+from visrssi.provenance.dag import jobs_of, loaded_workflow
 from visrssi.provenance.dvc_lock import prune_lock
 from visrssi.provenance.dvc_yaml import build_dvc_yaml, expand_stages, render
+from visrssi.provenance.job_plan import write_plan
 
 OUT_OF_STEP = ("dvc.yaml is out of step with the Snakefile (sessions added or removed, or a config "
                "key written for the first time, since the last sync): run `visrssi dvc-sync`, then "
@@ -24,9 +25,14 @@ def sync(check: bool = False, root: Path = Path(".")) -> bool:
     """Regenerate dvc.yaml from the Snakefile; with check=True only report drift.
 
     It also writes the code digests, so that a stage run on its own (`dvc repro --single-item`)
-    finds the digest it depends on in a project where the code stage has not run yet.
+    finds the digest it depends on in a project where the code stage has not run yet, and the
+    plan of each job that its stage's `visrssi run-job` runs (visrssi.provenance.job_plan).
     """
-    document = build_dvc_yaml(snakemake_jobs(root), root)
+    root = Path(root).resolve()
+    with loaded_workflow(root) as workflow:
+        jobs = jobs_of(workflow, root)
+        write_plan(workflow, root)
+    document = build_dvc_yaml(jobs, root)
     text = render(document)
     path = root / "dvc.yaml"
     current = path.read_text() if path.exists() else ""
