@@ -34,6 +34,7 @@ def outputs(root: Path, stage: str) -> list[str]:
 @pytest.fixture(scope="module")
 def rerun(radio_run, tmp_path_factory) -> dict:
     root = built_copy(radio_run, tmp_path_factory.mktemp("run_job") / "project")
+    run(["visrssi", "dvc-sync"], root)  # the plan names the project's own paths: a copy plans anew
     # a job's benchmark file is results/benchmarks/<rule>/<wildcard value, or the rule>.tsv
     jobs = {j.rule if Path(j.benchmark).stem == j.rule else f"{j.rule}@{Path(j.benchmark).stem}": j
             for j in dag(root)}

@@ -9,9 +9,10 @@ Snakemake's persistence computes for the job (its inputs, log, params, code, sof
 the record's file names in `.snakemake/`. Snakemake stays the one source of the DAG: this is a
 cache of its plan, under `.snakemake/visrssi/jobs/`, never edited or committed.
 
-A plan holds while what it was made from is unchanged: the Snakefile and its includes, the config
-file, the visrssi package's files, the CPU count (it caps threads), Snakemake's
-version, and for recorded sessions their folders (the Snakefile looks into them). `planned_job`
+A plan holds while what it was made from is unchanged: the project's folder (the script's paths in
+its preamble are absolute, as Snakemake writes them), the Snakefile and its includes, the config
+file, the visrssi package's files, the CPU count (it caps threads), Snakemake's version, and for
+recorded sessions their folders (the Snakefile looks into them). `planned_job`
 stats those files, and plans again when one changed.
 """
 
@@ -126,9 +127,10 @@ def write_plan(workflow, root: Path) -> None:
         outputs = [str(f) for f in job.output]
         planned = PlannedJob(
             rule=job.rule.name, outputs=outputs,
-            directories=[str(f) for f in job.output if is_flagged(f, "directory")], log=[str(f) for f in job.log],
-            benchmark=str(job.benchmark) if job.benchmark else None, tmpdir=job.resources.get("tmpdir"),
-            script=script, preamble=preamble, record=json.loads(json.dumps(dict(record.items()))), record_files=record_files,
+            directories=[str(f) for f in job.output if is_flagged(f, "directory")],
+            log=[str(f) for f in job.log], benchmark=str(job.benchmark) if job.benchmark else None,
+            tmpdir=job.resources.get("tmpdir"), script=script, preamble=preamble,
+            record=json.loads(json.dumps(dict(record.items()))), record_files=record_files,
             inputs=[str(f) for f in job.input], max_checksum_file_size=persistence.max_checksum_file_size)
         name = job_file(job.rule.name, outputs)
         _write_atomically(folder / name, pickle.dumps(planned, protocol=pickle.HIGHEST_PROTOCOL))
@@ -136,7 +138,7 @@ def write_plan(workflow, root: Path) -> None:
     for stale in folder.glob("*.pickle"):
         if stale.name not in written:
             stale.unlink()
-    sources = {"snakemake": __version__, "cpus": _cpus(),
+    sources = {"root": str(root), "snakemake": __version__, "cpus": _cpus(),
                "files": {str(p): _signature(p) for p in _plan_sources(workflow, root)}}
     _write_atomically(folder / SOURCES, json.dumps(sources, indent=1).encode())
 
@@ -162,7 +164,8 @@ def _plan_holds(root: Path) -> bool:
         return False
     from snakemake import __version__
 
-    return (sources["snakemake"] == __version__ and sources["cpus"] == _cpus()
+    return (sources["root"] == str(root) and sources["snakemake"] == __version__
+            and sources["cpus"] == _cpus()
             and all(_signature(Path(p)) == signature for p, signature in sources["files"].items()))
 
 
