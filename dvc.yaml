@@ -45,6 +45,7 @@ stages:
         - train.seed
         - train.seeds
         - train.time_budget_s
+        - train.val_smoothing
         - window
       outs:
       - results/ablation/train_${item}/model.pt:
@@ -705,6 +706,7 @@ stages:
         - train.seed
         - train.seeds
         - train.time_budget_s
+        - train.val_smoothing
         - window
       outs:
       - results/models/${item}/model.pt:

@@ -12,9 +12,9 @@ from visrssi.core import config
 from visrssi.models import fused_lstm, nets, separate_lstms
 from visrssi.models.families import NEURAL, settings_from_config
 from visrssi.models.neighbours import KNNRegressor
-from visrssi.models.sequences import Windows, build_windows, time_prefix
+from visrssi.models.sequences import Windows, build_windows, segment_share
 from visrssi.models.settings import TrainSettings
-from visrssi.models.train import Localiser, fit, make_deterministic, predict
+from visrssi.models.train import Localiser, Stopping, fit, make_deterministic, predict
 from visrssi.models.trilateration import GeometricLocaliser
 from visrssi.testing.models_toy import GATEWAYS, rssi_dbm, walk
 from visrssi.testing.project import defaults
@@ -55,10 +55,20 @@ def test_windows_refuse_nan():
         build_windows(table, window_s=2)
 
 
-def test_time_prefix_takes_the_earliest_rows():
-    table = segment_table([4, 4]).sample(frac=1, random_state=1)
-    prefix = time_prefix(table, 25)
-    assert sorted(prefix["x"]) == [0.0, 1.0]
+def test_ablation_shares_are_nested_whole_segments_drawn_over_the_walk():
+    table = segment_table([7] * 15).sample(frac=1, random_state=1)  # 105 rows; x is the row number
+    shares = {p: segment_share(table, p, seed=0) for p in (25, 50, 75, 99)}
+    for smaller, larger in zip((25, 50, 75), (50, 75, 99)):
+        share = shares[smaller]
+        assert len(share) == round(105 * smaller / 100)
+        assert set(share["x"]) < set(shares[larger]["x"])  # nested
+        sizes = share.groupby("segment").size()
+        assert (sizes == 7).sum() == len(sizes) - 1  # whole segments, the last one drawn cut short
+        assert (share.groupby("segment")["x"].min() % 7 == 0).all()  # from its start: windows keep history
+    # Over the walk: a prefix in time would be segments 0-3.
+    assert shares[25]["segment"].max() > 3
+    assert segment_share(table, 25, seed=0).equals(shares[25])
+    assert set(segment_share(table, 25, seed=1)["segment"]) != set(shares[25]["segment"])
 
 
 @pytest.mark.parametrize("name", NEURAL)
@@ -204,9 +214,30 @@ def test_training_is_deterministic_and_keeps_the_best_epoch():
         assert torch.equal(a, b)
     restored = np.linalg.norm(predict(first, val) - val.labels, axis=1).mean()
     assert restored == pytest.approx(result.best_val_error_m, rel=1e-6)
-    assert result.best_val_error_m == pytest.approx(min(h["val_mean_m"] for h in result.history), abs=1e-4)
+    # The kept epoch is the smoothed val error's minimum, and its own val error is the one reported.
+    kept = min(result.history, key=lambda h: h["val_smoothed_m"])
+    assert result.best_epoch == kept["epoch"]
+    assert result.best_val_error_m == pytest.approx(kept["val_mean_m"], abs=1e-4)
     _, other_seed, _ = train_small(seed=1)
     assert other_seed.history != result.history
+
+
+def test_stopping_keeps_an_epoch_whose_neighbours_score_low_not_one_lucky_epoch():
+    # A small val: epoch 2 scores low by chance between two poor epochs; epochs 5-8 are low together.
+    curve = [3.0, 1.6, 2.9, 2.2, 1.8, 1.7, 1.75, 1.8, 1.9, 2.0, 2.1, 2.2]
+
+    def kept(smoothing, patience=8):
+        stopping = Stopping(patience, smoothing)
+        for epoch, error in enumerate(curve, start=1):
+            stopping.update(epoch, error)
+            if stopping.exhausted(epoch):
+                return stopping.best_epoch, epoch
+        return stopping.best_epoch, len(curve)
+
+    assert kept(0.0) == (2, 10)  # the epoch's own error: the lucky epoch, stopped 8 epochs after it
+    best, stopped = kept(0.6)
+    assert 5 <= best <= 8 and stopped == len(curve)
+    assert kept(0.6, patience=3) == (best, best + 3)
 
 
 def test_training_stops_after_patience_epochs_without_progress():

@@ -58,7 +58,7 @@ def test_same_seed_gives_byte_identical_artifacts(dataset, tmp_path):
         assert first[key].read_bytes() == second[key].read_bytes(), key
 
 
-def test_ablation_trains_on_the_earliest_share(dataset, tmp_path):
+def test_ablation_trains_on_its_share_of_the_training_rows(dataset, tmp_path):
     full, _ = run("mlp", dataset, tmp_path / "full")
     quarter, _ = run("mlp", dataset, tmp_path / "quarter", train_percent=25)
     assert quarter["train_percent"] == 25

@@ -509,7 +509,8 @@ properties:
       time_budget_s: {type: number, exclusiveMinimum: 0, default: 1800, description: "Per model, a safety cap only: a stop by it depends on the machine and is reported in metrics.json (stopped_by: time_budget)"}
       batch_size: {type: integer, minimum: 1, default: 64}
       lr_halve_every: {type: integer, minimum: 1, default: 100, description: "StepLR: epochs between halvings of the lr"}
-      patience: {type: integer, minimum: 1, default: 8, description: "Epochs without a better val error before stopping"}
+      patience: {type: integer, minimum: 1, default: 8, description: "Epochs without a better smoothed val error before stopping"}
+      val_smoothing: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.6, description: "Weight of the past in the val error's moving average over epochs, which picks the best epoch and counts patience; 0 is the epoch's own error (docs/models.md, \"Training\")"}
       augment:
         description: Per-batch perturbations of the training windows (docs/models.md, "Augmentation"); 0 is off.
         type: object
@@ -575,7 +576,7 @@ properties:
       rec_step_m: {type: number, exclusiveMinimum: 0, default: 0.05, description: "Threshold step of the REC curves"}
       ablation_model: {enum: [knn, mlp, rnn, gru, lstm, bigru, bilstm, per_gateway_lstm, transformer, gaussian_process, random_forest], default: per_gateway_lstm}
       ablation_percents:
-        description: Shares of the training data (its first rows in time) for the training-size ablation
+        description: Shares of the training data (whole segments drawn with train.seed, nested) for the training-size ablation
         type: array
         items: {type: integer, minimum: 1, maximum: 100}
         minItems: 1

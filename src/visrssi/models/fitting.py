@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from visrssi.models.seeds import SeedRun
-from visrssi.models.sequences import Windows, build_windows, step_seconds, time_prefix
+from visrssi.models.sequences import Windows, build_windows, segment_share, step_seconds
 from visrssi.models.settings import ModelSettings
 
 
@@ -21,10 +21,12 @@ class Splits:
     test: pd.DataFrame
 
     @classmethod
-    def read(cls, train: Path | str, val: Path | str, test: Path | str, train_percent: float = 100) -> "Splits":
+    def read(cls, train: Path | str, val: Path | str, test: Path | str, train_percent: float = 100,
+             seed: int = 0) -> "Splits":
+        """The three tables; below 100 %, train is a seeded share of its segments (the ablation)."""
         tables = [pd.read_parquet(p) for p in (train, val, test)]
         if train_percent < 100:
-            tables[0] = time_prefix(tables[0], train_percent)
+            tables[0] = segment_share(tables[0], train_percent, seed)
         return cls(*tables)
 
 

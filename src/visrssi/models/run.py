@@ -59,7 +59,7 @@ def main(job: ModelJob, dataset: Mapping[str, Path | str], outputs: Mapping[str,
     ["timing"], ["predictions"], ["rec"], and ["settings"] with the job's input sections."""
     name = job.name
     started = time.perf_counter()
-    splits = Splits.read(dataset["train"], dataset["val"], dataset["test"], train_percent)
+    splits = Splits.read(dataset["train"], dataset["val"], dataset["test"], train_percent, job.training.seed)
     fitted = family(name).fit(name, splits, job.model, job.training, dataset, threads)
     errors = euclidean_errors(fitted.predicted, fitted.test.labels)
     site = load_site(dataset["site"])

@@ -75,8 +75,19 @@ def build_windows(table: pd.DataFrame, window_s: float, step_s: float | None = N
                    keys=table[KEYS].copy())
 
 
-def time_prefix(table: pd.DataFrame, percent: float) -> pd.DataFrame:
-    """The first `percent` % of the rows in time order (per session, then beacon), for ablations."""
-    ordered = table.sort_values(["session", "beacon", "t"], kind="stable")
+def segment_share(table: pd.DataFrame, percent: float, seed: int) -> pd.DataFrame:
+    """`percent` % of the rows as whole segments in a seeded order, the last one cut short, for the
+    training-size ablation.
+
+    The shares are nested (a larger one holds the smaller) and, in expectation, spread over the walk
+    as the whole table is, so they differ in the amount of data only. A prefix in time would also
+    change where train has been (on the default run the first half of train is all of s01), and each
+    share's windows keep their segment's history."""
+    ordered = table.sort_values(["segment", "t"], kind="stable")
     keep = int(round(len(ordered) * percent / 100.0))
-    return ordered.iloc[:keep]
+    segments = ordered["segment"].unique()
+    order = np.random.default_rng(seed).permutation(len(segments))
+    rank = pd.Series(np.argsort(order), index=segments)  # each segment's place in the drawn order
+    drawn = ordered.assign(_rank=ordered["segment"].map(rank).to_numpy())
+    drawn = drawn.sort_values(["_rank", "t"], kind="stable")
+    return drawn.iloc[:keep].drop(columns="_rank").sort_values(["segment", "t"], kind="stable")

@@ -163,6 +163,7 @@ class TrainSettings(SeedSettings):
     batch_size: int
     lr_halve_every: int
     patience: int
+    val_smoothing: float
     augment: AugmentSettings = block(AugmentSettings)
     search: SearchSettings = block(SearchSettings)
     pretrain: PretrainTrainSettings = nested(PretrainTrainSettings)

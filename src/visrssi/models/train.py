@@ -110,9 +110,38 @@ def train_epoch(localiser, optimiser, features, targets, batch_size, augment, rs
     return total / len(order)
 
 
+@dataclass
+class Stopping:
+    """Early stopping on the val error's exponential moving average over epochs (`smoothing` is the
+    weight of the past; 0 is each epoch's own error).
+
+    On a small val one epoch's error is noisy, and its plain minimum is often a lucky epoch early in
+    training whose weights do no better than the later ones on new places; the average keeps an
+    epoch whose neighbours score low as well.
+    """
+
+    patience: int
+    smoothing: float
+    score: float | None = None
+    best_score: float = math.inf
+    best_epoch: int = 0
+
+    def update(self, epoch: int, val_error: float) -> bool:
+        """Take an epoch's val error; True when the epoch is the new best."""
+        self.score = val_error if self.score is None else self.smoothing * self.score + (1 - self.smoothing) * val_error
+        if self.score < self.best_score:
+            self.best_score, self.best_epoch = self.score, epoch
+            return True
+        return False
+
+    def exhausted(self, epoch: int) -> bool:
+        return epoch - self.best_epoch >= self.patience
+
+
 def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSettings, model: NetSettings,
         step_s: float, desc: str = "train", rssi_std_db: np.ndarray | None = None) -> TrainResult:
-    """Train until max_epochs or `patience` epochs without a better val error (both deterministic).
+    """Train until max_epochs or `patience` epochs without a better smoothed val error (`Stopping`;
+    both deterministic). `best_val_error_m` is the kept epoch's own val error.
 
     `model` is the network's own settings (its `lr` and `weight_decay`); `step_s` the windows' time step.
 
@@ -132,7 +161,8 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
     augment = settings.augmentation(step_s)
     optimiser = torch.optim.Adam(localiser.net.parameters(), lr=model.lr, weight_decay=model.weight_decay)
     schedule = torch.optim.lr_scheduler.StepLR(optimiser, step_size=settings.lr_halve_every, gamma=0.5)
-    best_error, best_epoch, best_state = math.inf, 0, copy.deepcopy(localiser.state_dict())
+    stopping = Stopping(settings.patience, settings.val_smoothing)
+    best_error, best_state = math.inf, copy.deepcopy(localiser.state_dict())
     history: list[dict] = []
     stopped_by = "max_epochs"
     started = time.perf_counter()
@@ -141,11 +171,12 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
         loss = train_epoch(localiser, optimiser, features, targets, settings.batch_size, augment, std_db, generator)
         schedule.step()
         val_error = float(euclidean_errors(predict(localiser, val), val.labels).mean())
-        history.append({"epoch": epoch, "loss": round(loss, 6), "val_mean_m": round(val_error, 4)})
-        progress.set_postfix(loss=f"{loss:.4f}", val_m=f"{val_error:.3f}", best_m=f"{min(best_error, val_error):.3f}")
-        if val_error < best_error:
-            best_error, best_epoch, best_state = val_error, epoch, copy.deepcopy(localiser.state_dict())
-        if epoch - best_epoch >= settings.patience:
+        if stopping.update(epoch, val_error):
+            best_error, best_state = val_error, copy.deepcopy(localiser.state_dict())
+        history.append({"epoch": epoch, "loss": round(loss, 6), "val_mean_m": round(val_error, 4),
+                        "val_smoothed_m": round(stopping.score, 4)})
+        progress.set_postfix(loss=f"{loss:.4f}", val_m=f"{val_error:.3f}", smoothed_m=f"{stopping.score:.3f}")
+        if stopping.exhausted(epoch):
             stopped_by = "patience"
             break
         if time.perf_counter() - started > settings.time_budget_s:
@@ -153,5 +184,5 @@ def fit(localiser: Localiser, train: Windows, val: Windows, settings: TrainSetti
             break
     progress.close()
     localiser.load_state_dict(best_state)
-    return TrainResult(epochs=len(history), best_epoch=best_epoch, best_val_error_m=best_error,
+    return TrainResult(epochs=len(history), best_epoch=stopping.best_epoch, best_val_error_m=best_error,
                        stopped_by=stopped_by, seconds=time.perf_counter() - started, history=history)
