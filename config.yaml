@@ -96,9 +96,10 @@ models:
   random_forest: {window_s: 1, trees: 100}
 
 # Training stops by patience on val (deterministic); max_epochs is far enough not to cut a network
-# that still learns, and the time budget is only a safety cap (docs/models.md, "Training"). The
-# best epoch is picked on the val error's moving average over epochs (val_smoothing), so a lucky
-# epoch of a small val is not kept. The search is off: it costs `trials` trainings per model.
+# that still learns, and the time budget is only a safety cap (docs/models.md, "Training").
+# val_smoothing (a moving average of the val error over epochs) is off: it fixed the default run's
+# lucky early epochs, and cost the recording 0.1 m (docs/measurements/models.md). The search is
+# off: it costs `trials` trainings per model.
 train:
   seed: 0
   seeds: 3   # trainings per model: the tables give their mean and spread, and their ensemble
@@ -107,7 +108,7 @@ train:
   batch_size: 64
   lr_halve_every: 100
   patience: 8
-  val_smoothing: 0.6
+  val_smoothing: 0
   augment: {receiver_dropout: 0, rssi_jitter_db: 0, time_shift_s: 0}
   search: {enabled: false, trials: 12}
 

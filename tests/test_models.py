@@ -202,7 +202,7 @@ def train_small(seed=0, patience=50):
     localiser = Localiser(nets.build_net("mlp", mlp, 4, 5),
                           train.labels.mean(0), train.labels.std(0))
     settings = defaults(TrainSettings, seed=seed, max_epochs=15, time_budget_s=600, batch_size=16,
-                        lr_halve_every=100, patience=patience)
+                        lr_halve_every=100, patience=patience, val_smoothing=0.6)
     return localiser, fit(localiser, train, val, settings, mlp, step_s=1.0), val
 
 

@@ -510,7 +510,7 @@ properties:
       batch_size: {type: integer, minimum: 1, default: 64}
       lr_halve_every: {type: integer, minimum: 1, default: 100, description: "StepLR: epochs between halvings of the lr"}
       patience: {type: integer, minimum: 1, default: 8, description: "Epochs without a better smoothed val error before stopping"}
-      val_smoothing: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.6, description: "Weight of the past in the val error's moving average over epochs, which picks the best epoch and counts patience; 0 is the epoch's own error (docs/models.md, \"Training\")"}
+      val_smoothing: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0, description: "Weight of the past in the val error's moving average over epochs, which picks the best epoch and counts patience; 0 is the epoch's own error (docs/models.md, \"Training\")"}
       augment:
         description: Per-batch perturbations of the training windows (docs/models.md, "Augmentation"); 0 is off.
         type: object
