@@ -18,16 +18,14 @@ is all the planning and the bookkeeping read. At --status-sessions (99, the most
 schema allows), `visrssi lineage` of a dataset table and `dvc status` are timed. Times are the fastest of --repeats rounds (visrssi.testing.timing).
 At --slurm-sessions (20; 0 skips it; needs root), the same site is built by `snakemake --cores 2 all`
 and through profiles/slurm on the local one-node cluster (.ci/slurm, the same 2 cores), with the
-profile's job groups and its setting for a cluster with fewer cores than sessions: the sessions
-shared out over the node's cores, one submission of each session group per core, each asking for
-one core (`--group-components`, `--cores 1`); benchmarks/slurm_jobs.py then gives that run's
-per-job figures.
+profile's job groups packed as its comment says for several sessions a submission, sized to the
+node: all sessions in one submission of each session group, asking for the node's cores
+(`--group-components`, `--cores`); benchmarks/slurm_jobs.py then gives that run's per-job figures.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import tempfile
 import time
@@ -145,11 +143,10 @@ def stand_in(workdir: Path, sessions: int, floor: Path, repeats: int) -> tuple[P
 
 
 def packed_sessions(sessions: int) -> tuple[str, ...]:
-    """The profile's options for a cluster with fewer cores than sessions, sized to the local node
-    (this machine): each core gets one submission of each session group."""
-    per_submission = math.ceil(sessions / os.cpu_count())
-    return ("--group-components", f"session_raw={per_submission}", f"session_labels={per_submission}",
-            "--cores", "1")
+    """The profile's packing of several sessions a submission, sized to the local node (this
+    machine): one submission of each session group for all sessions, on all its cores."""
+    return ("--group-components", f"session_raw={sessions}", f"session_labels={sessions}",
+            "--cores", str(os.cpu_count()))
 
 
 def slurm_against_local(workdir: Path, sessions: int) -> dict:

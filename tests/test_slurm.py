@@ -11,7 +11,7 @@ from __future__ import annotations
 import pytest
 
 from visrssi.testing.project import RADIO_CONFIG, artifacts, differing_artifacts, project_copy, run
-from visrssi.testing.slurm import completed_jobs, local_cluster, profile_groups, profile_run, slurm_python
+from visrssi.testing.slurm import completed_jobs, job_steps, local_cluster, profile_groups, profile_run, slurm_python
 
 
 pytestmark = pytest.mark.slurm
@@ -52,6 +52,9 @@ def test_the_slurm_profile_builds_the_same_bytes_as_a_local_run(cluster, python_
     assert len([group for group, session in grouped if session]) == 2 * 2  # two groups in each session
     assert (groups["split"], None) in grouped  # the dataset's group, once for the site
     assert len(done) == len(grouped) + sum(rule not in groups for rule, _ in ran)
+    # and each submission's own Snakemake ran its jobs: no job step (`srun`) for a job
+    steps = job_steps(root)
+    assert "batch" in steps and not [step for step in steps if step not in ("batch", "extern")], steps
 
     assert len(artifacts(root)) > 20
     differ = differing_artifacts(root, local)

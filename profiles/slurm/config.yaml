@@ -1,10 +1,11 @@
-# Snakemake profile for a SLURM cluster (docs/scaling.md), through Snakemake's SLURM executor:
-#   pip install snakemake-executor-plugin-slurm   # into the project's venv, on the login node
+# Snakemake profile for a SLURM cluster (docs/scaling.md), through Snakemake's SLURM executor with
+# a submission's jobs run side by side inside it (executor/, the `slurm-groups` executor):
+#   pip install ./profiles/slurm/executor   # into the project's venv, on the login node
 #   snakemake --profile profiles/slurm
 # Each job becomes one sbatch submission sized from its rule's `threads` (cpus per task),
 # `resources.mem_mb` and `resources.runtime` (minutes). Snakemake itself stays on the login node
 # and needs the project folder on a file system the compute nodes share.
-executor: slurm
+executor: slurm-groups
 jobs: 100                 # at most this many jobs queued or running at once
 latency-wait: 60          # seconds to wait for outputs to appear on the shared file system
 retries: 1
@@ -20,7 +21,8 @@ default-resources:
 #     runtime: 240
 # Short jobs go to the cluster in Snakemake job groups, one submission for several jobs: a SLURM job
 # costs seconds to start (on a busy cluster, minutes in the queue) before its own work, which for
-# these jobs is seconds. The executor runs a group's jobs one after another. A session's jobs form
+# these jobs is seconds. One Snakemake inside the submission runs a group's jobs, side by side up to
+# the CPUs it asks for: the summed threads of the jobs that could run at once. A session's jobs form
 # two groups, because the SfM jobs (features, match, map) lie between them: the jobs before SfM, and
 # those from the alignment on. The cross-session jobs form two more, the dataset before training and
 # the reports after it. SfM, training, drift, the filter report (these grow with the site) and the
@@ -46,9 +48,8 @@ groups:
   - report_ablation=site_reports
   - report_training_size=site_reports
   - survey=site_reports
-# On a cluster with fewer cores than sessions, several sessions can share a submission:
-#   group-components: [session_raw=10, session_labels=10]
-#   cores: 1
-# `cores: 1` makes a group ask for the one core it uses at a time instead of the summed cores of the
-# jobs it could run side by side; it also lowers every rule's threads to 1, so use it only where no
-# rule needs more (a radio-only site: no SfM). benchmarks/many_sessions.py measures it on one node.
+# Several sessions can share a submission, which then asks for the summed threads of their jobs,
+# up to `cores` (which also caps every rule's threads): with nodes of 32 cores, for example,
+#   group-components: [session_raw=32, session_labels=32]
+#   cores: 32
+# benchmarks/many_sessions.py measures it on one node: all sessions in one submission, cores the node's.

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import tomllib
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -14,10 +13,14 @@ import yaml
 from visrssi.testing.project import REPO_ROOT, layered_venv, run
 
 CLUSTER = str(REPO_ROOT / ".ci" / "slurm")
+# The profile's executor: Snakemake's SLURM plugin, with a submission's jobs run side by side inside it
+EXECUTOR = REPO_ROOT / "profiles" / "slurm" / "executor"
 # The local cluster's account and partition (.ci/slurm); the profile leaves them to the site.
 LOCAL_CLUSTER = ["--default-resources", "slurm_account=visrssi", "slurm_partition=debug",
-                 # jobs here take seconds: poll every 5 s instead of the plugin's 40
-                 "--slurm-init-seconds-before-status-checks", "5"]
+                 # jobs here take seconds: poll 2 s after a job ends and then every 5 s at most,
+                 # instead of the plugin's 40 s growing by 10 s to 180 s
+                 "--slurm-groups-init-seconds-before-status-checks", "2",
+                 "--slurm-groups-max-seconds-between-status-checks", "5"]
 
 
 def is_up() -> bool:
@@ -38,12 +41,11 @@ def local_cluster():
 
 
 def slurm_python(dest: Path) -> str:
-    """A python whose snakemake has the SLURM executor plugin, pinned as pyproject.toml's extra, in a
-    venv of its own layered over this one: installed here, the plugin would ask `scontrol` for the
-    cluster's settings on every `snakemake` start."""
-    pins = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]["slurm"]
+    """A python whose snakemake has the profile's executor (and the SLURM plugin it pins), in a venv of
+    its own layered over this one: installed here, the plugin would ask `scontrol` for the cluster's
+    settings on every `snakemake` start."""
     python = layered_venv(dest)
-    run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", *pins], REPO_ROOT)
+    run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", str(EXECUTOR)], REPO_ROOT)
     return str(python)
 
 
@@ -66,3 +68,13 @@ def completed_jobs(root: Path) -> list[str]:
     jobs = run([CLUSTER, "run", "sacct", "-X", "-n", "-P", "-o", "WorkDir,State", "-S", "now-2hours"],
                root).stdout.splitlines()
     return [line for line in jobs if line.startswith(f"{root}|") and line.endswith("|COMPLETED")]
+
+
+def job_steps(root: Path) -> list[str]:
+    """The steps of the last two hours' SLURM jobs that ran in `root`, by name: `batch` (the
+    submission's script), `extern`, and one numbered step per `srun`."""
+    ids = {line.split("|")[0] for line in run([CLUSTER, "run", "sacct", "-X", "-n", "-P", "-o", "JobID,WorkDir",
+                                               "-S", "now-2hours"], root).stdout.splitlines()
+           if line.endswith(f"|{root}")}
+    steps = run([CLUSTER, "run", "sacct", "-n", "-P", "-o", "JobID", "-S", "now-2hours"], root).stdout.split()
+    return [step.partition(".")[2] for step in steps if "." in step and step.partition(".")[0] in ids]
