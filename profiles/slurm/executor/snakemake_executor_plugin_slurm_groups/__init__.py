@@ -34,6 +34,8 @@ class ExecutorSettings(SlurmExecutorSettings):
 
 class Executor(SlurmExecutor):
     def additional_general_args(self):
+        # the plugin's are `--executor slurm-jobstep --jobs 1`: a job step, and a Snakemake start,
+        # for each job, one after another; inside the allocation the local executor runs them
         return "--executor local"
 
     def get_job_args(self, job):
