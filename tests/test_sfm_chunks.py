@@ -230,3 +230,61 @@ def test_a_chunk_that_one_of_four_references_disputes_is_placed_by_the_other_thr
     parts, _, report = merge.align_chunk(rec, survey, keyframes, "s01", ALIGN_SETTINGS)
     assert report["left_out_references"] == ["reference/images/r2.jpg"] and report["rmse_m"] < 1e-6
     assert report["kept_keyframes"] == len(TRACK)
+
+
+def synthetic_session(tmp_path, frames: int = 12):
+    """pycolmap's synthetic scene in a database (every pair matched), and its true model."""
+    options = pycolmap.SyntheticDatasetOptions(num_rigs=1, num_cameras_per_rig=1, num_frames_per_rig=frames,
+                                               num_points3D=400, camera_has_prior_focal_length=True)
+    db = pycolmap.Database.open(tmp_path / "database.db")
+    try:
+        truth = pycolmap.synthesize_dataset(options, db)
+    finally:
+        db.close()
+    return tmp_path / "database.db", truth
+
+
+def test_the_merged_model_registers_what_it_lacks_against_its_own_points_with_its_poses_fixed(tmp_path):
+    database, truth = synthetic_session(tmp_path)
+    ids = sorted(truth.reg_image_ids())
+    posed, lacking = ids[:8], ids[8:]
+    rec = pycolmap.Reconstruction()
+    db = pycolmap.Database.open(database)
+    for image_id in posed:
+        image = truth.image(image_id)
+        if not rec.exists_camera(image.camera_id):
+            rec.add_camera_with_trivial_rig(truth.camera(image.camera_id))
+        rec.add_image_with_trivial_frame(pycolmap.Image(name=image.name, keypoints=db.read_keypoints(image_id)[:, :2]
+                                                        .astype(np.float64), camera_id=image.camera_id,
+                                                        image_id=image_id), image.cam_from_world())
+    db.close()
+    names = [truth.image(i).name for i in ids]
+    options = mapping.incremental_options(MapSettings.from_config(config.load()), 1, True, names)
+    mapper = pycolmap.IncrementalMapper(merge.database_cache(database, options, names))
+    mapper.begin_reconstruction(rec)
+    merge.triangulate(mapper, rec, options)
+    assert rec.num_points3D() > 100
+    registered = merge.register_locally(mapper, rec, options)
+    mapper.end_reconstruction(False)
+    assert sorted(registered) == sorted(truth.image(i).name for i in lacking)
+    for image_id in ids:
+        moved = np.linalg.norm(rec.image(image_id).projection_center() - truth.image(image_id).projection_center())
+        # The posed images stay where they were put; the others land where the scene puts them.
+        assert moved < (1e-9 if image_id in posed else 0.01), image_id
+
+
+def test_the_images_registered_into_the_merged_model_are_adjusted_together_with_its_poses_fixed(tmp_path):
+    database, truth = synthetic_session(tmp_path)
+    rec = pycolmap.Reconstruction(truth)
+    ids = sorted(rec.reg_image_ids())
+    registered, fixed = ids[8:], ids[:8]
+    # Each registered image off by a few centimetres, as a run of them registered one at a time drifts.
+    for k, image_id in enumerate(registered):
+        pose = rec.image(image_id).cam_from_world()
+        rec.frame(rec.image(image_id).frame_id).set_cam_from_world(
+            rec.image(image_id).camera_id, pycolmap.Rigid3d(pose.rotation, pose.translation + 0.03 * (k + 1)))
+    options = mapping.incremental_options(MapSettings.from_config(config.load()), 1, True, [])
+    merge.adjust_registered(rec, registered, options)
+    for image_id in ids:
+        off = np.linalg.norm(rec.image(image_id).projection_center() - truth.image(image_id).projection_center())
+        assert off < (1e-9 if image_id in fixed else 0.01), image_id

@@ -306,16 +306,14 @@ def main(database: Path | str, image_root: Path | str, keyframes_path: Path | st
         if chunks:
             locations = read_locations(locations_path)
             merged, merge_report, chunk_centres = merge.merge(
-                [Path(folder) for _, folder in chunks], [chunk for chunk, _ in chunks], database, image_root,
-                work / "merge", keyframes, keyframe_times_s(keyframes, session), locations, session,
-                settings.align, incremental_options(settings, num_threads, fixed_camera, names), fixed_camera,
-                num_threads)
-            models = {0: merged}
+                [Path(folder) for _, folder in chunks], [chunk for chunk, _ in chunks], database, names, keyframes,
+                keyframe_times_s(keyframes, session), locations, session, settings.align,
+                incremental_options(settings, num_threads, fixed_camera, names))
+            # The merge registers the keyframes it lacks and the reference images itself (merge.py).
+            models, leftovers = {0: merged}, merge_report["registered"]
         else:
-            models = map_with(mapper)
-        # A merged model holds no reference image yet (merge.py): they are registered with the leftovers.
-        models, leftovers = with_leftovers(models, database, image_root, work / "leftovers", settings, num_threads,
-                                           names, names if chunks else keyframe_names)
+            models, leftovers = with_leftovers(map_with(mapper), database, image_root, work / "leftovers", settings,
+                                               num_threads, names, keyframe_names)
         if chunks and merge_report["in_world"] and models:
             # A reference registered from keyframes registered afresh beside it may lie where they
             # went wrong, metres off: one such pose would fail the align step, which with few

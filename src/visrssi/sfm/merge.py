@@ -2,29 +2,35 @@
 reference images (align.py, part by part), then each is brought into the frame of a neighbour
 through the keyframes they share, which places it more precisely than a few references do, unless
 that puts it away from where its own references do. The points are then triangulated again from
-all matches at those poses, and one bundle adjustment of bounded cost refines the whole model.
+all matches at those poses, one bundle adjustment of bounded cost refines the whole model, and
+what it lacks is registered into it, each image against the points around it, then adjusted
+together with the model's poses fixed. The merge so costs about the same per keyframe whatever
+the session's length (0.081 CPU s at 900 s, 0.085 at 1800 s, where COLMAP's point triangulator,
+its iterative solver and its pipeline registering into the whole model cost 0.32 at 1800 s); only
+the one adjustment still grows faster than the session (docs/measurements/sfm.md, "A merge that
+does not grow with the session").
 
 Why the references check the joins: a chunk can hold a joint that nothing inside it shows (at
 900 s, chunk c00's last 50 keyframes turned up to 3.7 m off while its references, all seen before
 them, aligned within 3 cm; docs/measurements/sfm.md). Joined through those keyframes, every later
 chunk took on the turn. Checked by their own references, the next chunk keeps its own placement,
 the two chunks disagree about the shared keyframes, and a keyframe that overlapping chunks put
-apart keeps neither pose: the map step registers it into the merged model against all of the
-session's points.
+apart keeps neither pose: it is registered into the merged model afresh, against the points
+around it.
 
 A chunk can also bend away in its middle, far from any overlap, smoothly enough that its track does
 not split (at 900 s, an incremental c00 put keyframes 82-144 up to 8 m off). Its own references
 show it: the ones seen there lie metres from their survey while the others align the chunk. So
 each reference that lies more than `align.max_error_m` off takes out the stretch of the chunk
-nearer in time to it than to any other reference, and the map step registers those keyframes
-afresh. This is what lets a chunk be mapped once, incrementally, without the global fallback that
-cost as much again (docs/measurements/sfm.md).
+nearer in time to it than to any other reference, and those keyframes are registered afresh.
+This is what lets a chunk be mapped once, incrementally, without the global fallback that cost
+as much again (docs/measurements/sfm.md).
 
 The reference images are left out of the merged poses: a chunk that saw a reference only weakly
-may hold it in the wrong place, and one such pose would bend the merge. The map step registers
-them into the merged model afterwards. `agreement` gives, per keyframe held by several chunks,
-how far apart they put it and how far the merged model puts it from the nearest of them; the poses
-step flags a label `chunks` that agrees with none.
+may hold it in the wrong place, and one such pose would bend the merge. They are registered into
+the merged model afterwards, with the keyframes it lacks. `agreement` gives, per keyframe held by
+several chunks, how far apart they put it and how far the merged model puts it from the nearest of
+them; the poses step flags a label `chunks` that agrees with none.
 """
 
 from __future__ import annotations
@@ -62,8 +68,14 @@ MIN_SHARED_KEYFRAMES = 3
 # references instead; without_disputed_stretches then takes out what the others dispute.
 MAJORITY_OUTLIER_FRACTION = 0.5
 # The merged model's one bundle adjustment: its poses start from the chunks' own adjustments, so
-# a bounded number of Ceres iterations (its default: 100) bounds its cost (docs/sfm.md).
+# a bounded number of Ceres iterations (its default: 100) bounds its cost (docs/sfm.md). It is what
+# closes the session's loops across the chunks: without it the labels at 900 s lay 58 mm from the
+# truth (median) instead of 8 mm (docs/measurements/sfm.md).
 MERGE_BA_ITERATIONS = 20
+# Above 1000 images COLMAP leaves Ceres' direct sparse solver for an iterative one, which on a
+# session's chain of keyframes took 7x the time for 2x the images (227 s at 1800 s against 31 s at
+# 900 s); kept, the direct one took 99 s at 1800 s (docs/measurements/sfm.md).
+MERGE_BA_DIRECT_SPARSE_IMAGES = 100_000
 
 
 def without_references(rec: pycolmap.Reconstruction) -> pycolmap.Reconstruction:
@@ -304,22 +316,98 @@ def posed_model(chunks: list[pycolmap.Reconstruction], chosen: dict[str, tuple[i
     return merged
 
 
-def refine(rec: pycolmap.Reconstruction, fixed_camera: bool, num_threads: int) -> None:
+def adjustment_options(options: pycolmap.IncrementalPipelineOptions) -> pycolmap.BundleAdjustmentOptions:
+    """The merge's bundle adjustments: at most MERGE_BA_ITERATIONS, on Ceres' direct sparse solver,
+    with the camera refined or not as the mapping refines it."""
+    ba = pycolmap.BundleAdjustmentOptions(refine_focal_length=options.ba_refine_focal_length,
+                                          refine_extra_params=options.ba_refine_extra_params, print_summary=False)
+    ba.ceres.max_num_images_direct_sparse_cpu_solver = MERGE_BA_DIRECT_SPARSE_IMAGES
+    ba.ceres.solver_options.num_threads = options.num_threads
+    ba.ceres.solver_options.max_num_iterations = MERGE_BA_ITERATIONS
+    return ba
+
+
+def refine(rec: pycolmap.Reconstruction, options: pycolmap.IncrementalPipelineOptions) -> None:
     """One bundle adjustment of the whole merged model (the chunks were adjusted one by one)."""
-    options = pycolmap.BundleAdjustmentOptions(refine_focal_length=not fixed_camera,
-                                               refine_extra_params=not fixed_camera, print_summary=False)
-    options.ceres.solver_options.num_threads = num_threads
-    options.ceres.solver_options.max_num_iterations = MERGE_BA_ITERATIONS
-    pycolmap.bundle_adjustment(rec, options)
+    pycolmap.bundle_adjustment(rec, adjustment_options(options))
 
 
-def merge(chunk_dirs: list[Path], spans: list[Chunk], database: Path, image_root: Path, work_dir: Path,
-          keyframes: pd.DataFrame, times: dict[str, float], locations: dict, session: str,
-          align_settings: AlignSettings, options: pycolmap.IncrementalPipelineOptions, fixed_camera: bool,
-          num_threads: int) -> tuple[pycolmap.Reconstruction, dict, dict[str, np.ndarray]]:
-    """The merged model (keyframes only; in world metres where a chunk's references align it), the
-    merge's report and the camera centres of each keyframe several chunks hold (for `agreement`).
-    `times`: each keyframe's seconds from the session's start."""
+def adjust_registered(rec: pycolmap.Reconstruction, image_ids: list[int],
+                      options: pycolmap.IncrementalPipelineOptions) -> None:
+    """One bundle adjustment of the images registered into `rec` and the points they see, every other
+    pose held fixed: registered one at a time, a run of them bridging a stretch drifts from one to
+    the next (at 900 s, keyframes 258-291, registered where two chunks disagreed, lay 49 mm from
+    the truth, median, and 14 mm once adjusted together; docs/measurements/sfm.md). Its size is
+    theirs, not the model's."""
+    if not image_ids:
+        return
+    config = pycolmap.BundleAdjustmentConfig()
+    for image_id in image_ids:
+        config.add_image(image_id)
+        # Variable points bring in their other observations, from fixed poses (a point seen beyond the
+        # adjusted images is otherwise held fixed).
+        for point2D in rec.image(image_id).points2D:
+            if point2D.has_point3D():
+                config.add_variable_point(point2D.point3D_id)
+    pycolmap.create_default_bundle_adjuster(adjustment_options(options), config, rec).solve()
+
+
+def database_cache(database: Path, options: pycolmap.IncrementalPipelineOptions,
+                   names: list[str]) -> pycolmap.DatabaseCache:
+    """The matches among `names` as COLMAP's incremental mapper reads them."""
+    db = pycolmap.Database.open(database)
+    try:
+        return pycolmap.DatabaseCache.create(db, pycolmap.DatabaseCacheOptions(
+            min_num_matches=options.min_num_matches, ignore_watermarks=options.ignore_watermarks,
+            image_names=set(names)))
+    finally:
+        db.close()
+
+
+def triangulate(mapper: pycolmap.IncrementalMapper, rec: pycolmap.Reconstruction,
+                options: pycolmap.IncrementalPipelineOptions) -> None:
+    """The points of every posed image of `rec` from all its matches, at the chunks' poses, those
+    with a large reprojection error or a small triangulation angle left out; without the
+    points-only adjustments of `pycolmap.triangulate_points` (133 s at 1800 s): `refine` adjusts
+    them with the poses. Without this filtering (and `adjust_registered`) the labels at 1800 s lay
+    23 mm from the truth (median) against 9 mm with them (docs/measurements/sfm.md)."""
+    triangulation = options.get_triangulation()
+    for image_id in sorted(rec.reg_image_ids()):
+        mapper.triangulate_image(triangulation, image_id)
+    mapper.complete_and_merge_tracks(triangulation)
+    mapper.filter_points(options.get_mapper())
+
+
+def register_locally(mapper: pycolmap.IncrementalMapper, rec: pycolmap.Reconstruction,
+                     options: pycolmap.IncrementalPipelineOptions) -> list[str]:
+    """Register into `rec` what it lacks of the mapper's images, best seen first, each against
+    the points around it (absolute pose from its 2D-3D matches, its points triangulated, a local
+    bundle adjustment of the images it shares points with), the poses `rec` holds fixed; return
+    the names registered. Each image costs what its neighbourhood does, whatever the model's size:
+    COLMAP's pipeline (`mapping.register_into`) also refines the whole model as it goes, which at
+    1800 s was 213 of its 283 s (docs/measurements/sfm.md)."""
+    mapper_options = options.get_mapper()
+    mapper_options.fix_existing_frames = True
+    triangulation, local = options.get_triangulation(), options.get_local_bundle_adjustment()
+    registered = []
+    while candidates := mapper.find_next_images(mapper_options, structure_less=False):
+        image_id = next((i for i in candidates if mapper.register_next_image(mapper_options, i)), None)
+        if image_id is None:
+            break
+        mapper.triangulate_image(triangulation, image_id)
+        mapper.iterative_local_refinement(options.ba_local_max_refinements, options.ba_local_max_refinement_change,
+                                          mapper_options, local, triangulation, image_id)
+        registered.append(rec.image(image_id).name)
+    return registered
+
+
+def merge(chunk_dirs: list[Path], spans: list[Chunk], database: Path, names: list[str], keyframes: pd.DataFrame,
+          times: dict[str, float], locations: dict, session: str, align_settings: AlignSettings,
+          options: pycolmap.IncrementalPipelineOptions) -> tuple[pycolmap.Reconstruction, dict, dict[str, np.ndarray]]:
+    """The merged model of the images among `names` (the session's keyframes and the reference
+    images; in world metres where a chunk's references align it), the merge's report and the camera
+    centres of each keyframe several chunks hold (for `agreement`). `times`: each keyframe's
+    seconds from the session's start."""
     started = time.perf_counter()
     chunks = [pycolmap.Reconstruction(str(path)) for path in chunk_dirs]
     if not any(rec.num_reg_images() for rec in chunks):
@@ -328,18 +416,31 @@ def merge(chunk_dirs: list[Path], spans: list[Chunk], database: Path, image_root
     chunks = [without_references(rec) for rec in chunks]
     joined, joins = join(chunks, placed, align_settings.max_error_m)
     chosen, centres = chosen_poses(chunks, joined, times, [(span.start_s + span.end_s) / 2 for span in spans])
+    triangulation_started = time.perf_counter()
     merged = posed_model(chunks, chosen, database)
-    work_dir.mkdir(parents=True, exist_ok=True)
+    cache = database_cache(database, options, names)
+    mapper = pycolmap.IncrementalMapper(cache)
+    mapper.begin_reconstruction(merged)
     log.info("triangulating the merged model of %d keyframes from all matches", merged.num_reg_images())
-    merged = pycolmap.triangulate_points(merged, database, image_root, work_dir, clear_points=True, options=options)
+    triangulate(mapper, merged, options)
     ba_started = time.perf_counter()
     log.info("bundle adjustment of the merged model (%d images, %d points)", merged.num_reg_images(),
              merged.num_points3D())
-    refine(merged, fixed_camera, num_threads)
+    refine(merged, options)
+    adjusted_s = time.perf_counter()
+    registered = register_locally(mapper, merged, options)
+    adjust_registered(merged, [merged.find_image_with_name(name).image_id for name in registered], options)
+    mapper.end_reconstruction(False)
+    missing = [name for name in names if not is_reference(name) and name not in chosen]
     report = {"chunks": len(chunks), "joined": len(joined), "in_world": bool(placed), "joins": joins,
               "disputed": disputed,
-              "images": merged.num_reg_images(), "keyframes_apart": len(centres) - sum(n in chosen for n in centres),
-              "points3D": merged.num_points3D(), "bundle_adjustment_s": round(time.perf_counter() - ba_started, 2),
+              "images": len(chosen), "keyframes_apart": len(centres) - sum(n in chosen for n in centres),
+              "points3D": merged.num_points3D(),
+              "registered": {"missing": len(missing), "registered": sum(not is_reference(n) for n in registered),
+                             "references_registered": sum(is_reference(n) for n in registered),
+                             "seconds": round(time.perf_counter() - adjusted_s, 2)},
+              "triangulation_s": round(ba_started - triangulation_started, 2),
+              "bundle_adjustment_s": round(adjusted_s - ba_started, 2),
               "seconds": round(time.perf_counter() - started, 2)}
     log.info("merge: %s", {k: v for k, v in report.items() if k != "joins"})
     return merged, report, centres
