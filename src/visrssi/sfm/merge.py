@@ -5,7 +5,7 @@ that puts it away from where its own references do. The points are then triangul
 all matches at those poses, one bundle adjustment of bounded cost refines the whole model, and
 what it lacks is registered into it, each image against the points around it, then adjusted
 together with the model's poses fixed. The merge so costs about the same per keyframe whatever
-the session's length (0.081 CPU s at 900 s, 0.085 at 1800 s, where COLMAP's point triangulator,
+the session's length (0.079 CPU s at 900 s, 0.088 at 1800 s, where COLMAP's point triangulator,
 its iterative solver and its pipeline registering into the whole model cost 0.32 at 1800 s); only
 the one adjustment still grows faster than the session (docs/measurements/sfm.md, "A merge that
 does not grow with the session").
@@ -74,7 +74,7 @@ MAJORITY_OUTLIER_FRACTION = 0.5
 MERGE_BA_ITERATIONS = 20
 # Above 1000 images COLMAP leaves Ceres' direct sparse solver for an iterative one, which on a
 # session's chain of keyframes took 7x the time for 2x the images (227 s at 1800 s against 31 s at
-# 900 s); kept, the direct one took 99 s at 1800 s (docs/measurements/sfm.md).
+# 900 s); kept, the direct one took 70 s at 1800 s (docs/measurements/sfm.md).
 MERGE_BA_DIRECT_SPARSE_IMAGES = 100_000
 
 
@@ -318,9 +318,13 @@ def posed_model(chunks: list[pycolmap.Reconstruction], chosen: dict[str, tuple[i
 
 def adjustment_options(options: pycolmap.IncrementalPipelineOptions) -> pycolmap.BundleAdjustmentOptions:
     """The merge's bundle adjustments: at most MERGE_BA_ITERATIONS, on Ceres' direct sparse solver,
-    with the camera refined or not as the mapping refines it."""
+    with the camera refined or not as the mapping refines it, and a robust loss (COLMAP's local
+    adjustments' soft L1): with squared errors the observations that the chunks' own rounds of
+    filtering would have removed bent a stretch before a gap at 1800 s up to 0.24 m off; robust,
+    the labels lay 6.3 mm from the truth (median) against 9.0 mm (docs/measurements/sfm.md)."""
     ba = pycolmap.BundleAdjustmentOptions(refine_focal_length=options.ba_refine_focal_length,
                                           refine_extra_params=options.ba_refine_extra_params, print_summary=False)
+    ba.ceres.loss_function_type = pycolmap.LossFunctionType.SOFT_L1
     ba.ceres.max_num_images_direct_sparse_cpu_solver = MERGE_BA_DIRECT_SPARSE_IMAGES
     ba.ceres.solver_options.num_threads = options.num_threads
     ba.ceres.solver_options.max_num_iterations = MERGE_BA_ITERATIONS
