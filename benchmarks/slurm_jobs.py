@@ -6,8 +6,9 @@
 PROJECT is the folder the run built (tests/test_slurm.py's, or your own). SLURM's accounting gives
 each job's elapsed time, CPUs and peak memory; Snakemake's benchmark files give the time the rules'
 own work took inside it, so their ratio is the per-job overhead (the submission's Snakemake
-starting and parsing the Snakefile, and the outputs' checks). A job group of the profile (profiles/slurm) is one SLURM job for several
-Snakemake jobs: its row gives the mean, over its submissions, of its member jobs' summed seconds.
+starting and parsing the Snakefile, and the outputs' checks). A job group of the profile
+(profiles/slurm) is one SLURM job for several Snakemake jobs: its row gives the mean, over its
+submissions, of its member jobs' summed seconds.
 Then a model for --sessions sessions on N nodes: the per-session jobs spread over all cores, the
 longest session chain and the cross-session tail run as measured.
 """
